@@ -1,0 +1,238 @@
+//! Point inversion `x -> (u, v, w)` of a geometry map phi by damped, domain-clamped Newton.
+//!
+//! Why each safeguard is there (each one is hit by a real file or a fixture case):
+//! - **Clamping with frozen coordinates.** B-spline pieces extrapolate past the domain, so plain
+//!   Newton can "converge" outside it. We clamp every iterate, and a coordinate that sits on its
+//!   bound while the step pushes outward is frozen; the remaining coordinates solve the reduced
+//!   least-squares problem. For a point outside the block this converges to the nearest point on
+//!   the boundary (projected Gauss-Newton) instead of stalling.
+//! - **Singular Jacobians.** Collapsed faces (a cylinder axis) have det J = 0 on a whole face.
+//!   The step solves `(J^T J + lambda I) d = J^T r` (Levenberg-Marquardt) with a tiny lambda, so
+//!   a rank-deficient J gives the minimum-norm step rather than NaN.
+//! - **Damping.** A step is accepted only if the residual decreases; otherwise it is halved (up to
+//!   `max_halvings` times); a step that cannot decrease the residual ends the iteration.
+//! - **Caps and verification.** At most `max_iters` iterations; the result is `Inside` only if the
+//!   final residual is below `tol` with a parameter in the domain (it always is: clamped).
+//!
+//! The WGSL mirror is `shaders/spline.wgsl` (`invert_newton`): keep in sync.
+
+use crate::volume::SplineVolume;
+use glam::{DMat3, DVec3};
+
+/// Newton options.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InversionOptions {
+    /// Iteration cap.
+    pub max_iters: u32,
+    /// Absolute distance `|x - phi(u)|` under which the point counts as found.
+    pub tol: f64,
+    /// Step halvings tried before giving up on a step.
+    pub max_halvings: u32,
+}
+
+impl InversionOptions {
+    /// Tight options for a volume of size `size` (bounding-box diagonal): the CPU reference.
+    pub fn tight(size: f64) -> Self {
+        Self { max_iters: 50, tol: 1e-10 * size.max(f64::MIN_POSITIVE), max_halvings: 12 }
+    }
+}
+
+/// How an inversion ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InversionStatus {
+    /// `|x - phi(u)| <= tol` at a parameter in the domain.
+    Inside,
+    /// The residual stalled above `tol`: the nearest point found is on the domain boundary, or
+    /// no step decreases the residual (a local minimum): x is not in the block (from this seed).
+    Outside,
+    /// The iteration cap was reached while the residual was still decreasing.
+    NotConverged,
+}
+
+/// Result of one inversion.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inversion {
+    pub uvw: [f64; 3],
+    /// phi(uvw).
+    pub point: DVec3,
+    /// `|x - phi(uvw)|`.
+    pub distance: f64,
+    pub iterations: u32,
+    pub status: InversionStatus,
+}
+
+/// Solves the (regularised) least-squares step `min |J d - r|` over the coordinates with
+/// `free[d]`; frozen coordinates get step 0.
+pub fn newton_step(j: DMat3, r: DVec3, free: [bool; 3]) -> DVec3 {
+    let mask = DVec3::new(free[0] as u8 as f64, free[1] as u8 as f64, free[2] as u8 as f64);
+    // Zero the frozen columns, then solve (J^T J + lambda I) d = J^T r on the free ones; frozen
+    // rows/columns become identity rows (d = 0).
+    let jm = DMat3::from_cols(j.x_axis * mask.x, j.y_axis * mask.y, j.z_axis * mask.z);
+    let jt = jm.transpose();
+    let mut a = jt * jm;
+    let g = jt * r;
+    let trace = a.x_axis.x + a.y_axis.y + a.z_axis.z;
+    let lambda = 1e-12 * trace + f64::MIN_POSITIVE;
+    for d in 0..3 {
+        let v = if free[d] { a.col(d)[d] + lambda } else { 1.0 };
+        a.col_mut(d)[d] = v;
+    }
+    let det = a.determinant();
+    if !(det.is_finite() && det > 0.0) {
+        return DVec3::ZERO;
+    }
+    let step = a.inverse() * g;
+    if step.is_finite() { step * mask } else { DVec3::ZERO }
+}
+
+/// Inverts `vol` (dim 3) at `x` from `seed`.
+pub fn invert(vol: &SplineVolume, x: DVec3, seed: [f64; 3], opts: &InversionOptions) -> Inversion {
+    let dom = vol.domain();
+    let mut u = vol.clamp(seed);
+    let (mut p, mut jac) = vol.point_jacobian(u);
+    let mut r = x - p;
+    let mut f = r.length_squared();
+    let mut iterations = 0;
+    let mut stalled = false;
+    while iterations < opts.max_iters {
+        if f.sqrt() <= opts.tol {
+            break;
+        }
+        iterations += 1;
+        // Freeze coordinates at a bound whose step points outward; re-solve until consistent.
+        let mut free = [true; 3];
+        let mut step = newton_step(jac, r, free);
+        for _ in 0..3 {
+            let mut changed = false;
+            for d in 0..3 {
+                let at_lo = u[d] <= dom[d].0 && step[d] < 0.0;
+                let at_hi = u[d] >= dom[d].1 && step[d] > 0.0;
+                if free[d] && (at_lo || at_hi) {
+                    free[d] = false;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+            step = newton_step(jac, r, free);
+        }
+        // Damped update: accept the first (halved) step that decreases the residual.
+        let mut t = 1.0;
+        let mut accepted = false;
+        for _ in 0..=opts.max_halvings {
+            let un = vol.clamp([u[0] + t * step.x, u[1] + t * step.y, u[2] + t * step.z]);
+            let (pn, jn) = vol.point_jacobian(un);
+            let rn = x - pn;
+            let fnew = rn.length_squared();
+            if fnew < f {
+                u = un;
+                p = pn;
+                jac = jn;
+                r = rn;
+                f = fnew;
+                accepted = true;
+                break;
+            }
+            t *= 0.5;
+        }
+        if !accepted {
+            stalled = true;
+            break;
+        }
+    }
+    let distance = f.sqrt();
+    let status = if distance <= opts.tol {
+        InversionStatus::Inside
+    } else if stalled {
+        InversionStatus::Outside
+    } else {
+        InversionStatus::NotConverged
+    };
+    Inversion { uvw: u, point: p, distance, iterations, status }
+}
+
+/// Precomputed Newton seeds for one block: a coarse parameter grid (element breakpoints and
+/// midpoints, at most [`SEED_PER_AXIS`] per direction) with the points it maps to.
+#[derive(Clone, Debug)]
+pub struct SeedGrid {
+    pub params: Vec<[f64; 3]>,
+    pub points: Vec<DVec3>,
+}
+
+/// Cap on seed-grid samples per parametric direction.
+pub const SEED_PER_AXIS: usize = 17;
+
+impl SeedGrid {
+    pub fn new(vol: &SplineVolume) -> Self {
+        let axes = [0, 1, 2].map(|d| {
+            let b = vol.knots()[d].breakpoints();
+            let mut v = Vec::new();
+            for w in b.windows(2) {
+                v.push(w[0]);
+                v.push(0.5 * (w[0] + w[1]));
+            }
+            v.push(*b.last().unwrap_or(&0.0));
+            if v.len() > SEED_PER_AXIS {
+                let (lo, hi) = vol.domain()[d];
+                v = (0..SEED_PER_AXIS).map(|i| lo + (hi - lo) * i as f64 / (SEED_PER_AXIS - 1) as f64).collect();
+            }
+            v
+        });
+        let mut params = Vec::new();
+        for &w in &axes[2] {
+            for &v in &axes[1] {
+                for &u in &axes[0] {
+                    params.push([u, v, w]);
+                }
+            }
+        }
+        let points = params.iter().map(|&q| vol.point(q)).collect();
+        Self { params, points }
+    }
+
+    /// Indices of the `k` seeds nearest to `x`, nearest first.
+    pub fn nearest(&self, x: DVec3, k: usize) -> Vec<usize> {
+        let mut idx: Vec<(f64, usize)> =
+            self.points.iter().enumerate().map(|(i, p)| (p.distance_squared(x), i)).collect();
+        let k = k.min(idx.len());
+        if k == 0 {
+            return Vec::new();
+        }
+        idx.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
+        idx.truncate(k);
+        idx.sort_by(|a, b| a.0.total_cmp(&b.0));
+        idx.into_iter().map(|(_, i)| i).collect()
+    }
+}
+
+/// Inverts with a given guess first, then from the nearest seeds: returns the first `Inside`
+/// result, else the closest non-inside result (so callers can see how far outside x is).
+pub fn invert_seeded(
+    vol: &SplineVolume,
+    seeds: &SeedGrid,
+    x: DVec3,
+    guess: Option<[f64; 3]>,
+    opts: &InversionOptions,
+    max_seeds: usize,
+) -> Inversion {
+    let mut best: Option<Inversion> = None;
+    if let Some(g) = guess {
+        let inv = invert(vol, x, g, opts);
+        if inv.status == InversionStatus::Inside {
+            return inv;
+        }
+        best = Some(inv);
+    }
+    for i in seeds.nearest(x, max_seeds) {
+        let inv = invert(vol, x, seeds.params[i], opts);
+        let inside = inv.status == InversionStatus::Inside;
+        if inside || best.is_none_or(|b| inv.distance < b.distance) {
+            best = Some(inv);
+        }
+        if inside {
+            break;
+        }
+    }
+    best.unwrap_or_else(|| invert(vol, x, vol.clamp([f64::NEG_INFINITY; 3]), opts))
+}

@@ -1,0 +1,23 @@
+//! # isovox-core
+//!
+//! The CPU half of isovox, with no GPU dependency (so it builds and tests anywhere, and the GPU
+//! crate can be checked against it):
+//! - [`knots`], [`volume`]: f64 trivariate (rational) B-splines with derivatives, faces, element
+//!   bounds; the reference that the WGSL spline module mirrors function for function.
+//! - [`inversion`]: damped, clamped, capped and verified Newton point inversion.
+//! - [`model`]: multi-block models (geometry + scalar field per block) and point location.
+//! - [`formats`]: GoTools `.g2` (read/write), G+Smo XML, IFEM HDF5 results.
+//! - [`scene`]: TOML scene files (model, camera, transfer function, method).
+//! - [`builtin`]: the deterministic built-in models (twisted bar, multi-block part, hard cases).
+
+pub mod error;
+pub mod formats;
+pub mod inversion;
+pub mod knots;
+pub mod model;
+pub mod volume;
+
+pub use error::{LoadError, Location, SplineError};
+pub use knots::KnotVector;
+pub use model::{Block, Model};
+pub use volume::{Aabb, Face, SplineSurface, SplineVolume};

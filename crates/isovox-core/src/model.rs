@@ -1,0 +1,157 @@
+//! Multi-block isogeometric models: per block a geometry map phi (dim 3) and a scalar field rho
+//! (dim 1) on the same parameter domain, possibly on a different basis (IFEM stores results on
+//! refined or different-order bases).
+//!
+//! Real files have left-handed blocks and degenerate corners, so nothing here relies on the sign
+//! of det J or on face orientation.
+
+use crate::error::SplineError;
+use crate::inversion::{InversionOptions, InversionStatus, SeedGrid, invert_seeded};
+use crate::volume::{Aabb, SplineVolume};
+use glam::DVec3;
+
+/// Samples per element and direction used to estimate a field's value range.
+const RANGE_SAMPLES_PER_ELEMENT: usize = 4;
+
+/// One block (patch) of a model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Block {
+    pub name: String,
+    pub geometry: SplineVolume,
+    pub field: Option<SplineVolume>,
+    /// Sampled (min, max) of the field over the block (exact at the samples; the control-value
+    /// hull is looser), or `None` without a field.
+    pub field_range: Option<(f64, f64)>,
+}
+
+impl Block {
+    /// Checks that the geometry has dim 3, the field dim 1, and that both share the parameter
+    /// domain (to 1e-9 relative), then computes the field range.
+    pub fn new(name: impl Into<String>, geometry: SplineVolume, field: Option<SplineVolume>) -> Result<Self, SplineError> {
+        if geometry.dim() != 3 {
+            return Err(SplineError::Other(format!("geometry has dim {}, expected 3", geometry.dim())));
+        }
+        if let Some(f) = &field {
+            if f.dim() != 1 {
+                return Err(SplineError::Other(format!("field has dim {}, expected 1", f.dim())));
+            }
+            let (gd, fd) = (geometry.domain(), f.domain());
+            let same = (0..3).all(|d| {
+                let scale = (gd[d].1 - gd[d].0).abs().max(1.0);
+                (gd[d].0 - fd[d].0).abs() <= 1e-9 * scale && (gd[d].1 - fd[d].1).abs() <= 1e-9 * scale
+            });
+            if !same {
+                return Err(SplineError::DomainMismatch { field: fd, geometry: gd });
+            }
+        }
+        let field_range = field.as_ref().map(sampled_range);
+        Ok(Self { name: name.into(), geometry, field, field_range })
+    }
+
+    pub fn bbox(&self) -> Aabb {
+        self.geometry.bbox()
+    }
+}
+
+/// (min, max) of a scalar volume over a parameter grid with a few samples per element.
+fn sampled_range(f: &SplineVolume) -> (f64, f64) {
+    let axes = [0, 1, 2].map(|d| {
+        let mut v = Vec::new();
+        for (_, a, b) in f.knots()[d].elements() {
+            for s in 0..RANGE_SAMPLES_PER_ELEMENT {
+                v.push(a + (b - a) * s as f64 / RANGE_SAMPLES_PER_ELEMENT as f64);
+            }
+        }
+        v.push(f.domain()[d].1);
+        v
+    });
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &w in &axes[2] {
+        for &v in &axes[1] {
+            for &u in &axes[0] {
+                let x = f.eval_scalar([u, v, w]);
+                lo = lo.min(x);
+                hi = hi.max(x);
+            }
+        }
+    }
+    (lo, hi)
+}
+
+/// A multi-block model.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Model {
+    pub blocks: Vec<Block>,
+    /// Name of the field (e.g. "von Mises stress"), if the model has one.
+    pub field_name: Option<String>,
+}
+
+impl Model {
+    pub fn bbox(&self) -> Aabb {
+        self.blocks.iter().fold(Aabb::EMPTY, |b, blk| b.union(&blk.bbox()))
+    }
+    /// Bounding-box diagonal: the model's size, the scale of every tolerance.
+    pub fn size(&self) -> f64 {
+        self.bbox().diagonal()
+    }
+    /// Union of the block field ranges, or `None` if no block has a field.
+    pub fn field_range(&self) -> Option<(f64, f64)> {
+        self.blocks.iter().filter_map(|b| b.field_range).reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)))
+    }
+    pub fn has_field(&self) -> bool {
+        self.blocks.iter().any(|b| b.field.is_some())
+    }
+    pub fn num_control_points(&self) -> usize {
+        self.blocks.iter().map(|b| b.geometry.num_ctrl()).sum()
+    }
+}
+
+/// Finds the block and parameter of points: per block a seed grid and its bounding box.
+#[derive(Debug)]
+pub struct Locator<'a> {
+    model: &'a Model,
+    seeds: Vec<SeedGrid>,
+    boxes: Vec<Aabb>,
+    pub opts: InversionOptions,
+    /// How many seeds to try per block before a point counts as outside it.
+    pub max_seeds: usize,
+}
+
+/// A located point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Located {
+    pub block: usize,
+    pub uvw: [f64; 3],
+    pub distance: f64,
+    pub iterations: u32,
+}
+
+impl<'a> Locator<'a> {
+    pub fn new(model: &'a Model) -> Self {
+        let size = model.size();
+        Self {
+            model,
+            seeds: model.blocks.iter().map(|b| SeedGrid::new(&b.geometry)).collect(),
+            boxes: model.blocks.iter().map(|b| b.bbox().expanded(1e-9 * size)).collect(),
+            opts: InversionOptions::tight(size),
+            max_seeds: 8,
+        }
+    }
+
+    /// The block and parameter of `x`, or `None` if x lies in no block. `hint` (block, uvw)
+    /// is tried first (coherent marching along a ray or grid line).
+    pub fn locate(&self, x: DVec3, hint: Option<(usize, [f64; 3])>) -> Option<Located> {
+        let order = hint.map(|h| h.0).into_iter().chain((0..self.model.blocks.len()).filter(move |&b| Some(b) != hint.map(|h| h.0)));
+        for b in order {
+            if b >= self.boxes.len() || !self.boxes[b].contains(x) {
+                continue;
+            }
+            let guess = hint.filter(|h| h.0 == b).map(|h| h.1);
+            let inv = invert_seeded(&self.model.blocks[b].geometry, &self.seeds[b], x, guess, &self.opts, self.max_seeds);
+            if inv.status == InversionStatus::Inside {
+                return Some(Located { block: b, uvw: inv.uvw, distance: inv.distance, iterations: inv.iterations });
+            }
+        }
+        None
+    }
+}
