@@ -7,8 +7,9 @@
 //!   least-squares problem. For a point outside the block this converges to the nearest point on
 //!   the boundary (projected Gauss-Newton) instead of stalling.
 //! - **Singular Jacobians.** Collapsed faces (a cylinder axis) have det J = 0 on a whole face.
-//!   The step solves `(J^T J + lambda I) d = J^T r` (Levenberg-Marquardt) with a tiny lambda, so
-//!   a rank-deficient J gives the minimum-norm step rather than NaN.
+//!   Where J is numerically singular the step solves `(J^T J + lambda I) d = J^T r`
+//!   (Levenberg-Marquardt) with a tiny lambda, so a rank-deficient J gives the minimum-norm step
+//!   rather than NaN; elsewhere the exact solve keeps Newton quadratic, even very near the axis.
 //! - **Damping.** A step is accepted only if the residual decreases; otherwise it is halved (up to
 //!   `max_halvings` times); a step that cannot decrease the residual ends the iteration.
 //! - **Caps and verification.** At most `max_iters` iterations; the result is `Inside` only if the
@@ -61,11 +62,28 @@ pub struct Inversion {
     pub status: InversionStatus,
 }
 
-/// Solves the (regularised) least-squares step `min |J d - r|` over the coordinates with
-/// `free[d]`; frozen coordinates get step 0.
+/// Hadamard ratio `|det J| / (|J e0| |J e1| |J e2|)` in `[0, 1]` under which J counts as singular
+/// and the regularised least-squares step is used instead of the exact solve. Scale-invariant per
+/// column, so a collapsing direction (|x_du| -> 0) alone does not trigger it, only true rank loss.
+pub const SINGULAR_RATIO: f64 = 1e-10;
+
+/// The Newton step `d` with `J d = r` over the coordinates with `free[d]` (frozen ones get 0).
+/// All free and J non-singular: the exact solve. Otherwise the least-squares step of the free
+/// columns, `(J^T J + lambda I) d = J^T r` with a tiny Levenberg-Marquardt lambda, which gives the
+/// minimum-norm step for a rank-deficient J instead of NaN.
 pub fn newton_step(j: DMat3, r: DVec3, free: [bool; 3]) -> DVec3 {
+    if free == [true; 3] {
+        let det = j.determinant();
+        let hadamard = j.x_axis.length() * j.y_axis.length() * j.z_axis.length();
+        if det.abs() > SINGULAR_RATIO * hadamard && hadamard.is_finite() {
+            let step = j.inverse() * r;
+            if step.is_finite() {
+                return step;
+            }
+        }
+    }
     let mask = DVec3::new(free[0] as u8 as f64, free[1] as u8 as f64, free[2] as u8 as f64);
-    // Zero the frozen columns, then solve (J^T J + lambda I) d = J^T r on the free ones; frozen
+    // Zero the frozen columns, then solve the normal equations on the free ones; frozen
     // rows/columns become identity rows (d = 0).
     let jm = DMat3::from_cols(j.x_axis * mask.x, j.y_axis * mask.y, j.z_axis * mask.z);
     let jt = jm.transpose();

@@ -204,6 +204,48 @@ impl KnotVector {
         out
     }
 
+    /// Values and first derivatives of the `order` non-zero basis functions at `t` in `span`:
+    /// the Cox-de Boor triangle, then `N'_r = p (N_{r-1,p-1} / (t_{s+r} - t_{s+r-p})
+    /// - N_{r,p-1} / (t_{s+r+1} - t_{s+r+1-p}))` (A2.3 for one derivative). This is the hot path
+    /// of evaluation (value + Jacobian) and the line-for-line twin of `basis_d1` in
+    /// `shaders/spline.wgsl`: keep in sync.
+    pub fn basis_d1(&self, span: usize, t: f64) -> ([f64; MAX_ORDER], [f64; MAX_ORDER]) {
+        let p = self.degree();
+        let k = &self.knots;
+        let mut ndu = [[0.0f64; MAX_ORDER]; MAX_ORDER];
+        let mut left = [0.0f64; MAX_ORDER];
+        let mut right = [0.0f64; MAX_ORDER];
+        ndu[0][0] = 1.0;
+        for j in 1..=p {
+            left[j] = t - k[span + 1 - j];
+            right[j] = k[span + j] - t;
+            let mut saved = 0.0;
+            for r in 0..j {
+                ndu[j][r] = right[r + 1] + left[j - r];
+                let temp = ndu[r][j - 1] / ndu[j][r];
+                ndu[r][j] = saved + right[r + 1] * temp;
+                saved = left[j - r] * temp;
+            }
+            ndu[j][j] = saved;
+        }
+        let mut n = [0.0f64; MAX_ORDER];
+        let mut dn = [0.0f64; MAX_ORDER];
+        for r in 0..=p {
+            n[r] = ndu[r][p];
+            if p > 0 {
+                let mut d = 0.0;
+                if r >= 1 {
+                    d += ndu[r - 1][p - 1] / ndu[p][r - 1];
+                }
+                if r < p {
+                    d -= ndu[r][p - 1] / ndu[p][r];
+                }
+                dn[r] = d * p as f64;
+            }
+        }
+        (n, dn)
+    }
+
     /// Greville abscissa of basis function `i`: the mean of knots `i+1 ..= i+p` (the knot
     /// itself for order 1 is replaced by the span midpoint).
     pub fn greville(&self, i: usize) -> f64 {
@@ -259,6 +301,20 @@ mod tests {
             let d2: f64 = b.vals[2][..3].iter().sum();
             assert!((sum - 1.0).abs() < 1e-14, "t={t} sum={sum}");
             assert!(d1.abs() < 1e-11 && d2.abs() < 1e-9, "t={t} {d1} {d2}");
+        }
+    }
+
+    #[test]
+    fn first_derivative_twin_matches_a23() {
+        let kv = KnotVector::new(vec![0., 0., 0., 0., 0.3, 0.6, 0.6, 1., 1., 1., 1.], 4).unwrap();
+        for i in 0..=64 {
+            let t = i as f64 / 64.0;
+            let s = kv.find_span(t);
+            let a = kv.basis_ders(s, t, 1);
+            let (n, dn) = kv.basis_d1(s, t);
+            for j in 0..4 {
+                assert!((a.vals[0][j] - n[j]).abs() < 1e-15 && (a.vals[1][j] - dn[j]).abs() < 1e-12, "t={t} j={j}");
+            }
         }
     }
 

@@ -10,12 +10,16 @@
 //! - [`scene`]: TOML scene files (model, camera, transfer function, method).
 //! - [`builtin`]: the deterministic built-in models (twisted bar, multi-block part, hard cases).
 
+pub mod builtin;
 pub mod error;
 pub mod formats;
+pub mod gpu_types;
 pub mod inversion;
 pub mod knots;
 pub mod model;
+pub mod scene;
 pub mod volume;
+pub mod voxel;
 
 pub use error::{LoadError, Location, SplineError};
 pub use knots::KnotVector;

@@ -233,7 +233,15 @@ impl SplineVolume {
     pub fn eval_derivs(&self, uvw: [f64; 3], nder: usize) -> VolumeDerivs {
         let uvw = self.clamp(uvw);
         let spans = [0, 1, 2].map(|d| self.knots[d].find_span(uvw[d]));
-        let b: [BasisDers; 3] = [0, 1, 2].map(|d| self.knots[d].basis_ders(spans[d], uvw[d], nder));
+        let b: [BasisDers; 3] = [0, 1, 2].map(|d| {
+            if nder <= 1 {
+                // The hot path, shared line for line with the WGSL mirror.
+                let (n, dn) = self.knots[d].basis_d1(spans[d], uvw[d]);
+                BasisDers { order: self.knots[d].order(), vals: [n, dn, [0.0; crate::knots::MAX_ORDER]] }
+            } else {
+                self.knots[d].basis_ders(spans[d], uvw[d], nder)
+            }
+        });
         let ord = self.orders();
         let nd = self.dim;
         let rational = self.is_rational();

@@ -1,0 +1,414 @@
+//! IFEM HDF5 results (read with the pure-Rust `hdf5-pure`).
+//!
+//! Layout: `/<level>/<basis>/basis/<patch>` is an `int8` dataset holding the `.g2` text of the
+//! patch's spline volume (patches numbered from 1), `/<level>/<basis>/fields/<name>/<patch>` an
+//! `f64` dataset with the field's coefficients on that basis, `n_ctrl * components` values
+//! interleaved point-major (`[ux0, uy0, uz0, ux1, ...]`). Field names may contain commas
+//! (`u_x,y`). A basis is usually stored at level 0 only; a field at a later level uses the basis
+//! of the latest level at or before its own.
+//!
+//! The geometry of a patch is its basis' own volume; the field is a dim-1 volume on the same
+//! knots (and weights, for a NURBS basis).
+
+use crate::error::{LoadError, Location};
+use crate::formats::g2::read_g2;
+use crate::model::{Block, Model};
+use crate::volume::SplineVolume;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// One field of an IFEM result file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct IfemField {
+    /// Time level (the top group's number).
+    pub level: usize,
+    /// Name of the basis the field lives on (e.g. "Stokes-1").
+    pub basis: String,
+    /// Field name (e.g. "u", "p", "u_x,y").
+    pub name: String,
+    /// Number of patches it has values on.
+    pub patches: usize,
+    /// Components per control point (1 for scalars, 3 for a 3D vector).
+    pub components: usize,
+}
+
+impl std::fmt::Display for IfemField {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "'{}' (level {}, basis {}, {} patch",
+            self.name, self.level, self.basis, self.patches
+        )?;
+        if self.patches != 1 {
+            f.write_str("es")?;
+        }
+        if self.components != 1 {
+            write!(f, ", {} components", self.components)?;
+        }
+        f.write_str(")")
+    }
+}
+
+/// The patches of a basis: (patch number, volume).
+type Patches = [(usize, SplineVolume)];
+
+/// An open result file and the patches of the bases read so far.
+struct Ifem<'p> {
+    path: &'p Path,
+    file: hdf5_pure::File,
+    /// Bases by (level the basis is stored at, name).
+    bases: BTreeMap<(usize, String), Vec<(usize, SplineVolume)>>,
+}
+
+impl std::fmt::Debug for Ifem<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Ifem")
+            .field("path", &self.path)
+            .finish_non_exhaustive()
+    }
+}
+
+fn err(path: &Path, dataset: &str, message: impl std::fmt::Display) -> LoadError {
+    LoadError::parse(
+        path,
+        Location {
+            object: None,
+            line: None,
+            token: Some(dataset.to_string()),
+        },
+        message.to_string(),
+    )
+}
+
+/// Numbered children (levels, patches), sorted, with names that are not numbers left out.
+fn numbered(names: Vec<String>) -> Vec<(usize, String)> {
+    let mut v: Vec<(usize, String)> = names
+        .into_iter()
+        .filter_map(|n| n.parse::<usize>().ok().map(|i| (i, n)))
+        .collect();
+    v.sort();
+    v
+}
+
+impl<'p> Ifem<'p> {
+    fn open(path: &'p Path) -> Result<Self, LoadError> {
+        let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        if !hdf5_pure::is_hdf5_bytes(&bytes) {
+            return Err(err(path, "/", "not an HDF5 file (no HDF5 signature)"));
+        }
+        let file = hdf5_pure::File::from_bytes(bytes)
+            .map_err(|e| err(path, "/", format!("cannot open HDF5: {e}")))?;
+        Ok(Self {
+            path,
+            file,
+            bases: BTreeMap::new(),
+        })
+    }
+
+    fn h5<T>(&self, what: &str, r: Result<T, hdf5_pure::Error>) -> Result<T, LoadError> {
+        r.map_err(|e| err(self.path, what, e))
+    }
+
+    fn subgroups(&self, group: &str) -> Result<Vec<String>, LoadError> {
+        let g = self.h5(group, self.file.group(group))?;
+        self.h5(group, g.groups())
+    }
+
+    fn datasets(&self, group: &str) -> Result<Vec<String>, LoadError> {
+        let g = self.h5(group, self.file.group(group))?;
+        self.h5(group, g.datasets())
+    }
+
+    fn has_group(&self, group: &str) -> bool {
+        self.file.group(group).is_ok()
+    }
+
+    fn levels(&self) -> Result<Vec<usize>, LoadError> {
+        Ok(numbered(self.subgroups("/")?)
+            .into_iter()
+            .map(|l| l.0)
+            .collect())
+    }
+
+    /// The level at or before `level` that stores basis `basis`.
+    fn basis_level(&self, level: usize, basis: &str) -> Result<Option<usize>, LoadError> {
+        let levels = self.levels()?;
+        Ok(levels
+            .into_iter()
+            .rev()
+            .filter(|&l| l <= level)
+            .find(|l| self.has_group(&format!("/{l}/{basis}/basis"))))
+    }
+
+    /// The patches (number, volume) of a basis as seen from `level`.
+    fn basis(&mut self, level: usize, basis: &str) -> Result<(usize, &Patches), LoadError> {
+        let Some(bl) = self.basis_level(level, basis)? else {
+            return Err(err(
+                self.path,
+                &format!("/{level}/{basis}/basis"),
+                format!("basis '{basis}' is stored neither at level {level} nor before it"),
+            ));
+        };
+        let key = (bl, basis.to_string());
+        if !self.bases.contains_key(&key) {
+            let group = format!("/{bl}/{basis}/basis");
+            let mut patches = Vec::new();
+            for (num, name) in numbered(self.datasets(&group)?) {
+                let ds_path = format!("{group}/{name}");
+                let ds = self.h5(&ds_path, self.file.dataset(&ds_path))?;
+                let raw = self.h5(&ds_path, ds.read_i8())?;
+                let bytes: Vec<u8> = raw
+                    .into_iter()
+                    .map(|b| b as u8)
+                    .take_while(|&b| b != 0)
+                    .collect();
+                let text = String::from_utf8(bytes).map_err(|e| {
+                    err(
+                        self.path,
+                        &ds_path,
+                        format!(
+                            "basis text is not UTF-8 (bad byte at {})",
+                            e.utf8_error().valid_up_to()
+                        ),
+                    )
+                })?;
+                let g2_path = PathBuf::from(format!("{}:{ds_path}", self.path.display()));
+                let g2 = read_g2(&text, &g2_path)?;
+                let mut vols = g2.volumes.into_iter();
+                let (Some(v), None) = (vols.next(), vols.next()) else {
+                    return Err(err(
+                        self.path,
+                        &ds_path,
+                        "basis must hold exactly one SplineVolume",
+                    ));
+                };
+                patches.push((num, v.volume));
+            }
+            if patches.is_empty() {
+                return Err(err(self.path, &group, "basis group has no patches"));
+            }
+            self.bases.insert(key.clone(), patches);
+        }
+        let patches = self.bases.get(&key).map(Vec::as_slice).unwrap_or(&[]);
+        Ok((bl, patches))
+    }
+
+    /// Length of a 1-D (or any-rank) dataset without reading it.
+    fn len(&self, ds_path: &str) -> Result<usize, LoadError> {
+        let ds = self.h5(ds_path, self.file.dataset(ds_path))?;
+        let shape = self.h5(ds_path, ds.shape())?;
+        shape
+            .iter()
+            .try_fold(1u64, |a, &b| a.checked_mul(b))
+            .and_then(|n| usize::try_from(n).ok())
+            .ok_or_else(|| {
+                err(
+                    self.path,
+                    ds_path,
+                    format!("dataset shape {shape:?} is too large"),
+                )
+            })
+    }
+
+    fn fields(&mut self) -> Result<Vec<IfemField>, LoadError> {
+        let mut out = Vec::new();
+        for level in self.levels()? {
+            for basis in self.subgroups(&format!("/{level}"))? {
+                let fgroup = format!("/{level}/{basis}/fields");
+                if !self.has_group(&fgroup) {
+                    continue;
+                }
+                let names = self.subgroups(&fgroup)?;
+                if names.is_empty() {
+                    continue;
+                }
+                let (bl, patches) = self.basis(level, &basis)?;
+                let patches: Vec<(usize, usize)> =
+                    patches.iter().map(|(n, v)| (*n, v.num_ctrl())).collect();
+                for name in names {
+                    let group = format!("{fgroup}/{name}");
+                    let fp = numbered(self.datasets(&group)?);
+                    let Some((num, ds)) = fp.first() else {
+                        continue;
+                    };
+                    let ds_path = format!("{group}/{ds}");
+                    let len = self.len(&ds_path)?;
+                    let nctrl = patches
+                        .iter()
+                        .find(|p| p.0 == *num)
+                        .map(|p| p.1)
+                        .ok_or_else(|| {
+                            err(
+                                self.path,
+                                &ds_path,
+                                format!("patch {num} has no basis in /{bl}/{basis}/basis"),
+                            )
+                        })?;
+                    out.push(IfemField {
+                        level,
+                        basis: basis.clone(),
+                        name,
+                        patches: fp.len(),
+                        components: if nctrl > 0 && len % nctrl == 0 {
+                            len / nctrl
+                        } else {
+                            0
+                        },
+                    });
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Lists the fields of an IFEM HDF5 result: level, basis, name, patch count and components.
+pub fn list_fields(path: &Path) -> Result<Vec<IfemField>, LoadError> {
+    Ifem::open(path)?.fields()
+}
+
+/// Reads field `field` of an IFEM HDF5 result as a model: one block per patch, geometry the
+/// basis' own volume, field a dim-1 volume on the same basis. `level` defaults to the first
+/// level holding the field; `component` to 0 for a multi-component field. See
+/// [`read_ifem_with_warnings`] for the warnings (e.g. which component was chosen).
+pub fn read_ifem(
+    path: &Path,
+    field: &str,
+    level: Option<usize>,
+    component: Option<usize>,
+) -> Result<Model, LoadError> {
+    Ok(read_ifem_with_warnings(path, field, level, component)?.0)
+}
+
+/// [`read_ifem`] with the warnings it made.
+pub fn read_ifem_with_warnings(
+    path: &Path,
+    field: &str,
+    level: Option<usize>,
+    component: Option<usize>,
+) -> Result<(Model, Vec<String>), LoadError> {
+    let mut h = Ifem::open(path)?;
+    let all = h.fields()?;
+    let mut warnings = Vec::new();
+    let mut matches: Vec<&IfemField> = all
+        .iter()
+        .filter(|f| f.name == field && level.is_none_or(|l| f.level == l))
+        .collect();
+    if matches.is_empty() {
+        let names: Vec<String> = all.iter().map(|f| f.to_string()).collect();
+        let at = match level {
+            Some(l) => format!(" at level {l}"),
+            None => String::new(),
+        };
+        let available = if names.is_empty() {
+            "none".to_string()
+        } else {
+            names.join(", ")
+        };
+        return Err(err(
+            path,
+            field,
+            format!("field '{field}' not found{at}; available fields: {available}"),
+        ));
+    }
+    let chosen = matches.remove(0);
+    if !matches.is_empty() {
+        let others: Vec<String> = matches.iter().map(|f| f.to_string()).collect();
+        warnings.push(format!(
+            "{}: field '{field}' exists more than once; using {chosen} (others: {}); pass a level to choose",
+            path.display(),
+            others.join(", ")
+        ));
+    }
+    let comps = chosen.components;
+    let (level, basis) = (chosen.level, chosen.basis.clone());
+    let (bl, patches) = h.basis(level, &basis)?;
+    let patches = patches.to_vec();
+    // Read and check every patch first: a count that is no multiple of the basis size names
+    // its dataset before anything else is said about components.
+    let mut data = Vec::with_capacity(patches.len());
+    for (num, geom) in &patches {
+        let ds_path = format!("/{level}/{basis}/fields/{field}/{num}");
+        let basis_path = format!("/{bl}/{basis}/basis/{num}");
+        let ds = h.h5(&ds_path, h.file.dataset(&ds_path))?;
+        let values = h.h5(&ds_path, ds.read_f64())?;
+        let n = geom.num_ctrl();
+        if comps == 0 || values.len() != n * comps {
+            let message = if values.len() % n.max(1) != 0 || values.is_empty() {
+                format!(
+                    "the dataset has {} values, which is not a positive multiple of the {n} control points of the basis {basis_path}",
+                    values.len()
+                )
+            } else {
+                format!(
+                    "the dataset has {} values, but the basis {basis_path} has {n} control points x {comps} component(s) = {}",
+                    values.len(),
+                    n * comps
+                )
+            };
+            return Err(err(path, &ds_path, message));
+        }
+        data.push((ds_path, values));
+    }
+    let comp = match component {
+        Some(c) if c < comps => c,
+        Some(c) => {
+            return Err(err(
+                path,
+                &format!("/{level}/{basis}/fields/{field}"),
+                format!("field '{field}' has {comps} component(s); component {c} does not exist"),
+            ));
+        }
+        None => {
+            if comps > 1 {
+                warnings.push(format!(
+                    "{}: field '{field}' has {comps} components; showing component 0 (choose another with a component index)",
+                    path.display()
+                ));
+            }
+            0
+        }
+    };
+    let mut blocks = Vec::with_capacity(patches.len());
+    for ((num, geom), (ds_path, values)) in patches.into_iter().zip(data) {
+        let coefs: Vec<f64> = values
+            .iter()
+            .skip(comp)
+            .step_by(comps.max(1))
+            .copied()
+            .collect();
+        let spline_err = |source| LoadError::Spline {
+            path: path.to_path_buf(),
+            location: Location {
+                object: Some(num.saturating_sub(1)),
+                line: None,
+                token: Some(ds_path.clone()),
+            },
+            source,
+        };
+        let fieldvol = SplineVolume::new(
+            geom.knots().clone(),
+            1,
+            coefs,
+            geom.weights().map(<[f64]>::to_vec),
+        )
+        .map_err(spline_err)?;
+        let block = Block::new(format!("patch {num}"), geom, Some(fieldvol)).map_err(spline_err)?;
+        blocks.push(block);
+    }
+    let field_name = if comps > 1 {
+        format!("{field}[{comp}]")
+    } else {
+        field.to_string()
+    };
+    Ok((
+        Model {
+            blocks,
+            field_name: Some(field_name),
+        },
+        warnings,
+    ))
+}

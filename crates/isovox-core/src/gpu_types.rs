@@ -1,0 +1,147 @@
+//! Plain-old-data layouts shared with WGSL, and the packing of a [`Model`] into them.
+//!
+//! These live in the CPU crate (no wgpu) so that packing is testable anywhere and the CPU
+//! reference can read exactly what the GPU reads. Every struct is `#[repr(C)]`, `Pod`, sized to
+//! WGSL's layout rules and size-asserted. Keep in sync with `shaders/model.wgsl`.
+//!
+//! Coordinates are rebased: the GPU sees `x - origin` with `origin` the model's bounding-box
+//! centre, so f32 keeps its precision for models far from the origin (real files sit at
+//! (41.7, -91.1, 4.5)) and at any scale.
+
+use crate::model::Model;
+use crate::volume::SplineVolume;
+use bytemuck::{Pod, Zeroable};
+use glam::DVec3;
+
+/// One tensor-product spline. WGSL `SplineDesc`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuSpline {
+    /// Control points per direction; `[3]` = components (0 = absent).
+    pub n: [u32; 4],
+    /// Order per direction; `[3]` = 1 if rational.
+    pub order: [u32; 4],
+    /// Knot-vector offsets per direction in the knot buffer; `[3]` = first control value.
+    pub offs: [u32; 4],
+}
+const _: () = assert!(size_of::<GpuSpline>() == 48);
+
+/// One block. WGSL `Block`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuBlock {
+    pub geometry: GpuSpline,
+    pub field: GpuSpline,
+    pub bbox_min: [f32; 4],
+    pub bbox_max: [f32; 4],
+}
+const _: () = assert!(size_of::<GpuBlock>() == 128);
+
+/// Model-wide values. WGSL `ModelInfo` (a uniform: 16-byte multiples).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuModelInfo {
+    /// `[0]` blocks, `[1]` elements.
+    pub counts: [u32; 4],
+    /// `[0]` model size (diagonal), `[1..3]` field range.
+    pub scale: [f32; 4],
+}
+const _: () = assert!(size_of::<GpuModelInfo>() == 32);
+
+/// A Bezier element's bound. WGSL `Element`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuElement {
+    /// xyz = min corner; w = block index as `f32::from_bits`.
+    pub bbox_min: [f32; 4],
+    pub bbox_max: [f32; 4],
+    /// xyz = centre of the element's parameter box.
+    pub centre: [f32; 4],
+}
+const _: () = assert!(size_of::<GpuElement>() == 48);
+
+/// A model packed for upload.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PackedModel {
+    pub info: GpuModelInfo,
+    pub blocks: Vec<GpuBlock>,
+    pub knots: Vec<f32>,
+    /// Homogeneous control values: `(w x, w y, w z, w)` or `(w f, 0, 0, w)`.
+    pub coefs: Vec<[f32; 4]>,
+    pub elements: Vec<GpuElement>,
+    /// World position of the GPU's coordinate origin.
+    pub origin: DVec3,
+}
+
+impl PackedModel {
+    pub fn new(model: &Model) -> Self {
+        let bbox = model.bbox();
+        let origin = if bbox.is_empty() { DVec3::ZERO } else { bbox.center() };
+        let mut p = PackedModel { origin, ..Default::default() };
+        for b in &model.blocks {
+            let geometry = p.push_spline(&b.geometry, origin);
+            let field = b.field.as_ref().map(|f| p.push_spline(f, DVec3::ZERO)).unwrap_or_default();
+            let bb = b.geometry.bbox();
+            let (lo, hi) = (bb.min - origin, bb.max - origin);
+            p.blocks.push(GpuBlock {
+                geometry,
+                field,
+                bbox_min: [lo.x as f32, lo.y as f32, lo.z as f32, 0.0],
+                bbox_max: [hi.x as f32, hi.y as f32, hi.z as f32, 0.0],
+            });
+        }
+        for (bi, b) in model.blocks.iter().enumerate() {
+            for e in b.geometry.elements() {
+                let (lo, hi) = (e.bbox.min - origin, e.bbox.max - origin);
+                let c = e.param.map(|(a, b)| 0.5 * (a + b));
+                p.elements.push(GpuElement {
+                    bbox_min: [lo.x as f32, lo.y as f32, lo.z as f32, f32::from_bits(bi as u32)],
+                    bbox_max: [hi.x as f32, hi.y as f32, hi.z as f32, 0.0],
+                    centre: [c[0] as f32, c[1] as f32, c[2] as f32, 0.0],
+                });
+            }
+        }
+        let range = model.field_range().unwrap_or((0.0, 1.0));
+        p.info = GpuModelInfo {
+            counts: [model.blocks.len() as u32, p.elements.len() as u32, 0, 0],
+            scale: [model.size() as f32, range.0 as f32, range.1 as f32, 0.0],
+        };
+        p
+    }
+
+    fn push_spline(&mut self, v: &SplineVolume, origin: DVec3) -> GpuSpline {
+        let mut offs = [0u32; 4];
+        for (d, kv) in v.knots().iter().enumerate() {
+            offs[d] = self.knots.len() as u32;
+            self.knots.extend(kv.knots().iter().map(|&k| k as f32));
+        }
+        offs[3] = self.coefs.len() as u32;
+        let o = [origin.x, origin.y, origin.z];
+        for i in 0..v.num_ctrl() {
+            let w = v.weight(i);
+            let c = v.control_value(i);
+            let mut h = [0.0f32; 4];
+            for d in 0..v.dim().min(3) {
+                h[d] = ((c[d] - if v.dim() == 3 { o[d] } else { 0.0 }) * w) as f32;
+            }
+            h[3] = w as f32;
+            self.coefs.push(h);
+        }
+        let n = v.n_ctrl();
+        let ord = v.orders();
+        GpuSpline {
+            n: [n[0] as u32, n[1] as u32, n[2] as u32, v.dim() as u32],
+            order: [ord[0] as u32, ord[1] as u32, ord[2] as u32, v.is_rational() as u32],
+            offs,
+        }
+    }
+
+    /// Bytes the model takes on the GPU.
+    pub fn bytes(&self) -> usize {
+        size_of::<GpuModelInfo>()
+            + self.blocks.len() * size_of::<GpuBlock>()
+            + self.knots.len() * 4
+            + self.coefs.len() * 16
+            + self.elements.len() * size_of::<GpuElement>()
+    }
+}

@@ -1,0 +1,266 @@
+//! The voxel grid of rho(phi^-1(x)) (thesis 3.5, 5.2): its geometry and a CPU voxelizer that
+//! is the twin of `shaders/voxelize.wgsl`, used to check the GPU grid.
+//!
+//! One grid covers the model's bounding box. Voxel `(i, j, k)` has its centre at
+//! `min + (i + 0.5, j + 0.5, k + 0.5) * spacing`, so texture coordinate `(x - min) / size` samples
+//! voxel centres at `(i + 0.5) / n` under trilinear filtering, and spacing may differ per axis
+//! (the thesis uses a larger spacing along the bar).
+//!
+//! Each voxel stores premultiplied `(rho * valid, valid)` with `valid` 1 inside a block and 0
+//! outside every block; mip levels average these pairs, so a coarse sample's second channel is the
+//! fraction of valid fine voxels and `first / second` is the mean field over them.
+//!
+//! Seeding (so Newton converges in a few iterations): voxels are visited along x-lines; each
+//! starts from the parameter of the last voxel found on its line; if that fails, from the
+//! parameter-box centre of every Bezier element whose control-point bound contains the voxel.
+
+use crate::inversion::{InversionOptions, InversionStatus, invert};
+use crate::model::Model;
+use crate::volume::Aabb;
+use glam::DVec3;
+
+/// Newton settings of the voxelizer, shared by CPU and GPU. Keep in sync with `voxelize.wgsl`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VoxelNewton {
+    pub max_iters: u32,
+    pub max_halvings: u32,
+    /// Tolerance relative to the model size.
+    pub rel_tol: f64,
+}
+
+impl Default for VoxelNewton {
+    fn default() -> Self {
+        Self { max_iters: 20, max_halvings: 8, rel_tol: 1e-5 }
+    }
+}
+
+/// Resolution and placement of a voxel grid.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridSpec {
+    pub bbox: Aabb,
+    pub res: [u32; 3],
+}
+
+impl GridSpec {
+    /// A grid over the model's bounding box (grown by a tiny margin so boundary voxels are not
+    /// cut by rounding).
+    pub fn for_model(model: &Model, res: [u32; 3]) -> Self {
+        let bb = model.bbox();
+        Self { bbox: bb.expanded(1e-6 * bb.diagonal()), res }
+    }
+
+    /// Cubic voxels: the longest axis gets `n`, the others proportionally fewer (at least 1).
+    pub fn cubic(model: &Model, n: u32) -> Self {
+        let bb = model.bbox();
+        let size = bb.size();
+        let longest = size.max_element().max(f64::MIN_POSITIVE);
+        let res = [size.x, size.y, size.z].map(|s| ((s / longest * n as f64).round() as u32).max(1));
+        Self::for_model(model, res)
+    }
+
+    pub fn spacing(&self) -> DVec3 {
+        self.bbox.size() / DVec3::new(self.res[0] as f64, self.res[1] as f64, self.res[2] as f64)
+    }
+    pub fn voxel_count(&self) -> u64 {
+        self.res.iter().map(|&r| r as u64).product()
+    }
+    pub fn centre(&self, i: u32, j: u32, k: u32) -> DVec3 {
+        self.bbox.min + (DVec3::new(i as f64, j as f64, k as f64) + 0.5) * self.spacing()
+    }
+    /// Resolution of mip level `level` (halved, rounded down, at least 1).
+    pub fn level_res(&self, level: u32) -> [u32; 3] {
+        self.res.map(|r| (r >> level).max(1))
+    }
+    /// Voxel diagonal V_d of level `level`: the LOD criterion's threshold (thesis eq. 5.7).
+    pub fn voxel_diagonal(&self, level: u32) -> f64 {
+        let r = self.level_res(level);
+        (self.bbox.size() / DVec3::new(r[0] as f64, r[1] as f64, r[2] as f64)).length()
+    }
+    /// Number of mip levels down to 1 voxel along the longest axis.
+    pub fn full_mip_count(&self) -> u32 {
+        32 - self.res.iter().max().copied().unwrap_or(1).max(1).leading_zeros()
+    }
+    /// Bytes of levels `0..levels` at 8 bytes (two f32) per voxel.
+    pub fn bytes(&self, levels: u32) -> u64 {
+        (0..levels).map(|l| self.level_res(l).iter().map(|&r| r as u64).product::<u64>() * 8).sum()
+    }
+}
+
+/// Newton statistics of a voxelization.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct VoxelStats {
+    pub voxels: u64,
+    pub valid: u64,
+    /// Newton iterations summed over all voxels (every run, failed ones included).
+    pub iterations: u64,
+    /// Most iterations spent on one voxel.
+    pub max_iterations: u32,
+    /// Voxels left invalid although some Newton run hit the iteration cap (not a clean "outside").
+    pub failed: u64,
+    /// Newton runs started.
+    pub runs: u64,
+}
+
+impl VoxelStats {
+    pub fn merge(&mut self, o: &VoxelStats) {
+        self.voxels += o.voxels;
+        self.valid += o.valid;
+        self.iterations += o.iterations;
+        self.max_iterations = self.max_iterations.max(o.max_iterations);
+        self.failed += o.failed;
+        self.runs += o.runs;
+    }
+    pub fn mean_iterations(&self) -> f64 {
+        self.iterations as f64 / self.voxels.max(1) as f64
+    }
+}
+
+/// A voxelized grid on the CPU: `(rho * valid, valid)` per voxel, x fastest.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CpuGrid {
+    pub spec: GridSpec,
+    pub data: Vec<[f32; 2]>,
+    pub stats: VoxelStats,
+}
+
+/// The field value a block shows at `uvw`: its field, or (no field) the parameter w normalised to
+/// its domain, so a model without results still shows its parametrisation.
+pub fn shown_field(model: &Model, block: usize, uvw: [f64; 3]) -> f64 {
+    let b = &model.blocks[block];
+    match &b.field {
+        Some(f) => f.eval_scalar(uvw),
+        None => {
+            let (lo, hi) = b.geometry.domain()[2];
+            (uvw[2] - lo) / (hi - lo)
+        }
+    }
+}
+
+/// Element candidates for seeding: (block, element bbox, parameter-box centre).
+fn candidates(model: &Model) -> Vec<(usize, Aabb, [f64; 3])> {
+    let mut c = Vec::new();
+    for (bi, b) in model.blocks.iter().enumerate() {
+        for e in b.geometry.elements() {
+            c.push((bi, e.bbox, e.param.map(|(a, b)| 0.5 * (a + b))));
+        }
+    }
+    c
+}
+
+/// Voxelizes on the CPU (f64), x-lines in parallel over `threads` threads. Twin of the GPU
+/// kernel `voxelize_lines` in `shaders/voxelize.wgsl`.
+pub fn voxelize_cpu(model: &Model, spec: &GridSpec, newton: &VoxelNewton, threads: usize) -> CpuGrid {
+    let size = model.size();
+    let opts = InversionOptions { max_iters: newton.max_iters, tol: newton.rel_tol * size, max_halvings: newton.max_halvings };
+    let cands = candidates(model);
+    let margin = opts.tol;
+    let [nx, ny, nz] = spec.res;
+    let lines = (ny as usize) * (nz as usize);
+    let mut data = vec![[0.0f32; 2]; nx as usize * lines];
+    let threads = threads.max(1);
+    let chunk = lines.div_ceil(threads).max(1);
+    let mut stats = VoxelStats::default();
+    std::thread::scope(|s| {
+        let handles: Vec<_> = data
+            .chunks_mut(chunk * nx as usize)
+            .enumerate()
+            .map(|(t, out)| {
+                let cands = &cands;
+                s.spawn(move || {
+                    let mut st = VoxelStats::default();
+                    for (li, row) in out.chunks_mut(nx as usize).enumerate() {
+                        let line = t * chunk + li;
+                        let (j, k) = ((line % ny as usize) as u32, (line / ny as usize) as u32);
+                        let mut prev: Option<(usize, [f64; 3])> = None;
+                        for i in 0..nx {
+                            let x = spec.centre(i, j, k);
+                            let mut iters = 0u32;
+                            let mut capped = false;
+                            let mut found: Option<(usize, [f64; 3])> = None;
+                            if let Some((b, u)) = prev {
+                                let inv = invert(&model.blocks[b].geometry, x, u, &opts);
+                                iters += inv.iterations;
+                                st.runs += 1;
+                                capped |= inv.status == InversionStatus::NotConverged;
+                                if inv.status == InversionStatus::Inside {
+                                    found = Some((b, inv.uvw));
+                                }
+                            }
+                            if found.is_none() {
+                                for (b, bb, centre) in cands.iter() {
+                                    if !bb.expanded(margin).contains(x) {
+                                        continue;
+                                    }
+                                    let inv = invert(&model.blocks[*b].geometry, x, *centre, &opts);
+                                    iters += inv.iterations;
+                                    st.runs += 1;
+                                    capped |= inv.status == InversionStatus::NotConverged;
+                                    if inv.status == InversionStatus::Inside {
+                                        found = Some((*b, inv.uvw));
+                                        break;
+                                    }
+                                }
+                            }
+                            st.voxels += 1;
+                            st.iterations += iters as u64;
+                            st.max_iterations = st.max_iterations.max(iters);
+                            match found {
+                                Some((b, u)) => {
+                                    row[i as usize] = [shown_field(model, b, u) as f32, 1.0];
+                                    st.valid += 1;
+                                    prev = Some((b, u));
+                                }
+                                None => {
+                                    row[i as usize] = [0.0, 0.0];
+                                    st.failed += capped as u64;
+                                }
+                            }
+                        }
+                    }
+                    st
+                })
+            })
+            .collect();
+        for h in handles {
+            if let Ok(st) = h.join() {
+                stats.merge(&st);
+            }
+        }
+    });
+    CpuGrid { spec: *spec, data, stats }
+}
+
+/// Fine-voxel range `[lo, hi)` covered by coarse voxel `i`. Twin of `cover` in `shaders/mip.wgsl`.
+pub fn cover(i: u32, fine: u32, coarse: u32) -> (u32, u32) {
+    let lo = (i * fine) / coarse;
+    let hi = ((i + 1) * fine + coarse - 1) / coarse;
+    (lo, hi.max(lo + 1))
+}
+
+/// One mip level from the level above (premultiplied pairs averaged). Twin of `downsample` in
+/// `shaders/mip.wgsl`.
+pub fn downsample(src: &[[f32; 2]], sres: [u32; 3], dres: [u32; 3]) -> Vec<[f32; 2]> {
+    let mut out = vec![[0.0f32; 2]; dres.iter().map(|&r| r as usize).product()];
+    let idx = |x: u32, y: u32, z: u32, r: [u32; 3]| (x + r[0] * (y + r[1] * z)) as usize;
+    for z in 0..dres[2] {
+        for y in 0..dres[1] {
+            for x in 0..dres[0] {
+                let (cx, cy, cz) = (cover(x, sres[0], dres[0]), cover(y, sres[1], dres[1]), cover(z, sres[2], dres[2]));
+                let mut acc = [0.0f32; 2];
+                let mut n = 0.0f32;
+                for zz in cz.0..cz.1 {
+                    for yy in cy.0..cy.1 {
+                        for xx in cx.0..cx.1 {
+                            let v = src[idx(xx, yy, zz, sres)];
+                            acc[0] += v[0];
+                            acc[1] += v[1];
+                            n += 1.0;
+                        }
+                    }
+                }
+                out[idx(x, y, z, dres)] = [acc[0] / n, acc[1] / n];
+            }
+        }
+    }
+    out
+}

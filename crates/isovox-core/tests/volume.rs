@@ -1,0 +1,147 @@
+//! Properties of the spline core that do not need an oracle file: rational derivatives against
+//! central differences, faces against the volume, element and control-point bounds containing the
+//! volume, and an outside point on a rational block.
+
+use glam::DVec3;
+use isovox_core::inversion::{InversionOptions, InversionStatus, SeedGrid, invert_seeded};
+use isovox_core::volume::d2_index;
+use isovox_core::{Face, KnotVector, SplineVolume};
+
+/// A quarter annulus r in [1, 2], z in [0, 1], exact circle (weights 1, 1/sqrt2, 1), with a
+/// non-unit domain in u to check that nothing assumes [0, 1].
+fn quarter_annulus() -> SplineVolume {
+    let s = std::f64::consts::FRAC_1_SQRT_2;
+    let ku = KnotVector::new(vec![0.0, 0.0, 0.0, 2.0, 2.0, 2.0], 3).unwrap();
+    let kv = KnotVector::new(vec![0.0, 0.0, 1.0, 1.0], 2).unwrap();
+    let kw = KnotVector::new(vec![-1.0, -1.0, 0.0, 1.0, 1.0], 2).unwrap();
+    let mut coefs = Vec::new();
+    let mut weights = Vec::new();
+    for k in 0..3 {
+        for j in 0..2 {
+            let r = 1.0 + j as f64;
+            let z = k as f64 * 0.5;
+            for (x, y, w) in [(r, 0.0, 1.0), (r, r, s), (0.0, r, 1.0)] {
+                coefs.extend([x, y, z]);
+                weights.push(w);
+            }
+        }
+    }
+    SplineVolume::new([ku, kv, kw], 3, coefs, Some(weights)).unwrap()
+}
+
+#[test]
+fn rational_volume_is_an_exact_annulus() {
+    let v = quarter_annulus();
+    for a in 0..=8 {
+        for b in 0..=4 {
+            let p = v.point([2.0 * a as f64 / 8.0, b as f64 / 4.0, 0.3]);
+            let r = (p.x * p.x + p.y * p.y).sqrt();
+            assert!((r - (1.0 + b as f64 / 4.0)).abs() < 1e-14, "r = {r}");
+        }
+    }
+}
+
+#[test]
+fn rational_derivatives_match_central_differences() {
+    let v = quarter_annulus();
+    let h = 1e-5;
+    for &uvw in &[[0.3, 0.2, -0.4], [1.7, 0.9, 0.5], [1.0, 0.5, 0.0]] {
+        let e = v.eval_derivs(uvw, 2);
+        for a in 0..3 {
+            let mut up = uvw;
+            let mut dn = uvw;
+            up[a] += h;
+            dn[a] -= h;
+            let (eu, ed) = (v.eval_derivs(up, 1), v.eval_derivs(dn, 1));
+            for c in 0..3 {
+                let fd = (eu.value[c] - ed.value[c]) / (2.0 * h);
+                assert!((fd - e.d1[a][c]).abs() < 1e-8, "d1[{a}][{c}] {} vs fd {fd} at {uvw:?}", e.d1[a][c]);
+                for b in 0..3 {
+                    let fd2 = (eu.d1[b][c] - ed.d1[b][c]) / (2.0 * h);
+                    let an = e.d2[d2_index(a, b)][c];
+                    assert!((fd2 - an).abs() < 1e-6, "d2[{a}{b}][{c}] {an} vs fd {fd2} at {uvw:?}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn faces_coincide_with_the_volume() {
+    let v = quarter_annulus();
+    let dom = v.domain();
+    for face in Face::ALL {
+        let s = v.face(face);
+        let [fa, fb] = face.free_axes();
+        for i in 0..=5 {
+            for j in 0..=5 {
+                let st = [
+                    dom[fa].0 + (dom[fa].1 - dom[fa].0) * i as f64 / 5.0,
+                    dom[fb].0 + (dom[fb].1 - dom[fb].0) * j as f64 / 5.0,
+                ];
+                let mut uvw = [0.0; 3];
+                uvw[face.axis()] = if face.is_max() { dom[face.axis()].1 } else { dom[face.axis()].0 };
+                uvw[fa] = st[0];
+                uvw[fb] = st[1];
+                let (p, jac) = v.point_jacobian(uvw);
+                let e = s.eval(st);
+                assert!((e.point - p).length() < 1e-13, "{face:?} at {st:?}");
+                assert!((e.ds - jac.col(fa)).length() < 1e-12 && (e.dt - jac.col(fb)).length() < 1e-12);
+            }
+        }
+    }
+}
+
+#[test]
+fn element_and_control_bounds_contain_the_volume() {
+    let v = quarter_annulus();
+    let bbox = v.bbox();
+    let elements = v.elements();
+    assert_eq!(elements.len(), 2, "one u element, one v element, two w elements");
+    for el in &elements {
+        for a in 0..=4 {
+            for b in 0..=4 {
+                for c in 0..=4 {
+                    let f = |d: usize, t: usize| el.param[d].0 + (el.param[d].1 - el.param[d].0) * t as f64 / 4.0;
+                    let p = v.point([f(0, a), f(1, b), f(2, c)]);
+                    assert!(el.bbox.expanded(1e-12).contains(p) && bbox.expanded(1e-12).contains(p));
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn outside_points_of_a_rational_block_stay_outside() {
+    let v = quarter_annulus();
+    let opts = InversionOptions::tight(v.bbox().diagonal());
+    let seeds = SeedGrid::new(&v);
+    // Inside the hole, beyond the outer radius, below and above.
+    for x in [DVec3::new(0.5, 0.5, 0.5), DVec3::new(1.6, 1.6, 0.5), DVec3::new(1.2, 0.5, -0.1), DVec3::new(1.2, 0.5, 1.2)] {
+        let inv = invert_seeded(&v, &seeds, x, None, &opts, 8);
+        assert_ne!(inv.status, InversionStatus::Inside, "{x} reported inside: {inv:?}");
+        assert!(inv.distance > 0.05);
+    }
+    // And inside points are found.
+    for uvw in [[0.1, 0.1, -0.9], [1.9, 0.5, 0.9], [1.0, 0.99, 0.0]] {
+        let x = v.point(uvw);
+        let inv = invert_seeded(&v, &seeds, x, None, &opts, 8);
+        assert_eq!(inv.status, InversionStatus::Inside);
+        assert!((v.point(inv.uvw) - x).length() <= opts.tol);
+    }
+}
+
+#[test]
+fn bad_volumes_are_rejected() {
+    let k = || KnotVector::new(vec![0.0, 0.0, 1.0, 1.0], 2).unwrap();
+    let pts = vec![0.0; 8 * 3];
+    assert!(SplineVolume::new([k(), k(), k()], 3, pts.clone(), None).is_ok());
+    assert!(SplineVolume::new([k(), k(), k()], 3, vec![0.0; 23], None).is_err());
+    let mut nan = pts.clone();
+    nan[5] = f64::NAN;
+    let e = SplineVolume::new([k(), k(), k()], 3, nan, None).unwrap_err();
+    assert!(e.to_string().contains("control point 1"), "{e}");
+    let e = SplineVolume::new([k(), k(), k()], 3, pts.clone(), Some(vec![1.0, 1.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0])).unwrap_err();
+    assert!(e.to_string().contains("weight of control point 2"), "{e}");
+    assert!(SplineVolume::new([k(), k(), k()], 3, pts, Some(vec![-1.0; 8])).is_err());
+}

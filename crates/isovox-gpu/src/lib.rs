@@ -1,0 +1,17 @@
+//! # isovox-gpu
+//!
+//! The GPU half of isovox, on wgpu: one device layer ([`device`]) for the app, the CLI, the tests
+//! and the benches; the model in storage buffers ([`model`]); WGSL spline evaluation and Newton
+//! inversion that mirror `isovox-core` function for function ([`probe`] runs them on batches);
+//! and the compute-shader voxelizer with its mip chain ([`voxelize`]).
+//!
+//! WGSL lives in `shaders/` at the workspace root and is composed by [`shader`].
+
+pub mod device;
+pub mod model;
+pub mod probe;
+pub mod shader;
+pub mod voxelize;
+
+pub use device::{GpuContext, GpuError, OptionalFeatures};
+pub use model::GpuModel;

@@ -1,0 +1,45 @@
+// The model on the GPU: the block table, knots and homogeneous control values.
+// Bound at group 0 by every kernel that evaluates splines.
+//
+// Keep in sync with `GpuSpline` / `GpuBlock` in crates/isovox-gpu/src/model.rs (size-asserted).
+
+// One tensor-product spline (a block's geometry or its field).
+struct SplineDesc {
+    // control points per direction; w = components (3 geometry, 1 field)
+    n: vec4<u32>,
+    // order per direction; w = 1 if rational
+    order: vec4<u32>,
+    // offsets of the three knot vectors in `knots`; w = offset of the first control value in `coefs`
+    offs: vec4<u32>,
+}
+
+struct Block {
+    geometry: SplineDesc,
+    // field.n.w == 0 when the block has no field
+    field: SplineDesc,
+    // bounding box of the control points (model-local coordinates), w unused
+    bbox_min: vec4<f32>,
+    bbox_max: vec4<f32>,
+}
+
+struct ModelInfo {
+    // number of blocks; y = number of elements in `elements`
+    counts: vec4<u32>,
+    // model size (bounding-box diagonal) in x; field range in y, z
+    scale: vec4<f32>,
+}
+
+// A Bezier element of a block: the bounding box of its active control points (xyz) with its
+// block index in min.w (as bits), and its parameter box centre in centre.xyz.
+struct Element {
+    bbox_min: vec4<f32>,
+    bbox_max: vec4<f32>,
+    centre: vec4<f32>,
+}
+
+@group(0) @binding(0) var<uniform> model_info: ModelInfo;
+@group(0) @binding(1) var<storage, read> blocks: array<Block>;
+@group(0) @binding(2) var<storage, read> knots: array<f32>;
+// Homogeneous control values: (w*x, w*y, w*z, w) for geometry, (w*f, 0, 0, w) for fields.
+@group(0) @binding(3) var<storage, read> coefs: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> elements: array<Element>;

@@ -1,0 +1,262 @@
+// B-spline volume evaluation and Newton point inversion: the line-for-line twin of
+// crates/isovox-core/src/knots.rs (`find_span`, `basis_d1`), volume.rs (`eval_derivs` with one
+// derivative) and inversion.rs (`newton_step`, `invert`). Keep in sync; the GPU-vs-CPU tests in
+// crates/isovox-gpu/tests hold them together.
+
+//#import model
+
+const MAX_ORDER: u32 = 8u;
+
+// Status codes of `Inversion.status`; keep in sync with `InversionStatus` (inversion.rs).
+const INV_INSIDE: u32 = 0u;
+const INV_OUTSIDE: u32 = 1u;
+const INV_NOT_CONVERGED: u32 = 2u;
+
+// Hadamard ratio under which J counts as singular (inversion.rs SINGULAR_RATIO, scaled for f32).
+const SINGULAR_RATIO: f32 = 1e-6;
+
+fn knot(s: SplineDesc, axis: u32, i: u32) -> f32 {
+    return knots[s.offs[axis] + i];
+}
+
+fn domain_lo(s: SplineDesc, axis: u32) -> f32 {
+    return knot(s, axis, s.order[axis] - 1u);
+}
+
+fn domain_hi(s: SplineDesc, axis: u32) -> f32 {
+    return knot(s, axis, s.n[axis]);
+}
+
+fn clamp_param(s: SplineDesc, uvw: vec3<f32>) -> vec3<f32> {
+    var u = uvw;
+    for (var d = 0u; d < 3u; d++) {
+        let lo = domain_lo(s, d);
+        let hi = domain_hi(s, d);
+        // NaN fails both comparisons in max/min on some backends: map it to lo explicitly.
+        u[d] = select(clamp(u[d], lo, hi), lo, u[d] != u[d]);
+    }
+    return u;
+}
+
+// Right-continuous span; the upper end gives the last non-empty span. `t` is in the domain.
+fn find_span(s: SplineDesc, axis: u32, t: f32) -> u32 {
+    let p = s.order[axis] - 1u;
+    let n = s.n[axis];
+    if t >= knot(s, axis, n) {
+        var sp = n - 1u;
+        while sp > p && knot(s, axis, sp) >= knot(s, axis, sp + 1u) {
+            sp -= 1u;
+        }
+        return sp;
+    }
+    var lo = p;
+    var hi = n;
+    while hi - lo > 1u {
+        let mid = (lo + hi) / 2u;
+        if t < knot(s, axis, mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    return lo;
+}
+
+struct Basis {
+    n: array<f32, 8>,
+    dn: array<f32, 8>,
+}
+
+// Values and first derivatives of the non-zero basis functions (knots.rs `basis_d1`).
+fn basis_d1(s: SplineDesc, axis: u32, span: u32, t: f32) -> Basis {
+    let p = s.order[axis] - 1u;
+    var ndu: array<array<f32, 8>, 8>;
+    var left: array<f32, 8>;
+    var right: array<f32, 8>;
+    ndu[0][0] = 1.0;
+    for (var j = 1u; j <= p; j++) {
+        left[j] = t - knot(s, axis, span + 1u - j);
+        right[j] = knot(s, axis, span + j) - t;
+        var saved = 0.0;
+        for (var r = 0u; r < j; r++) {
+            ndu[j][r] = right[r + 1u] + left[j - r];
+            let temp = ndu[r][j - 1u] / ndu[j][r];
+            ndu[r][j] = saved + right[r + 1u] * temp;
+            saved = left[j - r] * temp;
+        }
+        ndu[j][j] = saved;
+    }
+    var b: Basis;
+    for (var r = 0u; r <= p; r++) {
+        b.n[r] = ndu[r][p];
+        if p > 0u {
+            var d = 0.0;
+            if r >= 1u {
+                d += ndu[r - 1u][p - 1u] / ndu[p][r - 1u];
+            }
+            if r < p {
+                d -= ndu[r][p - 1u] / ndu[p][r];
+            }
+            b.dn[r] = d * f32(p);
+        }
+    }
+    return b;
+}
+
+// Value and first partial derivatives of a spline (Euclidean, quotient rule for rational ones).
+struct SplinePoint {
+    value: vec3<f32>,
+    du: vec3<f32>,
+    dv: vec3<f32>,
+    dw: vec3<f32>,
+}
+
+// volume.rs `eval_derivs(uvw, 1)`: clamp, spans, basis, homogeneous sums, quotient rule.
+fn spline_eval(s: SplineDesc, uvw_in: vec3<f32>) -> SplinePoint {
+    let uvw = clamp_param(s, uvw_in);
+    let su = find_span(s, 0u, uvw.x);
+    let sv = find_span(s, 1u, uvw.y);
+    let sw = find_span(s, 2u, uvw.z);
+    let bu = basis_d1(s, 0u, su, uvw.x);
+    let bv = basis_d1(s, 1u, sv, uvw.y);
+    let bw = basis_d1(s, 2u, sw, uvw.z);
+    let ou = s.order.x;
+    let ov = s.order.y;
+    let ow = s.order.z;
+    var a0 = vec4<f32>(0.0);
+    var au = vec4<f32>(0.0);
+    var av = vec4<f32>(0.0);
+    var aw = vec4<f32>(0.0);
+    for (var c = 0u; c < ow; c++) {
+        let k = sw + c + 1u - ow;
+        for (var bb = 0u; bb < ov; bb++) {
+            let j = sv + bb + 1u - ov;
+            let nvw = bv.n[bb] * bw.n[c];
+            let dvw = bv.dn[bb] * bw.n[c];
+            let vdw = bv.n[bb] * bw.dn[c];
+            let row = s.offs.w + s.n.x * (j + s.n.y * k);
+            for (var aa = 0u; aa < ou; aa++) {
+                let i = su + aa + 1u - ou;
+                let h = coefs[row + i];
+                a0 += (bu.n[aa] * nvw) * h;
+                au += (bu.dn[aa] * nvw) * h;
+                av += (bu.n[aa] * dvw) * h;
+                aw += (bu.n[aa] * vdw) * h;
+            }
+        }
+    }
+    var out: SplinePoint;
+    let w = a0.w;
+    out.value = a0.xyz / w;
+    out.du = (au.xyz - au.w * out.value) / w;
+    out.dv = (av.xyz - av.w * out.value) / w;
+    out.dw = (aw.xyz - aw.w * out.value) / w;
+    return out;
+}
+
+// inversion.rs `newton_step`: exact solve where J is regular and all coordinates are free,
+// else the Levenberg-Marquardt least-squares step of the free columns.
+fn newton_step(j: mat3x3<f32>, r: vec3<f32>, free: vec3<bool>) -> vec3<f32> {
+    if all(free) {
+        let det = determinant(j);
+        let hadamard = length(j[0]) * length(j[1]) * length(j[2]);
+        if abs(det) > SINGULAR_RATIO * hadamard {
+            // Cramer's rule via the adjugate: J^-1 = adj(J) / det.
+            let step = inverse3(j, det) * r;
+            if all(step == step) {
+                return step;
+            }
+        }
+    }
+    let mask = select(vec3<f32>(0.0), vec3<f32>(1.0), free);
+    let jm = mat3x3<f32>(j[0] * mask.x, j[1] * mask.y, j[2] * mask.z);
+    let jt = transpose(jm);
+    var a = jt * jm;
+    let g = jt * r;
+    let tr = a[0][0] + a[1][1] + a[2][2];
+    let lambda = 1e-6 * tr + 1e-30;
+    for (var d = 0u; d < 3u; d++) {
+        a[d][d] = select(1.0, a[d][d] + lambda, free[d]);
+    }
+    let det = determinant(a);
+    if !(det > 0.0) {
+        return vec3<f32>(0.0);
+    }
+    let step = inverse3(a, det) * g;
+    return select(vec3<f32>(0.0), step * mask, all(step == step));
+}
+
+fn inverse3(m: mat3x3<f32>, det: f32) -> mat3x3<f32> {
+    let c0 = cross(m[1], m[2]);
+    let c1 = cross(m[2], m[0]);
+    let c2 = cross(m[0], m[1]);
+    return transpose(mat3x3<f32>(c0, c1, c2)) * (1.0 / det);
+}
+
+struct Inversion {
+    uvw: vec3<f32>,
+    point: vec3<f32>,
+    distance: f32,
+    iterations: u32,
+    status: u32,
+}
+
+// inversion.rs `invert`: clamped, frozen-coordinate, damped Newton with an iteration cap, its
+// result verified by the residual.
+fn invert_newton(s: SplineDesc, x: vec3<f32>, seed: vec3<f32>, max_iters: u32, tol: f32, max_halvings: u32) -> Inversion {
+    let lo = vec3<f32>(domain_lo(s, 0u), domain_lo(s, 1u), domain_lo(s, 2u));
+    let hi = vec3<f32>(domain_hi(s, 0u), domain_hi(s, 1u), domain_hi(s, 2u));
+    var u = clamp_param(s, seed);
+    var e = spline_eval(s, u);
+    var r = x - e.value;
+    var f = dot(r, r);
+    var iterations = 0u;
+    var stalled = false;
+    while iterations < max_iters {
+        if sqrt(f) <= tol {
+            break;
+        }
+        iterations += 1u;
+        let jac = mat3x3<f32>(e.du, e.dv, e.dw);
+        var free = vec3<bool>(true);
+        var step = newton_step(jac, r, free);
+        for (var sweep = 0u; sweep < 3u; sweep++) {
+            let at_lo = (u <= lo) & (step < vec3<f32>(0.0));
+            let at_hi = (u >= hi) & (step > vec3<f32>(0.0));
+            let freeze = free & (at_lo | at_hi);
+            if !any(freeze) {
+                break;
+            }
+            free = free & !freeze;
+            step = newton_step(jac, r, free);
+        }
+        var t = 1.0;
+        var accepted = false;
+        for (var h = 0u; h <= max_halvings; h++) {
+            let un = clamp_param(s, u + t * step);
+            let en = spline_eval(s, un);
+            let rn = x - en.value;
+            let fnew = dot(rn, rn);
+            if fnew < f {
+                u = un;
+                e = en;
+                r = rn;
+                f = fnew;
+                accepted = true;
+                break;
+            }
+            t *= 0.5;
+        }
+        if !accepted {
+            stalled = true;
+            break;
+        }
+    }
+    var out: Inversion;
+    out.uvw = u;
+    out.point = e.value;
+    out.distance = sqrt(f);
+    out.iterations = iterations;
+    out.status = select(select(INV_NOT_CONVERGED, INV_OUTSIDE, stalled), INV_INSIDE, out.distance <= tol);
+    return out;
+}
