@@ -28,14 +28,10 @@ fn domain_hi(s: SplineDesc, axis: u32) -> f32 {
 }
 
 fn clamp_param(s: SplineDesc, uvw: vec3<f32>) -> vec3<f32> {
-    var u = uvw;
-    for (var d = 0u; d < 3u; d++) {
-        let lo = domain_lo(s, d);
-        let hi = domain_hi(s, d);
-        // NaN fails both comparisons in max/min on some backends: map it to lo explicitly.
-        u[d] = select(clamp(u[d], lo, hi), lo, u[d] != u[d]);
-    }
-    return u;
+    let lo = vec3<f32>(domain_lo(s, 0u), domain_lo(s, 1u), domain_lo(s, 2u));
+    let hi = vec3<f32>(domain_hi(s, 0u), domain_hi(s, 1u), domain_hi(s, 2u));
+    // NaN fails both comparisons in max/min on some backends: map it to lo explicitly.
+    return select(clamp(uvw, lo, hi), lo, uvw != uvw);
 }
 
 // Right-continuous span; the upper end gives the last non-empty span. `t` is in the domain.
@@ -67,35 +63,37 @@ struct Basis {
     dn: array<f32, 8>,
 }
 
-// Values and first derivatives of the non-zero basis functions (knots.rs `basis_d1`).
+// Values and first derivatives of the non-zero basis functions (knots.rs `basis_d1`): the
+// in-place Cox-de Boor triangle, keeping the degree p-1 values for the derivative.
 fn basis_d1(s: SplineDesc, axis: u32, span: u32, t: f32) -> Basis {
     let p = s.order[axis] - 1u;
-    var ndu: array<array<f32, 8>, 8>;
+    var b: Basis;
+    var nm1: array<f32, 8>;
     var left: array<f32, 8>;
     var right: array<f32, 8>;
-    ndu[0][0] = 1.0;
+    b.n[0] = 1.0;
     for (var j = 1u; j <= p; j++) {
+        if j == p {
+            nm1 = b.n;
+        }
         left[j] = t - knot(s, axis, span + 1u - j);
         right[j] = knot(s, axis, span + j) - t;
         var saved = 0.0;
         for (var r = 0u; r < j; r++) {
-            ndu[j][r] = right[r + 1u] + left[j - r];
-            let temp = ndu[r][j - 1u] / ndu[j][r];
-            ndu[r][j] = saved + right[r + 1u] * temp;
+            let temp = b.n[r] / (right[r + 1u] + left[j - r]);
+            b.n[r] = saved + right[r + 1u] * temp;
             saved = left[j - r] * temp;
         }
-        ndu[j][j] = saved;
+        b.n[j] = saved;
     }
-    var b: Basis;
-    for (var r = 0u; r <= p; r++) {
-        b.n[r] = ndu[r][p];
-        if p > 0u {
+    if p > 0u {
+        for (var r = 0u; r <= p; r++) {
             var d = 0.0;
             if r >= 1u {
-                d += ndu[r - 1u][p - 1u] / ndu[p][r - 1u];
+                d += nm1[r - 1u] / (knot(s, axis, span + r) - knot(s, axis, span + r - p));
             }
             if r < p {
-                d -= ndu[r][p - 1u] / ndu[p][r];
+                d -= nm1[r] / (knot(s, axis, span + r + 1u) - knot(s, axis, span + r + 1u - p));
             }
             b.dn[r] = d * f32(p);
         }
@@ -146,11 +144,12 @@ fn spline_eval(s: SplineDesc, uvw_in: vec3<f32>) -> SplinePoint {
         }
     }
     var out: SplinePoint;
-    let w = a0.w;
-    out.value = a0.xyz / w;
-    out.du = (au.xyz - au.w * out.value) / w;
-    out.dv = (av.xyz - av.w * out.value) / w;
-    out.dw = (aw.xyz - aw.w * out.value) / w;
+    // w > 0 (weights are positive); the select only keeps a zero out of the division.
+    let inv_w = 1.0 / select(1.0, a0.w, a0.w != 0.0);
+    out.value = a0.xyz * inv_w;
+    out.du = (au.xyz - au.w * out.value) * inv_w;
+    out.dv = (av.xyz - av.w * out.value) * inv_w;
+    out.dw = (aw.xyz - aw.w * out.value) * inv_w;
     return out;
 }
 
@@ -175,9 +174,11 @@ fn newton_step(j: mat3x3<f32>, r: vec3<f32>, free: vec3<bool>) -> vec3<f32> {
     let g = jt * r;
     let tr = a[0][0] + a[1][1] + a[2][2];
     let lambda = 1e-6 * tr + 1e-30;
-    for (var d = 0u; d < 3u; d++) {
-        a[d][d] = select(1.0, a[d][d] + lambda, free[d]);
-    }
+    // Frozen coordinates become identity rows (no dynamic matrix indexing: lavapipe-safe).
+    let diag = select(vec3<f32>(1.0), vec3<f32>(a[0][0], a[1][1], a[2][2]) + lambda, free);
+    a[0][0] = diag.x;
+    a[1][1] = diag.y;
+    a[2][2] = diag.z;
     let det = determinant(a);
     if !(det > 0.0) {
         return vec3<f32>(0.0);
@@ -190,7 +191,9 @@ fn inverse3(m: mat3x3<f32>, det: f32) -> mat3x3<f32> {
     let c0 = cross(m[1], m[2]);
     let c1 = cross(m[2], m[0]);
     let c2 = cross(m[0], m[1]);
-    return transpose(mat3x3<f32>(c0, c1, c2)) * (1.0 / det);
+    // Never divide by zero, not even speculatively: lavapipe compiles with no-NaN fast math, so
+    // an Inf/NaN that a branch would discard can still leak into the result.
+    return transpose(mat3x3<f32>(c0, c1, c2)) * (1.0 / select(1.0, det, det != 0.0));
 }
 
 struct Inversion {
@@ -202,59 +205,60 @@ struct Inversion {
 }
 
 // inversion.rs `invert`: clamped, frozen-coordinate, damped Newton with an iteration cap, its
-// result verified by the residual.
+// result verified by the residual. Written as one loop with a single evaluation site (a trial
+// point is either accepted, giving the next Newton step, or halved), which keeps the inlined
+// code and its private memory small.
 fn invert_newton(s: SplineDesc, x: vec3<f32>, seed: vec3<f32>, max_iters: u32, tol: f32, max_halvings: u32) -> Inversion {
     let lo = vec3<f32>(domain_lo(s, 0u), domain_lo(s, 1u), domain_lo(s, 2u));
     let hi = vec3<f32>(domain_hi(s, 0u), domain_hi(s, 1u), domain_hi(s, 2u));
     var u = clamp_param(s, seed);
-    var e = spline_eval(s, u);
-    var r = x - e.value;
-    var f = dot(r, r);
+    var f = 3.4e38;
+    var step = vec3<f32>(0.0);
+    var t = 0.0;
+    var halvings = 0u;
     var iterations = 0u;
     var stalled = false;
-    while iterations < max_iters {
-        if sqrt(f) <= tol {
-            break;
-        }
-        iterations += 1u;
-        let jac = mat3x3<f32>(e.du, e.dv, e.dw);
-        var free = vec3<bool>(true);
-        var step = newton_step(jac, r, free);
-        for (var sweep = 0u; sweep < 3u; sweep++) {
-            let at_lo = (u <= lo) & (step < vec3<f32>(0.0));
-            let at_hi = (u >= hi) & (step > vec3<f32>(0.0));
-            let freeze = free & (at_lo | at_hi);
-            if !any(freeze) {
+    var point = vec3<f32>(0.0);
+    loop {
+        let cand = clamp_param(s, u + t * step);
+        let e = spline_eval(s, cand);
+        let rc = x - e.value;
+        let fc = dot(rc, rc);
+        if fc < f {
+            u = cand;
+            point = e.value;
+            f = fc;
+            if sqrt(f) <= tol || iterations >= max_iters {
                 break;
             }
-            free = free & !freeze;
-            step = newton_step(jac, r, free);
-        }
-        var t = 1.0;
-        var accepted = false;
-        for (var h = 0u; h <= max_halvings; h++) {
-            let un = clamp_param(s, u + t * step);
-            let en = spline_eval(s, un);
-            let rn = x - en.value;
-            let fnew = dot(rn, rn);
-            if fnew < f {
-                u = un;
-                e = en;
-                r = rn;
-                f = fnew;
-                accepted = true;
+            iterations += 1u;
+            let jac = mat3x3<f32>(e.du, e.dv, e.dw);
+            var free = vec3<bool>(true);
+            step = newton_step(jac, rc, free);
+            for (var sweep = 0u; sweep < 3u; sweep++) {
+                let at_lo = (u <= lo) & (step < vec3<f32>(0.0));
+                let at_hi = (u >= hi) & (step > vec3<f32>(0.0));
+                let freeze = free & (at_lo | at_hi);
+                if !any(freeze) {
+                    break;
+                }
+                free = free & !freeze;
+                step = newton_step(jac, rc, free);
+            }
+            t = 1.0;
+            halvings = 0u;
+        } else {
+            halvings += 1u;
+            if halvings > max_halvings {
+                stalled = true;
                 break;
             }
             t *= 0.5;
         }
-        if !accepted {
-            stalled = true;
-            break;
-        }
     }
     var out: Inversion;
     out.uvw = u;
-    out.point = e.value;
+    out.point = point;
     out.distance = sqrt(f);
     out.iterations = iterations;
     out.status = select(select(INV_NOT_CONVERGED, INV_OUTSIDE, stalled), INV_INSIDE, out.distance <= tol);

@@ -1,28 +1,37 @@
 // Voxelization of rho(phi^-1(x)) into a 3D texture of premultiplied (rho * valid, valid): the
 // twin of `voxelize_cpu` in crates/isovox-core/src/voxel.rs. Keep in sync.
 //
-// One invocation per x-line of the grid: each voxel starts Newton from the parameter of the last
-// voxel found on its line (coherent seeds: a few iterations), else from the parameter-box centre
-// of every Bezier element whose control-point bound contains the voxel.
+// Two passes, one invocation per voxel:
+// 1. `seed_pass` locates the centres of a coarse grid (1/4 of the resolution per axis) from the
+//    parameter-box centres of the Bezier elements whose control-point bounds contain them, and
+//    stores (uvw, block) per coarse voxel (block = -1: not found).
+// 2. `voxelize_voxels` starts Newton at each voxel from its coarse voxel's parameter (a coherent
+//    guess: a few iterations), then, if that fails, from the element centres like pass 1.
+// (Marching along x-lines and reusing the last parameter would be the other way to be coherent,
+// but a loop around Newton inside a loop over voxels miscompiles on lavapipe/LLVM 15.)
 
 //#import spline
 
 struct VoxelParams {
-    // model-local centre of voxel (0, 0, 0) minus half a spacing: the grid's min corner
+    // model-local min corner of the grid being written (fine grid, or coarse grid in pass 1)
     grid_min: vec4<f32>,
     spacing: vec4<f32>,
     // nx, ny, nz, first z of this slab
     res: vec4<u32>,
-    // max_iters, max_halvings, lines in this slab, unused
+    // max_iters, max_halvings, voxels in this dispatch, unused
     newton: vec4<u32>,
     // x = absolute Newton tolerance (model units)
     tol: vec4<f32>,
+    // resolution of the coarse seed grid
+    seed_res: vec4<u32>,
 }
 
 @group(1) @binding(0) var<uniform> vp: VoxelParams;
 @group(1) @binding(1) var grid: texture_storage_3d<rg32float, write>;
 // [0] iterations, [1] max iterations per voxel, [2] valid voxels, [3] failed voxels, [4] Newton runs
 @group(1) @binding(2) var<storage, read_write> stats: array<atomic<u32>, 8>;
+// Coarse seeds: xyz = parameter, w = block (as f32; negative = none).
+@group(1) @binding(3) var<storage, read_write> seeds: array<vec4<f32>>;
 
 // voxel.rs `shown_field`: the field, or the parameter w normalised to its domain.
 fn shown_field(b: Block, uvw: vec3<f32>) -> f32 {
@@ -34,87 +43,96 @@ fn shown_field(b: Block, uvw: vec3<f32>) -> f32 {
     return (uvw.z - lo) / (hi - lo);
 }
 
-@compute @workgroup_size(64)
-fn voxelize_lines(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let line = gid.x;
-    if line >= vp.newton.z {
-        return;
+struct Located {
+    uvw: vec3<f32>,
+    block: u32,
+    found: bool,
+    capped: bool,
+    iterations: u32,
+    runs: u32,
+}
+
+// voxel.rs `locate_voxel`: candidate 0 is the given seed (if any), candidate c >= 1 is the centre
+// of element c - 1 when its bound contains x. One Newton call site.
+fn locate_voxel(x: vec3<f32>, have_seed: bool, seed_block: u32, seed_uvw: vec3<f32>) -> Located {
+    let tol = vp.tol.x;
+    var out: Located;
+    out.found = false;
+    out.capped = false;
+    out.iterations = 0u;
+    out.runs = 0u;
+    out.block = 0u;
+    out.uvw = vec3<f32>(0.0);
+    let n_elements = model_info.counts.y;
+    for (var c = select(1u, 0u, have_seed); c <= n_elements; c++) {
+        var b = seed_block;
+        var seed = seed_uvw;
+        if c > 0u {
+            let el = elements[c - 1u];
+            if any(x < el.bbox_min.xyz - tol) || any(x > el.bbox_max.xyz + tol) {
+                continue;
+            }
+            b = bitcast<u32>(el.bbox_min.w);
+            seed = el.centre.xyz;
+        }
+        let inv = invert_newton(blocks[b].geometry, x, seed, vp.newton.x, tol, vp.newton.y);
+        out.iterations += inv.iterations;
+        out.runs += 1u;
+        out.capped = out.capped || inv.status == INV_NOT_CONVERGED;
+        if inv.status == INV_INSIDE {
+            out.found = true;
+            out.block = b;
+            out.uvw = inv.uvw;
+            break;
+        }
     }
+    return out;
+}
+
+// Voxel (i, j, k) of this dispatch from the invocation id (2D dispatch for large counts).
+fn voxel_of(gid: vec3<u32>, nwg: vec3<u32>) -> vec4<u32> {
+    let id = gid.x + gid.y * nwg.x * 64u;
     let nx = vp.res.x;
     let ny = vp.res.y;
-    let j = line % ny;
-    let k = vp.res.w + line / ny;
-    if k >= vp.res.z {
+    let valid = select(0u, 1u, id < vp.newton.z);
+    return vec4<u32>(id % nx, (id / nx) % ny, vp.res.w + id / (nx * ny), valid);
+}
+
+fn centre(v: vec4<u32>) -> vec3<f32> {
+    return vp.grid_min.xyz + (vec3<f32>(v.xyz) + 0.5) * vp.spacing.xyz;
+}
+
+@compute @workgroup_size(64)
+fn seed_pass(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let v = voxel_of(gid, nwg);
+    if v.w == 0u {
         return;
     }
-    let tol = vp.tol.x;
-    let max_iters = vp.newton.x;
-    let max_halvings = vp.newton.y;
-    let n_elements = model_info.counts.y;
-    var have_prev = false;
-    var prev_b = 0u;
-    var prev_u = vec3<f32>(0.0);
-    var total = 0u;
-    var most = 0u;
-    var valid = 0u;
-    var failed = 0u;
-    var runs = 0u;
-    for (var i = 0u; i < nx; i++) {
-        let x = vp.grid_min.xyz + (vec3<f32>(f32(i), f32(j), f32(k)) + 0.5) * vp.spacing.xyz;
-        var iters = 0u;
-        var capped = false;
-        var found = false;
-        var fb = 0u;
-        var fu = vec3<f32>(0.0);
-        if have_prev {
-            let inv = invert_newton(blocks[prev_b].geometry, x, prev_u, max_iters, tol, max_halvings);
-            iters += inv.iterations;
-            runs += 1u;
-            capped = capped || inv.status == INV_NOT_CONVERGED;
-            if inv.status == INV_INSIDE {
-                found = true;
-                fb = prev_b;
-                fu = inv.uvw;
-            }
-        }
-        if !found {
-            for (var e = 0u; e < n_elements; e++) {
-                let el = elements[e];
-                if any(x < el.bbox_min.xyz - tol) || any(x > el.bbox_max.xyz + tol) {
-                    continue;
-                }
-                let b = bitcast<u32>(el.bbox_min.w);
-                let inv = invert_newton(blocks[b].geometry, x, el.centre.xyz, max_iters, tol, max_halvings);
-                iters += inv.iterations;
-                runs += 1u;
-                capped = capped || inv.status == INV_NOT_CONVERGED;
-                if inv.status == INV_INSIDE {
-                    found = true;
-                    fb = b;
-                    fu = inv.uvw;
-                    break;
-                }
-            }
-        }
-        total += iters;
-        most = max(most, iters);
-        var value = vec4<f32>(0.0);
-        if found {
-            var fv = 0.0;
-            if blocks[fb].field.n.w > 0u { fv = spline_eval(blocks[fb].field, fu).value.x; }
-            value = vec4<f32>(fv, 1.0, 0.0, 0.0);
-            valid += 1u;
-            have_prev = true;
-            prev_b = fb;
-            prev_u = fu;
-        } else if capped {
-            failed += 1u;
-        }
-        textureStore(grid, vec3<u32>(i, j, k), value);
+    let loc = locate_voxel(centre(v), false, 0u, vec3<f32>(0.0));
+    let index = v.x + vp.res.x * (v.y + vp.res.y * v.z);
+    seeds[index] = vec4<f32>(loc.uvw, select(-1.0, f32(loc.block), loc.found));
+}
+
+@compute @workgroup_size(64)
+fn voxelize_voxels(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let v = voxel_of(gid, nwg);
+    if v.w == 0u {
+        return;
     }
-    atomicAdd(&stats[0], total);
-    atomicMax(&stats[1], most);
-    atomicAdd(&stats[2], valid);
-    atomicAdd(&stats[3], failed);
-    atomicAdd(&stats[4], runs);
+    // The coarse voxel whose extent holds this voxel's centre.
+    let sr = vp.seed_res.xyz;
+    let cv = min(v.xyz * sr / vp.res.xyz, sr - 1u);
+    let s = seeds[cv.x + sr.x * (cv.y + sr.y * cv.z)];
+    let loc = locate_voxel(centre(v), s.w >= 0.0, u32(max(s.w, 0.0)), s.xyz);
+    var value = vec4<f32>(0.0);
+    if loc.found {
+        value = vec4<f32>(shown_field(blocks[loc.block], loc.uvw), 1.0, 0.0, 0.0);
+        atomicAdd(&stats[2], 1u);
+    } else if loc.capped {
+        atomicAdd(&stats[3], 1u);
+    }
+    atomicAdd(&stats[0], loc.iterations);
+    atomicMax(&stats[1], loc.iterations);
+    atomicAdd(&stats[4], loc.runs);
+    textureStore(grid, v.xyz, value);
 }

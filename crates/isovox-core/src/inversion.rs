@@ -104,59 +104,61 @@ pub fn newton_step(j: DMat3, r: DVec3, free: [bool; 3]) -> DVec3 {
 }
 
 /// Inverts `vol` (dim 3) at `x` from `seed`.
+///
+/// One loop with a single evaluation site: a trial point `u + t * step` is either accepted
+/// (residual decreased: the next Newton step is computed there, `t = 1`) or the step is halved;
+/// `max_halvings` failed halvings in a row end the iteration (stalled). The very first trial is
+/// the clamped seed itself. Mirrors `invert_newton` in `shaders/spline.wgsl` line for line.
 pub fn invert(vol: &SplineVolume, x: DVec3, seed: [f64; 3], opts: &InversionOptions) -> Inversion {
     let dom = vol.domain();
     let mut u = vol.clamp(seed);
-    let (mut p, mut jac) = vol.point_jacobian(u);
-    let mut r = x - p;
-    let mut f = r.length_squared();
+    let mut f = f64::INFINITY;
+    let mut step = DVec3::ZERO;
+    let mut t = 0.0;
+    let mut halvings = 0;
     let mut iterations = 0;
     let mut stalled = false;
-    while iterations < opts.max_iters {
-        if f.sqrt() <= opts.tol {
-            break;
-        }
-        iterations += 1;
-        // Freeze coordinates at a bound whose step points outward; re-solve until consistent.
-        let mut free = [true; 3];
-        let mut step = newton_step(jac, r, free);
-        for _ in 0..3 {
-            let mut changed = false;
-            for d in 0..3 {
-                let at_lo = u[d] <= dom[d].0 && step[d] < 0.0;
-                let at_hi = u[d] >= dom[d].1 && step[d] > 0.0;
-                if free[d] && (at_lo || at_hi) {
-                    free[d] = false;
-                    changed = true;
-                }
-            }
-            if !changed {
+    let mut point = DVec3::ZERO;
+    loop {
+        let cand = vol.clamp([u[0] + t * step.x, u[1] + t * step.y, u[2] + t * step.z]);
+        let (p, jac) = vol.point_jacobian(cand);
+        let rc = x - p;
+        let fc = rc.length_squared();
+        if fc < f {
+            u = cand;
+            point = p;
+            f = fc;
+            if f.sqrt() <= opts.tol || iterations >= opts.max_iters {
                 break;
             }
-            step = newton_step(jac, r, free);
-        }
-        // Damped update: accept the first (halved) step that decreases the residual.
-        let mut t = 1.0;
-        let mut accepted = false;
-        for _ in 0..=opts.max_halvings {
-            let un = vol.clamp([u[0] + t * step.x, u[1] + t * step.y, u[2] + t * step.z]);
-            let (pn, jn) = vol.point_jacobian(un);
-            let rn = x - pn;
-            let fnew = rn.length_squared();
-            if fnew < f {
-                u = un;
-                p = pn;
-                jac = jn;
-                r = rn;
-                f = fnew;
-                accepted = true;
+            iterations += 1;
+            // Freeze coordinates at a bound whose step points outward; re-solve until consistent.
+            let mut free = [true; 3];
+            step = newton_step(jac, rc, free);
+            for _sweep in 0..3 {
+                let mut changed = false;
+                for d in 0..3 {
+                    let at_lo = u[d] <= dom[d].0 && step[d] < 0.0;
+                    let at_hi = u[d] >= dom[d].1 && step[d] > 0.0;
+                    if free[d] && (at_lo || at_hi) {
+                        free[d] = false;
+                        changed = true;
+                    }
+                }
+                if !changed {
+                    break;
+                }
+                step = newton_step(jac, rc, free);
+            }
+            t = 1.0;
+            halvings = 0;
+        } else {
+            halvings += 1;
+            if halvings > opts.max_halvings {
+                stalled = true;
                 break;
             }
             t *= 0.5;
-        }
-        if !accepted {
-            stalled = true;
-            break;
         }
     }
     let distance = f.sqrt();
@@ -167,7 +169,7 @@ pub fn invert(vol: &SplineVolume, x: DVec3, seed: [f64; 3], opts: &InversionOpti
     } else {
         InversionStatus::NotConverged
     };
-    Inversion { uvw: u, point: p, distance, iterations, status }
+    Inversion { uvw: u, point, distance, iterations, status }
 }
 
 /// Precomputed Newton seeds for one block: a coarse parameter grid (element breakpoints and

@@ -205,40 +205,42 @@ impl KnotVector {
     }
 
     /// Values and first derivatives of the `order` non-zero basis functions at `t` in `span`:
-    /// the Cox-de Boor triangle, then `N'_r = p (N_{r-1,p-1} / (t_{s+r} - t_{s+r-p})
-    /// - N_{r,p-1} / (t_{s+r+1} - t_{s+r+1-p}))` (A2.3 for one derivative). This is the hot path
-    /// of evaluation (value + Jacobian) and the line-for-line twin of `basis_d1` in
-    /// `shaders/spline.wgsl`: keep in sync.
+    /// the in-place Cox-de Boor triangle (Piegl & Tiller A2.2), keeping the degree p-1 values for
+    /// `N'_r = p (N_{r-1,p-1} / (t_{s+r} - t_{s+r-p}) - N_{r,p-1} / (t_{s+r+1} - t_{s+r+1-p}))`.
+    /// Four arrays of `MAX_ORDER` instead of A2.3's square table: this is the hot path of
+    /// evaluation (value + Jacobian) and the line-for-line twin of `basis_d1` in
+    /// `shaders/spline.wgsl`, where private memory is scarce (lavapipe). Keep in sync.
     pub fn basis_d1(&self, span: usize, t: f64) -> ([f64; MAX_ORDER], [f64; MAX_ORDER]) {
         let p = self.degree();
         let k = &self.knots;
-        let mut ndu = [[0.0f64; MAX_ORDER]; MAX_ORDER];
+        let mut n = [0.0f64; MAX_ORDER];
+        let mut nm1 = [0.0f64; MAX_ORDER];
         let mut left = [0.0f64; MAX_ORDER];
         let mut right = [0.0f64; MAX_ORDER];
-        ndu[0][0] = 1.0;
+        n[0] = 1.0;
         for j in 1..=p {
+            if j == p {
+                nm1 = n;
+            }
             left[j] = t - k[span + 1 - j];
             right[j] = k[span + j] - t;
             let mut saved = 0.0;
             for r in 0..j {
-                ndu[j][r] = right[r + 1] + left[j - r];
-                let temp = ndu[r][j - 1] / ndu[j][r];
-                ndu[r][j] = saved + right[r + 1] * temp;
+                let temp = n[r] / (right[r + 1] + left[j - r]);
+                n[r] = saved + right[r + 1] * temp;
                 saved = left[j - r] * temp;
             }
-            ndu[j][j] = saved;
+            n[j] = saved;
         }
-        let mut n = [0.0f64; MAX_ORDER];
         let mut dn = [0.0f64; MAX_ORDER];
-        for r in 0..=p {
-            n[r] = ndu[r][p];
-            if p > 0 {
+        if p > 0 {
+            for r in 0..=p {
                 let mut d = 0.0;
                 if r >= 1 {
-                    d += ndu[r - 1][p - 1] / ndu[p][r - 1];
+                    d += nm1[r - 1] / (k[span + r] - k[span + r - p]);
                 }
                 if r < p {
-                    d -= ndu[r][p - 1] / ndu[p][r];
+                    d -= nm1[r] / (k[span + r + 1] - k[span + r + 1 - p]);
                 }
                 dn[r] = d * p as f64;
             }

@@ -10,9 +10,10 @@
 //! outside every block; mip levels average these pairs, so a coarse sample's second channel is the
 //! fraction of valid fine voxels and `first / second` is the mean field over them.
 //!
-//! Seeding (so Newton converges in a few iterations): voxels are visited along x-lines; each
-//! starts from the parameter of the last voxel found on its line; if that fails, from the
-//! parameter-box centre of every Bezier element whose control-point bound contains the voxel.
+//! Seeding (so Newton converges in a few iterations): a coarse seed grid (1/4 of the resolution
+//! per axis, [`GridSpec::seed_res`]) is located first from the parameter-box centres of the Bezier
+//! elements whose control-point bounds contain its voxel centres; every fine voxel then starts from
+//! its coarse voxel's parameter, and falls back to the element centres.
 
 use crate::inversion::{InversionOptions, InversionStatus, invert};
 use crate::model::Model;
@@ -66,6 +67,20 @@ impl GridSpec {
     }
     pub fn centre(&self, i: u32, j: u32, k: u32) -> DVec3 {
         self.bbox.min + (DVec3::new(i as f64, j as f64, k as f64) + 0.5) * self.spacing()
+    }
+    /// Resolution of the coarse seed grid: 1/4 per axis (at least 1).
+    pub fn seed_res(&self) -> [u32; 3] {
+        self.res.map(|r| (r / 4).max(1))
+    }
+    /// The coarse seed grid over the same box.
+    pub fn seed_grid(&self) -> GridSpec {
+        GridSpec { bbox: self.bbox, res: self.seed_res() }
+    }
+    /// The coarse voxel holding fine voxel `(i, j, k)`'s centre. Twin of `voxelize_voxels`.
+    pub fn seed_voxel(&self, i: u32, j: u32, k: u32) -> [u32; 3] {
+        let sr = self.seed_res();
+        let v = [i, j, k];
+        [0, 1, 2].map(|d| (v[d] * sr[d] / self.res[d]).min(sr[d] - 1))
     }
     /// Resolution of mip level `level` (halved, rounded down, at least 1).
     pub fn level_res(&self, level: u32) -> [u32; 3] {
@@ -147,86 +162,116 @@ fn candidates(model: &Model) -> Vec<(usize, Aabb, [f64; 3])> {
     c
 }
 
-/// Voxelizes on the CPU (f64), x-lines in parallel over `threads` threads. Twin of the GPU
-/// kernel `voxelize_lines` in `shaders/voxelize.wgsl`.
+/// Result of locating one voxel centre.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LocatedVoxel {
+    pub found: Option<(usize, [f64; 3])>,
+    pub capped: bool,
+    pub iterations: u32,
+    pub runs: u32,
+}
+
+/// Candidate 0 is `seed` (if any), candidate c >= 1 the centre of element c - 1 when its bound
+/// contains x; the first Newton run that ends inside wins. Twin of `locate_voxel` in
+/// `shaders/voxelize.wgsl`.
+fn locate_voxel(
+    model: &Model,
+    cands: &[(usize, Aabb, [f64; 3])],
+    x: DVec3,
+    seed: Option<(usize, [f64; 3])>,
+    opts: &InversionOptions,
+) -> LocatedVoxel {
+    let mut out = LocatedVoxel::default();
+    let first = if seed.is_some() { 0 } else { 1 };
+    for c in first..=cands.len() {
+        let (b, s) = if c == 0 {
+            match seed {
+                Some(p) => p,
+                None => continue,
+            }
+        } else {
+            let (b, bb, centre) = &cands[c - 1];
+            if !bb.expanded(opts.tol).contains(x) {
+                continue;
+            }
+            (*b, *centre)
+        };
+        let inv = invert(&model.blocks[b].geometry, x, s, opts);
+        out.iterations += inv.iterations;
+        out.runs += 1;
+        out.capped |= inv.status == InversionStatus::NotConverged;
+        if inv.status == InversionStatus::Inside {
+            out.found = Some((b, inv.uvw));
+            break;
+        }
+    }
+    out
+}
+
+/// Runs `f` on every voxel of `spec` in parallel over `threads` threads (z-slices interleaved).
+fn par_voxels<T: Send + Copy + Default>(spec: &GridSpec, threads: usize, f: &(dyn Fn(u32, u32, u32) -> T + Sync)) -> Vec<T> {
+    let [nx, ny, nz] = spec.res;
+    let plane = (nx * ny) as usize;
+    let mut out = vec![T::default(); plane * nz as usize];
+    let threads = threads.max(1);
+    std::thread::scope(|s| {
+        let mut slabs: Vec<(u32, &mut [T])> = out.chunks_mut(plane).enumerate().map(|(k, c)| (k as u32, c)).collect();
+        let per = slabs.len().div_ceil(threads).max(1);
+        let mut groups = Vec::new();
+        while !slabs.is_empty() {
+            let rest = slabs.split_off(per.min(slabs.len()));
+            groups.push(std::mem::replace(&mut slabs, rest));
+        }
+        for group in groups {
+            s.spawn(move || {
+                for (k, plane_out) in group {
+                    for j in 0..ny {
+                        for i in 0..nx {
+                            plane_out[(i + nx * j) as usize] = f(i, j, k);
+                        }
+                    }
+                }
+            });
+        }
+    });
+    out
+}
+
+/// Voxelizes on the CPU (f64) over `threads` threads. Twin of `seed_pass` + `voxelize_voxels` in
+/// `shaders/voxelize.wgsl`.
 pub fn voxelize_cpu(model: &Model, spec: &GridSpec, newton: &VoxelNewton, threads: usize) -> CpuGrid {
     let size = model.size();
     let opts = InversionOptions { max_iters: newton.max_iters, tol: newton.rel_tol * size, max_halvings: newton.max_halvings };
     let cands = candidates(model);
-    let margin = opts.tol;
-    let [nx, ny, nz] = spec.res;
-    let lines = (ny as usize) * (nz as usize);
-    let mut data = vec![[0.0f32; 2]; nx as usize * lines];
-    let threads = threads.max(1);
-    let chunk = lines.div_ceil(threads).max(1);
-    let mut stats = VoxelStats::default();
-    std::thread::scope(|s| {
-        let handles: Vec<_> = data
-            .chunks_mut(chunk * nx as usize)
-            .enumerate()
-            .map(|(t, out)| {
-                let cands = &cands;
-                s.spawn(move || {
-                    let mut st = VoxelStats::default();
-                    for (li, row) in out.chunks_mut(nx as usize).enumerate() {
-                        let line = t * chunk + li;
-                        let (j, k) = ((line % ny as usize) as u32, (line / ny as usize) as u32);
-                        let mut prev: Option<(usize, [f64; 3])> = None;
-                        for i in 0..nx {
-                            let x = spec.centre(i, j, k);
-                            let mut iters = 0u32;
-                            let mut capped = false;
-                            let mut found: Option<(usize, [f64; 3])> = None;
-                            if let Some((b, u)) = prev {
-                                let inv = invert(&model.blocks[b].geometry, x, u, &opts);
-                                iters += inv.iterations;
-                                st.runs += 1;
-                                capped |= inv.status == InversionStatus::NotConverged;
-                                if inv.status == InversionStatus::Inside {
-                                    found = Some((b, inv.uvw));
-                                }
-                            }
-                            if found.is_none() {
-                                for (b, bb, centre) in cands.iter() {
-                                    if !bb.expanded(margin).contains(x) {
-                                        continue;
-                                    }
-                                    let inv = invert(&model.blocks[*b].geometry, x, *centre, &opts);
-                                    iters += inv.iterations;
-                                    st.runs += 1;
-                                    capped |= inv.status == InversionStatus::NotConverged;
-                                    if inv.status == InversionStatus::Inside {
-                                        found = Some((*b, inv.uvw));
-                                        break;
-                                    }
-                                }
-                            }
-                            st.voxels += 1;
-                            st.iterations += iters as u64;
-                            st.max_iterations = st.max_iterations.max(iters);
-                            match found {
-                                Some((b, u)) => {
-                                    row[i as usize] = [shown_field(model, b, u) as f32, 1.0];
-                                    st.valid += 1;
-                                    prev = Some((b, u));
-                                }
-                                None => {
-                                    row[i as usize] = [0.0, 0.0];
-                                    st.failed += capped as u64;
-                                }
-                            }
-                        }
-                    }
-                    st
-                })
-            })
-            .collect();
-        for h in handles {
-            if let Ok(st) = h.join() {
-                stats.merge(&st);
-            }
-        }
+    let coarse = spec.seed_grid();
+    let seeds: Vec<Option<(usize, [f64; 3])>> =
+        par_voxels(&coarse, threads, &|i, j, k| locate_voxel(model, &cands, coarse.centre(i, j, k), None, &opts).found);
+    let sr = coarse.res;
+    let located: Vec<LocatedVoxel> = par_voxels(spec, threads, &|i, j, k| {
+        let c = spec.seed_voxel(i, j, k);
+        let seed = seeds[(c[0] + sr[0] * (c[1] + sr[1] * c[2])) as usize];
+        locate_voxel(model, &cands, spec.centre(i, j, k), seed, &opts)
     });
+    let mut stats = VoxelStats::default();
+    let data = located
+        .iter()
+        .map(|l| {
+            stats.voxels += 1;
+            stats.iterations += l.iterations as u64;
+            stats.max_iterations = stats.max_iterations.max(l.iterations);
+            stats.runs += l.runs as u64;
+            match l.found {
+                Some((b, u)) => {
+                    stats.valid += 1;
+                    [shown_field(model, b, u) as f32, 1.0]
+                }
+                None => {
+                    stats.failed += l.capped as u64;
+                    [0.0, 0.0]
+                }
+            }
+        })
+        .collect();
     CpuGrid { spec: *spec, data, stats }
 }
 

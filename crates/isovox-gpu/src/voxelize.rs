@@ -25,8 +25,16 @@ struct VoxelParams {
     res: [u32; 4],
     newton: [u32; 4],
     tol: [f32; 4],
+    seed_res: [u32; 4],
 }
-const _: () = assert!(size_of::<VoxelParams>() == 80);
+const _: () = assert!(size_of::<VoxelParams>() == 96);
+
+/// Workgroups for `n` invocations of 64, as a 2D dispatch within the 65535 limit per dimension.
+fn dispatch_2d(n: u32) -> (u32, u32) {
+    let groups = n.div_ceil(64).max(1);
+    let x = groups.min(65535);
+    (x, groups.div_ceil(x))
+}
 
 /// What to build.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -84,10 +92,24 @@ pub struct VoxelGrid {
 /// The voxelization and mip pipelines. Long-lived: create once per device.
 #[derive(Debug)]
 pub struct Voxelizer {
+    seed: wgpu::ComputePipeline,
     voxelize: wgpu::ComputePipeline,
     voxel_layout: wgpu::BindGroupLayout,
     mip: wgpu::ComputePipeline,
     mip_layout: wgpu::BindGroupLayout,
+}
+
+fn rw_storage_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only: false },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
 }
 
 fn storage_texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
@@ -114,16 +136,8 @@ impl Voxelizer {
                 entries: &[
                     uniform_entry(0),
                     storage_texture_entry(1),
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 2,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Storage { read_only: false },
-                            has_dynamic_offset: false,
-                            min_binding_size: None,
-                        },
-                        count: None,
-                    },
+                    rw_storage_entry(2),
+                    rw_storage_entry(3),
                 ],
             });
             let vpl = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -131,14 +145,18 @@ impl Voxelizer {
                 bind_group_layouts: &[Some(&model.layout), Some(&voxel_layout)],
                 immediate_size: 0,
             });
-            let voxelize = dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("voxelize_lines"),
-                layout: Some(&vpl),
-                module: &vmod,
-                entry_point: Some("voxelize_lines"),
-                compilation_options: Default::default(),
-                cache: None,
-            });
+            let entry = |name: &str| {
+                dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(name),
+                    layout: Some(&vpl),
+                    module: &vmod,
+                    entry_point: Some(name),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
+            };
+            let seed = entry("seed_pass");
+            let voxelize = entry("voxelize_voxels");
             let mip_layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("mip"),
                 entries: &[
@@ -168,7 +186,7 @@ impl Voxelizer {
                 compilation_options: Default::default(),
                 cache: None,
             });
-            Self { voxelize, voxel_layout, mip, mip_layout }
+            Self { seed, voxelize, voxel_layout, mip, mip_layout }
         })
     }
 
@@ -248,61 +266,85 @@ impl Voxelizer {
             mapped_at_creation: false,
         });
         let origin = model.packed.origin;
-        let lo = spec.bbox.min - origin;
-        let sp = spec.spacing();
         let tol = (opts.newton.rel_tol * model.packed.info.scale[0] as f64) as f32;
-        let slab_depth = (VOXELS_PER_SLAB / (nx as u64 * ny as u64).max(1)).clamp(1, nz as u64) as u32;
         let level0 = level_view(0);
+        let coarse = spec.seed_grid();
+        let seeds_buf = dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("voxel seeds"),
+            size: coarse.voxel_count() * 16,
+            usage: wgpu::BufferUsages::STORAGE,
+            mapped_at_creation: false,
+        });
         let mut stats = VoxelStats::default();
-        let mut z0 = 0;
-        while z0 < nz {
-            let depth = slab_depth.min(nz - z0);
-            let lines = ny * depth;
-            let params = VoxelParams {
-                grid_min: [lo.x as f32, lo.y as f32, lo.z as f32, 0.0],
-                spacing: [sp.x as f32, sp.y as f32, sp.z as f32, 0.0],
-                res: [nx, ny, nz, z0],
-                newton: [opts.newton.max_iters, opts.newton.max_halvings, lines, 0],
-                tol: [tol, 0.0, 0.0, 0.0],
-            };
-            ctx.scoped("voxelizing", || {
-                ctx.queue.write_buffer(&stats_buf, 0, &[0u8; 32]);
-                let ub = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("voxel params"),
-                    contents: bytemuck::bytes_of(&params),
-                    usage: wgpu::BufferUsages::UNIFORM,
-                });
-                let bg = dev.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("voxelize"),
-                    layout: &self.voxel_layout,
-                    entries: &[
-                        wgpu::BindGroupEntry { binding: 0, resource: ub.as_entire_binding() },
-                        wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&level0) },
-                        wgpu::BindGroupEntry { binding: 2, resource: stats_buf.as_entire_binding() },
-                    ],
-                });
-                let mut enc = dev.create_command_encoder(&Default::default());
-                {
-                    let mut pass = enc.begin_compute_pass(&Default::default());
-                    pass.set_pipeline(&self.voxelize);
-                    pass.set_bind_group(0, &model.bind_group, &[]);
-                    pass.set_bind_group(1, &bg, &[]);
-                    pass.dispatch_workgroups(lines.div_ceil(64), 1, 1);
+        // Pass 1 (coarse seeds), then pass 2 (the grid), each in z-slabs of about
+        // VOXELS_PER_SLAB voxels; progress counts both (the seed pass is 1/64 of the voxels).
+        let total = (coarse.voxel_count() + spec.voxel_count()) as f32;
+        let mut done = 0u64;
+        for (pass, grid_spec) in [(&self.seed, coarse), (&self.voxelize, *spec)] {
+            let [nx, ny, nz] = grid_spec.res;
+            let lo = grid_spec.bbox.min - origin;
+            let sp = grid_spec.spacing();
+            let slab_depth = (VOXELS_PER_SLAB / (nx as u64 * ny as u64).max(1)).clamp(1, nz as u64) as u32;
+            let is_grid = std::ptr::eq(pass, &self.voxelize);
+            let mut z0 = 0;
+            while z0 < nz {
+                let depth = slab_depth.min(nz - z0);
+                let count = nx * ny * depth;
+                let sr = spec.seed_res();
+                let params = VoxelParams {
+                    grid_min: [lo.x as f32, lo.y as f32, lo.z as f32, 0.0],
+                    spacing: [sp.x as f32, sp.y as f32, sp.z as f32, 0.0],
+                    res: [nx, ny, nz, z0],
+                    newton: [opts.newton.max_iters, opts.newton.max_halvings, count, 0],
+                    tol: [tol, 0.0, 0.0, 0.0],
+                    seed_res: [sr[0], sr[1], sr[2], 0],
+                };
+                ctx.scoped("voxelizing", || {
+                    ctx.queue.write_buffer(&stats_buf, 0, &[0u8; 32]);
+                    let ub = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some("voxel params"),
+                        contents: bytemuck::bytes_of(&params),
+                        usage: wgpu::BufferUsages::UNIFORM,
+                    });
+                    let bg = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+                        label: Some("voxelize"),
+                        layout: &self.voxel_layout,
+                        entries: &[
+                            wgpu::BindGroupEntry { binding: 0, resource: ub.as_entire_binding() },
+                            wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&level0) },
+                            wgpu::BindGroupEntry { binding: 2, resource: stats_buf.as_entire_binding() },
+                            wgpu::BindGroupEntry { binding: 3, resource: seeds_buf.as_entire_binding() },
+                        ],
+                    });
+                    let mut enc = dev.create_command_encoder(&Default::default());
+                    {
+                        let mut cpass = enc.begin_compute_pass(&Default::default());
+                        cpass.set_pipeline(pass);
+                        cpass.set_bind_group(0, &model.bind_group, &[]);
+                        cpass.set_bind_group(1, &bg, &[]);
+                        let (gx, gy) = dispatch_2d(count);
+                        cpass.dispatch_workgroups(gx, gy, 1);
+                    }
+                    ctx.queue.submit([enc.finish()]);
+                })?;
+                if is_grid {
+                    let raw = ctx.read_buffer(&stats_buf, "voxel statistics")?;
+                    let s: &[u32] = bytemuck::cast_slice(&raw);
+                    stats.merge(&VoxelStats {
+                        voxels: count as u64,
+                        valid: s[2] as u64,
+                        iterations: s[0] as u64,
+                        max_iterations: s[1],
+                        failed: s[3] as u64,
+                        runs: s[4] as u64,
+                    });
+                } else {
+                    ctx.wait("locating the voxel seeds")?;
                 }
-                ctx.queue.submit([enc.finish()]);
-            })?;
-            let raw = ctx.read_buffer(&stats_buf, "voxel statistics")?;
-            let s: &[u32] = bytemuck::cast_slice(&raw);
-            stats.merge(&VoxelStats {
-                voxels: nx as u64 * lines as u64,
-                valid: s[2] as u64,
-                iterations: s[0] as u64,
-                max_iterations: s[1],
-                failed: s[3] as u64,
-                runs: s[4] as u64,
-            });
-            z0 += depth;
-            progress(z0 as f32 / nz as f32);
+                z0 += depth;
+                done += count as u64;
+                progress(done as f32 / total);
+            }
         }
         for l in 1..levels {
             let (src, dst) = (level_view(l - 1), level_view(l));
