@@ -10,7 +10,11 @@ use isovox_core::formats::{self, LoadOptions};
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
-#[command(name = "isovox", version, about = "GPU ray-casting of isogeometric volumes (multi-block trivariate B-splines)")]
+#[command(
+    name = "isovox",
+    version,
+    about = "GPU ray-casting of isogeometric volumes (multi-block trivariate B-splines)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -60,8 +64,15 @@ enum Resolution {
 
 fn parse_res(s: &str) -> Result<Resolution, String> {
     let parse = |t: &str| -> Result<u32, String> {
-        let v: u32 = t.trim().parse().map_err(|_| format!("'{t}' is not a positive whole number"))?;
-        if v == 0 { Err("a resolution must be at least 1".into()) } else { Ok(v) }
+        let v: u32 = t
+            .trim()
+            .parse()
+            .map_err(|_| format!("'{t}' is not a positive whole number"))?;
+        if v == 0 {
+            Err("a resolution must be at least 1".into())
+        } else {
+            Ok(v)
+        }
     };
     let parts: Vec<&str> = s.split(['x', 'X']).collect();
     match parts.as_slice() {
@@ -83,18 +94,36 @@ fn main() -> std::process::ExitCode {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Info { input, field_file, field, level } => info(&input, field_file, field, level),
-        Command::Voxelize { input, res, output, field_file, field, level } => {
-            voxelize(&input, res, &output, field_file, field, level)
-        }
+        Command::Info {
+            input,
+            field_file,
+            field,
+            level,
+        } => info(&input, field_file, field, level),
+        Command::Voxelize {
+            input,
+            res,
+            output,
+            field_file,
+            field,
+            level,
+        } => voxelize(&input, res, &output, field_file, field, level),
     }
 }
 
 /// Loads a model named on the command line: `builtin:NAME`, a scene file, or a model file.
-fn load(input: &str, field_file: Option<PathBuf>, field: Option<String>, level: Option<usize>) -> Result<(Model, Vec<String>)> {
+fn load(
+    input: &str,
+    field_file: Option<PathBuf>,
+    field: Option<String>,
+    level: Option<usize>,
+) -> Result<(Model, Vec<String>)> {
     if let Some(name) = input.strip_prefix("builtin:") {
         let Some(model) = isovox_core::builtin::by_name(name) else {
-            bail!("unknown built-in model '{name}' (known: {})", isovox_core::builtin::names().join(", "));
+            bail!(
+                "unknown built-in model '{name}' (known: {})",
+                isovox_core::builtin::names().join(", ")
+            );
         };
         return Ok((model, Vec::new()));
     }
@@ -106,18 +135,34 @@ fn load(input: &str, field_file: Option<PathBuf>, field: Option<String>, level: 
     }
     if path.extension().is_some_and(|e| e == "hdf5" || e == "h5") && field.is_none() {
         let fields = formats::ifem::list_fields(&path)?;
-        let mut s = format!("{}: choose a field with --field NAME; the file has:", path.display());
+        let mut s = format!(
+            "{}: choose a field with --field NAME; the file has:",
+            path.display()
+        );
         for f in fields {
             s.push_str(&format!("\n  {f}"));
         }
         bail!(s);
     }
-    let loaded = formats::load_model(&path, &LoadOptions { field_path: field_file, field_name: field, level })?;
+    let loaded = formats::load_model(
+        &path,
+        &LoadOptions {
+            field_path: field_file,
+            field_name: field,
+            level,
+        },
+    )?;
     Ok((loaded.model, loaded.warnings))
 }
 
-fn info(input: &str, field_file: Option<PathBuf>, field: Option<String>, level: Option<usize>) -> Result<()> {
-    let (model, warnings) = load(input, field_file, field, level).with_context(|| format!("cannot load {input}"))?;
+fn info(
+    input: &str,
+    field_file: Option<PathBuf>,
+    field: Option<String>,
+    level: Option<usize>,
+) -> Result<()> {
+    let (model, warnings) =
+        load(input, field_file, field, level).with_context(|| format!("cannot load {input}"))?;
     for w in &warnings {
         eprintln!("warning: {w}");
     }
@@ -130,15 +175,30 @@ fn describe(input: &str, model: &Model) -> String {
     use std::fmt::Write as _;
     let mut s = String::new();
     let bb = model.bbox();
-    let _ = writeln!(s, "{input}: {} block(s), {} control points", model.blocks.len(), model.num_control_points());
+    let _ = writeln!(
+        s,
+        "{input}: {} block(s), {} control points",
+        model.blocks.len(),
+        model.num_control_points()
+    );
     let _ = writeln!(
         s,
         "  bounding box [{:.6}, {:.6}] x [{:.6}, {:.6}] x [{:.6}, {:.6}] (diagonal {:.6})",
-        bb.min.x, bb.max.x, bb.min.y, bb.max.y, bb.min.z, bb.max.z, bb.diagonal()
+        bb.min.x,
+        bb.max.x,
+        bb.min.y,
+        bb.max.y,
+        bb.min.z,
+        bb.max.z,
+        bb.diagonal()
     );
     match (model.field_name.as_deref(), model.field_range()) {
         (name, Some((lo, hi))) => {
-            let _ = writeln!(s, "  field '{}': range [{lo:.6e}, {hi:.6e}]", name.unwrap_or("field"));
+            let _ = writeln!(
+                s,
+                "  field '{}': range [{lo:.6e}, {hi:.6e}]",
+                name.unwrap_or("field")
+            );
         }
         _ => {
             let _ = writeln!(s, "  field: none (renders show the parameter w)");
@@ -170,7 +230,18 @@ fn describe(input: &str, model: &Model) -> String {
         let _ = writeln!(
             s,
             "    domain [{}, {}] x [{}, {}] x [{}, {}]; bbox [{:.6}, {:.6}] x [{:.6}, {:.6}] x [{:.6}, {:.6}]",
-            dom[0].0, dom[0].1, dom[1].0, dom[1].1, dom[2].0, dom[2].1, bb.min.x, bb.max.x, bb.min.y, bb.max.y, bb.min.z, bb.max.z
+            dom[0].0,
+            dom[0].1,
+            dom[1].0,
+            dom[1].1,
+            dom[2].0,
+            dom[2].1,
+            bb.min.x,
+            bb.max.x,
+            bb.min.y,
+            bb.max.y,
+            bb.min.z,
+            bb.max.z
         );
         if let (Some(f), Some((lo, hi))) = (&b.field, b.field_range) {
             let fd = f.orders().map(|o| o - 1);
@@ -196,7 +267,8 @@ fn voxelize(
     use isovox_core::formats::vti::{VtiData, write_vti};
     use isovox_core::voxel::GridSpec;
     use isovox_gpu::voxelize::{VoxelizeOptions, Voxelizer};
-    let (model, warnings) = load(input, field_file, field, level).with_context(|| format!("cannot load {input}"))?;
+    let (model, warnings) =
+        load(input, field_file, field, level).with_context(|| format!("cannot load {input}"))?;
     for w in &warnings {
         eprintln!("warning: {w}");
     }
@@ -216,19 +288,40 @@ fn voxelize(
         indicatif::ProgressStyle::with_template("voxelizing {bar:40} {percent:>3}% {elapsed}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let opts = VoxelizeOptions { levels: Some(1), ..Default::default() };
-    let grid = vox.voxelize(&ctx, &gm, &spec, &opts, &mut |f| bar.set_position((f * 1000.0) as u64))?;
+    let opts = VoxelizeOptions {
+        levels: Some(1),
+        ..Default::default()
+    };
+    let grid = vox.voxelize(&ctx, &gm, &spec, &opts, &mut |f| {
+        bar.set_position((f * 1000.0) as u64)
+    })?;
     bar.finish_and_clear();
     let data = grid.read_level(&ctx, 0)?;
-    let field: Vec<f32> = data.iter().map(|v| if v[1] > 0.5 { v[0] / v[1] } else { f32::NAN }).collect();
+    let field: Vec<f32> = data
+        .iter()
+        .map(|v| if v[1] > 0.5 { v[0] / v[1] } else { f32::NAN })
+        .collect();
     let valid: Vec<u8> = data.iter().map(|v| (v[1] > 0.5) as u8).collect();
     let sp = spec.spacing();
     let o = spec.bbox.min + 0.5 * sp;
-    let file = std::fs::File::create(output).with_context(|| format!("cannot create {}", output.display()))?;
+    let file = std::fs::File::create(output)
+        .with_context(|| format!("cannot create {}", output.display()))?;
     let mut w = std::io::BufWriter::new(file);
-    let name = model.field_name.clone().unwrap_or_else(|| "parameter w".into());
-    write_vti(&mut w, o.to_array(), sp.to_array(), spec.res, &[(&name, VtiData::Float32(&field)), ("valid", VtiData::UInt8(&valid))])
-        .with_context(|| format!("cannot write {}", output.display()))?;
+    let name = model
+        .field_name
+        .clone()
+        .unwrap_or_else(|| "parameter w".into());
+    write_vti(
+        &mut w,
+        o.to_array(),
+        sp.to_array(),
+        spec.res,
+        &[
+            (&name, VtiData::Float32(&field)),
+            ("valid", VtiData::UInt8(&valid)),
+        ],
+    )
+    .with_context(|| format!("cannot write {}", output.display()))?;
     let st = grid.stats;
     let [nx, ny, nz] = spec.res;
     println!(

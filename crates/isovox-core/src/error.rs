@@ -20,19 +20,32 @@ pub enum SplineError {
     #[error("the parameter domain [{lo}, {hi}] is empty")]
     EmptyDomain { lo: f64, hi: f64 },
     #[error("knot {value} at index {index} has multiplicity above the order {order}")]
-    Multiplicity { index: usize, value: f64, order: usize },
+    Multiplicity {
+        index: usize,
+        value: f64,
+        order: usize,
+    },
     #[error("dimension {0} is not supported (1..=4)")]
     Dimension(usize),
     #[error("expected {expected} coefficients, got {got}")]
     CoefficientCount { expected: usize, got: usize },
     #[error("coefficient {index} (control point {point}) is {value}, not finite")]
-    NonFiniteCoefficient { index: usize, point: usize, value: f64 },
+    NonFiniteCoefficient {
+        index: usize,
+        point: usize,
+        value: f64,
+    },
     #[error("weight of control point {point} is {value}; weights must be finite and > 0")]
     BadWeight { point: usize, value: f64 },
     #[error("{what} of {got} is past the limit of {max}")]
-    TooLarge { what: &'static str, got: usize, max: usize },
-    #[error("the field's parameter domain {field:?} differs from the geometry's {geometry:?}")]
-    DomainMismatch { field: [(f64, f64); 3], geometry: [(f64, f64); 3] },
+    TooLarge {
+        what: &'static str,
+        got: usize,
+        max: usize,
+    },
+    /// Domains as text (`[(0.0, 1.0), ...]`): keeps the error small to pass around.
+    #[error("the field's parameter domain {field} differs from the geometry's {geometry}")]
+    DomainMismatch { field: String, geometry: String },
     #[error("{0}")]
     Other(String),
 }
@@ -65,6 +78,7 @@ impl std::fmt::Display for Location {
 }
 
 /// An error reading a model, field or scene, naming the file, the place and the problem.
+/// Boxed payloads keep `Result<_, LoadError>` small.
 #[derive(Debug, thiserror::Error)]
 pub enum LoadError {
     #[error("{path}: cannot read: {source}")]
@@ -73,20 +87,41 @@ pub enum LoadError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{path}: {location}: {message}")]
-    Parse { path: PathBuf, location: Location, message: String },
-    #[error("{path}: {location}: {source}")]
+    #[error("{path}: {}{message}", prefix(location))]
+    Parse {
+        path: PathBuf,
+        location: Box<Location>,
+        message: String,
+    },
+    #[error("{path}: {}{source}", prefix(location))]
     Spline {
         path: PathBuf,
-        location: Location,
+        location: Box<Location>,
         #[source]
         source: SplineError,
     },
 }
 
+/// `"object 0, line 3: "`, or nothing for an empty location.
+fn prefix(l: &Location) -> String {
+    let s = l.to_string();
+    if s.is_empty() { s } else { s + ": " }
+}
+
 impl LoadError {
     pub fn parse(path: impl Into<PathBuf>, location: Location, message: impl Into<String>) -> Self {
-        Self::Parse { path: path.into(), location, message: message.into() }
+        Self::Parse {
+            path: path.into(),
+            location: Box::new(location),
+            message: message.into(),
+        }
+    }
+    pub fn spline(path: impl Into<PathBuf>, location: Location, source: SplineError) -> Self {
+        Self::Spline {
+            path: path.into(),
+            location: Box::new(location),
+            source,
+        }
     }
     pub fn path(&self) -> &std::path::Path {
         match self {

@@ -76,11 +76,22 @@ pub struct PackedModel {
 impl PackedModel {
     pub fn new(model: &Model) -> Self {
         let bbox = model.bbox();
-        let origin = if bbox.is_empty() { DVec3::ZERO } else { bbox.center() };
-        let mut p = PackedModel { origin, ..Default::default() };
+        let origin = if bbox.is_empty() {
+            DVec3::ZERO
+        } else {
+            bbox.center()
+        };
+        let mut p = PackedModel {
+            origin,
+            ..Default::default()
+        };
         for b in &model.blocks {
             let geometry = p.push_spline(&b.geometry, origin);
-            let field = b.field.as_ref().map(|f| p.push_spline(f, DVec3::ZERO)).unwrap_or_default();
+            let field = b
+                .field
+                .as_ref()
+                .map(|f| p.push_spline(f, DVec3::ZERO))
+                .unwrap_or_default();
             let bb = b.geometry.bbox();
             let (lo, hi) = (bb.min - origin, bb.max - origin);
             p.blocks.push(GpuBlock {
@@ -95,7 +106,12 @@ impl PackedModel {
                 let (lo, hi) = (e.bbox.min - origin, e.bbox.max - origin);
                 let c = e.param.map(|(a, b)| 0.5 * (a + b));
                 p.elements.push(GpuElement {
-                    bbox_min: [lo.x as f32, lo.y as f32, lo.z as f32, f32::from_bits(bi as u32)],
+                    bbox_min: [
+                        lo.x as f32,
+                        lo.y as f32,
+                        lo.z as f32,
+                        f32::from_bits(bi as u32),
+                    ],
                     bbox_max: [hi.x as f32, hi.y as f32, hi.z as f32, 0.0],
                     centre: [c[0] as f32, c[1] as f32, c[2] as f32, 0.0],
                 });
@@ -131,7 +147,12 @@ impl PackedModel {
         let ord = v.orders();
         GpuSpline {
             n: [n[0] as u32, n[1] as u32, n[2] as u32, v.dim() as u32],
-            order: [ord[0] as u32, ord[1] as u32, ord[2] as u32, v.is_rational() as u32],
+            order: [
+                ord[0] as u32,
+                ord[1] as u32,
+                ord[2] as u32,
+                v.is_rational() as u32,
+            ],
             offs,
         }
     }

@@ -34,7 +34,11 @@ pub struct InversionOptions {
 impl InversionOptions {
     /// Tight options for a volume of size `size` (bounding-box diagonal): the CPU reference.
     pub fn tight(size: f64) -> Self {
-        Self { max_iters: 50, tol: 1e-10 * size.max(f64::MIN_POSITIVE), max_halvings: 12 }
+        Self {
+            max_iters: 50,
+            tol: 1e-10 * size.max(f64::MIN_POSITIVE),
+            max_halvings: 12,
+        }
     }
 }
 
@@ -82,7 +86,11 @@ pub fn newton_step(j: DMat3, r: DVec3, free: [bool; 3]) -> DVec3 {
             }
         }
     }
-    let mask = DVec3::new(free[0] as u8 as f64, free[1] as u8 as f64, free[2] as u8 as f64);
+    let mask = DVec3::new(
+        free[0] as u8 as f64,
+        free[1] as u8 as f64,
+        free[2] as u8 as f64,
+    );
     // Zero the frozen columns, then solve the normal equations on the free ones; frozen
     // rows/columns become identity rows (d = 0).
     let jm = DMat3::from_cols(j.x_axis * mask.x, j.y_axis * mask.y, j.z_axis * mask.z);
@@ -100,7 +108,11 @@ pub fn newton_step(j: DMat3, r: DVec3, free: [bool; 3]) -> DVec3 {
         return DVec3::ZERO;
     }
     let step = a.inverse() * g;
-    if step.is_finite() { step * mask } else { DVec3::ZERO }
+    if step.is_finite() {
+        step * mask
+    } else {
+        DVec3::ZERO
+    }
 }
 
 /// Inverts `vol` (dim 3) at `x` from `seed`.
@@ -169,7 +181,13 @@ pub fn invert(vol: &SplineVolume, x: DVec3, seed: [f64; 3], opts: &InversionOpti
     } else {
         InversionStatus::NotConverged
     };
-    Inversion { uvw: u, point, distance, iterations, status }
+    Inversion {
+        uvw: u,
+        point,
+        distance,
+        iterations,
+        status,
+    }
 }
 
 /// Precomputed Newton seeds for one block: a coarse parameter grid (element breakpoints and
@@ -195,7 +213,9 @@ impl SeedGrid {
             v.push(*b.last().unwrap_or(&0.0));
             if v.len() > SEED_PER_AXIS {
                 let (lo, hi) = vol.domain()[d];
-                v = (0..SEED_PER_AXIS).map(|i| lo + (hi - lo) * i as f64 / (SEED_PER_AXIS - 1) as f64).collect();
+                v = (0..SEED_PER_AXIS)
+                    .map(|i| lo + (hi - lo) * i as f64 / (SEED_PER_AXIS - 1) as f64)
+                    .collect();
             }
             v
         });
@@ -213,8 +233,12 @@ impl SeedGrid {
 
     /// Indices of the `k` seeds nearest to `x`, nearest first.
     pub fn nearest(&self, x: DVec3, k: usize) -> Vec<usize> {
-        let mut idx: Vec<(f64, usize)> =
-            self.points.iter().enumerate().map(|(i, p)| (p.distance_squared(x), i)).collect();
+        let mut idx: Vec<(f64, usize)> = self
+            .points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (p.distance_squared(x), i))
+            .collect();
         let k = k.min(idx.len());
         if k == 0 {
             return Vec::new();

@@ -26,17 +26,27 @@ impl KnotVector {
     /// at least `2 * order` knots (n >= order basis functions), and a non-empty domain.
     pub fn new(knots: Vec<f64>, order: usize) -> Result<Self, SplineError> {
         if order == 0 || order > MAX_ORDER {
-            return Err(SplineError::Order { order, max: MAX_ORDER });
+            return Err(SplineError::Order {
+                order,
+                max: MAX_ORDER,
+            });
         }
         if knots.len() < 2 * order {
-            return Err(SplineError::KnotCount { got: knots.len(), order });
+            return Err(SplineError::KnotCount {
+                got: knots.len(),
+                order,
+            });
         }
         for (i, &k) in knots.iter().enumerate() {
             if !k.is_finite() {
                 return Err(SplineError::NonFiniteKnot { index: i, value: k });
             }
             if i > 0 && k < knots[i - 1] {
-                return Err(SplineError::DecreasingKnot { index: i, prev: knots[i - 1], value: k });
+                return Err(SplineError::DecreasingKnot {
+                    index: i,
+                    prev: knots[i - 1],
+                    value: k,
+                });
             }
         }
         let n = knots.len() - order;
@@ -49,7 +59,11 @@ impl KnotVector {
         for i in 1..knots.len() {
             run = if knots[i] == knots[i - 1] { run + 1 } else { 1 };
             if run > order && i > order - 1 && i < n + 1 {
-                return Err(SplineError::Multiplicity { index: i, value: knots[i], order });
+                return Err(SplineError::Multiplicity {
+                    index: i,
+                    value: knots[i],
+                    order,
+                });
             }
         }
         Ok(Self { knots, order })
@@ -58,7 +72,10 @@ impl KnotVector {
     /// An open (clamped) uniform knot vector with `n` basis functions on `[lo, hi]`.
     pub fn open_uniform(n: usize, order: usize, lo: f64, hi: f64) -> Result<Self, SplineError> {
         if n < order {
-            return Err(SplineError::KnotCount { got: n + order, order });
+            return Err(SplineError::KnotCount {
+                got: n + order,
+                order,
+            });
         }
         let inner = n - order; // interior knots
         let mut knots = Vec::with_capacity(n + order);
@@ -141,7 +158,10 @@ impl KnotVector {
     pub fn basis_ders(&self, span: usize, t: f64, nder: usize) -> BasisDers {
         let p = self.degree();
         let k = &self.knots;
-        let mut out = BasisDers { order: self.order, vals: [[0.0; MAX_ORDER]; 3] };
+        let mut out = BasisDers {
+            order: self.order,
+            vals: [[0.0; MAX_ORDER]; 3],
+        };
         let nder = nder.min(2).min(p);
         // ndu[j][r]: upper triangle basis values, lower triangle knot differences.
         let mut ndu = [[0.0f64; MAX_ORDER]; MAX_ORDER];
@@ -179,7 +199,11 @@ impl KnotVector {
                     d = a[s2][0] * ndu[rk as usize][pk];
                 }
                 let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
-                let j2 = if r as isize - 1 <= pk as isize { kk - 1 } else { p - r };
+                let j2 = if r as isize - 1 <= pk as isize {
+                    kk - 1
+                } else {
+                    p - r
+                };
                 for j in j1..=j2 {
                     let idx = (rk + j as isize) as usize;
                     a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
@@ -315,7 +339,10 @@ mod tests {
             let a = kv.basis_ders(s, t, 1);
             let (n, dn) = kv.basis_d1(s, t);
             for j in 0..4 {
-                assert!((a.vals[0][j] - n[j]).abs() < 1e-15 && (a.vals[1][j] - dn[j]).abs() < 1e-12, "t={t} j={j}");
+                assert!(
+                    (a.vals[0][j] - n[j]).abs() < 1e-15 && (a.vals[1][j] - dn[j]).abs() < 1e-12,
+                    "t={t} j={j}"
+                );
             }
         }
     }
@@ -337,10 +364,22 @@ mod tests {
             KnotVector::new(vec![0., 0., 1., 0.5], 2),
             Err(SplineError::DecreasingKnot { index: 3, .. })
         ));
-        assert!(matches!(KnotVector::new(vec![0., 0., 1.], 2), Err(SplineError::KnotCount { .. })));
-        assert!(matches!(KnotVector::new(vec![0., 0., 0., 0.], 2), Err(SplineError::EmptyDomain { .. })));
-        assert!(matches!(KnotVector::new(vec![0., 0., f64::NAN, 1.], 2), Err(SplineError::NonFiniteKnot { index: 2, .. })));
-        assert!(matches!(KnotVector::new(vec![0., 1.], 0), Err(SplineError::Order { .. })));
+        assert!(matches!(
+            KnotVector::new(vec![0., 0., 1.], 2),
+            Err(SplineError::KnotCount { .. })
+        ));
+        assert!(matches!(
+            KnotVector::new(vec![0., 0., 0., 0.], 2),
+            Err(SplineError::EmptyDomain { .. })
+        ));
+        assert!(matches!(
+            KnotVector::new(vec![0., 0., f64::NAN, 1.], 2),
+            Err(SplineError::NonFiniteKnot { index: 2, .. })
+        ));
+        assert!(matches!(
+            KnotVector::new(vec![0., 1.], 0),
+            Err(SplineError::Order { .. })
+        ));
         assert!(KnotVector::new(vec![0., 0., 0.5, 0.5, 0.5, 1., 1.], 2).is_err());
     }
 

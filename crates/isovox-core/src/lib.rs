@@ -22,6 +22,7 @@ pub mod volume;
 pub mod voxel;
 
 pub use error::{LoadError, Location, SplineError};
+pub use formats::{LoadOptions, Loaded, load_model};
 pub use knots::KnotVector;
 pub use model::{Block, Model};
 pub use volume::{Aabb, Face, SplineSurface, SplineVolume};

@@ -27,25 +27,44 @@ pub struct Block {
 impl Block {
     /// Checks that the geometry has dim 3, the field dim 1, and that both share the parameter
     /// domain (to 1e-9 relative), then computes the field range.
-    pub fn new(name: impl Into<String>, geometry: SplineVolume, field: Option<SplineVolume>) -> Result<Self, SplineError> {
+    pub fn new(
+        name: impl Into<String>,
+        geometry: SplineVolume,
+        field: Option<SplineVolume>,
+    ) -> Result<Self, SplineError> {
         if geometry.dim() != 3 {
-            return Err(SplineError::Other(format!("geometry has dim {}, expected 3", geometry.dim())));
+            return Err(SplineError::Other(format!(
+                "geometry has dim {}, expected 3",
+                geometry.dim()
+            )));
         }
         if let Some(f) = &field {
             if f.dim() != 1 {
-                return Err(SplineError::Other(format!("field has dim {}, expected 1", f.dim())));
+                return Err(SplineError::Other(format!(
+                    "field has dim {}, expected 1",
+                    f.dim()
+                )));
             }
             let (gd, fd) = (geometry.domain(), f.domain());
             let same = (0..3).all(|d| {
                 let scale = (gd[d].1 - gd[d].0).abs().max(1.0);
-                (gd[d].0 - fd[d].0).abs() <= 1e-9 * scale && (gd[d].1 - fd[d].1).abs() <= 1e-9 * scale
+                (gd[d].0 - fd[d].0).abs() <= 1e-9 * scale
+                    && (gd[d].1 - fd[d].1).abs() <= 1e-9 * scale
             });
             if !same {
-                return Err(SplineError::DomainMismatch { field: fd, geometry: gd });
+                return Err(SplineError::DomainMismatch {
+                    field: format!("{fd:?}"),
+                    geometry: format!("{gd:?}"),
+                });
             }
         }
         let field_range = field.as_ref().map(sampled_range);
-        Ok(Self { name: name.into(), geometry, field, field_range })
+        Ok(Self {
+            name: name.into(),
+            geometry,
+            field,
+            field_range,
+        })
     }
 
     pub fn bbox(&self) -> Aabb {
@@ -88,7 +107,9 @@ pub struct Model {
 
 impl Model {
     pub fn bbox(&self) -> Aabb {
-        self.blocks.iter().fold(Aabb::EMPTY, |b, blk| b.union(&blk.bbox()))
+        self.blocks
+            .iter()
+            .fold(Aabb::EMPTY, |b, blk| b.union(&blk.bbox()))
     }
     /// Bounding-box diagonal: the model's size, the scale of every tolerance.
     pub fn size(&self) -> f64 {
@@ -96,7 +117,10 @@ impl Model {
     }
     /// Union of the block field ranges, or `None` if no block has a field.
     pub fn field_range(&self) -> Option<(f64, f64)> {
-        self.blocks.iter().filter_map(|b| b.field_range).reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)))
+        self.blocks
+            .iter()
+            .filter_map(|b| b.field_range)
+            .reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)))
     }
     pub fn has_field(&self) -> bool {
         self.blocks.iter().any(|b| b.field.is_some())
@@ -131,8 +155,16 @@ impl<'a> Locator<'a> {
         let size = model.size();
         Self {
             model,
-            seeds: model.blocks.iter().map(|b| SeedGrid::new(&b.geometry)).collect(),
-            boxes: model.blocks.iter().map(|b| b.bbox().expanded(1e-9 * size)).collect(),
+            seeds: model
+                .blocks
+                .iter()
+                .map(|b| SeedGrid::new(&b.geometry))
+                .collect(),
+            boxes: model
+                .blocks
+                .iter()
+                .map(|b| b.bbox().expanded(1e-9 * size))
+                .collect(),
             opts: InversionOptions::tight(size),
             max_seeds: 8,
         }
@@ -141,15 +173,30 @@ impl<'a> Locator<'a> {
     /// The block and parameter of `x`, or `None` if x lies in no block. `hint` (block, uvw)
     /// is tried first (coherent marching along a ray or grid line).
     pub fn locate(&self, x: DVec3, hint: Option<(usize, [f64; 3])>) -> Option<Located> {
-        let order = hint.map(|h| h.0).into_iter().chain((0..self.model.blocks.len()).filter(move |&b| Some(b) != hint.map(|h| h.0)));
+        let order = hint
+            .map(|h| h.0)
+            .into_iter()
+            .chain((0..self.model.blocks.len()).filter(move |&b| Some(b) != hint.map(|h| h.0)));
         for b in order {
             if b >= self.boxes.len() || !self.boxes[b].contains(x) {
                 continue;
             }
             let guess = hint.filter(|h| h.0 == b).map(|h| h.1);
-            let inv = invert_seeded(&self.model.blocks[b].geometry, &self.seeds[b], x, guess, &self.opts, self.max_seeds);
+            let inv = invert_seeded(
+                &self.model.blocks[b].geometry,
+                &self.seeds[b],
+                x,
+                guess,
+                &self.opts,
+                self.max_seeds,
+            );
             if inv.status == InversionStatus::Inside {
-                return Some(Located { block: b, uvw: inv.uvw, distance: inv.distance, iterations: inv.iterations });
+                return Some(Located {
+                    block: b,
+                    uvw: inv.uvw,
+                    distance: inv.distance,
+                    iterations: inv.iterations,
+                });
             }
         }
         None

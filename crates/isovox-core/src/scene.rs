@@ -42,7 +42,6 @@
 
 // `LoadError` is large (path, location and a `SplineError` inline), which clippy flags on every
 // function returning it; boxing belongs in `error.rs` (as in `formats`).
-#![allow(clippy::result_large_err)]
 
 use crate::builtin;
 use crate::error::{LoadError, Location};

@@ -49,13 +49,19 @@ pub struct Aabb {
 }
 
 impl Aabb {
-    pub const EMPTY: Aabb = Aabb { min: DVec3::splat(f64::INFINITY), max: DVec3::splat(f64::NEG_INFINITY) };
+    pub const EMPTY: Aabb = Aabb {
+        min: DVec3::splat(f64::INFINITY),
+        max: DVec3::splat(f64::NEG_INFINITY),
+    };
     pub fn include(&mut self, p: DVec3) {
         self.min = self.min.min(p);
         self.max = self.max.max(p);
     }
     pub fn union(&self, o: &Aabb) -> Aabb {
-        Aabb { min: self.min.min(o.min), max: self.max.max(o.max) }
+        Aabb {
+            min: self.min.min(o.min),
+            max: self.max.max(o.max),
+        }
     }
     pub fn size(&self) -> DVec3 {
         (self.max - self.min).max(DVec3::ZERO)
@@ -71,7 +77,10 @@ impl Aabb {
     }
     /// Grown by `margin` on every side.
     pub fn expanded(&self, margin: f64) -> Aabb {
-        Aabb { min: self.min - DVec3::splat(margin), max: self.max + DVec3::splat(margin) }
+        Aabb {
+            min: self.min - DVec3::splat(margin),
+            max: self.max + DVec3::splat(margin),
+        }
     }
     pub fn contains(&self, p: DVec3) -> bool {
         p.cmpge(self.min).all() && p.cmple(self.max).all()
@@ -90,7 +99,14 @@ pub enum Face {
 }
 
 impl Face {
-    pub const ALL: [Face; 6] = [Face::UMin, Face::UMax, Face::VMin, Face::VMax, Face::WMin, Face::WMax];
+    pub const ALL: [Face; 6] = [
+        Face::UMin,
+        Face::UMax,
+        Face::VMin,
+        Face::VMax,
+        Face::WMin,
+        Face::WMax,
+    ];
     /// The parametric direction held fixed on this face.
     pub fn axis(self) -> usize {
         self as usize / 2
@@ -136,28 +152,53 @@ impl SplineVolume {
         }
         let npts = checked_point_count(&[knots[0].n(), knots[1].n(), knots[2].n()])?;
         if coefs.len() != npts * dim {
-            return Err(SplineError::CoefficientCount { expected: npts * dim, got: coefs.len() });
+            return Err(SplineError::CoefficientCount {
+                expected: npts * dim,
+                got: coefs.len(),
+            });
         }
         if let Some(i) = coefs.iter().position(|c| !c.is_finite()) {
-            return Err(SplineError::NonFiniteCoefficient { index: i, point: i / dim, value: coefs[i] });
+            return Err(SplineError::NonFiniteCoefficient {
+                index: i,
+                point: i / dim,
+                value: coefs[i],
+            });
         }
         if let Some(w) = &weights {
             if w.len() != npts {
-                return Err(SplineError::CoefficientCount { expected: npts, got: w.len() });
+                return Err(SplineError::CoefficientCount {
+                    expected: npts,
+                    got: w.len(),
+                });
             }
             if let Some(i) = w.iter().position(|w| !(w.is_finite() && *w > 0.0)) {
-                return Err(SplineError::BadWeight { point: i, value: w[i] });
+                return Err(SplineError::BadWeight {
+                    point: i,
+                    value: w[i],
+                });
             }
         }
-        Ok(Self { dim, knots, coefs, weights })
+        Ok(Self {
+            dim,
+            knots,
+            coefs,
+            weights,
+        })
     }
 
     /// Builds from homogeneous rational coefficients `w*x, w*y, w*z, w` (GoTools storage).
-    pub fn from_homogeneous(knots: [KnotVector; 3], dim: usize, hom: &[f64]) -> Result<Self, SplineError> {
+    pub fn from_homogeneous(
+        knots: [KnotVector; 3],
+        dim: usize,
+        hom: &[f64],
+    ) -> Result<Self, SplineError> {
         let npts = checked_point_count(&[knots[0].n(), knots[1].n(), knots[2].n()])?;
         let stride = dim + 1;
         if hom.len() != npts * stride {
-            return Err(SplineError::CoefficientCount { expected: npts * stride, got: hom.len() });
+            return Err(SplineError::CoefficientCount {
+                expected: npts * stride,
+                got: hom.len(),
+            });
         }
         let mut coefs = Vec::with_capacity(npts * dim);
         let mut weights = Vec::with_capacity(npts);
@@ -191,13 +232,21 @@ impl SplineVolume {
         [self.knots[0].n(), self.knots[1].n(), self.knots[2].n()]
     }
     pub fn orders(&self) -> [usize; 3] {
-        [self.knots[0].order(), self.knots[1].order(), self.knots[2].order()]
+        [
+            self.knots[0].order(),
+            self.knots[1].order(),
+            self.knots[2].order(),
+        ]
     }
     pub fn num_ctrl(&self) -> usize {
         self.coefs.len() / self.dim
     }
     pub fn domain(&self) -> [(f64, f64); 3] {
-        [self.knots[0].domain(), self.knots[1].domain(), self.knots[2].domain()]
+        [
+            self.knots[0].domain(),
+            self.knots[1].domain(),
+            self.knots[2].domain(),
+        ]
     }
     /// Linear index of control point `(i, j, k)`.
     pub fn index(&self, i: usize, j: usize, k: usize) -> usize {
@@ -217,7 +266,11 @@ impl SplineVolume {
     }
     /// Clamps a parameter into the domain.
     pub fn clamp(&self, uvw: [f64; 3]) -> [f64; 3] {
-        [self.knots[0].clamp(uvw[0]), self.knots[1].clamp(uvw[1]), self.knots[2].clamp(uvw[2])]
+        [
+            self.knots[0].clamp(uvw[0]),
+            self.knots[1].clamp(uvw[1]),
+            self.knots[2].clamp(uvw[2]),
+        ]
     }
     /// Homogeneous control values (`w*c`, then `w`) of one point.
     fn homogeneous(&self, idx: usize) -> ([f64; MAX_DIM], f64) {
@@ -237,7 +290,10 @@ impl SplineVolume {
             if nder <= 1 {
                 // The hot path, shared line for line with the WGSL mirror.
                 let (n, dn) = self.knots[d].basis_d1(spans[d], uvw[d]);
-                BasisDers { order: self.knots[d].order(), vals: [n, dn, [0.0; crate::knots::MAX_ORDER]] }
+                BasisDers {
+                    order: self.knots[d].order(),
+                    vals: [n, dn, [0.0; crate::knots::MAX_ORDER]],
+                }
             } else {
                 self.knots[d].basis_ders(spans[d], uvw[d], nder)
             }
@@ -270,7 +326,8 @@ impl SplineVolume {
                         add(&mut a1[1], nu * dv * nw);
                         add(&mut a1[2], nu * nv * dw);
                         if nder >= 2 {
-                            let (ddu, ddv, ddw) = (b[0].vals[2][aa], b[1].vals[2][bb], b[2].vals[2][c]);
+                            let (ddu, ddv, ddw) =
+                                (b[0].vals[2][aa], b[1].vals[2][bb], b[2].vals[2][c]);
                             add(&mut a2[0], ddu * nv * nw);
                             add(&mut a2[1], du * dv * nw);
                             add(&mut a2[2], du * nv * dw);
@@ -337,7 +394,10 @@ impl SplineVolume {
     pub fn point_jacobian(&self, uvw: [f64; 3]) -> (DVec3, DMat3) {
         let e = self.eval_derivs(uvw, 1);
         let col = |q: usize| DVec3::new(e.d1[q][0], e.d1[q][1], e.d1[q][2]);
-        (DVec3::new(e.value[0], e.value[1], e.value[2]), DMat3::from_cols(col(0), col(1), col(2)))
+        (
+            DVec3::new(e.value[0], e.value[1], e.value[2]),
+            DMat3::from_cols(col(0), col(1), col(2)),
+        )
     }
 
     /// Bounding box of the control points: contains the volume (convex hull property, weights > 0).
@@ -378,7 +438,11 @@ impl SplineVolume {
                             }
                         }
                     }
-                    out.push(Element { spans: [su, sv, sw], param: [(u0, u1), (v0, v1), (w0, w1)], bbox });
+                    out.push(Element {
+                        spans: [su, sv, sw],
+                        param: [(u0, u1), (v0, v1), (w0, w1)],
+                        bbox,
+                    });
                 }
             }
         }
@@ -387,7 +451,11 @@ impl SplineVolume {
 
     /// Greville parameter of control point `(i, j, k)`: a good Newton seed near that point.
     pub fn greville(&self, i: usize, j: usize, k: usize) -> [f64; 3] {
-        [self.knots[0].greville(i), self.knots[1].greville(j), self.knots[2].greville(k)]
+        [
+            self.knots[0].greville(i),
+            self.knots[1].greville(j),
+            self.knots[2].greville(k),
+        ]
     }
 
     /// The boundary face as an exact surface: for the fixed parameter `t0` of the face, the
@@ -433,7 +501,11 @@ impl SplineVolume {
             dim: nd,
             knots: [self.knots[fa].clone(), self.knots[fb].clone()],
             coefs,
-            weights: if self.is_rational() { Some(weights) } else { None },
+            weights: if self.is_rational() {
+                Some(weights)
+            } else {
+                None
+            },
         }
     }
 }
@@ -442,11 +514,14 @@ impl SplineVolume {
 pub fn checked_point_count(n: &[usize]) -> Result<usize, SplineError> {
     let mut total: usize = 1;
     for &x in n {
-        total = total.checked_mul(x).filter(|&t| t <= MAX_CONTROL_POINTS).ok_or(SplineError::TooLarge {
-            what: "control point count",
-            got: n.iter().fold(1usize, |a, &b| a.saturating_mul(b)),
-            max: MAX_CONTROL_POINTS,
-        })?;
+        total = total
+            .checked_mul(x)
+            .filter(|&t| t <= MAX_CONTROL_POINTS)
+            .ok_or(SplineError::TooLarge {
+                what: "control point count",
+                got: n.iter().fold(1usize, |a, &b| a.saturating_mul(b)),
+                max: MAX_CONTROL_POINTS,
+            })?;
     }
     Ok(total)
 }
@@ -501,8 +576,14 @@ impl SplineSurface {
     /// Point and first derivatives (dim-3 surfaces) at `(s, t)`, clamped to the domain.
     pub fn eval(&self, st: [f64; 2]) -> SurfaceDerivs {
         let st = [self.knots[0].clamp(st[0]), self.knots[1].clamp(st[1])];
-        let spans = [self.knots[0].find_span(st[0]), self.knots[1].find_span(st[1])];
-        let b = [self.knots[0].basis_ders(spans[0], st[0], 1), self.knots[1].basis_ders(spans[1], st[1], 1)];
+        let spans = [
+            self.knots[0].find_span(st[0]),
+            self.knots[1].find_span(st[1]),
+        ];
+        let b = [
+            self.knots[0].basis_ders(spans[0], st[0], 1),
+            self.knots[1].basis_ders(spans[1], st[1], 1),
+        ];
         let o = [self.knots[0].order(), self.knots[1].order()];
         let na = self.knots[0].n();
         let mut acc = [[0.0f64; 4]; 3]; // value, d/ds, d/dt; xyz + w
@@ -532,6 +613,10 @@ impl SplineSurface {
         let w = acc[0][3];
         let p = DVec3::new(acc[0][0], acc[0][1], acc[0][2]) / w;
         let der = |q: usize| (DVec3::new(acc[q][0], acc[q][1], acc[q][2]) - acc[q][3] * p) / w;
-        SurfaceDerivs { point: p, ds: der(1), dt: der(2) }
+        SurfaceDerivs {
+            point: p,
+            ds: der(1),
+            dt: der(2),
+        }
     }
 }

@@ -31,7 +31,11 @@ pub struct VoxelNewton {
 
 impl Default for VoxelNewton {
     fn default() -> Self {
-        Self { max_iters: 20, max_halvings: 8, rel_tol: 1e-5 }
+        Self {
+            max_iters: 20,
+            max_halvings: 8,
+            rel_tol: 1e-5,
+        }
     }
 }
 
@@ -47,7 +51,10 @@ impl GridSpec {
     /// cut by rounding).
     pub fn for_model(model: &Model, res: [u32; 3]) -> Self {
         let bb = model.bbox();
-        Self { bbox: bb.expanded(1e-6 * bb.diagonal()), res }
+        Self {
+            bbox: bb.expanded(1e-6 * bb.diagonal()),
+            res,
+        }
     }
 
     /// Cubic voxels: the longest axis gets `n`, the others proportionally fewer (at least 1).
@@ -55,7 +62,8 @@ impl GridSpec {
         let bb = model.bbox();
         let size = bb.size();
         let longest = size.max_element().max(f64::MIN_POSITIVE);
-        let res = [size.x, size.y, size.z].map(|s| ((s / longest * n as f64).round() as u32).max(1));
+        let res =
+            [size.x, size.y, size.z].map(|s| ((s / longest * n as f64).round() as u32).max(1));
         Self::for_model(model, res)
     }
 
@@ -74,7 +82,10 @@ impl GridSpec {
     }
     /// The coarse seed grid over the same box.
     pub fn seed_grid(&self) -> GridSpec {
-        GridSpec { bbox: self.bbox, res: self.seed_res() }
+        GridSpec {
+            bbox: self.bbox,
+            res: self.seed_res(),
+        }
     }
     /// The coarse voxel holding fine voxel `(i, j, k)`'s centre. Twin of `voxelize_voxels`.
     pub fn seed_voxel(&self, i: u32, j: u32, k: u32) -> [u32; 3] {
@@ -93,11 +104,20 @@ impl GridSpec {
     }
     /// Number of mip levels down to 1 voxel along the longest axis.
     pub fn full_mip_count(&self) -> u32 {
-        32 - self.res.iter().max().copied().unwrap_or(1).max(1).leading_zeros()
+        32 - self
+            .res
+            .iter()
+            .max()
+            .copied()
+            .unwrap_or(1)
+            .max(1)
+            .leading_zeros()
     }
     /// Bytes of levels `0..levels` at 8 bytes (two f32) per voxel.
     pub fn bytes(&self, levels: u32) -> u64 {
-        (0..levels).map(|l| self.level_res(l).iter().map(|&r| r as u64).product::<u64>() * 8).sum()
+        (0..levels)
+            .map(|l| self.level_res(l).iter().map(|&r| r as u64).product::<u64>() * 8)
+            .sum()
     }
 }
 
@@ -209,13 +229,21 @@ fn locate_voxel(
 }
 
 /// Runs `f` on every voxel of `spec` in parallel over `threads` threads (z-slices interleaved).
-fn par_voxels<T: Send + Copy + Default>(spec: &GridSpec, threads: usize, f: &(dyn Fn(u32, u32, u32) -> T + Sync)) -> Vec<T> {
+fn par_voxels<T: Send + Copy + Default>(
+    spec: &GridSpec,
+    threads: usize,
+    f: &(dyn Fn(u32, u32, u32) -> T + Sync),
+) -> Vec<T> {
     let [nx, ny, nz] = spec.res;
     let plane = (nx * ny) as usize;
     let mut out = vec![T::default(); plane * nz as usize];
     let threads = threads.max(1);
     std::thread::scope(|s| {
-        let mut slabs: Vec<(u32, &mut [T])> = out.chunks_mut(plane).enumerate().map(|(k, c)| (k as u32, c)).collect();
+        let mut slabs: Vec<(u32, &mut [T])> = out
+            .chunks_mut(plane)
+            .enumerate()
+            .map(|(k, c)| (k as u32, c))
+            .collect();
         let per = slabs.len().div_ceil(threads).max(1);
         let mut groups = Vec::new();
         while !slabs.is_empty() {
@@ -239,13 +267,23 @@ fn par_voxels<T: Send + Copy + Default>(spec: &GridSpec, threads: usize, f: &(dy
 
 /// Voxelizes on the CPU (f64) over `threads` threads. Twin of `seed_pass` + `voxelize_voxels` in
 /// `shaders/voxelize.wgsl`.
-pub fn voxelize_cpu(model: &Model, spec: &GridSpec, newton: &VoxelNewton, threads: usize) -> CpuGrid {
+pub fn voxelize_cpu(
+    model: &Model,
+    spec: &GridSpec,
+    newton: &VoxelNewton,
+    threads: usize,
+) -> CpuGrid {
     let size = model.size();
-    let opts = InversionOptions { max_iters: newton.max_iters, tol: newton.rel_tol * size, max_halvings: newton.max_halvings };
+    let opts = InversionOptions {
+        max_iters: newton.max_iters,
+        tol: newton.rel_tol * size,
+        max_halvings: newton.max_halvings,
+    };
     let cands = candidates(model);
     let coarse = spec.seed_grid();
-    let seeds: Vec<Option<(usize, [f64; 3])>> =
-        par_voxels(&coarse, threads, &|i, j, k| locate_voxel(model, &cands, coarse.centre(i, j, k), None, &opts).found);
+    let seeds: Vec<Option<(usize, [f64; 3])>> = par_voxels(&coarse, threads, &|i, j, k| {
+        locate_voxel(model, &cands, coarse.centre(i, j, k), None, &opts).found
+    });
     let sr = coarse.res;
     let located: Vec<LocatedVoxel> = par_voxels(spec, threads, &|i, j, k| {
         let c = spec.seed_voxel(i, j, k);
@@ -272,13 +310,17 @@ pub fn voxelize_cpu(model: &Model, spec: &GridSpec, newton: &VoxelNewton, thread
             }
         })
         .collect();
-    CpuGrid { spec: *spec, data, stats }
+    CpuGrid {
+        spec: *spec,
+        data,
+        stats,
+    }
 }
 
 /// Fine-voxel range `[lo, hi)` covered by coarse voxel `i`. Twin of `cover` in `shaders/mip.wgsl`.
 pub fn cover(i: u32, fine: u32, coarse: u32) -> (u32, u32) {
     let lo = (i * fine) / coarse;
-    let hi = ((i + 1) * fine + coarse - 1) / coarse;
+    let hi = ((i + 1) * fine).div_ceil(coarse); // WGSL: ((i + 1) * fine + coarse - 1) / coarse
     (lo, hi.max(lo + 1))
 }
 
@@ -290,7 +332,11 @@ pub fn downsample(src: &[[f32; 2]], sres: [u32; 3], dres: [u32; 3]) -> Vec<[f32;
     for z in 0..dres[2] {
         for y in 0..dres[1] {
             for x in 0..dres[0] {
-                let (cx, cy, cz) = (cover(x, sres[0], dres[0]), cover(y, sres[1], dres[1]), cover(z, sres[2], dres[2]));
+                let (cx, cy, cz) = (
+                    cover(x, sres[0], dres[0]),
+                    cover(y, sres[1], dres[1]),
+                    cover(z, sres[2], dres[2]),
+                );
                 let mut acc = [0.0f32; 2];
                 let mut n = 0.0f32;
                 for zz in cz.0..cz.1 {

@@ -1,6 +1,7 @@
 //! The built-in models: they build, are deterministic, and have the geometric properties each
 //! one exists for (det J signs and zeros, thickness, exact radius, conforming shared faces), and
 //! the committed `assets/models` files equal the generator's output byte for byte.
+#![allow(clippy::unwrap_used)]
 
 use isovox_core::builtin::{self, dmath};
 use isovox_core::model::Locator;

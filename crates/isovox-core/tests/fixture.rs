@@ -3,6 +3,7 @@
 //! derivatives must agree to 1e-12 (relative to max(1, |value|)); inversion must find every
 //! fixture point (the collapsed axis by position, since u is not unique there) and must report the
 //! six points 0.05 outside a face as outside, with the nearest boundary point as its answer.
+#![allow(clippy::unwrap_used)]
 
 use glam::DVec3;
 use isovox_core::inversion::{InversionOptions, InversionStatus, SeedGrid, invert, invert_seeded};
@@ -11,11 +12,17 @@ use isovox_core::{KnotVector, SplineVolume};
 use serde_json::Value;
 
 fn fixture() -> Option<Value> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/oracles/bspline_volume_fixture.json");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/oracles/bspline_volume_fixture.json"
+    );
     match std::fs::read_to_string(path) {
         Ok(text) => Some(serde_json::from_str(&text).expect("fixture is valid JSON")),
         Err(e) => {
-            assert!(std::env::var_os("CI").is_none(), "CI is set but the oracle {path} is missing: {e}");
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "CI is set but the oracle {path} is missing: {e}"
+            );
             eprintln!("skipped: ../shared not found ({path})");
             None
         }
@@ -23,7 +30,11 @@ fn fixture() -> Option<Value> {
 }
 
 fn f64s(v: &Value) -> Vec<f64> {
-    v.as_array().expect("array").iter().map(|x| x.as_f64().expect("number")).collect()
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
 }
 fn vec3(v: &Value) -> DVec3 {
     let a = f64s(v);
@@ -32,9 +43,14 @@ fn vec3(v: &Value) -> DVec3 {
 
 /// Builds (geometry, optional field) from one fixture volume.
 fn build(vol: &Value) -> (SplineVolume, Option<SplineVolume>) {
-    let deg: Vec<usize> = vol["degrees"].as_array().unwrap().iter().map(|d| d.as_u64().unwrap() as usize).collect();
-    let knots: [KnotVector; 3] =
-        [0, 1, 2].map(|d| KnotVector::new(f64s(&vol["knots"][d]), deg[d] + 1).expect("fixture knots valid"));
+    let deg: Vec<usize> = vol["degrees"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| d.as_u64().unwrap() as usize)
+        .collect();
+    let knots: [KnotVector; 3] = [0, 1, 2]
+        .map(|d| KnotVector::new(f64s(&vol["knots"][d]), deg[d] + 1).expect("fixture knots valid"));
     let n = [knots[0].n(), knots[1].n(), knots[2].n()];
     let mut coefs = vec![0.0; n[0] * n[1] * n[2] * 3];
     let mut field = vec![0.0; n[0] * n[1] * n[2]];
@@ -60,8 +76,14 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol * b.abs().max(1.0)
 }
 
-const KEYS2: [(&str, usize, usize); 6] =
-    [("uu", 0, 0), ("uv", 0, 1), ("uw", 0, 2), ("vv", 1, 1), ("vw", 1, 2), ("ww", 2, 2)];
+const KEYS2: [(&str, usize, usize); 6] = [
+    ("uu", 0, 0),
+    ("uv", 0, 1),
+    ("uw", 0, 2),
+    ("vv", 1, 1),
+    ("vw", 1, 2),
+    ("ww", 2, 2),
+];
 
 #[test]
 fn values_and_derivatives_match_scipy_to_1e12() {
@@ -76,7 +98,12 @@ fn values_and_derivatives_match_scipy_to_1e12() {
             let e = geo.eval_derivs(uvw, 2);
             let mut cmp = |what: &str, got: &[f64], want: DVec3| {
                 for c in 0..3 {
-                    assert!(close(got[c], want[c], 1e-12), "{name}/{tag}: {what}[{c}] = {} vs scipy {}", got[c], want[c]);
+                    assert!(
+                        close(got[c], want[c], 1e-12),
+                        "{name}/{tag}: {what}[{c}] = {} vs scipy {}",
+                        got[c],
+                        want[c]
+                    );
                 }
                 checked += 1;
             };
@@ -91,16 +118,28 @@ fn values_and_derivatives_match_scipy_to_1e12() {
             }
             let (_, j) = geo.point_jacobian(uvw);
             let det = p["jacobian_det"].as_f64().unwrap();
-            assert!((j.determinant() - det).abs() <= 1e-12 * det.abs().max(1.0), "{name}/{tag}: det J");
+            assert!(
+                (j.determinant() - det).abs() <= 1e-12 * det.abs().max(1.0),
+                "{name}/{tag}: det J"
+            );
             if let Some(f) = &field {
                 let fe = f.eval_derivs(uvw, 2);
-                assert!(close(fe.value[0], p["f"].as_f64().unwrap(), 1e-12), "{name}/{tag}: f");
+                assert!(
+                    close(fe.value[0], p["f"].as_f64().unwrap(), 1e-12),
+                    "{name}/{tag}: f"
+                );
                 for (q, key) in ["f_du", "f_dv", "f_dw"].iter().enumerate() {
-                    assert!(close(fe.d1[q][0], p[*key].as_f64().unwrap(), 1e-12), "{name}/{tag}: {key}");
+                    assert!(
+                        close(fe.d1[q][0], p[*key].as_f64().unwrap(), 1e-12),
+                        "{name}/{tag}: {key}"
+                    );
                 }
                 for (key, a, b) in KEYS2 {
                     let want = p[format!("f_d{key}")].as_f64().unwrap();
-                    assert!(close(fe.d2[d2_index(a, b)][0], want, 1e-12), "{name}/{tag}: f_d{key}");
+                    assert!(
+                        close(fe.d2[d2_index(a, b)][0], want, 1e-12),
+                        "{name}/{tag}: f_d{key}"
+                    );
                 }
             }
         }
@@ -124,15 +163,25 @@ fn inversion_finds_every_fixture_point() {
             let inv = invert_seeded(&geo, &seeds, x, None, &opts, 8);
             assert_eq!(inv.status, InversionStatus::Inside, "{name}/{tag}: {inv:?}");
             assert!(inv.uvw.iter().all(|u| u.is_finite()));
-            assert!(inv.distance <= opts.tol, "{name}/{tag}: residual {}", inv.distance);
+            assert!(
+                inv.distance <= opts.tol,
+                "{name}/{tag}: residual {}",
+                inv.distance
+            );
             // Positions always; parameters where the map is locally invertible and well-conditioned.
-            assert!((geo.point(inv.uvw) - x).length() <= 1e-9 * size, "{name}/{tag}");
+            assert!(
+                (geo.point(inv.uvw) - x).length() <= 1e-9 * size,
+                "{name}/{tag}"
+            );
             let det = p["jacobian_det"].as_f64().unwrap();
             if name != "collapsed_axis" && det.abs() > 1e-6 {
                 // First-order bound: |du| <= |J^-1| * residual (Frobenius norm bounds the 2-norm).
                 let (_, j) = geo.point_jacobian(want);
                 let jinv = j.inverse();
-                let norm = (jinv.x_axis.length_squared() + jinv.y_axis.length_squared() + jinv.z_axis.length_squared()).sqrt();
+                let norm = (jinv.x_axis.length_squared()
+                    + jinv.y_axis.length_squared()
+                    + jinv.z_axis.length_squared())
+                .sqrt();
                 let bound = 2.0 * norm * opts.tol + 1e-13;
                 for d in 0..3 {
                     assert!(
@@ -161,16 +210,33 @@ fn points_outside_are_reported_outside_with_the_nearest_boundary_point() {
         let tag = c["tag"].as_str().unwrap();
         let x = vec3(&c["x_query"]);
         let inv = invert_seeded(&geo, &seeds, x, None, &opts, 8);
-        assert_ne!(inv.status, InversionStatus::Inside, "{tag}: an outside point was forced inside: {inv:?}");
+        assert_ne!(
+            inv.status,
+            InversionStatus::Inside,
+            "{tag}: an outside point was forced inside: {inv:?}"
+        );
         let dom = geo.domain();
         for d in 0..3 {
-            assert!(inv.uvw[d] >= dom[d].0 && inv.uvw[d] <= dom[d].1, "{tag}: parameter left the domain");
+            assert!(
+                inv.uvw[d] >= dom[d].0 && inv.uvw[d] <= dom[d].1,
+                "{tag}: parameter left the domain"
+            );
         }
         let want_d = c["least_squares_distance"].as_f64().unwrap();
-        assert!((inv.distance - want_d).abs() < 1e-8, "{tag}: distance {} vs {}", inv.distance, want_d);
+        assert!(
+            (inv.distance - want_d).abs() < 1e-8,
+            "{tag}: distance {} vs {}",
+            inv.distance,
+            want_d
+        );
         let want: Vec<f64> = f64s(&c["least_squares_uvw"]);
         for d in 0..3 {
-            assert!((inv.uvw[d] - want[d]).abs() < 1e-6, "{tag}: u[{d}] {} vs {}", inv.uvw[d], want[d]);
+            assert!(
+                (inv.uvw[d] - want[d]).abs() < 1e-6,
+                "{tag}: u[{d}] {} vs {}",
+                inv.uvw[d],
+                want[d]
+            );
         }
     }
 }
@@ -188,9 +254,17 @@ fn collapsed_face_gives_no_nan() {
         for target in [[0.3, 0.5, 0.0], [0.7, 0.2, 1e-6], [0.1, 0.9, 0.5]] {
             let x = geo.point(target);
             let inv = invert(&geo, x, seed, &opts);
-            assert!(inv.uvw.iter().all(|u| u.is_finite()) && inv.distance.is_finite(), "{seed:?} -> {target:?}: {inv:?}");
+            assert!(
+                inv.uvw.iter().all(|u| u.is_finite()) && inv.distance.is_finite(),
+                "{seed:?} -> {target:?}: {inv:?}"
+            );
             let e = geo.eval_derivs(inv.uvw, 2);
-            assert!(e.value.iter().chain(e.d1.iter().flatten()).all(|v| v.is_finite()));
+            assert!(
+                e.value
+                    .iter()
+                    .chain(e.d1.iter().flatten())
+                    .all(|v| v.is_finite())
+            );
         }
     }
 }

@@ -1,5 +1,6 @@
 //! Every real file in `../shared/data` loads with the right structure and values, and the writers
 //! round-trip. See `../shared/data/SOURCES.md` for where the files come from and what they hold.
+#![allow(clippy::unwrap_used)]
 
 use isovox_core::formats::g2::{read_g2, read_g2_file, write_g2, write_volumes};
 use isovox_core::formats::gismo::{read_gismo, write_gismo};

@@ -1,5 +1,6 @@
 //! Malformed input: every reader fails with a message that names the file, the object, the line
 //! and the problem, and never panics (a proptest feeds it mutated and random text).
+#![allow(clippy::unwrap_used)]
 
 use isovox_core::formats::g2::{read_g2, read_g2_file};
 use isovox_core::formats::gismo::{read_gismo, write_gismo};

@@ -1,8 +1,8 @@
 //! Scene files: every committed scene parses and validates, `to_toml` round-trips, every parse
 //! and validation error names its key path, and transfer functions evaluate as specified.
+#![allow(clippy::unwrap_used)]
 
 // `LoadError` is large; see the same allowance in `scene.rs`.
-#![allow(clippy::result_large_err)]
 
 use glam::DVec3;
 use isovox_core::LoadError;

@@ -1,6 +1,7 @@
 //! Properties of the spline core that do not need an oracle file: rational derivatives against
 //! central differences, faces against the volume, element and control-point bounds containing the
 //! volume, and an outside point on a rational block.
+#![allow(clippy::unwrap_used)]
 
 use glam::DVec3;
 use isovox_core::inversion::{InversionOptions, InversionStatus, SeedGrid, invert_seeded};
@@ -55,11 +56,18 @@ fn rational_derivatives_match_central_differences() {
             let (eu, ed) = (v.eval_derivs(up, 1), v.eval_derivs(dn, 1));
             for c in 0..3 {
                 let fd = (eu.value[c] - ed.value[c]) / (2.0 * h);
-                assert!((fd - e.d1[a][c]).abs() < 1e-8, "d1[{a}][{c}] {} vs fd {fd} at {uvw:?}", e.d1[a][c]);
+                assert!(
+                    (fd - e.d1[a][c]).abs() < 1e-8,
+                    "d1[{a}][{c}] {} vs fd {fd} at {uvw:?}",
+                    e.d1[a][c]
+                );
                 for b in 0..3 {
                     let fd2 = (eu.d1[b][c] - ed.d1[b][c]) / (2.0 * h);
                     let an = e.d2[d2_index(a, b)][c];
-                    assert!((fd2 - an).abs() < 1e-6, "d2[{a}{b}][{c}] {an} vs fd {fd2} at {uvw:?}");
+                    assert!(
+                        (fd2 - an).abs() < 1e-6,
+                        "d2[{a}{b}][{c}] {an} vs fd {fd2} at {uvw:?}"
+                    );
                 }
             }
         }
@@ -80,13 +88,19 @@ fn faces_coincide_with_the_volume() {
                     dom[fb].0 + (dom[fb].1 - dom[fb].0) * j as f64 / 5.0,
                 ];
                 let mut uvw = [0.0; 3];
-                uvw[face.axis()] = if face.is_max() { dom[face.axis()].1 } else { dom[face.axis()].0 };
+                uvw[face.axis()] = if face.is_max() {
+                    dom[face.axis()].1
+                } else {
+                    dom[face.axis()].0
+                };
                 uvw[fa] = st[0];
                 uvw[fb] = st[1];
                 let (p, jac) = v.point_jacobian(uvw);
                 let e = s.eval(st);
                 assert!((e.point - p).length() < 1e-13, "{face:?} at {st:?}");
-                assert!((e.ds - jac.col(fa)).length() < 1e-12 && (e.dt - jac.col(fb)).length() < 1e-12);
+                assert!(
+                    (e.ds - jac.col(fa)).length() < 1e-12 && (e.dt - jac.col(fb)).length() < 1e-12
+                );
             }
         }
     }
@@ -97,14 +111,22 @@ fn element_and_control_bounds_contain_the_volume() {
     let v = quarter_annulus();
     let bbox = v.bbox();
     let elements = v.elements();
-    assert_eq!(elements.len(), 2, "one u element, one v element, two w elements");
+    assert_eq!(
+        elements.len(),
+        2,
+        "one u element, one v element, two w elements"
+    );
     for el in &elements {
         for a in 0..=4 {
             for b in 0..=4 {
                 for c in 0..=4 {
-                    let f = |d: usize, t: usize| el.param[d].0 + (el.param[d].1 - el.param[d].0) * t as f64 / 4.0;
+                    let f = |d: usize, t: usize| {
+                        el.param[d].0 + (el.param[d].1 - el.param[d].0) * t as f64 / 4.0
+                    };
                     let p = v.point([f(0, a), f(1, b), f(2, c)]);
-                    assert!(el.bbox.expanded(1e-12).contains(p) && bbox.expanded(1e-12).contains(p));
+                    assert!(
+                        el.bbox.expanded(1e-12).contains(p) && bbox.expanded(1e-12).contains(p)
+                    );
                 }
             }
         }
@@ -117,9 +139,18 @@ fn outside_points_of_a_rational_block_stay_outside() {
     let opts = InversionOptions::tight(v.bbox().diagonal());
     let seeds = SeedGrid::new(&v);
     // Inside the hole, beyond the outer radius, below and above.
-    for x in [DVec3::new(0.5, 0.5, 0.5), DVec3::new(1.6, 1.6, 0.5), DVec3::new(1.2, 0.5, -0.1), DVec3::new(1.2, 0.5, 1.2)] {
+    for x in [
+        DVec3::new(0.5, 0.5, 0.5),
+        DVec3::new(1.6, 1.6, 0.5),
+        DVec3::new(1.2, 0.5, -0.1),
+        DVec3::new(1.2, 0.5, 1.2),
+    ] {
         let inv = invert_seeded(&v, &seeds, x, None, &opts, 8);
-        assert_ne!(inv.status, InversionStatus::Inside, "{x} reported inside: {inv:?}");
+        assert_ne!(
+            inv.status,
+            InversionStatus::Inside,
+            "{x} reported inside: {inv:?}"
+        );
         assert!(inv.distance > 0.05);
     }
     // And inside points are found.
@@ -141,7 +172,13 @@ fn bad_volumes_are_rejected() {
     nan[5] = f64::NAN;
     let e = SplineVolume::new([k(), k(), k()], 3, nan, None).unwrap_err();
     assert!(e.to_string().contains("control point 1"), "{e}");
-    let e = SplineVolume::new([k(), k(), k()], 3, pts.clone(), Some(vec![1.0, 1.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0])).unwrap_err();
+    let e = SplineVolume::new(
+        [k(), k(), k()],
+        3,
+        pts.clone(),
+        Some(vec![1.0, 1.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0]),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("weight of control point 2"), "{e}");
     assert!(SplineVolume::new([k(), k(), k()], 3, pts, Some(vec![-1.0; 8])).is_err());
 }

@@ -13,7 +13,9 @@ use std::sync::Arc;
 /// Errors of the GPU layer.
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {
-    #[error("no GPU adapter found ({0}); on Linux install Mesa's lavapipe: apt-get install mesa-vulkan-drivers libvulkan1")]
+    #[error(
+        "no GPU adapter found ({0}); on Linux install Mesa's lavapipe: apt-get install mesa-vulkan-drivers libvulkan1"
+    )]
     NoAdapter(String),
     #[error("cannot create the GPU device on '{adapter}': {source}")]
     Device {
@@ -28,7 +30,12 @@ pub enum GpuError {
     #[error("GPU device lost or internal error in {what}: {message}")]
     Internal { what: String, message: String },
     #[error("{what} needs {needed} bytes; the device allows {limit} ({limit_name})")]
-    Limit { what: String, needed: u64, limit: u64, limit_name: &'static str },
+    Limit {
+        what: String,
+        needed: u64,
+        limit: u64,
+        limit_name: &'static str,
+    },
     #[error("reading back {what} failed: {message}")]
     Readback { what: String, message: String },
     #[error(transparent)]
@@ -84,7 +91,8 @@ impl GpuContext {
     }
 
     async fn new_async() -> Result<Self, GpuError> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let adapter = wgpu::util::initialize_adapter_from_env_or_default(&instance, None)
             .await
             .map_err(|e| GpuError::NoAdapter(e.to_string()))?;
@@ -95,8 +103,12 @@ impl GpuContext {
             max_texture_dimension_3d: adapter_limits.max_texture_dimension_3d,
             max_storage_buffer_binding_size: adapter_limits.max_storage_buffer_binding_size,
             max_buffer_size: adapter_limits.max_buffer_size,
-            max_storage_buffers_per_shader_stage: adapter_limits.max_storage_buffers_per_shader_stage.min(16),
-            max_compute_invocations_per_workgroup: adapter_limits.max_compute_invocations_per_workgroup.min(256),
+            max_storage_buffers_per_shader_stage: adapter_limits
+                .max_storage_buffers_per_shader_stage
+                .min(16),
+            max_compute_invocations_per_workgroup: adapter_limits
+                .max_compute_invocations_per_workgroup
+                .min(256),
             ..wgpu::Limits::default().using_resolution(adapter_limits.clone())
         };
         let info = adapter.get_info();
@@ -110,7 +122,10 @@ impl GpuContext {
                 trace: wgpu::Trace::Off,
             })
             .await
-            .map_err(|source| GpuError::Device { adapter: info.name.clone(), source })?;
+            .map_err(|source| GpuError::Device {
+                adapter: info.name.clone(),
+                source,
+            })?;
         Ok(Self::from_parts(adapter, device, queue))
     }
 
@@ -126,12 +141,23 @@ impl GpuContext {
                 *g = Some(format!("{reason:?}: {msg}"));
             }
         });
-        Self { adapter, device, queue, info, features, limits, lost }
+        Self {
+            adapter,
+            device,
+            queue,
+            info,
+            features,
+            limits,
+            lost,
+        }
     }
 
     /// One line naming the adapter: "llvmpipe (LLVM 15.0.6, 256 bits) (Cpu, Vulkan)".
     pub fn describe(&self) -> String {
-        format!("{} ({:?}, {:?})", self.info.name, self.info.device_type, self.info.backend)
+        format!(
+            "{} ({:?}, {:?})",
+            self.info.name, self.info.device_type, self.info.backend
+        )
     }
 
     /// Runs `f` inside validation and out-of-memory error scopes and returns their errors as
@@ -146,13 +172,21 @@ impl GpuContext {
         let e_oom = pollster::block_on(oom.pop());
         if let Some(e) = e_oom {
             let _ = e;
-            return Err(GpuError::OutOfMemory { what: what.to_string() });
+            return Err(GpuError::OutOfMemory {
+                what: what.to_string(),
+            });
         }
         if let Some(e) = e_val {
-            return Err(GpuError::Validation { what: what.to_string(), message: e.to_string() });
+            return Err(GpuError::Validation {
+                what: what.to_string(),
+                message: e.to_string(),
+            });
         }
         if let Some(e) = e_int {
-            return Err(GpuError::Internal { what: what.to_string(), message: e.to_string() });
+            return Err(GpuError::Internal {
+                what: what.to_string(),
+                message: e.to_string(),
+            });
         }
         self.check_lost(what)?;
         Ok(out)
@@ -161,7 +195,10 @@ impl GpuContext {
     /// An error if the device has been lost.
     pub fn check_lost(&self, what: &str) -> Result<(), GpuError> {
         match self.lost.lock().ok().and_then(|g| g.clone()) {
-            Some(message) => Err(GpuError::Internal { what: what.to_string(), message }),
+            Some(message) => Err(GpuError::Internal {
+                what: what.to_string(),
+                message,
+            }),
             None => Ok(()),
         }
     }
@@ -170,7 +207,10 @@ impl GpuContext {
     pub fn wait(&self, what: &str) -> Result<(), GpuError> {
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::Internal { what: what.to_string(), message: e.to_string() })?;
+            .map_err(|e| GpuError::Internal {
+                what: what.to_string(),
+                message: e.to_string(),
+            })?;
         self.check_lost(what)
     }
 
@@ -178,10 +218,11 @@ impl GpuContext {
     pub fn shader(&self, name: &str) -> Result<wgpu::ShaderModule, GpuError> {
         let src = crate::shader::compose(name)?;
         self.scoped(&format!("shader '{name}'"), || {
-            self.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(name),
-                source: wgpu::ShaderSource::Wgsl(src.into()),
-            })
+            self.device
+                .create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(name),
+                    source: wgpu::ShaderSource::Wgsl(src.into()),
+                })
         })
     }
 
@@ -205,12 +246,25 @@ impl GpuContext {
         self.wait(what)?;
         match rx.recv() {
             Ok(Ok(())) => {}
-            Ok(Err(e)) => return Err(GpuError::Readback { what: what.to_string(), message: e.to_string() }),
-            Err(e) => return Err(GpuError::Readback { what: what.to_string(), message: e.to_string() }),
+            Ok(Err(e)) => {
+                return Err(GpuError::Readback {
+                    what: what.to_string(),
+                    message: e.to_string(),
+                });
+            }
+            Err(e) => {
+                return Err(GpuError::Readback {
+                    what: what.to_string(),
+                    message: e.to_string(),
+                });
+            }
         }
         let data = slice
             .get_mapped_range()
-            .map_err(|e| GpuError::Readback { what: what.to_string(), message: format!("{e:?}") })?
+            .map_err(|e| GpuError::Readback {
+                what: what.to_string(),
+                message: format!("{e:?}"),
+            })?
             .to_vec();
         staging.unmap();
         Ok(data)
@@ -226,7 +280,10 @@ pub fn test_context() -> Option<GpuContext> {
             Some(ctx)
         }
         Err(e) => {
-            assert!(std::env::var_os("CI").is_none(), "CI is set and no GPU adapter is available: {e}");
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "CI is set and no GPU adapter is available: {e}"
+            );
             eprintln!("skipped: no GPU adapter ({e})");
             None
         }

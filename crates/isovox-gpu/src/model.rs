@@ -24,7 +24,11 @@ pub(crate) fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE | wgpu::ShaderStages::FRAGMENT,
-        ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
         count: None,
     }
 }
@@ -58,7 +62,7 @@ impl GpuModel {
     /// before anything is allocated.
     pub fn upload(ctx: &GpuContext, model: &Model) -> Result<Self, GpuError> {
         let packed = PackedModel::new(model);
-        let limit = ctx.limits.max_storage_buffer_binding_size as u64;
+        let limit = ctx.limits.max_storage_buffer_binding_size;
         for (what, bytes) in [
             ("the control values", packed.coefs.len() as u64 * 16),
             ("the knots", packed.knots.len() as u64 * 4),
@@ -66,22 +70,39 @@ impl GpuModel {
             ("the element bounds", packed.elements.len() as u64 * 48),
         ] {
             if bytes > limit {
-                return Err(GpuError::Limit { what: format!("uploading {what}"), needed: bytes, limit, limit_name: "max_storage_buffer_binding_size" });
+                return Err(GpuError::Limit {
+                    what: format!("uploading {what}"),
+                    needed: bytes,
+                    limit,
+                    limit_name: "max_storage_buffer_binding_size",
+                });
             }
         }
         // WebGPU forbids zero-sized bindings: pad empty arrays with one zero element.
         fn bytes_or_pad<T: bytemuck::Pod + Default>(v: &[T]) -> Vec<u8> {
-            if v.is_empty() { bytemuck::bytes_of(&T::default()).to_vec() } else { bytemuck::cast_slice(v).to_vec() }
+            if v.is_empty() {
+                bytemuck::bytes_of(&T::default()).to_vec()
+            } else {
+                bytemuck::cast_slice(v).to_vec()
+            }
         }
         let dev = &ctx.device;
         let layout = model_bind_group_layout(dev);
         ctx.scoped("uploading the model", || {
             let mk = |label: &str, contents: &[u8], usage: wgpu::BufferUsages| {
-                dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+                dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents,
+                    usage,
+                })
             };
             let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
             let buffers = vec![
-                mk("model info", bytemuck::bytes_of(&packed.info), wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST),
+                mk(
+                    "model info",
+                    bytemuck::bytes_of(&packed.info),
+                    wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                ),
                 mk("blocks", &bytes_or_pad(&packed.blocks), storage),
                 mk("knots", &bytes_or_pad(&packed.knots), storage),
                 mk("coefs", &bytes_or_pad(&packed.coefs), storage),
@@ -90,11 +111,23 @@ impl GpuModel {
             let entries: Vec<wgpu::BindGroupEntry> = buffers
                 .iter()
                 .enumerate()
-                .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+                .map(|(i, b)| wgpu::BindGroupEntry {
+                    binding: i as u32,
+                    resource: b.as_entire_binding(),
+                })
                 .collect();
-            let bind_group = dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("model"), layout: &layout, entries: &entries });
+            let bind_group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("model"),
+                layout: &layout,
+                entries: &entries,
+            });
             (bind_group, buffers)
         })
-        .map(|(bind_group, buffers)| Self { packed, layout: layout.clone(), bind_group, _buffers: buffers })
+        .map(|(bind_group, buffers)| Self {
+            packed,
+            layout: layout.clone(),
+            bind_group,
+            _buffers: buffers,
+        })
     }
 }

@@ -58,7 +58,13 @@ impl SplineProbe {
         let module = ctx.shader("eval")?;
         let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("probe"),
-            entries: &[uniform_entry(0), storage_entry(1, true), storage_entry(2, false), storage_entry(3, true), storage_entry(4, false)],
+            entries: &[
+                uniform_entry(0),
+                storage_entry(1, true),
+                storage_entry(2, false),
+                storage_entry(3, true),
+                storage_entry(4, false),
+            ],
         });
         let pl = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("probe"),
@@ -75,8 +81,14 @@ impl SplineProbe {
                 cache: None,
             })
         };
-        let (eval, invert) = ctx.scoped("creating the probe pipelines", || (mk("eval_points"), mk("invert_points")))?;
-        Ok(Self { eval, invert, layout })
+        let (eval, invert) = ctx.scoped("creating the probe pipelines", || {
+            (mk("eval_points"), mk("invert_points"))
+        })?;
+        Ok(Self {
+            eval,
+            invert,
+            layout,
+        })
     }
 
     fn run(
@@ -93,7 +105,11 @@ impl SplineProbe {
         let n = params.count as u64;
         let buf = |label: &str, data: &[u8]| {
             let data: &[u8] = if data.is_empty() { &[0u8; 16] } else { data };
-            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents: data, usage: wgpu::BufferUsages::STORAGE })
+            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: data,
+                usage: wgpu::BufferUsages::STORAGE,
+            })
         };
         let out = |label: &str, bytes: u64| {
             dev.create_buffer(&wgpu::BufferDescriptor {
@@ -117,11 +133,26 @@ impl SplineProbe {
                 label: Some("probe"),
                 layout: &self.layout,
                 entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: ub.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 1, resource: eq.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 2, resource: er.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 3, resource: iq.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 4, resource: ir.as_entire_binding() },
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: ub.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: eq.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: er.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: iq.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 4,
+                        resource: ir.as_entire_binding(),
+                    },
                 ],
             });
             let mut enc = dev.create_command_encoder(&Default::default());
@@ -140,16 +171,31 @@ impl SplineProbe {
     }
 
     /// Evaluates `(block, uvw)` queries; points come back in world coordinates.
-    pub fn eval(&self, ctx: &GpuContext, model: &GpuModel, queries: &[(usize, [f64; 3])]) -> Result<Vec<GpuEval>, GpuError> {
-        let q: Vec<[f32; 4]> = queries.iter().map(|(b, u)| [u[0] as f32, u[1] as f32, u[2] as f32, *b as f32]).collect();
-        let params = EvalParams { count: q.len() as u32, ..Default::default() };
+    pub fn eval(
+        &self,
+        ctx: &GpuContext,
+        model: &GpuModel,
+        queries: &[(usize, [f64; 3])],
+    ) -> Result<Vec<GpuEval>, GpuError> {
+        let q: Vec<[f32; 4]> = queries
+            .iter()
+            .map(|(b, u)| [u[0] as f32, u[1] as f32, u[2] as f32, *b as f32])
+            .collect();
+        let params = EvalParams {
+            count: q.len() as u32,
+            ..Default::default()
+        };
         let bytes = self.run(ctx, model, &self.eval, params, &q, &[], true)?;
         let raw: &[[f32; 16]] = bytemuck::cast_slice(&bytes[..queries.len() * 64]);
         let o = model.packed.origin;
         let v = |a: &[f32]| DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
         Ok(raw
             .iter()
-            .map(|r| GpuEval { point: v(&r[0..3]) + o, jacobian: [v(&r[4..7]), v(&r[8..11]), v(&r[12..15])], field: r[15] as f64 })
+            .map(|r| GpuEval {
+                point: v(&r[0..3]) + o,
+                jacobian: [v(&r[4..7]), v(&r[8..11]), v(&r[12..15])],
+                field: r[15] as f64,
+            })
             .collect())
     }
 
@@ -168,13 +214,22 @@ impl SplineProbe {
             q.push([l.x as f32, l.y as f32, l.z as f32, *b as f32]);
             q.push([s[0] as f32, s[1] as f32, s[2] as f32, 0.0]);
         }
-        let params = EvalParams { count: queries.len() as u32, max_iters: newton.max_iters, max_halvings: newton.max_halvings, tol: newton.tol };
+        let params = EvalParams {
+            count: queries.len() as u32,
+            max_iters: newton.max_iters,
+            max_halvings: newton.max_halvings,
+            tol: newton.tol,
+        };
         let bytes = self.run(ctx, model, &self.invert, params, &[], &q, false)?;
         let raw: &[[u32; 8]] = bytemuck::cast_slice(&bytes[..queries.len() * 32]);
         Ok(raw
             .iter()
             .map(|r| GpuInversion {
-                uvw: [f32::from_bits(r[0]) as f64, f32::from_bits(r[1]) as f64, f32::from_bits(r[2]) as f64],
+                uvw: [
+                    f32::from_bits(r[0]) as f64,
+                    f32::from_bits(r[1]) as f64,
+                    f32::from_bits(r[2]) as f64,
+                ],
                 distance: f32::from_bits(r[3]) as f64,
                 iterations: r[4],
                 status: match r[5] {

@@ -49,14 +49,20 @@ fn include<'a>(
     if stack.contains(&name) {
         return Err(ShaderError::Cycle(name.to_string()));
     }
-    let src = source(name).ok_or_else(|| ShaderError::Missing(name.to_string(), from.to_string()))?;
+    let src =
+        source(name).ok_or_else(|| ShaderError::Missing(name.to_string(), from.to_string()))?;
     stack.push(name);
     for line in src.lines() {
         if let Some(dep) = line.trim().strip_prefix("//#import ") {
             let dep = MODULES.iter().map(|(n, _)| *n).find(|n| *n == dep.trim());
             match dep {
                 Some(d) => include(d, name, out, done, stack)?,
-                None => return Err(ShaderError::Missing(line.trim()[10..].trim().to_string(), name.to_string())),
+                None => {
+                    return Err(ShaderError::Missing(
+                        line.trim()[10..].trim().to_string(),
+                        name.to_string(),
+                    ));
+                }
             }
         }
     }

@@ -37,7 +37,7 @@ fn dispatch_2d(n: u32) -> (u32, u32) {
 }
 
 /// What to build.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct VoxelizeOptions {
     pub newton: VoxelNewton,
     /// Mip levels including level 0 (`None`: the full chain). Only the levels a scene's camera
@@ -47,17 +47,14 @@ pub struct VoxelizeOptions {
     pub memory_budget: Option<u64>,
 }
 
-impl Default for VoxelizeOptions {
-    fn default() -> Self {
-        Self { newton: VoxelNewton::default(), levels: None, memory_budget: None }
-    }
-}
-
 /// The memory a grid may take: `ISOVOX_GPU_MEMORY` (bytes) if set; on a CPU adapter (lavapipe,
 /// whose "GPU memory" is system memory) half the available system memory; else 4 GiB, the
 /// smallest card isovox targets.
 pub fn default_memory_budget(ctx: &GpuContext) -> u64 {
-    if let Some(v) = std::env::var("ISOVOX_GPU_MEMORY").ok().and_then(|v| v.parse().ok()) {
+    if let Some(v) = std::env::var("ISOVOX_GPU_MEMORY")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
         return v;
     }
     if ctx.info.device_type == wgpu::DeviceType::Cpu
@@ -186,17 +183,31 @@ impl Voxelizer {
                 compilation_options: Default::default(),
                 cache: None,
             });
-            Self { seed, voxelize, voxel_layout, mip, mip_layout }
+            Self {
+                seed,
+                voxelize,
+                voxel_layout,
+                mip,
+                mip_layout,
+            }
         })
     }
 
     /// Checks a grid request against the device limits and the memory budget, before allocating.
-    pub fn check(ctx: &GpuContext, spec: &GridSpec, levels: u32, budget: u64) -> Result<u64, GpuError> {
+    pub fn check(
+        ctx: &GpuContext,
+        spec: &GridSpec,
+        levels: u32,
+        budget: u64,
+    ) -> Result<u64, GpuError> {
         let max = ctx.limits.max_texture_dimension_3d;
         for (axis, &r) in spec.res.iter().enumerate() {
             if r == 0 {
                 return Err(GpuError::Limit {
-                    what: format!("a voxel grid of {}x{}x{} (axis {axis} is empty)", spec.res[0], spec.res[1], spec.res[2]),
+                    what: format!(
+                        "a voxel grid of {}x{}x{} (axis {axis} is empty)",
+                        spec.res[0], spec.res[1], spec.res[2]
+                    ),
                     needed: 0,
                     limit: 1,
                     limit_name: "at least 1 voxel per axis",
@@ -204,7 +215,10 @@ impl Voxelizer {
             }
             if r > max {
                 return Err(GpuError::Limit {
-                    what: format!("a voxel grid of {}x{}x{}", spec.res[0], spec.res[1], spec.res[2]),
+                    what: format!(
+                        "a voxel grid of {}x{}x{}",
+                        spec.res[0], spec.res[1], spec.res[2]
+                    ),
                     needed: r as u64,
                     limit: max as u64,
                     limit_name: "max_texture_dimension_3d",
@@ -214,7 +228,10 @@ impl Voxelizer {
         let bytes = spec.bytes(levels);
         if bytes > budget {
             return Err(GpuError::Limit {
-                what: format!("a voxel grid of {}x{}x{} with {levels} level(s)", spec.res[0], spec.res[1], spec.res[2]),
+                what: format!(
+                    "a voxel grid of {}x{}x{} with {levels} level(s)",
+                    spec.res[0], spec.res[1], spec.res[2]
+                ),
                 needed: bytes,
                 limit: budget,
                 limit_name: "memory budget (ISOVOX_GPU_MEMORY)",
@@ -233,15 +250,24 @@ impl Voxelizer {
         progress: &mut dyn FnMut(f32),
     ) -> Result<VoxelGrid, GpuError> {
         let start = std::time::Instant::now();
-        let levels = opts.levels.unwrap_or(spec.full_mip_count()).clamp(1, spec.full_mip_count());
-        let budget = opts.memory_budget.unwrap_or_else(|| default_memory_budget(ctx));
+        let levels = opts
+            .levels
+            .unwrap_or(spec.full_mip_count())
+            .clamp(1, spec.full_mip_count());
+        let budget = opts
+            .memory_budget
+            .unwrap_or_else(|| default_memory_budget(ctx));
         let bytes = Self::check(ctx, spec, levels, budget)?;
         let dev = &ctx.device;
         let [nx, ny, nz] = spec.res;
         let texture = ctx.scoped("allocating the voxel grid", || {
             dev.create_texture(&wgpu::TextureDescriptor {
                 label: Some("voxel grid"),
-                size: wgpu::Extent3d { width: nx, height: ny, depth_or_array_layers: nz },
+                size: wgpu::Extent3d {
+                    width: nx,
+                    height: ny,
+                    depth_or_array_layers: nz,
+                },
                 mip_level_count: levels,
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D3,
@@ -262,7 +288,9 @@ impl Voxelizer {
         let stats_buf = dev.create_buffer(&wgpu::BufferDescriptor {
             label: Some("voxel stats"),
             size: 32,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         let origin = model.packed.origin;
@@ -284,7 +312,8 @@ impl Voxelizer {
             let [nx, ny, nz] = grid_spec.res;
             let lo = grid_spec.bbox.min - origin;
             let sp = grid_spec.spacing();
-            let slab_depth = (VOXELS_PER_SLAB / (nx as u64 * ny as u64).max(1)).clamp(1, nz as u64) as u32;
+            let slab_depth =
+                (VOXELS_PER_SLAB / (nx as u64 * ny as u64).max(1)).clamp(1, nz as u64) as u32;
             let is_grid = std::ptr::eq(pass, &self.voxelize);
             let mut z0 = 0;
             while z0 < nz {
@@ -310,10 +339,22 @@ impl Voxelizer {
                         label: Some("voxelize"),
                         layout: &self.voxel_layout,
                         entries: &[
-                            wgpu::BindGroupEntry { binding: 0, resource: ub.as_entire_binding() },
-                            wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&level0) },
-                            wgpu::BindGroupEntry { binding: 2, resource: stats_buf.as_entire_binding() },
-                            wgpu::BindGroupEntry { binding: 3, resource: seeds_buf.as_entire_binding() },
+                            wgpu::BindGroupEntry {
+                                binding: 0,
+                                resource: ub.as_entire_binding(),
+                            },
+                            wgpu::BindGroupEntry {
+                                binding: 1,
+                                resource: wgpu::BindingResource::TextureView(&level0),
+                            },
+                            wgpu::BindGroupEntry {
+                                binding: 2,
+                                resource: stats_buf.as_entire_binding(),
+                            },
+                            wgpu::BindGroupEntry {
+                                binding: 3,
+                                resource: seeds_buf.as_entire_binding(),
+                            },
                         ],
                     });
                     let mut enc = dev.create_command_encoder(&Default::default());
@@ -354,8 +395,14 @@ impl Voxelizer {
                     label: Some("mip"),
                     layout: &self.mip_layout,
                     entries: &[
-                        wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&src) },
-                        wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&dst) },
+                        wgpu::BindGroupEntry {
+                            binding: 0,
+                            resource: wgpu::BindingResource::TextureView(&src),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 1,
+                            resource: wgpu::BindingResource::TextureView(&dst),
+                        },
                     ],
                 });
                 let mut enc = dev.create_command_encoder(&Default::default());
@@ -370,7 +417,15 @@ impl Voxelizer {
         }
         ctx.wait("voxelizing")?;
         let view = texture.create_view(&Default::default());
-        Ok(VoxelGrid { spec: *spec, levels, texture, view, stats, bytes, seconds: start.elapsed().as_secs_f64() })
+        Ok(VoxelGrid {
+            spec: *spec,
+            levels,
+            texture,
+            view,
+            stats,
+            bytes,
+            seconds: start.elapsed().as_secs_f64(),
+        })
     }
 }
 
@@ -389,12 +444,25 @@ impl VoxelGrid {
         ctx.scoped("copying the voxel grid", || {
             let mut enc = ctx.device.create_command_encoder(&Default::default());
             enc.copy_texture_to_buffer(
-                wgpu::TexelCopyTextureInfo { texture: &self.texture, mip_level: level, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+                wgpu::TexelCopyTextureInfo {
+                    texture: &self.texture,
+                    mip_level: level,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
                 wgpu::TexelCopyBufferInfo {
                     buffer: &buf,
-                    layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded as u32), rows_per_image: Some(ny) },
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(padded as u32),
+                        rows_per_image: Some(ny),
+                    },
                 },
-                wgpu::Extent3d { width: nx, height: ny, depth_or_array_layers: nz },
+                wgpu::Extent3d {
+                    width: nx,
+                    height: ny,
+                    depth_or_array_layers: nz,
+                },
             );
             ctx.queue.submit([enc.finish()]);
         })?;
@@ -413,8 +481,16 @@ impl VoxelGrid {
     /// coordinates outside the grid as invalid).
     pub fn sampler(ctx: &GpuContext) -> wgpu::Sampler {
         let f = ctx.features;
-        let filter = if f.float32_filterable { wgpu::FilterMode::Linear } else { wgpu::FilterMode::Nearest };
-        let mode = if f.clamp_to_border { wgpu::AddressMode::ClampToBorder } else { wgpu::AddressMode::ClampToEdge };
+        let filter = if f.float32_filterable {
+            wgpu::FilterMode::Linear
+        } else {
+            wgpu::FilterMode::Nearest
+        };
+        let mode = if f.clamp_to_border {
+            wgpu::AddressMode::ClampToBorder
+        } else {
+            wgpu::AddressMode::ClampToEdge
+        };
         ctx.device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("voxel grid"),
             address_mode_u: mode,
@@ -423,7 +499,9 @@ impl VoxelGrid {
             mag_filter: filter,
             min_filter: filter,
             mipmap_filter: wgpu::MipmapFilterMode::Nearest,
-            border_color: f.clamp_to_border.then_some(wgpu::SamplerBorderColor::TransparentBlack),
+            border_color: f
+                .clamp_to_border
+                .then_some(wgpu::SamplerBorderColor::TransparentBlack),
             ..Default::default()
         })
     }

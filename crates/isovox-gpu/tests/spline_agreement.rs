@@ -7,6 +7,7 @@
 //! - Inversion: random interior points, the same seed for both; the GPU must find the point
 //!   (residual <= its f32 tolerance, 1e-5 of the model size) and the CPU position of the GPU's
 //!   parameter must be within 2e-5 of the model size of the query.
+#![allow(clippy::unwrap_used)]
 
 mod common;
 
@@ -24,7 +25,7 @@ fn gpu_evaluation_matches_cpu() {
     for (name, model) in all_models() {
         let gm = GpuModel::upload(&ctx, &model).unwrap();
         let probe = SplineProbe::new(&ctx, &gm).unwrap();
-        let mut rng = Rng(0x15_0_7_0_8);
+        let mut rng = Rng(0x0015_0708);
         let mut queries = Vec::with_capacity(EVALS_PER_MODEL);
         for i in 0..EVALS_PER_MODEL {
             let b = i % model.blocks.len();
@@ -45,19 +46,35 @@ fn gpu_evaluation_matches_cpu() {
             let (p, j) = blk.geometry.point_jacobian(u);
             let err = (g.point - p).length() / size;
             worst = worst.max(err);
-            assert!(err <= 1e-5, "{name} block {b} at {u:?}: GPU {} CPU {p} (rel. error {err:e})", g.point);
+            assert!(
+                err <= 1e-5,
+                "{name} block {b} at {u:?}: GPU {} CPU {p} (rel. error {err:e})",
+                g.point
+            );
             let jn = j.x_axis.length() + j.y_axis.length() + j.z_axis.length();
             for c in 0..3 {
                 let e = (g.jacobian[c] - j.col(c)).length();
-                assert!(e <= 1e-4 * jn + 1e-6 * size, "{name} block {b} at {u:?}: dphi/du{c} GPU {} CPU {}", g.jacobian[c], j.col(c));
+                assert!(
+                    e <= 1e-4 * jn + 1e-6 * size,
+                    "{name} block {b} at {u:?}: dphi/du{c} GPU {} CPU {}",
+                    g.jacobian[c],
+                    j.col(c)
+                );
             }
             if let (Some(f), Some((lo, hi))) = (&blk.field, blk.field_range) {
                 let want = f.eval_scalar(u);
                 let e = (g.field - want).abs();
-                assert!(e <= 1e-5 * (hi - lo).max(f64::MIN_POSITIVE) + 1e-6 * want.abs(), "{name} block {b} at {u:?}: field GPU {} CPU {want}", g.field);
+                assert!(
+                    e <= 1e-5 * (hi - lo).max(f64::MIN_POSITIVE) + 1e-6 * want.abs(),
+                    "{name} block {b} at {u:?}: field GPU {} CPU {want}",
+                    g.field
+                );
             }
         }
-        eprintln!("{name}: {} evaluations, worst position error {worst:.2e} of the block size", queries.len());
+        eprintln!(
+            "{name}: {} evaluations, worst position error {worst:.2e} of the block size",
+            queries.len()
+        );
         total += queries.len();
     }
     assert!(total >= 10 * EVALS_PER_MODEL);
@@ -71,18 +88,32 @@ fn gpu_inversion_matches_cpu() {
         let probe = SplineProbe::new(&ctx, &gm).unwrap();
         let size = model.size();
         let cpu_opts = InversionOptions::tight(size);
-        let newton = GpuNewton { max_iters: 30, max_halvings: 10, tol: (1e-5 * size) as f32 };
-        let seeds: Vec<SeedGrid> = model.blocks.iter().map(|b| SeedGrid::new(&b.geometry)).collect();
+        let newton = GpuNewton {
+            max_iters: 30,
+            max_halvings: 10,
+            tol: (1e-5 * size) as f32,
+        };
+        let seeds: Vec<SeedGrid> = model
+            .blocks
+            .iter()
+            .map(|b| SeedGrid::new(&b.geometry))
+            .collect();
         let mut rng = Rng(42);
         let mut queries = Vec::new();
         for i in 0..512 {
             let b = i % model.blocks.len();
             let g = &model.blocks[b].geometry;
             // Interior points (5% margin), seeds from the CPU's own seed grid.
-            let u = g.domain().map(|(lo, hi)| rng.range(lo + 0.05 * (hi - lo), hi - 0.05 * (hi - lo)));
+            let u = g
+                .domain()
+                .map(|(lo, hi)| rng.range(lo + 0.05 * (hi - lo), hi - 0.05 * (hi - lo)));
             let x = g.point(u);
             let cpu = invert_seeded(g, &seeds[b], x, None, &cpu_opts, 8);
-            assert_eq!(cpu.status, InversionStatus::Inside, "{name}: CPU failed at {u:?}");
+            assert_eq!(
+                cpu.status,
+                InversionStatus::Inside,
+                "{name}: CPU failed at {u:?}"
+            );
             queries.push((b, x, cpu.uvw));
         }
         // Like `invert_seeded`: the nearest seed first, then the next ones for the points not
@@ -90,7 +121,9 @@ fn gpu_inversion_matches_cpu() {
         let mut result = vec![None; queries.len()];
         let mut iters = 0;
         for round in 0..8 {
-            let todo: Vec<usize> = (0..queries.len()).filter(|&i| result[i].is_none()).collect();
+            let todo: Vec<usize> = (0..queries.len())
+                .filter(|&i| result[i].is_none())
+                .collect();
             if todo.is_empty() {
                 break;
             }
@@ -111,16 +144,31 @@ fn gpu_inversion_matches_cpu() {
                     iters += g.iterations;
                     result[i] = Some(*g);
                     let back = geo.point(g.uvw);
-                    assert!((back - x).length() <= 2e-5 * size, "{name}: GPU parameter maps to {back}, query {x}");
+                    assert!(
+                        (back - x).length() <= 2e-5 * size,
+                        "{name}: GPU parameter maps to {back}, query {x}"
+                    );
                 } else {
                     // The mirror property: from the same seed the CPU fails as well.
-                    assert_ne!(cpu_same.status, InversionStatus::Inside, "{name}: GPU failed where CPU from the same seed succeeded: {g:?}");
+                    assert_ne!(
+                        cpu_same.status,
+                        InversionStatus::Inside,
+                        "{name}: GPU failed where CPU from the same seed succeeded: {g:?}"
+                    );
                 }
             }
         }
         let found = result.iter().filter(|r| r.is_some()).count();
         let out = &result;
-        eprintln!("{name}: GPU found {found}/{} points, mean {:.2} iterations", out.len(), iters as f64 / found.max(1) as f64);
-        assert_eq!(found, out.len(), "{name}: the CPU found every point, the GPU only {found}");
+        eprintln!(
+            "{name}: GPU found {found}/{} points, mean {:.2} iterations",
+            out.len(),
+            iters as f64 / found.max(1) as f64
+        );
+        assert_eq!(
+            found,
+            out.len(),
+            "{name}: the CPU found every point, the GPU only {found}"
+        );
     }
 }

@@ -4,6 +4,7 @@
 //! Gates: validity agrees on >= 99.9% of voxels and exactly on voxels whose 26 neighbours all have
 //! the same CPU validity (away from the boundary, where f32 vs f64 cannot flip the answer); the
 //! field differs by <= 1e-4 of the field range where both are valid.
+#![allow(clippy::unwrap_used)]
 
 mod common;
 
@@ -23,7 +24,13 @@ fn interior(valid: &[bool], r: [u32; 3], i: u32, j: u32, k: u32) -> bool {
         for dj in -1i64..=1 {
             for di in -1i64..=1 {
                 let (a, b, c) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
-                if a < 0 || b < 0 || c < 0 || a >= r[0] as i64 || b >= r[1] as i64 || c >= r[2] as i64 {
+                if a < 0
+                    || b < 0
+                    || c < 0
+                    || a >= r[0] as i64
+                    || b >= r[1] as i64
+                    || c >= r[2] as i64
+                {
                     continue;
                 }
                 if valid[idx(a as u32, b as u32, c as u32, r)] != v {
@@ -38,18 +45,39 @@ fn interior(valid: &[bool], r: [u32; 3], i: u32, j: u32, k: u32) -> bool {
 #[test]
 fn gpu_grid_matches_cpu_voxelization() {
     let Some(ctx) = test_context() else { return };
-    let mut models: Vec<(String, isovox_core::Model)> =
-        ["twisted_bar", "multi_block_part", "collapsed_cylinder", "rational_annulus", "left_handed_block"]
-            .iter()
-            .map(|n| (n.to_string(), isovox_core::builtin::by_name(n).unwrap()))
-            .collect();
-    models.extend(common::all_models().into_iter().filter(|(n, _)| n.contains("cylinder.g2") || n.contains("3d_uneven")));
+    let mut models: Vec<(String, isovox_core::Model)> = [
+        "twisted_bar",
+        "multi_block_part",
+        "collapsed_cylinder",
+        "rational_annulus",
+        "left_handed_block",
+    ]
+    .iter()
+    .map(|n| (n.to_string(), isovox_core::builtin::by_name(n).unwrap()))
+    .collect();
+    models.extend(
+        common::all_models()
+            .into_iter()
+            .filter(|(n, _)| n.contains("cylinder.g2") || n.contains("3d_uneven")),
+    );
     for (name, model) in models {
         let gm = GpuModel::upload(&ctx, &model).unwrap();
         let vox = Voxelizer::new(&ctx, &gm).unwrap();
         let spec = GridSpec::for_model(&model, [40, 36, 32]);
         let newton = VoxelNewton::default();
-        let grid = vox.voxelize(&ctx, &gm, &spec, &VoxelizeOptions { newton, levels: Some(3), memory_budget: None }, &mut |_| {}).unwrap();
+        let grid = vox
+            .voxelize(
+                &ctx,
+                &gm,
+                &spec,
+                &VoxelizeOptions {
+                    newton,
+                    levels: Some(3),
+                    memory_budget: None,
+                },
+                &mut |_| {},
+            )
+            .unwrap();
         let gpu = grid.read_level(&ctx, 0).unwrap();
         let cpu = voxelize_cpu(&model, &spec, &newton, 2);
         assert_eq!(gpu.len(), cpu.data.len());
@@ -63,14 +91,25 @@ fn gpu_grid_matches_cpu_voxelization() {
                 for i in 0..r[0] {
                     let n = idx(i, j, k, r);
                     let (g, c) = (gpu[n], cpu.data[n]);
-                    assert!(g[0].is_finite() && g[1].is_finite(), "{name}: non-finite voxel {n}");
+                    assert!(
+                        g[0].is_finite() && g[1].is_finite(),
+                        "{name}: non-finite voxel {n}"
+                    );
                     if (g[1] > 0.5) != cpu_valid[n] {
                         disagree += 1;
-                        assert!(!interior(&cpu_valid, r, i, j, k), "{name}: validity differs away from the boundary at ({i},{j},{k}): GPU {g:?} CPU {c:?}");
+                        assert!(
+                            !interior(&cpu_valid, r, i, j, k),
+                            "{name}: validity differs away from the boundary at ({i},{j},{k}): GPU {g:?} CPU {c:?}"
+                        );
                     } else if cpu_valid[n] {
                         let e = (g[0] as f64 - c[0] as f64).abs() / range;
                         worst = worst.max(e);
-                        assert!(e <= 1e-4, "{name}: field at ({i},{j},{k}) GPU {} CPU {} ({e:e} of the range)", g[0], c[0]);
+                        assert!(
+                            e <= 1e-4,
+                            "{name}: field at ({i},{j},{k}) GPU {} CPU {} ({e:e} of the range)",
+                            g[0],
+                            c[0]
+                        );
                     }
                 }
             }
@@ -85,7 +124,10 @@ fn gpu_grid_matches_cpu_voxelization() {
             grid.stats.failed,
             cpu.stats.mean_iterations()
         );
-        assert!(disagree * 1000 <= total, "{name}: validity differs on {disagree} of {total} voxels");
+        assert!(
+            disagree * 1000 <= total,
+            "{name}: validity differs on {disagree} of {total} voxels"
+        );
         assert!(grid.stats.valid > 0 && grid.stats.voxels == total as u64);
         // The mip chain is the CPU downsample of the level above (twins; f32 on both sides).
         let mut above = gpu;
@@ -93,7 +135,10 @@ fn gpu_grid_matches_cpu_voxelization() {
             let want = downsample(&above, spec.level_res(l - 1), spec.level_res(l));
             let got = grid.read_level(&ctx, l).unwrap();
             for (n, (g, w)) in got.iter().zip(&want).enumerate() {
-                assert!((g[0] - w[0]).abs() <= 1e-5 * (1.0 + w[0].abs()) && (g[1] - w[1]).abs() <= 1e-6, "{name}: level {l} voxel {n}: GPU {g:?} CPU {w:?}");
+                assert!(
+                    (g[0] - w[0]).abs() <= 1e-5 * (1.0 + w[0].abs()) && (g[1] - w[1]).abs() <= 1e-6,
+                    "{name}: level {l} voxel {n}: GPU {g:?} CPU {w:?}"
+                );
             }
             above = got;
         }
@@ -105,13 +150,44 @@ fn grid_requests_past_the_limits_are_errors_before_allocation() {
     let Some(ctx) = test_context() else { return };
     let model = isovox_core::builtin::by_name("twisted_bar").unwrap();
     let max = ctx.limits.max_texture_dimension_3d;
-    let e = Voxelizer::check(&ctx, &GridSpec::for_model(&model, [max + 1, 8, 8]), 1, u64::MAX).unwrap_err();
-    assert!(matches!(e, GpuError::Limit { limit_name: "max_texture_dimension_3d", .. }), "{e}");
+    let e = Voxelizer::check(
+        &ctx,
+        &GridSpec::for_model(&model, [max + 1, 8, 8]),
+        1,
+        u64::MAX,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            GpuError::Limit {
+                limit_name: "max_texture_dimension_3d",
+                ..
+            }
+        ),
+        "{e}"
+    );
     assert!(e.to_string().contains("max_texture_dimension_3d"), "{e}");
-    let e = Voxelizer::check(&ctx, &GridSpec::for_model(&model, [0, 8, 8]), 1, u64::MAX).unwrap_err();
+    let e =
+        Voxelizer::check(&ctx, &GridSpec::for_model(&model, [0, 8, 8]), 1, u64::MAX).unwrap_err();
     assert!(e.to_string().contains("axis 0 is empty"), "{e}");
     // 512^3 * 8 bytes = 1 GiB needed > a 1 GiB - 1 budget.
-    let e = Voxelizer::check(&ctx, &GridSpec::for_model(&model, [512, 512, 512]), 1, (1 << 30) - 1).unwrap_err();
+    let e = Voxelizer::check(
+        &ctx,
+        &GridSpec::for_model(&model, [512, 512, 512]),
+        1,
+        (1 << 30) - 1,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("needs 1073741824 bytes"), "{e}");
-    assert_eq!(Voxelizer::check(&ctx, &GridSpec::for_model(&model, [64, 64, 64]), 1, u64::MAX).unwrap(), 64 * 64 * 64 * 8);
+    assert_eq!(
+        Voxelizer::check(
+            &ctx,
+            &GridSpec::for_model(&model, [64, 64, 64]),
+            1,
+            u64::MAX
+        )
+        .unwrap(),
+        64 * 64 * 64 * 8
+    );
 }

@@ -258,11 +258,11 @@ impl<'a> Reader<'a, '_> {
     fn spline_err(&self, t: Option<Src<'_>>, source: SplineError) -> LoadError {
         LoadError::Spline {
             path: self.path.to_path_buf(),
-            location: Location {
+            location: Box::new(Location {
                 object: Some(self.object),
                 line: Some(t.map_or(self.toks.line, |t| t.line)),
                 token: t.map(|t| t.text.to_string()),
-            },
+            }),
             source,
         }
     }

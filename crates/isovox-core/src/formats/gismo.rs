@@ -157,11 +157,11 @@ impl<'d, 'i> Cx<'d, 'i, '_> {
     ) -> LoadError {
         LoadError::Spline {
             path: self.path.to_path_buf(),
-            location: Location {
+            location: Box::new(Location {
                 object: Some(gi),
                 line: Some(line),
                 token: token.map(str::to_string),
-            },
+            }),
             source,
         }
     }

@@ -382,11 +382,11 @@ pub fn read_ifem_with_warnings(
             .collect();
         let spline_err = |source| LoadError::Spline {
             path: path.to_path_buf(),
-            location: Location {
+            location: Box::new(Location {
                 object: Some(num.saturating_sub(1)),
                 line: None,
                 token: Some(ds_path.clone()),
-            },
+            }),
             source,
         };
         let fieldvol = SplineVolume::new(

@@ -11,11 +11,11 @@
 
 // `LoadError` is large (path, location and a `SplineError` inline); the readers return it on
 // every path, which clippy flags. Boxing belongs in `error.rs`.
-#![allow(clippy::result_large_err)]
 
 pub mod g2;
 pub mod gismo;
 pub mod ifem;
+pub mod vti;
 
 use crate::error::{LoadError, Location};
 use crate::model::{Block, Model};
@@ -238,7 +238,7 @@ pub fn load_model(path: &Path, opts: &LoadOptions) -> Result<Loaded, LoadError> 
             ),
             _ => LoadError::Spline {
                 path: path.to_path_buf(),
-                location: Location { object: Some(gidx), line: Some(gline), token: None },
+                location: Box::new(Location { object: Some(gidx), line: Some(gline), token: None }),
                 source,
             },
         })?;

@@ -51,9 +51,17 @@ pub fn write_vti(
             ));
         }
     }
-    let ext = format!("0 {} 0 {} 0 {}", res[0].max(1) - 1, res[1].max(1) - 1, res[2].max(1) - 1);
+    let ext = format!(
+        "0 {} 0 {} 0 {}",
+        res[0].max(1) - 1,
+        res[1].max(1) - 1,
+        res[2].max(1) - 1
+    );
     writeln!(w, "<?xml version=\"1.0\"?>")?;
-    writeln!(w, "<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">")?;
+    writeln!(
+        w,
+        "<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">"
+    )?;
     writeln!(
         w,
         "  <ImageData WholeExtent=\"{ext}\" Origin=\"{} {} {}\" Spacing=\"{} {} {}\">",
@@ -64,7 +72,11 @@ pub fn write_vti(
     writeln!(w, "      <PointData Scalars=\"{scalars}\">")?;
     let mut offset = 0usize;
     for (name, a) in arrays {
-        writeln!(w, "        <DataArray type=\"{}\" Name=\"{name}\" format=\"appended\" offset=\"{offset}\"/>", a.type_name())?;
+        writeln!(
+            w,
+            "        <DataArray type=\"{}\" Name=\"{name}\" format=\"appended\" offset=\"{offset}\"/>",
+            a.type_name()
+        )?;
         offset += 8 + a.byte_len();
     }
     writeln!(w, "      </PointData>")?;
@@ -88,6 +100,7 @@ pub fn write_vti(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -96,17 +109,50 @@ mod tests {
         let f = [1.0f32, f32::NAN, 3.0, 4.0];
         let v = [1u8, 0, 1, 1];
         let mut out = Vec::new();
-        write_vti(&mut out, [0.0; 3], [1.0; 3], [2, 2, 1], &[("field", VtiData::Float32(&f)), ("valid", VtiData::UInt8(&v))]).unwrap();
+        write_vti(
+            &mut out,
+            [0.0; 3],
+            [1.0; 3],
+            [2, 2, 1],
+            &[
+                ("field", VtiData::Float32(&f)),
+                ("valid", VtiData::UInt8(&v)),
+            ],
+        )
+        .unwrap();
         let text = String::from_utf8_lossy(&out);
         assert!(text.contains("WholeExtent=\"0 1 0 1 0 0\""));
         assert!(text.contains("Name=\"valid\" format=\"appended\" offset=\"24\""));
-        let start = out.iter().position(|&b| b == b'_').unwrap() + 1;
-        assert_eq!(u64::from_le_bytes(out[start..start + 8].try_into().unwrap()), 16);
-        assert_eq!(f32::from_le_bytes(out[start + 8..start + 12].try_into().unwrap()), 1.0);
+        let marker = b"encoding=\"raw\">\n   _";
+        let start = out
+            .windows(marker.len())
+            .position(|w| w == marker)
+            .expect("appended data marker")
+            + marker.len();
+        assert_eq!(
+            u64::from_le_bytes(out[start..start + 8].try_into().unwrap()),
+            16
+        );
+        assert_eq!(
+            f32::from_le_bytes(out[start + 8..start + 12].try_into().unwrap()),
+            1.0
+        );
         assert!(f32::from_le_bytes(out[start + 12..start + 16].try_into().unwrap()).is_nan());
-        assert_eq!(u64::from_le_bytes(out[start + 24..start + 32].try_into().unwrap()), 4);
+        assert_eq!(
+            u64::from_le_bytes(out[start + 24..start + 32].try_into().unwrap()),
+            4
+        );
         assert_eq!(&out[start + 32..start + 36], &v);
         let mut bad = Vec::new();
-        assert!(write_vti(&mut bad, [0.0; 3], [1.0; 3], [3, 1, 1], &[("f", VtiData::Float32(&f))]).is_err());
+        assert!(
+            write_vti(
+                &mut bad,
+                [0.0; 3],
+                [1.0; 3],
+                [3, 1, 1],
+                &[("f", VtiData::Float32(&f))]
+            )
+            .is_err()
+        );
     }
 }

@@ -1,5 +1,6 @@
 //! Shared helpers of the GPU tests: the models every test runs over, and a deterministic RNG.
 #![allow(dead_code)]
+#![allow(clippy::unwrap_used)]
 
 use isovox_core::Model;
 use isovox_core::formats::{LoadOptions, load_model};
@@ -11,7 +12,11 @@ pub fn shared_data() -> Option<PathBuf> {
     if p.is_dir() {
         Some(p)
     } else {
-        assert!(std::env::var_os("CI").is_none(), "CI is set but {} is missing", p.display());
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but {} is missing",
+            p.display()
+        );
         eprintln!("skipped: ../shared not found ({})", p.display());
         None
     }
@@ -21,7 +26,12 @@ pub fn shared_data() -> Option<PathBuf> {
 pub fn all_models() -> Vec<(String, Model)> {
     let mut out: Vec<(String, Model)> = isovox_core::builtin::names()
         .iter()
-        .map(|n| (format!("builtin:{n}"), isovox_core::builtin::by_name(n).expect("listed built-in exists")))
+        .map(|n| {
+            (
+                format!("builtin:{n}"),
+                isovox_core::builtin::by_name(n).expect("listed built-in exists"),
+            )
+        })
         .collect();
     if let Some(dir) = shared_data() {
         let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
@@ -32,12 +42,18 @@ pub fn all_models() -> Vec<(String, Model)> {
         files.sort();
         for f in files {
             let opts = if f.extension().is_some_and(|e| e == "hdf5") {
-                LoadOptions { field_name: Some("p".into()), ..Default::default() }
+                LoadOptions {
+                    field_name: Some("p".into()),
+                    ..Default::default()
+                }
             } else {
                 LoadOptions::default()
             };
             let loaded = load_model(&f, &opts).unwrap_or_else(|e| panic!("{e}"));
-            out.push((f.file_name().unwrap().to_string_lossy().into_owned(), loaded.model));
+            out.push((
+                f.file_name().unwrap().to_string_lossy().into_owned(),
+                loaded.model,
+            ));
         }
     }
     out
