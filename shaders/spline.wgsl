@@ -7,6 +7,12 @@
 
 const MAX_ORDER: u32 = 8u;
 
+// The largest order in the model, specialised per pipeline (`GpuModel::constants`). Every loop
+// below is bounded by it and masked by the spline's own order, so after specialisation the trip
+// counts are constants: the driver unrolls them and keeps the basis arrays in registers (with
+// dynamic bounds lavapipe keeps them in memory and runs about 10x slower).
+override SPLINE_ORDER: u32 = 8u;
+
 // Status codes of `Inversion.status`; keep in sync with `InversionStatus` (inversion.rs).
 const INV_INSIDE: u32 = 0u;
 const INV_OUTSIDE: u32 = 1u;
@@ -72,30 +78,34 @@ fn basis_d1(s: SplineDesc, axis: u32, span: u32, t: f32) -> Basis {
     var left: array<f32, 8>;
     var right: array<f32, 8>;
     b.n[0] = 1.0;
-    for (var j = 1u; j <= p; j++) {
-        if j == p {
-            nm1 = b.n;
+    for (var j = 1u; j < SPLINE_ORDER; j++) {
+        if j <= p {
+            if j == p {
+                nm1 = b.n;
+            }
+            left[j] = t - knot(s, axis, span + 1u - j);
+            right[j] = knot(s, axis, span + j) - t;
+            var saved = 0.0;
+            for (var r = 0u; r < j; r++) {
+                let temp = b.n[r] / (right[r + 1u] + left[j - r]);
+                b.n[r] = saved + right[r + 1u] * temp;
+                saved = left[j - r] * temp;
+            }
+            b.n[j] = saved;
         }
-        left[j] = t - knot(s, axis, span + 1u - j);
-        right[j] = knot(s, axis, span + j) - t;
-        var saved = 0.0;
-        for (var r = 0u; r < j; r++) {
-            let temp = b.n[r] / (right[r + 1u] + left[j - r]);
-            b.n[r] = saved + right[r + 1u] * temp;
-            saved = left[j - r] * temp;
-        }
-        b.n[j] = saved;
     }
     if p > 0u {
-        for (var r = 0u; r <= p; r++) {
-            var d = 0.0;
-            if r >= 1u {
-                d += nm1[r - 1u] / (knot(s, axis, span + r) - knot(s, axis, span + r - p));
+        for (var r = 0u; r < SPLINE_ORDER; r++) {
+            if r <= p {
+                var d = 0.0;
+                if r >= 1u {
+                    d += nm1[r - 1u] / (knot(s, axis, span + r) - knot(s, axis, span + r - p));
+                }
+                if r < p {
+                    d -= nm1[r] / (knot(s, axis, span + r + 1u) - knot(s, axis, span + r + 1u - p));
+                }
+                b.dn[r] = d * f32(p);
             }
-            if r < p {
-                d -= nm1[r] / (knot(s, axis, span + r + 1u) - knot(s, axis, span + r + 1u - p));
-            }
-            b.dn[r] = d * f32(p);
         }
     }
     return b;
@@ -125,21 +135,26 @@ fn spline_eval(s: SplineDesc, uvw_in: vec3<f32>) -> SplinePoint {
     var au = vec4<f32>(0.0);
     var av = vec4<f32>(0.0);
     var aw = vec4<f32>(0.0);
-    for (var c = 0u; c < ow; c++) {
-        let k = sw + c + 1u - ow;
-        for (var bb = 0u; bb < ov; bb++) {
-            let j = sv + bb + 1u - ov;
-            let nvw = bv.n[bb] * bw.n[c];
-            let dvw = bv.dn[bb] * bw.n[c];
-            let vdw = bv.n[bb] * bw.dn[c];
-            let row = s.offs.w + s.n.x * (j + s.n.y * k);
-            for (var aa = 0u; aa < ou; aa++) {
-                let i = su + aa + 1u - ou;
-                let h = coefs[row + i];
-                a0 += (bu.n[aa] * nvw) * h;
-                au += (bu.dn[aa] * nvw) * h;
-                av += (bu.n[aa] * dvw) * h;
-                aw += (bu.n[aa] * vdw) * h;
+    for (var c = 0u; c < SPLINE_ORDER; c++) {
+        if c < ow {
+            let k = sw + c + 1u - ow;
+            for (var bb = 0u; bb < SPLINE_ORDER; bb++) {
+                if bb < ov {
+                    let j = sv + bb + 1u - ov;
+                    let nvw = bv.n[bb] * bw.n[c];
+                    let dvw = bv.dn[bb] * bw.n[c];
+                    let vdw = bv.n[bb] * bw.dn[c];
+                    let row = s.offs.w + s.n.x * (j + s.n.y * k) + su + 1u - ou;
+                    for (var aa = 0u; aa < SPLINE_ORDER; aa++) {
+                        if aa < ou {
+                            let h = coefs[row + aa];
+                            a0 += (bu.n[aa] * nvw) * h;
+                            au += (bu.dn[aa] * nvw) * h;
+                            av += (bu.n[aa] * dvw) * h;
+                            aw += (bu.n[aa] * vdw) * h;
+                        }
+                    }
+                }
             }
         }
     }

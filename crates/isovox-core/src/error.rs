@@ -81,11 +81,12 @@ impl std::fmt::Display for Location {
 /// Boxed payloads keep `Result<_, LoadError>` small.
 #[derive(Debug, thiserror::Error)]
 pub enum LoadError {
-    #[error("{path}: cannot read: {source}")]
+    // The messages include their cause, so the cause is not also exposed as `source()` (anyhow
+    // would print it twice).
+    #[error("{path}: cannot read: {error}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("{path}: {}{message}", prefix(location))]
     Parse {
@@ -93,12 +94,11 @@ pub enum LoadError {
         location: Box<Location>,
         message: String,
     },
-    #[error("{path}: {}{source}", prefix(location))]
+    #[error("{path}: {}{error}", prefix(location))]
     Spline {
         path: PathBuf,
         location: Box<Location>,
-        #[source]
-        source: SplineError,
+        error: SplineError,
     },
 }
 
@@ -120,7 +120,7 @@ impl LoadError {
         Self::Spline {
             path: path.into(),
             location: Box::new(location),
-            source,
+            error: source,
         }
     }
     pub fn path(&self) -> &std::path::Path {

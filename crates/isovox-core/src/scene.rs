@@ -822,7 +822,7 @@ impl Scene {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|source| LoadError::Io {
             path: path.to_path_buf(),
-            source,
+            error: source,
         })?;
         Self::from_str(&text, path)
     }

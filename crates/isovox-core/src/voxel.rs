@@ -32,8 +32,10 @@ pub struct VoxelNewton {
 impl Default for VoxelNewton {
     fn default() -> Self {
         Self {
-            max_iters: 20,
-            max_halvings: 8,
+            // Measured on the built-in models and the real cylinder at 48^3: validity identical
+            // to (50, 12); the caps only shorten the runs that end outside.
+            max_iters: 12,
+            max_halvings: 4,
             rel_tol: 1e-5,
         }
     }

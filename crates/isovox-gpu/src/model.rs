@@ -58,6 +58,21 @@ pub struct GpuModel {
 }
 
 impl GpuModel {
+    /// Pipeline-overridable constants that specialise the spline kernels for this model
+    /// (`SPLINE_ORDER` in `shaders/spline.wgsl`: the largest order of any block or field).
+    pub fn constants(&self) -> Vec<(&'static str, f64)> {
+        let max_order = self
+            .packed
+            .blocks
+            .iter()
+            .flat_map(|b| b.geometry.order[..3].iter().chain(&b.field.order[..3]))
+            .copied()
+            .max()
+            .unwrap_or(1)
+            .max(1);
+        vec![("SPLINE_ORDER", max_order as f64)]
+    }
+
     /// Packs and uploads `model`; sizes past the device's storage-buffer limit are an error
     /// before anything is allocated.
     pub fn upload(ctx: &GpuContext, model: &Model) -> Result<Self, GpuError> {

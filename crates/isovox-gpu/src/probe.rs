@@ -56,6 +56,7 @@ impl SplineProbe {
     pub fn new(ctx: &GpuContext, model: &GpuModel) -> Result<Self, GpuError> {
         let dev = &ctx.device;
         let module = ctx.shader("eval")?;
+        let constants = model.constants();
         let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("probe"),
             entries: &[
@@ -77,7 +78,10 @@ impl SplineProbe {
                 layout: Some(&pl),
                 module: &module,
                 entry_point: Some(entry),
-                compilation_options: Default::default(),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &constants,
+                    ..Default::default()
+                },
                 cache: None,
             })
         };

@@ -126,6 +126,7 @@ impl Voxelizer {
     pub fn new(ctx: &GpuContext, model: &GpuModel) -> Result<Self, GpuError> {
         let dev = &ctx.device;
         let vmod = ctx.shader("voxelize")?;
+        let constants = model.constants();
         let mmod = ctx.shader("mip")?;
         ctx.scoped("creating the voxelizer pipelines", || {
             let voxel_layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -148,7 +149,10 @@ impl Voxelizer {
                     layout: Some(&vpl),
                     module: &vmod,
                     entry_point: Some(name),
-                    compilation_options: Default::default(),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &constants,
+                        ..Default::default()
+                    },
                     cache: None,
                 })
             };

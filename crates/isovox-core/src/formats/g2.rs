@@ -55,7 +55,7 @@ pub fn read_g2_file(path: &Path) -> Result<G2File, LoadError> {
 pub(crate) fn read_text(path: &Path) -> Result<String, LoadError> {
     let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
         path: path.to_path_buf(),
-        source,
+        error: source,
     })?;
     String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
@@ -263,7 +263,7 @@ impl<'a> Reader<'a, '_> {
                 line: Some(t.map_or(self.toks.line, |t| t.line)),
                 token: t.map(|t| t.text.to_string()),
             }),
-            source,
+            error: source,
         }
     }
 
@@ -587,7 +587,7 @@ fn write_one(s: &mut String, v: &SplineVolume, aux: &[i64]) {
 pub fn write_g2_file(path: &Path, volumes: &[G2Volume]) -> Result<(), LoadError> {
     std::fs::write(path, write_g2(volumes)).map_err(|source| LoadError::Io {
         path: PathBuf::from(path),
-        source,
+        error: source,
     })
 }
 

@@ -162,7 +162,7 @@ impl<'d, 'i> Cx<'d, 'i, '_> {
                 line: Some(line),
                 token: token.map(str::to_string),
             }),
-            source,
+            error: source,
         }
     }
 

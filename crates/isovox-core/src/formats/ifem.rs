@@ -94,7 +94,7 @@ impl<'p> Ifem<'p> {
     fn open(path: &'p Path) -> Result<Self, LoadError> {
         let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
             path: path.to_path_buf(),
-            source,
+            error: source,
         })?;
         if !hdf5_pure::is_hdf5_bytes(&bytes) {
             return Err(err(path, "/", "not an HDF5 file (no HDF5 signature)"));
@@ -387,7 +387,7 @@ pub fn read_ifem_with_warnings(
                 line: None,
                 token: Some(ds_path.clone()),
             }),
-            source,
+            error: source,
         };
         let fieldvol = SplineVolume::new(
             geom.knots().clone(),

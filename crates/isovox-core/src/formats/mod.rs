@@ -239,7 +239,7 @@ pub fn load_model(path: &Path, opts: &LoadOptions) -> Result<Loaded, LoadError> 
             _ => LoadError::Spline {
                 path: path.to_path_buf(),
                 location: Box::new(Location { object: Some(gidx), line: Some(gline), token: None }),
-                source,
+                error: source,
             },
         })?;
         blocks.push(block);
