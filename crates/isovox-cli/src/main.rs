@@ -53,6 +53,77 @@ enum Command {
         #[arg(long)]
         level: Option<usize>,
     },
+    /// CIEDE2000 colour difference of two images of the same size (all pixels): max, mean, variance.
+    Diff(DiffArgs),
+    /// Ray-cast a scene (or a model file, with a fitted camera and a default transfer function)
+    /// on the GPU and write the image.
+    Render {
+        /// A scene (`.toml`), a model file (`.g2`, `.xml`, `.hdf5` with --field) or `builtin:NAME`.
+        input: String,
+        #[arg(long, value_enum)]
+        method: Option<RenderMethod>,
+        /// Sampling distance ds in model units (default: the scene's).
+        #[arg(long)]
+        step: Option<f64>,
+        /// Image size `WxH` (default: the scene's).
+        #[arg(long, value_parser = parse_size)]
+        size: Option<[u32; 2]>,
+        /// Output PNG (sRGB 8-bit).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Also write linear float RGBA as OpenEXR.
+        #[arg(long)]
+        exr: Option<PathBuf>,
+        /// Render on the CPU with the f64 reference implementation instead of the GPU.
+        #[arg(long)]
+        cpu: bool,
+        /// GPU: render this many frames after a warm-up frame and report the median frame time.
+        #[arg(long, default_value_t = 1)]
+        frames: u32,
+        #[arg(long)]
+        field_file: Option<PathBuf>,
+        #[arg(long)]
+        field: Option<String>,
+        #[arg(long)]
+        level: Option<usize>,
+    },
+}
+
+/// Extra subcommand: CIEDE2000 between two images.
+#[derive(clap::Args, Debug)]
+struct DiffArgs {
+    a: PathBuf,
+    b: PathBuf,
+    /// Write the colour-coded dE map (thesis table 3.1: grey <= 1, blue <= 5, green <= 10, red).
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+}
+
+fn parse_size(s: &str) -> Result<[u32; 2], String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("'{s}' is not WxH (e.g. 256x192)"))?;
+    let p = |t: &str| -> Result<u32, String> {
+        let v: u32 = t
+            .trim()
+            .parse()
+            .map_err(|_| format!("'{t}' is not a positive whole number"))?;
+        if (1..=16384).contains(&v) {
+            Ok(v)
+        } else {
+            Err(format!("{v} is outside 1..=16384"))
+        }
+    };
+    Ok([p(w)?, p(h)?])
+}
+
+/// Ray-casting method selectable on the command line (the level-of-detail methods follow).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum RenderMethod {
+    /// Pixel-accurate direct method: Newton per sample, frustum stop.
+    Direct,
+    /// The reference: half the step, 40 supersampling steps, tight Newton, no frustum stop.
+    Reference,
 }
 
 /// A grid resolution from the command line.
@@ -100,6 +171,32 @@ fn run(cli: Cli) -> Result<()> {
             field,
             level,
         } => info(&input, field_file, field, level),
+        Command::Diff(d) => diff(&d),
+        Command::Render {
+            input,
+            method,
+            step,
+            size,
+            output,
+            exr,
+            cpu,
+            frames,
+            field_file,
+            field,
+            level,
+        } => render(
+            &input,
+            method,
+            step,
+            size,
+            &output,
+            exr.as_deref(),
+            cpu,
+            frames,
+            field_file,
+            field,
+            level,
+        ),
         Command::Voxelize {
             input,
             res,
@@ -342,6 +439,200 @@ fn voxelize(
         st.max_iterations,
         st.runs,
         st.failed
+    );
+    Ok(())
+}
+
+/// A scene for `input`: the scene file itself, or a model with a fitted camera and the default
+/// transfer function over its field range.
+fn scene_for(
+    input: &str,
+    field_file: Option<PathBuf>,
+    field: Option<String>,
+    level: Option<usize>,
+) -> Result<(isovox_core::scene::Scene, Model, Vec<String>)> {
+    use isovox_core::scene::{Camera, Scene};
+    if input.ends_with(".toml") {
+        let scene = Scene::load(input)?;
+        let loaded = scene.load_model()?;
+        return Ok((scene, loaded.model, loaded.warnings));
+    }
+    let (model, mut warnings) = load(input, field_file, field, level)?;
+    let mut scene = Scene::default_scene();
+    let res = scene.camera.resolution;
+    scene.camera = Camera::fit(
+        &model.bbox(),
+        glam::DVec3::new(-1.0, -0.6, -0.8),
+        glam::DVec3::Z,
+        35.0,
+        res,
+    );
+    // The default step: 1/200 of the model size (the scene default is for the unit-length bar).
+    scene.render.step = model.size() / 200.0;
+    scene.render.standard_length = scene.render.step;
+    if !model.has_field() {
+        warnings.push("the model has no field: showing the parameter w of each block".into());
+    }
+    Ok((scene, model, warnings))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn render(
+    input: &str,
+    method: Option<RenderMethod>,
+    step: Option<f64>,
+    size: Option<[u32; 2]>,
+    output: &std::path::Path,
+    exr: Option<&std::path::Path>,
+    cpu: bool,
+    frames: u32,
+    field_file: Option<PathBuf>,
+    field: Option<String>,
+    level: Option<usize>,
+) -> Result<()> {
+    use isovox_core::intersect::{IntersectOptions, PatchSet};
+    use isovox_core::raycast::{MarchSettings, View, render_cpu};
+    let (scene, model, warnings) = scene_for(input, field_file, field, level)
+        .with_context(|| format!("cannot load {input}"))?;
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    if model.blocks.is_empty() {
+        bail!("{input}: the model has no blocks");
+    }
+    if let Some(s) = step
+        && !(s.is_finite() && s > 0.0)
+    {
+        bail!("--step {s}: the sampling distance must be a positive number");
+    }
+    let range = model.field_range().unwrap_or((0.0, 1.0));
+    let range = if model.has_field() { range } else { (0.0, 1.0) };
+    let tf = scene
+        .transfer_function(Some(range))
+        .map_err(|e| anyhow::anyhow!("{input}: transfer_function: {e}"))?;
+    let [w, h] = size.unwrap_or(scene.camera.resolution);
+    let view = View::with_size(&scene.camera, w, h);
+    let size_m = model.size();
+    let step = step.unwrap_or(scene.render.step);
+    let method = method.unwrap_or(RenderMethod::Direct);
+    let set = match method {
+        RenderMethod::Direct => MarchSettings {
+            step,
+            ..MarchSettings::direct(&scene.render, size_m)
+        },
+        RenderMethod::Reference => MarchSettings::reference(&scene.render, size_m, 0.5 * step),
+    };
+    let iopts = IntersectOptions::reference(size_m);
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_message(format!("ray-casting {w}x{h} ({method:?})"));
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    let start = std::time::Instant::now();
+    let (rgba, max_s, mean_s, overflow, unpaired, capped, device) = if cpu {
+        let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+        let img = render_cpu(&model, &tf, &view, &set, &iopts, scene.background, threads);
+        let max_s = img.stats.iter().map(|s| s.samples).max().unwrap_or(0);
+        let mean_s =
+            img.stats.iter().map(|s| s.samples as f64).sum::<f64>() / img.stats.len().max(1) as f64;
+        let unpaired = img.stats.iter().map(|s| s.unpaired).sum::<u32>();
+        let capped = img.stats.iter().filter(|s| s.capped).count();
+        (
+            img.rgba,
+            max_s,
+            mean_s,
+            0,
+            unpaired,
+            capped,
+            format!("CPU f64, {threads} threads"),
+        )
+    } else {
+        let ctx = isovox_gpu::GpuContext::headless()?;
+        let gm = isovox_gpu::GpuModel::upload(&ctx, &model)?;
+        let patches = PatchSet::new(&model, &Default::default());
+        let rc = isovox_gpu::raycast::Raycaster::new(&ctx, &gm, &patches)?;
+        let iopts_gpu = IntersectOptions {
+            tol: 1e-6 * size_m,
+            merge_tol: 1e-5 * size_m,
+            ..iopts
+        };
+        let set_gpu = MarchSettings {
+            newton_tol: set.newton_tol.max(2e-6 * size_m),
+            ..set
+        };
+        let mut frame = rc.render(
+            &ctx,
+            &gm,
+            &view,
+            &set_gpu,
+            &iopts_gpu,
+            &tf,
+            scene.background,
+        )?;
+        if frames > 1 {
+            let mut times = Vec::new();
+            for _ in 0..frames {
+                frame = rc.render(
+                    &ctx,
+                    &gm,
+                    &view,
+                    &set_gpu,
+                    &iopts_gpu,
+                    &tf,
+                    scene.background,
+                )?;
+                times.push(frame.seconds);
+            }
+            times.sort_by(f64::total_cmp);
+            eprintln!(
+                "frame time: median {:.4} s over {frames} frames (after a warm-up frame)",
+                times[times.len() / 2]
+            );
+        }
+        let (m, me, o, u, c) = (
+            frame.max_samples(),
+            frame.mean_samples(),
+            frame.overflow_pixels,
+            frame.unpaired,
+            frame.capped(),
+        );
+        (frame.rgba, m, me, o as usize, u, c, ctx.describe())
+    };
+    bar.finish_and_clear();
+    let seconds = start.elapsed().as_secs_f64();
+    let image = isovox_eval::RgbaImage {
+        width: w,
+        height: h,
+        data: rgba,
+    };
+    let non_finite = image.non_finite_count();
+    image.write_png(output)?;
+    if let Some(e) = exr {
+        image.write_exr(e)?;
+    }
+    println!(
+        "{}: {w}x{h}, {method:?} (step {:.5}), {seconds:.2} s on {device}; samples per ray max {max_s}, mean {mean_s:.1}; {non_finite} non-finite pixels; {overflow} overflowed pixels; {unpaired} unpaired hits; {capped} capped rays",
+        output.display(),
+        set.step,
+    );
+    Ok(())
+}
+
+fn diff(d: &DiffArgs) -> Result<()> {
+    let a = isovox_eval::read_png(&d.a)?;
+    let b = isovox_eval::read_png(&d.b)?;
+    let de = isovox_eval::delta_e_image(&a, &b)?;
+    if let Some(o) = &d.output {
+        isovox_eval::write_png8(&de.color_map(), o)?;
+    }
+    let pass = de.passes(isovox_eval::MEAN_GATE, isovox_eval::MAX_GATE);
+    println!(
+        "dE (CIEDE2000, {} pixels): max {:.4}, mean {:.4}, variance {:.4}; gates mean < {} and max < {}: {}",
+        de.count,
+        de.max,
+        de.mean,
+        de.variance,
+        isovox_eval::MEAN_GATE,
+        isovox_eval::MAX_GATE,
+        if pass { "pass" } else { "fail" }
     );
     Ok(())
 }

@@ -166,3 +166,102 @@ impl PackedModel {
             + self.elements.len() * size_of::<GpuElement>()
     }
 }
+
+/// One face surface. WGSL `SurfaceDesc` (`shaders/faces.wgsl`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuSurface {
+    /// `[ns, nt, _, _]`.
+    pub n: [u32; 4],
+    /// `[order s, order t, rational, _]`.
+    pub order: [u32; 4],
+    /// `[knots s, knots t, first control point, _]` offsets.
+    pub offs: [u32; 4],
+}
+const _: () = assert!(size_of::<GpuSurface>() == 48);
+
+/// A face sub-patch. WGSL `Patch` (`shaders/faces.wgsl`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuPatch {
+    pub bbox_min: [f32; 4],
+    pub bbox_max: [f32; 4],
+    /// `[s lo, t lo, s hi, t hi]`.
+    pub st: [f32; 4],
+    /// `[surface, block, face 0..5, bit 0: s box closed at the face's upper end, bit 1: t]`.
+    pub info: [u32; 4],
+}
+const _: () = assert!(size_of::<GpuPatch>() == 64);
+
+/// The boundary faces and their sub-patches, packed for upload (model-local coordinates).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PackedFaces {
+    pub surfaces: Vec<GpuSurface>,
+    pub patches: Vec<GpuPatch>,
+    pub knots: Vec<f32>,
+    pub coefs: Vec<[f32; 4]>,
+}
+
+impl PackedFaces {
+    /// Packs `set`, rebasing coordinates by `origin` (the model's [`PackedModel::origin`]).
+    pub fn new(set: &crate::intersect::PatchSet, origin: DVec3) -> Self {
+        let mut p = PackedFaces::default();
+        let mut index = vec![[u32::MAX; 6]; set.faces.len()];
+        for (b, faces) in set.faces.iter().enumerate() {
+            for (f, surface) in faces.iter().enumerate() {
+                let Some(s) = surface else { continue };
+                index[b][f] = p.surfaces.len() as u32;
+                let mut offs = [0u32; 4];
+                for (d, kv) in s.knots().iter().enumerate() {
+                    offs[d] = p.knots.len() as u32;
+                    p.knots.extend(kv.knots().iter().map(|&k| k as f32));
+                }
+                offs[2] = p.coefs.len() as u32;
+                let n = s.n_ctrl();
+                for i in 0..n[0] * n[1] {
+                    let w = s.weights().map_or(1.0, |w| w[i]);
+                    let c = &s.coefs()[i * s.dim()..(i + 1) * s.dim()];
+                    p.coefs.push([
+                        ((c[0] - origin.x) * w) as f32,
+                        ((c[1] - origin.y) * w) as f32,
+                        ((c[2] - origin.z) * w) as f32,
+                        w as f32,
+                    ]);
+                }
+                let o = [s.knots()[0].order() as u32, s.knots()[1].order() as u32];
+                p.surfaces.push(GpuSurface {
+                    n: [n[0] as u32, n[1] as u32, 0, 0],
+                    order: [o[0], o[1], s.weights().is_some() as u32, 0],
+                    offs,
+                });
+            }
+        }
+        for patch in &set.patches {
+            let f = patch.face as usize;
+            let si = index[patch.block as usize][f];
+            let Some(Some(surface)) = set.faces.get(patch.block as usize).map(|fs| fs[f].as_ref())
+            else {
+                continue;
+            };
+            let dom = surface.domain();
+            let upper =
+                (patch.st_hi[0] >= dom[0].1) as u32 | (((patch.st_hi[1] >= dom[1].1) as u32) << 1);
+            // Grow by a few f32 ulps of the coordinates so rounding to f32 cannot shrink the bound.
+            let (lo, hi) = (patch.bbox.min - origin, patch.bbox.max - origin);
+            let m = 4e-7 * (lo.abs().max(hi.abs()).max_element() + patch.bbox.diagonal());
+            let (lo, hi) = (lo - DVec3::splat(m), hi + DVec3::splat(m));
+            p.patches.push(GpuPatch {
+                bbox_min: [lo.x as f32, lo.y as f32, lo.z as f32, 0.0],
+                bbox_max: [hi.x as f32, hi.y as f32, hi.z as f32, 0.0],
+                st: [
+                    patch.st_lo[0] as f32,
+                    patch.st_lo[1] as f32,
+                    patch.st_hi[0] as f32,
+                    patch.st_hi[1] as f32,
+                ],
+                info: [si, patch.block, f as u32, upper],
+            });
+        }
+        p
+    }
+}

@@ -10,6 +10,7 @@
 pub mod device;
 pub mod model;
 pub mod probe;
+pub mod raycast;
 pub mod shader;
 pub mod voxelize;
 

@@ -9,9 +9,11 @@
 pub const MODULES: &[(&str, &str)] = &[
     ("model", include_str!("../../../shaders/model.wgsl")),
     ("spline", include_str!("../../../shaders/spline.wgsl")),
+    ("faces", include_str!("../../../shaders/faces.wgsl")),
     ("eval", include_str!("../../../shaders/eval.wgsl")),
     ("voxelize", include_str!("../../../shaders/voxelize.wgsl")),
     ("mip", include_str!("../../../shaders/mip.wgsl")),
+    ("raycast", include_str!("../../../shaders/raycast.wgsl")),
 ];
 
 /// A shader composition error (a missing module or an import cycle).

@@ -1,0 +1,427 @@
+//! The ray-casting algorithm, in f64: the CPU reference renderer and the definition that the WGSL
+//! ray-caster (`shaders/raycast.wgsl`) mirrors.
+//!
+//! Per pixel (thesis 2.3, 3.3, 4.2.1, 5.1-5.2):
+//! 1. the view ray through the pixel centre (perspective camera, eq. 5.1);
+//! 2. all its intersections with the boundary faces of every block, paired into in/out segments
+//!    per block ([`crate::intersect`]);
+//! 3. each segment, front to back, marched from its in point with the sampling distance `ds`
+//!    (eq. 3.1): every ideal sample `g_i` is inverted by Newton from the previous sample's
+//!    parameter, stopping at the iteration cap, the tolerance, or (interactive mode) once
+//!    `phi(p_i)` lies inside the pixel frustum; the scalar `rho(p_i)` is classified by the 1D
+//!    transfer function;
+//! 4. front-to-back compositing of non-associated colours with the standard length `l` (eq. 2.8),
+//!    using the real distance between the approximated sample points `|phi(p_i) - phi(p_{i-1})|`,
+//!    with `n` extra linearly interpolated scalar steps between two samples (supersampling); the
+//!    scalar at the out intersection ends the segment; early ray termination at `early_alpha`;
+//! 5. the background composited under the result.
+
+use crate::intersect::{Hit, IntersectOptions, PatchSet, Segment, intersect_ray, pair_segments};
+use crate::inversion::InversionOptions;
+use crate::model::Model;
+use crate::scene::{Camera, TransferFunction};
+use crate::voxel::shown_field;
+use glam::DVec3;
+
+/// A perspective view: the camera's frame and its projection (eq. 5.1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    pub eye: DVec3,
+    /// Unit view direction, right and up vectors (a right-handed orthonormal frame).
+    pub forward: DVec3,
+    pub right: DVec3,
+    pub up: DVec3,
+    pub tan_half_fov_y: f64,
+    pub aspect: f64,
+    pub width: u32,
+    pub height: u32,
+    pub near: f64,
+    pub far: f64,
+}
+
+impl View {
+    /// The view of a scene camera at its resolution.
+    pub fn new(camera: &Camera) -> Self {
+        Self::with_size(camera, camera.resolution[0], camera.resolution[1])
+    }
+
+    /// The same camera rendered at another resolution.
+    pub fn with_size(camera: &Camera, width: u32, height: u32) -> Self {
+        let eye = DVec3::from_array(camera.eye);
+        let target = DVec3::from_array(camera.target);
+        let forward = (target - eye).normalize_or(DVec3::NEG_Z);
+        let right = forward
+            .cross(DVec3::from_array(camera.up))
+            .normalize_or(DVec3::X);
+        let up = right.cross(forward);
+        Self {
+            eye,
+            forward,
+            right,
+            up,
+            tan_half_fov_y: (0.5 * camera.fov_y_deg.to_radians()).tan(),
+            aspect: width.max(1) as f64 / height.max(1) as f64,
+            width: width.max(1),
+            height: height.max(1),
+            near: camera.near,
+            far: camera.far,
+        }
+    }
+
+    /// Origin and unit direction of the ray through the centre of pixel `(px, py)` (row 0 at the
+    /// top).
+    pub fn ray(&self, px: u32, py: u32) -> (DVec3, DVec3) {
+        let x =
+            (2.0 * (px as f64 + 0.5) / self.width as f64 - 1.0) * self.tan_half_fov_y * self.aspect;
+        let y = (1.0 - 2.0 * (py as f64 + 0.5) / self.height as f64) * self.tan_half_fov_y;
+        (
+            self.eye,
+            (self.forward + x * self.right + y * self.up).normalize(),
+        )
+    }
+
+    /// Projection entries `A = 1 / (aspect tan(fov/2))` and `C = 1 / tan(fov/2)` of eq. 5.1
+    /// (a symmetric frustum: B = D = 0).
+    pub fn projection_ac(&self) -> (f64, f64) {
+        (
+            1.0 / (self.aspect * self.tan_half_fov_y),
+            1.0 / self.tan_half_fov_y,
+        )
+    }
+
+    /// Eye-space coordinates (OpenGL convention: z < 0 in front of the eye).
+    pub fn eye_space(&self, x: DVec3) -> DVec3 {
+        let d = x - self.eye;
+        DVec3::new(d.dot(self.right), d.dot(self.up), -d.dot(self.forward))
+    }
+
+    /// The pixel frustum's width and height `(eps_w, eps_h)` at world point `x` (eq. 5.6, 5.7),
+    /// with `p = 2 / width` and `2 / height` the pixel size in clip space. Finite everywhere:
+    /// points at or behind the eye get 0 (the grid is never good enough there).
+    pub fn pixel_footprint(&self, x: DVec3) -> (f64, f64) {
+        let e = self.eye_space(x);
+        let (a, c) = self.projection_ac();
+        let (px, py) = (2.0 / self.width as f64, 2.0 / self.height as f64);
+        let z = e.z;
+        if z.is_nan() || z >= 0.0 {
+            return (0.0, 0.0);
+        }
+        let eps = |p: f64, coef: f64, xy: f64| {
+            let den = coef * (xy.abs() - z) - p * z;
+            let v = p * z * z / den;
+            if v.is_finite() && v > 0.0 { v } else { 0.0 }
+        };
+        (eps(px, a, e.x), eps(py, c, e.y))
+    }
+
+    /// Radius of the pixel frustum at `x`: `0.5 * min(eps_w, eps_h)` (thesis 3.7, 5.2.2).
+    pub fn pixel_radius(&self, x: DVec3) -> f64 {
+        let (w, h) = self.pixel_footprint(x);
+        0.5 * w.min(h)
+    }
+}
+
+/// How samples are taken and composited.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MarchSettings {
+    /// Sampling distance ds (model units).
+    pub step: f64,
+    /// Extra linearly interpolated scalar steps between two samples.
+    pub supersampling: u32,
+    /// Accumulated opacity at which a ray stops.
+    pub early_alpha: f64,
+    /// Standard length l of eq. 2.8.
+    pub standard_length: f64,
+    /// Newton iteration cap per sample.
+    pub newton_iters: u32,
+    /// Newton tolerance (absolute, model units).
+    pub newton_tol: f64,
+    /// Stop Newton once `phi(p)` is inside the pixel frustum (interactive); off for the reference.
+    pub frustum_stop: bool,
+    /// Cap on samples per ray (bounded time for absurd steps); capped rays are counted.
+    pub max_samples: u32,
+}
+
+impl MarchSettings {
+    /// The interactive direct method of a scene's settings for a model of `size`.
+    pub fn direct(r: &crate::scene::RenderSettings, size: f64) -> Self {
+        Self {
+            step: r.step,
+            supersampling: r.supersampling,
+            early_alpha: r.early_termination_alpha,
+            standard_length: r.standard_length,
+            newton_iters: r.newton_max_iters,
+            newton_tol: r.newton_tolerance * size,
+            frustum_stop: true,
+            max_samples: DEFAULT_MAX_SAMPLES,
+        }
+    }
+
+    /// The reference (thesis 5.3): the given step (the sweep passes half its smallest), 40
+    /// supersampling steps, a tight tolerance and no frustum stop.
+    pub fn reference(r: &crate::scene::RenderSettings, size: f64, step: f64) -> Self {
+        Self {
+            step,
+            supersampling: REFERENCE_SUPERSAMPLING,
+            early_alpha: r.early_termination_alpha,
+            standard_length: r.standard_length,
+            newton_iters: 50,
+            newton_tol: 1e-9 * size,
+            frustum_stop: false,
+            max_samples: DEFAULT_MAX_SAMPLES * 8,
+        }
+    }
+}
+
+/// Supersampling steps of the reference (thesis 5.3).
+pub const REFERENCE_SUPERSAMPLING: u32 = 40;
+/// Default cap on samples per ray.
+pub const DEFAULT_MAX_SAMPLES: u32 = 1 << 14;
+
+/// Front-to-back accumulation of one ray (eq. 2.8, non-associated colours).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Accum {
+    pub rgb: [f64; 3],
+    pub alpha: f64,
+}
+
+impl Accum {
+    /// Composites a sample of colour `c` over a distance `ds` with standard length `l`.
+    pub fn add(&mut self, c: [f32; 4], ds: f64, l: f64) {
+        let a_src = (c[3] as f64).clamp(0.0, 1.0);
+        let t = (1.0 - a_src).powf(ds / l);
+        let w = (1.0 - self.alpha) * (1.0 - t);
+        for k in 0..3 {
+            self.rgb[k] += w * c[k] as f64;
+        }
+        self.alpha += w;
+    }
+
+    /// Composites the interval between two scalars (`s0` at the start, `s1` at the end, `ds`
+    /// long) as `n + 1` linearly interpolated sub-steps.
+    pub fn add_interval(
+        &mut self,
+        tf: &TransferFunction,
+        s0: f64,
+        s1: f64,
+        ds: f64,
+        n: u32,
+        l: f64,
+    ) {
+        let k = n + 1;
+        let sub = ds / k as f64;
+        for j in 1..=k {
+            let s = s0 + (s1 - s0) * j as f64 / k as f64;
+            self.add(tf.eval(s), sub, l);
+        }
+    }
+
+    /// The pixel: the accumulation over `background` (linear RGBA).
+    pub fn over(&self, background: [f32; 4]) -> [f32; 4] {
+        let b = 1.0 - self.alpha;
+        [
+            (self.rgb[0] + b * background[0] as f64) as f32,
+            (self.rgb[1] + b * background[1] as f64) as f32,
+            (self.rgb[2] + b * background[2] as f64) as f32,
+            (self.alpha + b * background[3] as f64) as f32,
+        ]
+    }
+}
+
+/// Per-ray statistics.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RayStats {
+    /// Samples taken (spline evaluations of rho, intersections included).
+    pub samples: u32,
+    /// Samples taken from the spline model (for the hybrid ratio; all of them for `direct`).
+    pub spline_samples: u32,
+    /// Samples taken from the voxel grid.
+    pub grid_samples: u32,
+    /// The ray hit `max_samples`.
+    pub capped: bool,
+    /// Hits that could not be paired.
+    pub unpaired: u32,
+}
+
+/// Newton for one ray sample: from `seed`, towards `g`, with the direct method's three stops
+/// (cap, tolerance, and `phi(p)` inside the pixel frustum: within its radius `frustum` of the
+/// ideal point; 0 disables it). It is [`crate::inversion::invert`] (damped, clamped, 4 halvings)
+/// with the larger of the two distances as its tolerance. Returns the parameter and `phi` of it.
+pub fn sample_newton(
+    model: &Model,
+    block: usize,
+    g: DVec3,
+    seed: [f64; 3],
+    iters: u32,
+    tol: f64,
+    frustum: f64,
+) -> ([f64; 3], DVec3) {
+    let vol = &model.blocks[block].geometry;
+    let stop = tol.max(frustum);
+    let opts = InversionOptions {
+        max_iters: iters,
+        tol: stop,
+        max_halvings: 4,
+    };
+    let inv = crate::inversion::invert(vol, g, seed, &opts);
+    (inv.uvw, inv.point)
+}
+
+/// Marches one segment of `block` and composites it into `acc`.
+pub fn march_segment(
+    model: &Model,
+    tf: &TransferFunction,
+    view: &View,
+    dir: DVec3,
+    seg: &Segment,
+    set: &MarchSettings,
+    acc: &mut Accum,
+    stats: &mut RayStats,
+) {
+    let b = seg.block as usize;
+    let geo = &model.blocks[b].geometry;
+    let length = seg.lambda_out - seg.lambda_in;
+    let g_in = view.eye + seg.lambda_in * dir;
+    let mut p = seg.uvw_in;
+    let mut x_prev = geo.point(p);
+    let mut s_prev = shown_field(model, b, p);
+    stats.samples += 1;
+    stats.spline_samples += 1;
+    let mut i = 1u32;
+    loop {
+        if acc.alpha >= set.early_alpha {
+            return;
+        }
+        let along = i as f64 * set.step;
+        let last = along >= length;
+        let (x, s) = if last {
+            (geo.point(seg.uvw_out), shown_field(model, b, seg.uvw_out))
+        } else {
+            let g = g_in + along * dir;
+            let frustum = if set.frustum_stop {
+                view.pixel_radius(g)
+            } else {
+                0.0
+            };
+            let (pn, xn) = sample_newton(model, b, g, p, set.newton_iters, set.newton_tol, frustum);
+            p = pn;
+            (xn, shown_field(model, b, pn))
+        };
+        stats.samples += 1;
+        stats.spline_samples += 1;
+        let ds = (x - x_prev).length();
+        acc.add_interval(tf, s_prev, s, ds, set.supersampling, set.standard_length);
+        if last {
+            return;
+        }
+        if stats.samples >= set.max_samples {
+            stats.capped = true;
+            return;
+        }
+        x_prev = x;
+        s_prev = s;
+        i += 1;
+    }
+}
+
+/// Renders one pixel with the direct method (f64): its colour over `background` and statistics.
+pub fn render_pixel(
+    model: &Model,
+    patches: &PatchSet,
+    tf: &TransferFunction,
+    view: &View,
+    px: u32,
+    py: u32,
+    set: &MarchSettings,
+    iopts: &IntersectOptions,
+    background: [f32; 4],
+    scratch: &mut (Vec<Hit>, Vec<Segment>),
+) -> ([f32; 4], RayStats) {
+    let (origin, dir) = view.ray(px, py);
+    let (hits, segs) = scratch;
+    hits.clear();
+    segs.clear();
+    intersect_ray(patches, origin, dir, iopts, hits);
+    let pair = pair_segments(hits, segs);
+    let mut stats = RayStats {
+        unpaired: pair.unpaired,
+        ..Default::default()
+    };
+    let mut acc = Accum::default();
+    for seg in segs.iter() {
+        if acc.alpha >= set.early_alpha || stats.capped {
+            break;
+        }
+        march_segment(model, tf, view, dir, seg, set, &mut acc, &mut stats);
+    }
+    (acc.over(background), stats)
+}
+
+/// A rendered image with per-pixel statistics.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CpuImage {
+    pub width: u32,
+    pub height: u32,
+    /// Linear RGBA, row-major, top row first.
+    pub rgba: Vec<[f32; 4]>,
+    pub stats: Vec<RayStats>,
+}
+
+/// Renders the whole image on the CPU over `threads` threads (rows interleaved).
+pub fn render_cpu(
+    model: &Model,
+    tf: &TransferFunction,
+    view: &View,
+    set: &MarchSettings,
+    iopts: &IntersectOptions,
+    background: [f32; 4],
+    threads: usize,
+) -> CpuImage {
+    let patches = PatchSet::new(model, &Default::default());
+    let (w, h) = (view.width, view.height);
+    let mut rgba = vec![[0.0f32; 4]; (w * h) as usize];
+    let mut stats = vec![RayStats::default(); (w * h) as usize];
+    let threads = threads.max(1);
+    // Rows are dealt round-robin to the threads (neighbouring rows cost about the same).
+    type Row<'a> = (usize, &'a mut [[f32; 4]], &'a mut [RayStats]);
+    let mut buckets: Vec<Vec<Row>> = (0..threads).map(|_| Vec::new()).collect();
+    for (i, (row, st)) in rgba
+        .chunks_mut(w as usize)
+        .zip(stats.chunks_mut(w as usize))
+        .enumerate()
+    {
+        buckets[i % threads].push((i, row, st));
+    }
+    std::thread::scope(|s| {
+        for bucket in buckets {
+            let patches = &patches;
+            s.spawn(move || {
+                let mut scratch = (Vec::new(), Vec::new());
+                for (py, row, st) in bucket {
+                    for px in 0..w {
+                        let (c, rs) = render_pixel(
+                            model,
+                            patches,
+                            tf,
+                            view,
+                            px,
+                            py as u32,
+                            set,
+                            iopts,
+                            background,
+                            &mut scratch,
+                        );
+                        row[px as usize] = c;
+                        st[px as usize] = rs;
+                    }
+                }
+            });
+        }
+    });
+    CpuImage {
+        width: w,
+        height: h,
+        rgba,
+        stats,
+    }
+}

@@ -1,0 +1,56 @@
+//! The crate's error type.
+
+use std::path::PathBuf;
+
+/// What can go wrong in this crate. I/O errors name the file.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// Creating a folder or opening a file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// Encoding or decoding a PNG (or another format the `image` crate handles) failed.
+    #[error("{path}: {source}")]
+    Image {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: image::ImageError,
+    },
+    /// Reading or writing an OpenEXR file failed.
+    #[error("{path}: OpenEXR: {source}")]
+    Exr {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: exr::error::Error,
+    },
+    /// Two images that must have the same size do not.
+    #[error("image sizes differ: {a_width}x{a_height} vs {b_width}x{b_height}")]
+    SizeMismatch {
+        /// Width of the first image.
+        a_width: u32,
+        /// Height of the first image.
+        a_height: u32,
+        /// Width of the second image.
+        b_width: u32,
+        /// Height of the second image.
+        b_height: u32,
+    },
+    /// A pixel buffer's length is not width * height.
+    #[error("{width}x{height} image needs {expected} pixels, got {actual}")]
+    DataLength {
+        /// Image width.
+        width: u32,
+        /// Image height.
+        height: u32,
+        /// width * height.
+        expected: usize,
+        /// The buffer's length.
+        actual: usize,
+    },
+}

@@ -1,0 +1,348 @@
+//! The GPU ray-caster (`shaders/raycast.wgsl`): pass 1 intersects every pixel's ray with the
+//! boundary faces and pairs the hits into segments, pass 2 marches the segments with the direct
+//! method. The twin of `isovox_core::raycast` + `isovox_core::intersect`.
+//!
+//! One long-lived [`Raycaster`] per device and model (pipelines, face buffers); per-frame data
+//! (view, settings, transfer function, outputs) is created per [`Raycaster::render`] call.
+
+use crate::device::{GpuContext, GpuError};
+use crate::model::{GpuModel, storage_entry, uniform_entry};
+use bytemuck::{Pod, Zeroable};
+use isovox_core::gpu_types::PackedFaces;
+use isovox_core::intersect::{IntersectOptions, PatchSet};
+use isovox_core::raycast::{MarchSettings, View};
+use isovox_core::scene::TransferFunction;
+use wgpu::util::DeviceExt;
+
+/// Entries of the baked transfer-function table.
+pub const TF_ENTRIES: usize = 4096;
+/// Segments per pixel kept (`MAX_SEGMENTS` in raycast.wgsl); keep in sync.
+pub const MAX_SEGMENTS: usize = 16;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+struct ViewParams {
+    eye: [f32; 4],
+    forward: [f32; 4],
+    right: [f32; 4],
+    up: [f32; 4],
+    lens: [f32; 4],
+    pixel: [f32; 4],
+    background: [f32; 4],
+}
+const _: () = assert!(size_of::<ViewParams>() == 112);
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+struct MarchParams {
+    f: [f32; 4],
+    u: [u32; 4],
+    isect: [f32; 4],
+    isect_u: [u32; 4],
+    tf: [f32; 4],
+}
+const _: () = assert!(size_of::<MarchParams>() == 80);
+
+/// A rendered frame, read back.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    pub width: u32,
+    pub height: u32,
+    /// Linear RGBA over the background, row-major, top row first.
+    pub rgba: Vec<[f32; 4]>,
+    /// Per pixel: samples, spline samples, grid samples, capped (0/1).
+    pub stats: Vec<[u32; 4]>,
+    /// Pixels whose hits overflowed the per-pixel list, and the hits lost.
+    pub overflow_pixels: u32,
+    /// Hits that could not be paired (grazing rays), summed over the image.
+    pub unpaired: u32,
+    /// Seconds for both passes (wall clock, submit to readback).
+    pub seconds: f64,
+}
+
+impl Frame {
+    pub fn non_finite(&self) -> usize {
+        self.rgba
+            .iter()
+            .filter(|p| p.iter().any(|c| !c.is_finite()))
+            .count()
+    }
+    pub fn max_samples(&self) -> u32 {
+        self.stats.iter().map(|s| s[0]).max().unwrap_or(0)
+    }
+    pub fn mean_samples(&self) -> f64 {
+        self.stats.iter().map(|s| s[0] as f64).sum::<f64>() / self.stats.len().max(1) as f64
+    }
+    pub fn capped(&self) -> usize {
+        self.stats.iter().filter(|s| s[3] != 0).count()
+    }
+}
+
+/// Pipelines and the model's face buffers.
+#[derive(Debug)]
+pub struct Raycaster {
+    intersect: wgpu::ComputePipeline,
+    march: wgpu::ComputePipeline,
+    frame_layout: wgpu::BindGroupLayout,
+    faces_bind_group: wgpu::BindGroup,
+    n_patches: u32,
+    _face_buffers: Vec<wgpu::Buffer>,
+}
+
+impl Raycaster {
+    pub fn new(ctx: &GpuContext, model: &GpuModel, patches: &PatchSet) -> Result<Self, GpuError> {
+        let dev = &ctx.device;
+        let module = ctx.shader("raycast")?;
+        let constants = model.constants();
+        let faces = PackedFaces::new(patches, model.packed.origin);
+        fn bytes_or_pad<T: Pod + Default>(v: &[T]) -> Vec<u8> {
+            if v.is_empty() {
+                bytemuck::bytes_of(&T::default()).to_vec()
+            } else {
+                bytemuck::cast_slice(v).to_vec()
+            }
+        }
+        ctx.scoped("creating the ray-caster", || {
+            let faces_layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("faces"),
+                entries: &[
+                    storage_entry(0, true),
+                    storage_entry(1, true),
+                    storage_entry(2, true),
+                    storage_entry(3, true),
+                ],
+            });
+            let frame_layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("frame"),
+                entries: &[
+                    uniform_entry(0),
+                    uniform_entry(1),
+                    storage_entry(2, false),
+                    storage_entry(3, false),
+                    storage_entry(4, true),
+                    storage_entry(5, false),
+                    storage_entry(6, false),
+                ],
+            });
+            let mk = |label: &str, data: Vec<u8>| {
+                dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: &data,
+                    usage: wgpu::BufferUsages::STORAGE,
+                })
+            };
+            let bufs = vec![
+                mk("patches", bytes_or_pad(&faces.patches)),
+                mk("surfaces", bytes_or_pad(&faces.surfaces)),
+                mk("face knots", bytes_or_pad(&faces.knots)),
+                mk("face coefs", bytes_or_pad(&faces.coefs)),
+            ];
+            let entries: Vec<wgpu::BindGroupEntry> = bufs
+                .iter()
+                .enumerate()
+                .map(|(i, b)| wgpu::BindGroupEntry {
+                    binding: i as u32,
+                    resource: b.as_entire_binding(),
+                })
+                .collect();
+            let faces_bind_group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("faces"),
+                layout: &faces_layout,
+                entries: &entries,
+            });
+            let pl = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("raycast"),
+                bind_group_layouts: &[
+                    Some(&model.layout),
+                    Some(&frame_layout),
+                    Some(&faces_layout),
+                ],
+                immediate_size: 0,
+            });
+            let entry = |name: &str| {
+                dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(name),
+                    layout: Some(&pl),
+                    module: &module,
+                    entry_point: Some(name),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &constants,
+                        ..Default::default()
+                    },
+                    cache: None,
+                })
+            };
+            Self {
+                intersect: entry("intersect_pixels"),
+                march: entry("march_pixels"),
+                frame_layout,
+                faces_bind_group,
+                n_patches: faces.patches.len() as u32,
+                _face_buffers: bufs,
+            }
+        })
+    }
+
+    /// Renders one frame with the direct method.
+    pub fn render(
+        &self,
+        ctx: &GpuContext,
+        model: &GpuModel,
+        view: &View,
+        set: &MarchSettings,
+        iopts: &IntersectOptions,
+        tf: &TransferFunction,
+        background: [f32; 4],
+    ) -> Result<Frame, GpuError> {
+        let start = std::time::Instant::now();
+        let dev = &ctx.device;
+        let (w, h) = (view.width, view.height);
+        let n = (w as u64) * (h as u64);
+        let seg_bytes = n * MAX_SEGMENTS as u64 * 48;
+        let limit = ctx.limits.max_storage_buffer_binding_size;
+        if seg_bytes > limit {
+            return Err(GpuError::Limit {
+                what: format!("the segment list of a {w}x{h} image"),
+                needed: seg_bytes,
+                limit,
+                limit_name: "max_storage_buffer_binding_size",
+            });
+        }
+        let o = model.packed.origin;
+        let v4 = |v: glam::DVec3, w: f32| [v.x as f32, v.y as f32, v.z as f32, w];
+        let (a, c) = view.projection_ac();
+        let vp = ViewParams {
+            eye: v4(view.eye - o, 0.0),
+            forward: v4(view.forward, 0.0),
+            right: v4(view.right, 0.0),
+            up: v4(view.up, 0.0),
+            lens: [
+                view.tan_half_fov_y as f32,
+                view.aspect as f32,
+                w as f32,
+                h as f32,
+            ],
+            pixel: [a as f32, c as f32, 2.0 / w as f32, 2.0 / h as f32],
+            background,
+        };
+        let (lo, hi) = tf.domain();
+        let table = tf.bake(TF_ENTRIES);
+        let mp = MarchParams {
+            f: [
+                set.step as f32,
+                set.early_alpha as f32,
+                set.standard_length as f32,
+                set.newton_tol as f32,
+            ],
+            u: [
+                set.supersampling,
+                set.newton_iters,
+                set.frustum_stop as u32,
+                set.max_samples,
+            ],
+            isect: [
+                iopts.tol as f32,
+                iopts.merge_tol as f32,
+                iopts.near as f32,
+                0.0,
+            ],
+            isect_u: [iopts.max_iters, self.n_patches, 0, 0],
+            tf: [lo as f32, hi as f32, TF_ENTRIES as f32, 0.0],
+        };
+        let out = |label: &str, bytes: u64| {
+            dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: bytes.max(16),
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            })
+        };
+        let (colors, stats, seg_info) = ctx.scoped("ray-casting", || {
+            let ub = |label: &str, data: &[u8]| {
+                dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: data,
+                    usage: wgpu::BufferUsages::UNIFORM,
+                })
+            };
+            let view_buf = ub("view", bytemuck::bytes_of(&vp));
+            let march_buf = ub("march", bytemuck::bytes_of(&mp));
+            let segments = out("segments", seg_bytes);
+            let seg_info = out("segment info", n * 16);
+            let tf_buf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("transfer function"),
+                contents: bytemuck::cast_slice(&table),
+                usage: wgpu::BufferUsages::STORAGE,
+            });
+            let colors = out("colors", n * 16);
+            let stats = out("ray stats", n * 16);
+            let bg = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("frame"),
+                layout: &self.frame_layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: view_buf.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: march_buf.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: segments.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: seg_info.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 4,
+                        resource: tf_buf.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 5,
+                        resource: colors.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 6,
+                        resource: stats.as_entire_binding(),
+                    },
+                ],
+            });
+            let mut enc = dev.create_command_encoder(&Default::default());
+            for pipeline in [&self.intersect, &self.march] {
+                let mut pass = enc.begin_compute_pass(&Default::default());
+                pass.set_pipeline(pipeline);
+                pass.set_bind_group(0, &model.bind_group, &[]);
+                pass.set_bind_group(1, &bg, &[]);
+                pass.set_bind_group(2, &self.faces_bind_group, &[]);
+                pass.dispatch_workgroups(w.div_ceil(8), h.div_ceil(8), 1);
+            }
+            ctx.queue.submit([enc.finish()]);
+            (colors, stats, seg_info)
+        })?;
+        let rgba: Vec<[f32; 4]> =
+            bytemuck::cast_slice(&ctx.read_buffer(&colors, "the image")?[..(n * 16) as usize])
+                .to_vec();
+        let stats: Vec<[u32; 4]> = bytemuck::cast_slice(
+            &ctx.read_buffer(&stats, "the ray statistics")?[..(n * 16) as usize],
+        )
+        .to_vec();
+        let info: Vec<[u32; 4]> = bytemuck::cast_slice(
+            &ctx.read_buffer(&seg_info, "the segment counts")?[..(n * 16) as usize],
+        )
+        .to_vec();
+        let overflow_pixels = info.iter().filter(|i| i[1] > 0 || i[3] > 0).count() as u32;
+        let unpaired = info.iter().map(|i| i[2]).sum();
+        Ok(Frame {
+            width: w,
+            height: h,
+            rgba,
+            stats,
+            overflow_pixels,
+            unpaired,
+            seconds: start.elapsed().as_secs_f64(),
+        })
+    }
+}
