@@ -2,6 +2,10 @@
 //! 256 voxels along the longest axis (cubic voxels), on the adapter `GpuContext` picks; Newton
 //! iterations per voxel (mean, max) are printed beside the timings.
 //!
+//! The 128 grids are criterion benchmarks (10 samples). A 256 grid takes minutes on lavapipe, so
+//! it is timed once (after the 128 runs warmed the pipelines) and printed, not sampled; set
+//! `ISOVOX_BENCH_SAMPLE_ALL=1` to sample it too (on a real GPU).
+//!
 //! `cargo bench --bench voxelize` runs it; `ISOVOX_BENCH_SMALL=1` shrinks the grids to 16 and 32
 //! (what CI runs, once, through `cargo test --benches`).
 
@@ -54,12 +58,15 @@ fn voxelize(c: &mut Criterion) {
                 grid.stats.max_iterations,
                 grid.stats.failed
             );
-            group.bench_function(format!("{name}/{n}"), |b| {
-                b.iter(|| {
-                    vox.voxelize(&ctx, &gm, &spec, &opts, &mut |_| {})
-                        .expect("voxelize")
-                })
-            });
+            let sample = n == sizes[0] || std::env::var_os("ISOVOX_BENCH_SAMPLE_ALL").is_some();
+            if sample {
+                group.bench_function(format!("{name}/{n}"), |b| {
+                    b.iter(|| {
+                        vox.voxelize(&ctx, &gm, &spec, &opts, &mut |_| {})
+                            .expect("voxelize")
+                    })
+                });
+            }
         }
     }
     group.finish();

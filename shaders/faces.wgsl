@@ -12,6 +12,8 @@ struct Patch {
     bbox_max: vec4<f32>,
     st: vec4<f32>,
     info: vec4<u32>,
+    // xyz = unit normal at the centre, w = sin(cone + margin) (2: always nearly tangent)
+    normal: vec4<f32>,
 }
 
 @group(2) @binding(0) var<storage, read> patches: array<Patch>;

@@ -58,8 +58,9 @@ enum Command {
     /// Ray-cast a scene (or a model file, with a fitted camera and a default transfer function)
     /// on the GPU and write the image.
     Render {
-        /// A scene (`.toml`), a model file (`.g2`, `.xml`, `.hdf5` with --field) or `builtin:NAME`.
-        input: String,
+        /// A scene (`.toml`), a model file (`.g2`, `.xml`, `.hdf5` with --field) or `builtin:NAME`;
+        /// without it, the embedded default scene (the twisted bar).
+        input: Option<String>,
         #[arg(long, value_enum)]
         method: Option<RenderMethod>,
         /// Sampling distance ds in model units (default: the scene's).
@@ -185,7 +186,7 @@ fn run(cli: Cli) -> Result<()> {
             field,
             level,
         } => render(
-            &input,
+            input.as_deref().unwrap_or(DEFAULT_SCENE),
             method,
             step,
             size,
@@ -443,7 +444,10 @@ fn voxelize(
     Ok(())
 }
 
-/// A scene for `input`: the scene file itself, or a model with a fitted camera and the default
+/// The name standing for the embedded default scene.
+const DEFAULT_SCENE: &str = "default-scene";
+
+/// A scene for `input`: the embedded default scene, the scene file itself, or a model with a fitted camera and the default
 /// transfer function over its field range.
 fn scene_for(
     input: &str,
@@ -452,6 +456,11 @@ fn scene_for(
     level: Option<usize>,
 ) -> Result<(isovox_core::scene::Scene, Model, Vec<String>)> {
     use isovox_core::scene::{Camera, Scene};
+    if input == DEFAULT_SCENE {
+        let scene = Scene::default_scene();
+        let loaded = scene.load_model()?;
+        return Ok((scene, loaded.model, loaded.warnings));
+    }
     if input.ends_with(".toml") {
         let scene = Scene::load(input)?;
         let loaded = scene.load_model()?;

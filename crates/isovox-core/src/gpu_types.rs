@@ -190,8 +190,11 @@ pub struct GpuPatch {
     pub st: [f32; 4],
     /// `[surface, block, face 0..5, bit 0: s box closed at the face's upper end, bit 1: t]`.
     pub info: [u32; 4],
+    /// xyz = unit normal at the centre; w = sin(cone + margin) of `near_tangent`, or 2 when the
+    /// cone is so wide that every ray counts as nearly tangent.
+    pub normal: [f32; 4],
 }
-const _: () = assert!(size_of::<GpuPatch>() == 64);
+const _: () = assert!(size_of::<GpuPatch>() == 80);
 
 /// The boundary faces and their sub-patches, packed for upload (model-local coordinates).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -239,13 +242,20 @@ impl PackedFaces {
         for patch in &set.patches {
             let f = patch.face as usize;
             let si = index[patch.block as usize][f];
-            let Some(Some(surface)) = set.faces.get(patch.block as usize).map(|fs| fs[f].as_ref())
-            else {
+            if set
+                .faces
+                .get(patch.block as usize)
+                .is_none_or(|fs| fs[f].is_none())
+            {
                 continue;
+            }
+            let upper = patch.at_end[0] as u32 | ((patch.at_end[1] as u32) << 1);
+            let lim = patch.cone + crate::intersect::CONE_MARGIN;
+            let sin_lim = if lim >= std::f64::consts::FRAC_PI_2 {
+                2.0
+            } else {
+                lim.sin() as f32
             };
-            let dom = surface.domain();
-            let upper =
-                (patch.st_hi[0] >= dom[0].1) as u32 | (((patch.st_hi[1] >= dom[1].1) as u32) << 1);
             // Grow by a few f32 ulps of the coordinates so rounding to f32 cannot shrink the bound.
             let (lo, hi) = (patch.bbox.min - origin, patch.bbox.max - origin);
             let m = 4e-7 * (lo.abs().max(hi.abs()).max_element() + patch.bbox.diagonal());
@@ -260,6 +270,12 @@ impl PackedFaces {
                     patch.st_hi[1] as f32,
                 ],
                 info: [si, patch.block, f as u32, upper],
+                normal: [
+                    patch.normal.x as f32,
+                    patch.normal.y as f32,
+                    patch.normal.z as f32,
+                    sin_lim,
+                ],
             });
         }
         p
