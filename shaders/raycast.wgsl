@@ -4,6 +4,16 @@
 // 1. `intersect_pixels`: all ray/face intersections, refined by Newton on the exact face, sorted
 //    by depth, de-duplicated per block and paired into in/out segments per block (never by face
 //    orientation); written to `segments`, with the overflow and unpaired counts.
+//
+// Why compute over sub-patch bounds rather than rasterising a tessellation into per-pixel
+// fragment lists: wgpu has no tessellation shaders, and a fixed tessellation misses pixels at
+// silhouettes (the exact face reaches past its polygon), which gives unpaired hits exactly where
+// accuracy matters; the conservative Bezier bounds of the sub-patches (intersect.rs) never miss a
+// face, every candidate is refined on the exact spline, and the same loop runs on the CPU in f64.
+// The cost is a loop over all sub-patches per pixel (a BVH or screen tiles are the optimisation).
+//
+// Rows are rendered in bands (`mp.isect_u.z` = first row) so long renders report progress and no
+// dispatch runs long enough to trip a driver watchdog.
 // 2. `march_pixels`: the segments front to back; per sample Newton from the previous sample's
 //    parameter (cap, tolerance, pixel-frustum stop), rho, the transfer function, eq. 2.8
 //    compositing over the real distance between approximated sample points, supersampling, early
@@ -34,7 +44,7 @@ struct MarchParams {
     u: vec4<u32>,
     // intersection tolerance, merge tolerance, near distance, unused
     isect: vec4<f32>,
-    // intersection Newton iterations, patch count, unused, unused
+    // intersection Newton iterations, patch count, first row of this band, unused
     isect_u: vec4<u32>,
     // transfer-function table: lo, hi, entries, unused
     tf: vec4<f32>,
@@ -160,7 +170,8 @@ fn face_uvw(b: Block, face: u32, st: vec2<f32>) -> vec3<f32> {
 }
 
 @compute @workgroup_size(8, 8)
-fn intersect_pixels(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
+    let gid = vec3<u32>(gid_band.x, gid_band.y + mp.isect_u.z, gid_band.z);
     let w = u32(view.lens.z);
     let h = u32(view.lens.w);
     if gid.x >= w || gid.y >= h {
@@ -295,7 +306,8 @@ fn shown_field(b: Block, uvw: vec3<f32>) -> f32 {
 }
 
 @compute @workgroup_size(8, 8)
-fn march_pixels(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn march_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
+    let gid = vec3<u32>(gid_band.x, gid_band.y + mp.isect_u.z, gid_band.z);
     let w = u32(view.lens.z);
     let h = u32(view.lens.w);
     if gid.x >= w || gid.y >= h {

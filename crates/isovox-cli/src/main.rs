@@ -532,9 +532,11 @@ fn render(
         RenderMethod::Reference => MarchSettings::reference(&scene.render, size_m, 0.5 * step),
     };
     let iopts = IntersectOptions::reference(size_m);
-    let bar = indicatif::ProgressBar::new_spinner();
-    bar.set_message(format!("ray-casting {w}x{h} ({method:?})"));
-    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    let bar = indicatif::ProgressBar::new(1000);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("ray-casting {bar:40} {percent:>3}% {elapsed}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
     let start = std::time::Instant::now();
     let (rgba, max_s, mean_s, overflow, unpaired, capped, device) = if cpu {
         let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
@@ -567,7 +569,7 @@ fn render(
             newton_tol: set.newton_tol.max(2e-6 * size_m),
             ..set
         };
-        let mut frame = rc.render(
+        let mut frame = rc.render_with_progress(
             &ctx,
             &gm,
             &view,
@@ -575,6 +577,7 @@ fn render(
             &iopts_gpu,
             &tf,
             scene.background,
+            &mut |f| bar.set_position((f * 1000.0) as u64),
         )?;
         if frames > 1 {
             let mut times = Vec::new();

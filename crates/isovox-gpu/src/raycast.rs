@@ -16,6 +16,8 @@ use wgpu::util::DeviceExt;
 
 /// Entries of the baked transfer-function table.
 pub const TF_ENTRIES: usize = 4096;
+/// Rows per dispatch band.
+pub const BAND_ROWS: u32 = 32;
 /// Segments per pixel kept (`MAX_SEGMENTS` in raycast.wgsl); keep in sync.
 pub const MAX_SEGMENTS: usize = 16;
 
@@ -194,6 +196,23 @@ impl Raycaster {
         tf: &TransferFunction,
         background: [f32; 4],
     ) -> Result<Frame, GpuError> {
+        self.render_with_progress(ctx, model, view, set, iopts, tf, background, &mut |_| {})
+    }
+
+    /// Renders one frame in bands of [`BAND_ROWS`] rows, calling `progress` with the done fraction
+    /// after each band.
+    #[allow(clippy::too_many_arguments)]
+    pub fn render_with_progress(
+        &self,
+        ctx: &GpuContext,
+        model: &GpuModel,
+        view: &View,
+        set: &MarchSettings,
+        iopts: &IntersectOptions,
+        tf: &TransferFunction,
+        background: [f32; 4],
+        progress: &mut dyn FnMut(f32),
+    ) -> Result<Frame, GpuError> {
         let start = std::time::Instant::now();
         let dev = &ctx.device;
         let (w, h) = (view.width, view.height);
@@ -257,12 +276,12 @@ impl Raycaster {
                 mapped_at_creation: false,
             })
         };
-        let (colors, stats, seg_info) = ctx.scoped("ray-casting", || {
+        let frame_buffers = ctx.scoped("ray-casting", || {
             let ub = |label: &str, data: &[u8]| {
                 dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some(label),
                     contents: data,
-                    usage: wgpu::BufferUsages::UNIFORM,
+                    usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                 })
             };
             let view_buf = ub("view", bytemuck::bytes_of(&vp));
@@ -310,18 +329,42 @@ impl Raycaster {
                     },
                 ],
             });
-            let mut enc = dev.create_command_encoder(&Default::default());
-            for pipeline in [&self.intersect, &self.march] {
-                let mut pass = enc.begin_compute_pass(&Default::default());
-                pass.set_pipeline(pipeline);
-                pass.set_bind_group(0, &model.bind_group, &[]);
-                pass.set_bind_group(1, &bg, &[]);
-                pass.set_bind_group(2, &self.faces_bind_group, &[]);
-                pass.dispatch_workgroups(w.div_ceil(8), h.div_ceil(8), 1);
-            }
-            ctx.queue.submit([enc.finish()]);
-            (colors, stats, seg_info)
+            (
+                march_buf, bg, colors, stats, seg_info, segments, tf_buf, view_buf,
+            )
         })?;
+        let (march_buf, bg, colors, stats, seg_info) = (
+            &frame_buffers.0,
+            &frame_buffers.1,
+            &frame_buffers.2,
+            &frame_buffers.3,
+            &frame_buffers.4,
+        );
+        let mut row = 0;
+        while row < h {
+            let rows = BAND_ROWS.min(h - row);
+            let band = MarchParams {
+                isect_u: [mp.isect_u[0], mp.isect_u[1], row, 0],
+                ..mp
+            };
+            ctx.scoped("ray-casting a band", || {
+                ctx.queue
+                    .write_buffer(march_buf, 0, bytemuck::bytes_of(&band));
+                let mut enc = dev.create_command_encoder(&Default::default());
+                for pipeline in [&self.intersect, &self.march] {
+                    let mut pass = enc.begin_compute_pass(&Default::default());
+                    pass.set_pipeline(pipeline);
+                    pass.set_bind_group(0, &model.bind_group, &[]);
+                    pass.set_bind_group(1, bg, &[]);
+                    pass.set_bind_group(2, &self.faces_bind_group, &[]);
+                    pass.dispatch_workgroups(w.div_ceil(8), rows.div_ceil(8), 1);
+                }
+                ctx.queue.submit([enc.finish()]);
+            })?;
+            ctx.wait("ray-casting")?;
+            row += rows;
+            progress(row as f32 / h as f32);
+        }
         let rgba: Vec<[f32; 4]> =
             bytemuck::cast_slice(&ctx.read_buffer(&colors, "the image")?[..(n * 16) as usize])
                 .to_vec();
