@@ -366,14 +366,14 @@ impl Raycaster {
             progress(row as f32 / h as f32);
         }
         let rgba: Vec<[f32; 4]> =
-            bytemuck::cast_slice(&ctx.read_buffer(&colors, "the image")?[..(n * 16) as usize])
+            bytemuck::cast_slice(&ctx.read_buffer(colors, "the image")?[..(n * 16) as usize])
                 .to_vec();
         let stats: Vec<[u32; 4]> = bytemuck::cast_slice(
-            &ctx.read_buffer(&stats, "the ray statistics")?[..(n * 16) as usize],
+            &ctx.read_buffer(stats, "the ray statistics")?[..(n * 16) as usize],
         )
         .to_vec();
         let info: Vec<[u32; 4]> = bytemuck::cast_slice(
-            &ctx.read_buffer(&seg_info, "the segment counts")?[..(n * 16) as usize],
+            &ctx.read_buffer(seg_info, "the segment counts")?[..(n * 16) as usize],
         )
         .to_vec();
         let overflow_pixels = info.iter().filter(|i| i[1] > 0 || i[3] > 0).count() as u32;
