@@ -12,6 +12,11 @@
 // face, every candidate is refined on the exact spline, and the same loop runs on the CPU in f64.
 // The cost is a loop over all sub-patches per pixel (a BVH or screen tiles are the optimisation).
 //
+// The GPU runs intersect.rs's algorithm with `tangent_seeds` off by default: in f32 the extra
+// seeds at a fold converge to near-misses (rays passing within the f32 tolerance of a silhouette),
+// which gives odd hit counts; the centre seed with the ownership rule gave 0 unpaired hits on the
+// test scenes. The CPU reference keeps them on (f64, tolerance 1e-10 of the model size).
+//
 // Rows are rendered in bands (`mp.isect_u.z` = first row) so long renders report progress and no
 // dispatch runs long enough to trip a driver watchdog.
 // 2. `march_pixels`: the segments front to back; per sample Newton from the previous sample's
@@ -44,7 +49,7 @@ struct MarchParams {
     u: vec4<u32>,
     // intersection tolerance, merge tolerance, near distance, unused
     isect: vec4<f32>,
-    // intersection Newton iterations, patch count, first row of this band, unused
+    // intersection Newton iterations, patch count, first row of this band, 1 = tangent seeds
     isect_u: vec4<u32>,
     // transfer-function table: lo, hi, entries, unused
     tf: vec4<f32>,
@@ -92,67 +97,99 @@ fn pixel_radius(x: vec3<f32>) -> f32 {
     return 0.5 * min(ew, eh);
 }
 
-// intersect.rs `intersect_patch`: slab test, then damped, domain-clamped Newton on
-// S(s, t) - (o + lambda d) = 0. Returns (lambda, s, t, 1) or w = 0 for no root in this patch.
-fn intersect_patch(pa: Patch, o: vec3<f32>, d: vec3<f32>) -> vec4<f32> {
+// intersect.rs constants: keep in sync.
+const POLISH_ITERS: u32 = 2u;
+const MAX_HALVINGS: u32 = 6u;
+const BORDER_EPS: f32 = 1e-6;
+
+// intersect.rs `patch_interval` (`ray_box`): (lambda in, lambda out, 1) or z = 0 for no hit.
+fn patch_interval(pa: Patch, o: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
     let inv = 1.0 / select(d, vec3<f32>(1e-30), d == vec3<f32>(0.0));
     let t0 = (pa.bbox_min.xyz - o) * inv;
     let t1 = (pa.bbox_max.xyz - o) * inv;
-    let tmin = max(max(min(t0.x, t1.x), min(t0.y, t1.y)), min(t0.z, t1.z));
-    let tmax = min(min(max(t0.x, t1.x), max(t0.y, t1.y)), max(t0.z, t1.z));
-    let near = mp.isect.z;
-    if tmax < tmin || tmax < near {
-        return vec4<f32>(0.0);
-    }
-    let f = surfaces[pa.info.x];
+    let l_in = max(max(max(min(t0.x, t1.x), min(t0.y, t1.y)), min(t0.z, t1.z)), mp.isect.z);
+    let l_out = min(min(max(t0.x, t1.x), max(t0.y, t1.y)), max(t0.z, t1.z));
+    return vec3<f32>(l_in, l_out, select(0.0, 1.0, l_out >= l_in));
+}
+
+// intersect.rs `owns`: closed below, open above except at the face's upper end, widened by
+// BORDER_EPS of the extent (f32: larger than the CPU's 1e-9).
+fn owns(pa: Patch, st: vec2<f32>) -> bool {
+    let eps = BORDER_EPS * (pa.st.zw - pa.st.xy);
+    let at_end = vec2<bool>((pa.info.w & 1u) != 0u, (pa.info.w & 2u) != 0u);
+    let below_hi = select(st < pa.st.zw + eps, st <= pa.st.zw + eps, at_end);
+    return all(st >= pa.st.xy - eps) && all(below_hi);
+}
+
+// intersect.rs `near_tangent`.
+fn near_tangent(pa: Patch, d: vec3<f32>) -> bool {
+    return pa.normal.w >= 1.0 || abs(dot(pa.normal.xyz, d)) <= pa.normal.w;
+}
+
+// intersect.rs `TANGENT_SEEDS`: corners and edge midpoints, in the sub-patch's local coordinates.
+fn tangent_seed(j: u32) -> vec2<f32> {
+    var seeds = array<vec2<f32>, 8>(
+        vec2<f32>(0.0, 0.0), vec2<f32>(0.5, 0.0), vec2<f32>(1.0, 0.0), vec2<f32>(0.0, 0.5),
+        vec2<f32>(1.0, 0.5), vec2<f32>(0.0, 1.0), vec2<f32>(0.5, 1.0), vec2<f32>(1.0, 1.0),
+    );
+    return seeds[j];
+}
+
+// intersect.rs `newton`: F(s, t, lambda) = S(s, t) - (o + lambda d), damped, (s, t) clamped to
+// the face domain with frozen coordinates, POLISH_ITERS more steps after convergence, one
+// evaluation site. Returns (lambda, s, t, 1), or w = 0 if it did not converge.
+fn ray_newton(f: SurfaceDesc, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32) -> vec4<f32> {
     let lo = face_domain_lo(f);
     let hi = face_domain_hi(f);
-    var st = 0.5 * (pa.st.xy + pa.st.zw);
-    var lambda = 0.5 * (max(tmin, near) + tmax);
-    var e = surface_eval(f, st);
-    var r = (o + lambda * d) - e.point;
-    var fr = dot(r, r);
     let tol = mp.isect.x;
-    for (var it = 0u; it < mp.isect_u.x; it++) {
-        if sqrt(fr) <= tol {
-            break;
-        }
-        let step = newton_step(mat3x3<f32>(e.ds, e.dt, -d), r, vec3<bool>(true));
-        var t = 1.0;
-        var accepted = false;
-        for (var hv = 0u; hv <= 6u; hv++) {
-            let stn = clamp(st + t * step.xy, lo, hi);
-            let ln = lambda + t * step.z;
-            let en = surface_eval(f, stn);
-            let rn = (o + ln * d) - en.point;
-            let fnew = dot(rn, rn);
-            if fnew < fr {
-                st = stn;
-                lambda = ln;
-                e = en;
-                r = rn;
-                fr = fnew;
-                accepted = true;
+    var x = vec3<f32>(clamp(seed, lo, hi), lambda0);
+    var fr = 3.4e38;
+    var step = vec3<f32>(0.0);
+    var h = 0.0;
+    var halvings = 0u;
+    var iterations = 0u;
+    var polish = 0u;
+    loop {
+        let cand = vec3<f32>(clamp(x.xy + h * step.xy, lo, hi), x.z + h * step.z);
+        let e = surface_eval(f, cand.xy);
+        let r = o + cand.z * d - e.point;
+        let fc = dot(r, r);
+        if fc < fr {
+            x = cand;
+            fr = fc;
+            let converged = sqrt(fr) <= tol;
+            if converged {
+                polish += 1u;
+            }
+            if polish > POLISH_ITERS || (!converged && iterations >= mp.isect_u.x) {
                 break;
             }
-            t *= 0.5;
+            iterations += 1u;
+            let jac = mat3x3<f32>(e.ds, e.dt, -d);
+            var free = vec3<bool>(true);
+            step = newton_step(jac, r, free);
+            for (var sweep = 0u; sweep < 2u; sweep++) {
+                let at_lo = (x.xy <= lo) & (step.xy < vec2<f32>(0.0));
+                let at_hi = (x.xy >= hi) & (step.xy > vec2<f32>(0.0));
+                let freeze = free.xy & (at_lo | at_hi);
+                if !any(freeze) {
+                    break;
+                }
+                free = vec3<bool>(free.xy & !freeze, true);
+                step = newton_step(jac, r, free);
+            }
+            h = 1.0;
+            halvings = 0u;
+        } else {
+            halvings += 1u;
+            if halvings > MAX_HALVINGS || sqrt(fr) <= tol {
+                break;
+            }
+            h *= 0.5;
         }
-        if !accepted {
-            break;
-        }
     }
-    if !(sqrt(fr) <= tol) || lambda < near {
-        return vec4<f32>(0.0);
-    }
-    // Inside this sub-patch's box: closed below, open above except at the face's upper end.
-    let upper_s = (pa.info.w & 1u) != 0u;
-    let upper_t = (pa.info.w & 2u) != 0u;
-    let in_s = st.x >= pa.st.x && (st.x < pa.st.z || (upper_s && st.x <= pa.st.z));
-    let in_t = st.y >= pa.st.y && (st.y < pa.st.w || (upper_t && st.y <= pa.st.w));
-    if !(in_s && in_t) {
-        return vec4<f32>(0.0);
-    }
-    return vec4<f32>(lambda, st, 1.0);
+    let ok = sqrt(fr) <= tol && x.z >= mp.isect.z;
+    return vec4<f32>(x.z, x.xy, select(0.0, 1.0, ok));
 }
 
 // The volume parameter of a face point: the face's axis at its domain end, (s, t) on the others.
@@ -180,25 +217,67 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
     let pixel = gid.x + w * gid.y;
     let o = view.eye.xyz;
     let d = pixel_ray(gid.x, gid.y);
-    // Hits sorted by lambda: x = lambda, y = block, z = face, w = unused; uvw beside.
+    // Hits in depth order (ties: lower block first), de-duplicated on insertion.
     var hit_l: array<f32, 32>;
     var hit_b: array<u32, 32>;
+    var hit_cos: array<f32, 32>;
+    var hit_p: array<vec3<f32>, 32>;
     var hit_uvw: array<vec3<f32>, 32>;
+    var hit_f: array<u32, 32>;
+    var hit_st: array<vec2<f32>, 32>;
     var n_hits = 0u;
     var overflow = 0u;
     let merge = mp.isect.y;
-    for (var k = 0u; k < mp.isect_u.y; k++) {
-        let pa = patches[k];
-        let res = intersect_patch(pa, o, d);
-        if res.w == 0.0 {
+    // One flat loop over (patch k, seed j): j = 0 is the centre (kept if the patch owns the
+    // root), j = 1..8 the tangent seeds where the ray is nearly tangent (any root on the face).
+    // A single Newton call site: a loop around Newton inside another loop miscompiles on
+    // lavapipe.
+    var k = 0u;
+    var j = 0u;
+    var tangent = false;
+    var l_mid = 0.0;
+    var pa: Patch;
+    loop {
+        if k >= mp.isect_u.y {
+            break;
+        }
+        var seed: vec2<f32>;
+        if j == 0u {
+            pa = patches[k];
+            let iv = patch_interval(pa, o, d);
+            if iv.z == 0.0 {
+                k += 1u;
+                continue;
+            }
+            l_mid = 0.5 * (iv.x + iv.y);
+            tangent = mp.isect_u.w != 0u && near_tangent(pa, d);
+            seed = vec2<f32>(0.5);
+        } else {
+            if !tangent || j > 8u {
+                k += 1u;
+                j = 0u;
+                continue;
+            }
+            seed = tangent_seed(j - 1u);
+        }
+        let f = surfaces[pa.info.x];
+        let root = ray_newton(f, o, d, mix(pa.st.xy, pa.st.zw, seed), l_mid);
+        let keep = root.w != 0.0 && owns(pa, root.yz);
+        j += 1u;
+        if !keep {
             continue;
         }
         let b = pa.info.y;
-        let uvw = face_uvw(blocks[b], pa.info.z, res.yz);
-        // De-duplicate: the same block's hit at the same point (an edge or corner of two faces).
+        let e = surface_eval(f, root.yz);
+        let point = e.point;
+        // Duplicates: the same block within merge_tol, or the same face at (nearly) the same
+        // (s, t) (f32: two runs that converge to one grazing root can lie further apart along the
+        // ray than merge_tol, but not in (s, t)).
+        let st_merge = 1e-5 * (face_domain_hi(f) - face_domain_lo(f));
+        let fid = pa.info.x;
         var dup = false;
         for (var q = 0u; q < n_hits; q++) {
-            if hit_b[q] == b && abs(hit_l[q] - res.x) <= merge {
+            if hit_b[q] == b && (length(hit_p[q] - point) <= merge || (hit_f[q] == fid && all(abs(hit_st[q] - root.yz) <= st_merge))) {
                 dup = true;
             }
         }
@@ -209,53 +288,97 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
             overflow += 1u;
             continue;
         }
-        // Insertion into depth order (ties: lower block first).
+        let n = cross(e.ds, e.dt);
+        let nl = length(n);
+        let cos_theta = select(0.0, dot(n, d) / nl, nl > 0.0);
+        let uvw = face_uvw(blocks[b], pa.info.z, root.yz);
         var pos = n_hits;
-        while pos > 0u && (hit_l[pos - 1u] > res.x || (hit_l[pos - 1u] == res.x && hit_b[pos - 1u] > b)) {
+        while pos > 0u && (hit_l[pos - 1u] > root.x || (hit_l[pos - 1u] == root.x && hit_b[pos - 1u] > b)) {
             hit_l[pos] = hit_l[pos - 1u];
             hit_b[pos] = hit_b[pos - 1u];
+            hit_cos[pos] = hit_cos[pos - 1u];
+            hit_p[pos] = hit_p[pos - 1u];
             hit_uvw[pos] = hit_uvw[pos - 1u];
+            hit_f[pos] = hit_f[pos - 1u];
+            hit_st[pos] = hit_st[pos - 1u];
             pos -= 1u;
         }
-        hit_l[pos] = res.x;
+        hit_f[pos] = fid;
+        hit_st[pos] = root.yz;
+        hit_l[pos] = root.x;
         hit_b[pos] = b;
+        hit_cos[pos] = cos_theta;
+        hit_p[pos] = point;
         hit_uvw[pos] = uvw;
         n_hits += 1u;
     }
-    // Pair per block in depth order: each unused hit with the next unused hit of its block.
+    // intersect.rs `pair_segments`: per block in depth order; an odd count drops the most
+    // grazing hit (smallest |cos theta|, ties: the later one) and counts it.
     var used: array<bool, 32>;
-    var n_segs = 0u;
-    var seg_overflow = 0u;
     var unpaired = 0u;
     for (var q = 0u; q < n_hits; q++) {
         if used[q] {
             continue;
         }
-        used[q] = true;
-        var partner = MAX_HITS;
-        for (var r = q + 1u; r < n_hits; r++) {
-            if !used[r] && hit_b[r] == hit_b[q] {
-                partner = r;
-                break;
+        var count = 0u;
+        var drop = MAX_HITS;
+        var drop_cos = 3.4e38;
+        for (var r = q; r < n_hits; r++) {
+            if hit_b[r] == hit_b[q] {
+                count += 1u;
+                let c = abs(hit_cos[r]);
+                if c <= drop_cos {
+                    drop = r;
+                    drop_cos = c;
+                }
             }
         }
-        if partner == MAX_HITS {
+        if (count % 2u) == 1u {
+            used[drop] = true;
             unpaired += 1u;
-            continue;
         }
-        used[partner] = true;
-        if n_segs >= MAX_SEGMENTS {
-            seg_overflow += 1u;
-            continue;
+        // Mark this block's hits as handled by pairing them now: (1st, 2nd), (3rd, 4th), ...
+        var open = MAX_HITS;
+        for (var r = q; r < n_hits; r++) {
+            if hit_b[r] != hit_b[q] || used[r] {
+                continue;
+            }
+            used[r] = true;
+            if open == MAX_HITS {
+                open = r;
+            } else {
+                pair_store(pixel, open, r, hit_l[open], hit_l[r], hit_b[r], hit_uvw[open], hit_uvw[r]);
+                open = MAX_HITS;
+            }
         }
-        segments[pixel * MAX_SEGMENTS + n_segs] = GpuSegment(
-            vec4<f32>(hit_l[q], hit_l[partner], f32(hit_b[q]), 0.0),
-            vec4<f32>(hit_uvw[q], 0.0),
-            vec4<f32>(hit_uvw[partner], 0.0),
-        );
-        n_segs += 1u;
     }
-    seg_info[pixel] = vec4<u32>(n_segs, overflow, unpaired, seg_overflow);
+    // Segments sorted by lambda in (insertion sort in place; few segments).
+    let n_segs = min(n_pairs, MAX_SEGMENTS);
+    for (var a = 1u; a < n_segs; a++) {
+        var c = a;
+        while c > 0u && segments[pixel * MAX_SEGMENTS + c - 1u].span.x > segments[pixel * MAX_SEGMENTS + c].span.x {
+            let tmp = segments[pixel * MAX_SEGMENTS + c - 1u];
+            segments[pixel * MAX_SEGMENTS + c - 1u] = segments[pixel * MAX_SEGMENTS + c];
+            segments[pixel * MAX_SEGMENTS + c] = tmp;
+            c -= 1u;
+        }
+    }
+    seg_info[pixel] = vec4<u32>(n_segs, overflow, unpaired, n_pairs - n_segs);
+    n_pairs = 0u;
+}
+
+// Pairs written by `pair_store` for the current invocation (reset at the end of the pass).
+var<private> n_pairs: u32 = 0u;
+
+fn pair_store(pixel: u32, a: u32, b: u32, l_in: f32, l_out: f32, block: u32, uvw_in: vec3<f32>, uvw_out: vec3<f32>) {
+    if n_pairs < MAX_SEGMENTS {
+        segments[pixel * MAX_SEGMENTS + n_pairs] = GpuSegment(
+            vec4<f32>(l_in, l_out, f32(block), 0.0),
+            vec4<f32>(uvw_in, 0.0),
+            vec4<f32>(uvw_out, 0.0),
+        );
+    }
+    n_pairs += 1u;
 }
 
 // The transfer function: the baked table with linear interpolation (a 1D texture's filtering,

@@ -56,14 +56,17 @@ fn direct_method_matches_committed_references() {
         let reference = repo()
             .join("tests/references")
             .join(format!("{name}_direct.png"));
-        // Gates: the thesis' pixel-accuracy thresholds; they bound f32 differences between
-        // adapters (a real GPU vs lavapipe), not the method's error (that is the sweep's job).
+        // Gates: the thesis' pixel-accuracy thresholds (mean < 1, max < 5); they bound f32
+        // differences between adapters (a real GPU vs lavapipe), not the method's error (that is
+        // the sweep's job). Up to 0.1% of the pixels (7 of 6912) may exceed the max: rays that
+        // graze a silhouette within f32 rounding flip between hit and miss.
         let de = compare_to_reference(
             &frame_image(&frame).to_srgb8(),
             &reference,
             Gates {
                 mean: 1.0,
                 max: 5.0,
+                outliers: 1e-3,
             },
             "ISOVOX_BLESS",
         )

@@ -22,25 +22,6 @@ pub fn scene(name: &str) -> (Scene, Model, TransferFunction) {
     (s, m, tf)
 }
 
-/// The GPU settings that go with CPU settings (f32 tolerances: 1e-6 of the model size at best).
-pub fn gpu_settings(
-    set: &MarchSettings,
-    iopts: &IntersectOptions,
-    size: f64,
-) -> (MarchSettings, IntersectOptions) {
-    (
-        MarchSettings {
-            newton_tol: set.newton_tol.max(2e-6 * size),
-            ..*set
-        },
-        IntersectOptions {
-            tol: 1e-6 * size,
-            merge_tol: 1e-5 * size,
-            ..*iopts
-        },
-    )
-}
-
 pub struct Gpu {
     pub ctx: GpuContext,
 }
@@ -62,7 +43,7 @@ impl Gpu {
         let patches = PatchSet::new(model, &Default::default());
         let rc = Raycaster::new(&self.ctx, &gm, &patches).unwrap();
         let iopts = IntersectOptions::reference(model.size());
-        let (set, iopts) = gpu_settings(set, &iopts, model.size());
+        let (set, iopts) = isovox::gpu::raycast::f32_settings(set, &iopts, model.size());
         rc.render(&self.ctx, &gm, view, &set, &iopts, tf, background)
             .unwrap()
     }

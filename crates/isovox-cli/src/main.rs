@@ -560,15 +560,7 @@ fn render(
         let gm = isovox_gpu::GpuModel::upload(&ctx, &model)?;
         let patches = PatchSet::new(&model, &Default::default());
         let rc = isovox_gpu::raycast::Raycaster::new(&ctx, &gm, &patches)?;
-        let iopts_gpu = IntersectOptions {
-            tol: 1e-6 * size_m,
-            merge_tol: 1e-5 * size_m,
-            ..iopts
-        };
-        let set_gpu = MarchSettings {
-            newton_tol: set.newton_tol.max(2e-6 * size_m),
-            ..set
-        };
+        let (set_gpu, iopts_gpu) = isovox_gpu::raycast::f32_settings(&set, &iopts, size_m);
         let mut frame = rc.render_with_progress(
             &ctx,
             &gm,

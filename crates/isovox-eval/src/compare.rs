@@ -14,6 +14,10 @@ pub struct Gates {
     /// Bound on the **largest single-pixel** dE00: how bad the worst pixel may be (thesis:
     /// 5.0, "acceptable"; a few such pixels are invisible when the mean is low).
     pub max: f64,
+    /// Fraction of pixels allowed at or above `max` (0 for the thesis' gates). Image tests
+    /// across adapters allow a few: a ray that grazes a silhouette within f32 rounding can flip
+    /// between hit and miss, which changes that one pixel completely.
+    pub outliers: f64,
 }
 
 impl Gates {
@@ -21,11 +25,21 @@ impl Gates {
     pub const THESIS: Gates = Gates {
         mean: MEAN_GATE,
         max: MAX_GATE,
+        outliers: 0.0,
     };
 
-    /// Whether `de` passes: `de.mean < self.mean && de.max < self.max`.
+    /// Whether `de` passes: `de.mean < self.mean` and every pixel below `self.max`, except at
+    /// most `outliers` of them.
     pub fn admits(&self, de: &DeltaE) -> bool {
-        de.passes(self.mean, self.max)
+        if self.outliers <= 0.0 {
+            return de.passes(self.mean, self.max);
+        }
+        let above = de
+            .values
+            .iter()
+            .filter(|v| f64::from(**v).is_nan() || f64::from(**v) >= self.max)
+            .count();
+        de.mean < self.mean && above as f64 <= self.outliers * de.count as f64
     }
 }
 

@@ -82,12 +82,21 @@ fn failure_writes_new_and_diff() {
     let tight = Gates {
         mean: 0.01,
         max: 100.0,
+        outliers: 0.0,
     };
     assert!(compare_to_reference(&actual, &reference, tight, UNSET).is_err());
     let loose = Gates {
         mean: 1.0,
         max: 6.0,
+        outliers: 0.0,
     };
+    // One pixel above the max gate is admitted only with an outlier allowance that covers it.
+    let strict_max = Gates {
+        mean: 1.0,
+        max: 1.5,
+        outliers: 0.0,
+    };
+    assert!(compare_to_reference(&actual, &reference, strict_max, UNSET).is_err());
     assert!(compare_to_reference(&actual, &reference, loose, UNSET).is_ok());
     assert!(!new.exists() && !diff.exists());
 }

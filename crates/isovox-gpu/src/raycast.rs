@@ -45,6 +45,28 @@ struct MarchParams {
 }
 const _: () = assert!(size_of::<MarchParams>() == 80);
 
+/// The f32 counterparts of CPU settings for a model of `size`: Newton tolerances no tighter than
+/// f32 can reach (2e-6 of the size for samples, 1e-6 for intersections, merged within 1e-5),
+/// and no tangent seeds (see `shaders/raycast.wgsl`).
+pub fn f32_settings(
+    set: &MarchSettings,
+    iopts: &IntersectOptions,
+    size: f64,
+) -> (MarchSettings, IntersectOptions) {
+    (
+        MarchSettings {
+            newton_tol: set.newton_tol.max(2e-6 * size),
+            ..*set
+        },
+        IntersectOptions {
+            tol: 1e-6 * size,
+            merge_tol: 1e-5 * size,
+            tangent_seeds: false,
+            ..*iopts
+        },
+    )
+}
+
 /// A rendered frame, read back.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Frame {
@@ -265,7 +287,12 @@ impl Raycaster {
                 iopts.near as f32,
                 0.0,
             ],
-            isect_u: [iopts.max_iters, self.n_patches, 0, 0],
+            isect_u: [
+                iopts.max_iters,
+                self.n_patches,
+                0,
+                iopts.tangent_seeds as u32,
+            ],
             tf: [lo as f32, hi as f32, TF_ENTRIES as f32, 0.0],
         };
         let out = |label: &str, bytes: u64| {
