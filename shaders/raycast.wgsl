@@ -49,7 +49,7 @@ struct MarchParams {
     u: vec4<u32>,
     // intersection tolerance, merge tolerance, near distance, unused
     isect: vec4<f32>,
-    // intersection Newton iterations, patch count, first row of this band, 1 = tangent seeds
+    // intersection Newton iterations, tiles per row, first row of this band, 1 = tangent seeds
     isect_u: vec4<u32>,
     // transfer-function table: lo, hi, entries, unused
     tf: vec4<f32>,
@@ -73,6 +73,13 @@ struct GpuSegment {
 @group(1) @binding(5) var<storage, read_write> colors: array<vec4<f32>>;
 // Per pixel: samples, spline samples, grid samples, 1 if capped.
 @group(1) @binding(6) var<storage, read_write> ray_stats: array<vec4<u32>>;
+// Screen tiles of TILE x TILE pixels: (first index into tile_patches, count) per tile, and the
+// sub-patches whose projected bound touches the tile (raycast.rs `TileLists`). Which patches a
+// ray tests changes, not what a test does: the lists are conservative.
+@group(1) @binding(7) var<storage, read> tile_ranges: array<vec2<u32>>;
+@group(1) @binding(8) var<storage, read> tile_patches: array<u32>;
+
+const TILE: u32 = 16u;
 
 fn pixel_ray(px: u32, py: u32) -> vec3<f32> {
     let w = view.lens.z;
@@ -232,18 +239,19 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
     // root), j = 1..8 the tangent seeds where the ray is nearly tangent (any root on the face).
     // A single Newton call site: a loop around Newton inside another loop miscompiles on
     // lavapipe.
+    let range = tile_ranges[gid.x / TILE + mp.isect_u.y * (gid.y / TILE)];
     var k = 0u;
     var j = 0u;
     var tangent = false;
     var l_mid = 0.0;
     var pa: Patch;
     loop {
-        if k >= mp.isect_u.y {
+        if k >= range.y {
             break;
         }
         var seed: vec2<f32>;
         if j == 0u {
-            pa = patches[k];
+            pa = patches[tile_patches[range.x + k]];
             let iv = patch_interval(pa, o, d);
             if iv.z == 0.0 {
                 k += 1u;

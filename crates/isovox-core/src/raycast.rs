@@ -425,3 +425,94 @@ pub fn render_cpu(
         stats,
     }
 }
+
+/// Tile size (pixels) of the per-tile patch lists. Keep in sync with `TILE` in raycast.wgsl.
+pub const TILE: u32 = 16;
+
+/// Per screen tile, the sub-patches a ray through one of its pixel centres can hit: each patch's
+/// bounding box projected to the screen (all tiles if a corner is at or behind the eye plane).
+/// Conservative, so it changes which patches a ray tests, never the hits.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct TileLists {
+    pub tiles_x: u32,
+    pub tiles_y: u32,
+    /// Per tile: (first index into `patches`, count).
+    pub ranges: Vec<[u32; 2]>,
+    pub patches: Vec<u32>,
+}
+
+impl TileLists {
+    /// Lists for `view` over `boxes` (the sub-patch bounds, world coordinates).
+    pub fn new(view: &View, boxes: impl Iterator<Item = crate::volume::Aabb>) -> Self {
+        let tiles_x = view.width.div_ceil(TILE);
+        let tiles_y = view.height.div_ceil(TILE);
+        let mut per_tile: Vec<Vec<u32>> = vec![Vec::new(); (tiles_x * tiles_y) as usize];
+        let (sx, sy) = (view.tan_half_fov_y * view.aspect, view.tan_half_fov_y);
+        for (k, b) in boxes.enumerate() {
+            // Pixel-coordinate rectangle of the projected corners.
+            let (mut x0, mut x1, mut y0, mut y1) = (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            );
+            let mut all = false;
+            for c in 0..8 {
+                let p = DVec3::new(
+                    if c & 1 == 0 { b.min.x } else { b.max.x },
+                    if c & 2 == 0 { b.min.y } else { b.max.y },
+                    if c & 4 == 0 { b.min.z } else { b.max.z },
+                );
+                let e = view.eye_space(p);
+                if e.z >= -1e-12 * (1.0 + e.length()) {
+                    all = true;
+                    break;
+                }
+                let (nx, ny) = (e.x / (-e.z * sx), e.y / (-e.z * sy));
+                let px = 0.5 * (nx + 1.0) * view.width as f64;
+                let py = 0.5 * (1.0 - ny) * view.height as f64;
+                x0 = x0.min(px);
+                x1 = x1.max(px);
+                y0 = y0.min(py);
+                y1 = y1.max(py);
+            }
+            let clampt =
+                |v: f64, n: u32| (v / TILE as f64).floor().clamp(0.0, (n - 1) as f64) as u32;
+            let (tx0, tx1, ty0, ty1) = if all {
+                (0, tiles_x - 1, 0, tiles_y - 1)
+            } else {
+                if x1 < -1.0
+                    || y1 < -1.0
+                    || x0 > view.width as f64 + 1.0
+                    || y0 > view.height as f64 + 1.0
+                {
+                    continue;
+                }
+                // One pixel of margin: pixel centres on the rectangle's edge stay inside.
+                (
+                    clampt(x0 - 1.0, tiles_x),
+                    clampt(x1 + 1.0, tiles_x),
+                    clampt(y0 - 1.0, tiles_y),
+                    clampt(y1 + 1.0, tiles_y),
+                )
+            };
+            for ty in ty0..=ty1 {
+                for tx in tx0..=tx1 {
+                    per_tile[(tx + tiles_x * ty) as usize].push(k as u32);
+                }
+            }
+        }
+        let mut ranges = Vec::with_capacity(per_tile.len());
+        let mut patches = Vec::new();
+        for t in per_tile {
+            ranges.push([patches.len() as u32, t.len() as u32]);
+            patches.extend(t);
+        }
+        Self {
+            tiles_x,
+            tiles_y,
+            ranges,
+            patches,
+        }
+    }
+}

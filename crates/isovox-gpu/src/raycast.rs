@@ -110,6 +110,8 @@ pub struct Raycaster {
     frame_layout: wgpu::BindGroupLayout,
     faces_bind_group: wgpu::BindGroup,
     n_patches: u32,
+    /// World-space bounds of the sub-patches, for the per-frame tile lists.
+    patch_boxes: Vec<isovox_core::Aabb>,
     _face_buffers: Vec<wgpu::Buffer>,
 }
 
@@ -146,6 +148,8 @@ impl Raycaster {
                     storage_entry(4, true),
                     storage_entry(5, false),
                     storage_entry(6, false),
+                    storage_entry(7, true),
+                    storage_entry(8, true),
                 ],
             });
             let mk = |label: &str, data: Vec<u8>| {
@@ -202,6 +206,17 @@ impl Raycaster {
                 frame_layout,
                 faces_bind_group,
                 n_patches: faces.patches.len() as u32,
+                patch_boxes: patches
+                    .patches
+                    .iter()
+                    .filter(|p| {
+                        patches
+                            .faces
+                            .get(p.block as usize)
+                            .is_some_and(|fs| fs[p.face as usize].is_some())
+                    })
+                    .map(|p| p.bbox)
+                    .collect(),
                 _face_buffers: bufs,
             }
         })
@@ -268,6 +283,8 @@ impl Raycaster {
         };
         let (lo, hi) = tf.domain();
         let table = tf.bake(TF_ENTRIES);
+        let tiles = isovox_core::raycast::TileLists::new(view, self.patch_boxes.iter().copied());
+        debug_assert_eq!(self.patch_boxes.len(), self.n_patches as usize);
         let mp = MarchParams {
             f: [
                 set.step as f32,
@@ -289,7 +306,7 @@ impl Raycaster {
             ],
             isect_u: [
                 iopts.max_iters,
-                self.n_patches,
+                tiles.tiles_x,
                 0,
                 iopts.tangent_seeds as u32,
             ],
@@ -322,6 +339,21 @@ impl Raycaster {
             });
             let colors = out("colors", n * 16);
             let stats = out("ray stats", n * 16);
+            let tile_ranges = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("tile ranges"),
+                contents: bytemuck::cast_slice(&tiles.ranges),
+                usage: wgpu::BufferUsages::STORAGE,
+            });
+            let tile_list: &[u32] = if tiles.patches.is_empty() {
+                &[0]
+            } else {
+                &tiles.patches
+            };
+            let tile_patches = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("tile patches"),
+                contents: bytemuck::cast_slice(tile_list),
+                usage: wgpu::BufferUsages::STORAGE,
+            });
             let bg = dev.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("frame"),
                 layout: &self.frame_layout,
@@ -354,10 +386,27 @@ impl Raycaster {
                         binding: 6,
                         resource: stats.as_entire_binding(),
                     },
+                    wgpu::BindGroupEntry {
+                        binding: 7,
+                        resource: tile_ranges.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 8,
+                        resource: tile_patches.as_entire_binding(),
+                    },
                 ],
             });
             (
-                march_buf, bg, colors, stats, seg_info, segments, tf_buf, view_buf,
+                march_buf,
+                bg,
+                colors,
+                stats,
+                seg_info,
+                segments,
+                tf_buf,
+                view_buf,
+                tile_ranges,
+                tile_patches,
             )
         })?;
         let (march_buf, bg, colors, stats, seg_info) = (
@@ -371,7 +420,7 @@ impl Raycaster {
         while row < h {
             let rows = BAND_ROWS.min(h - row);
             let band = MarchParams {
-                isect_u: [mp.isect_u[0], mp.isect_u[1], row, 0],
+                isect_u: [mp.isect_u[0], mp.isect_u[1], row, mp.isect_u[3]],
                 ..mp
             };
             ctx.scoped("ray-casting a band", || {
