@@ -19,15 +19,22 @@ fn tile_lists_hold_every_patch_a_ray_can_enter() {
         for (w, h) in [(64, 48), (97, 61)] {
             let view = View::with_size(&scene.camera, w, h);
             let tiles = TileLists::new(&view, set.patches.iter().map(|p| p.bbox));
-            assert_eq!(tiles.ranges.len() as u32, w.div_ceil(TILE) * h.div_ceil(TILE));
+            assert_eq!(
+                tiles.ranges.len() as u32,
+                w.div_ceil(TILE) * h.div_ceil(TILE)
+            );
             for py in 0..h {
                 for px in 0..w {
                     let (o, d) = view.ray(px, py);
-                    let [start, count] = tiles.ranges[(px / TILE + tiles.tiles_x * (py / TILE)) as usize];
+                    let [start, count] =
+                        tiles.ranges[(px / TILE + tiles.tiles_x * (py / TILE)) as usize];
                     let list = &tiles.patches[start as usize..(start + count) as usize];
                     for (k, p) in set.patches.iter().enumerate() {
                         if patch_interval(p, o, d, &opts).is_some() {
-                            assert!(list.contains(&(k as u32)), "pixel ({px},{py}): patch {k} entered but not listed");
+                            assert!(
+                                list.contains(&(k as u32)),
+                                "pixel ({px},{py}): patch {k} entered but not listed"
+                            );
                             checked += 1;
                         }
                     }

@@ -13,6 +13,10 @@ pub const MODULES: &[(&str, &str)] = &[
     ("eval", include_str!("../../../shaders/eval.wgsl")),
     ("voxelize", include_str!("../../../shaders/voxelize.wgsl")),
     ("mip", include_str!("../../../shaders/mip.wgsl")),
+    (
+        "grid_probe",
+        include_str!("../../../shaders/grid_probe.wgsl"),
+    ),
     ("raycast", include_str!("../../../shaders/raycast.wgsl")),
 ];
 

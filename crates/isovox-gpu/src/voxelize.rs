@@ -510,3 +510,102 @@ impl VoxelGrid {
         })
     }
 }
+
+impl VoxelGrid {
+    /// Samples the grid at texture coordinates `(x, y, z, level)` with [`VoxelGrid::sampler`]
+    /// (`shaders/grid_probe.wgsl`): premultiplied `(rho * valid, valid)` per query. For tests and
+    /// point queries; the ray-caster samples in its own kernels.
+    pub fn sample(&self, ctx: &GpuContext, at: &[[f32; 4]]) -> Result<Vec<[f32; 2]>, GpuError> {
+        let dev = &ctx.device;
+        let module = ctx.shader("grid_probe")?;
+        let filterable = ctx.features.float32_filterable;
+        let sampler = Self::sampler(ctx);
+        let out_buf = dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("grid samples"),
+            size: (at.len().max(1) * 16) as u64,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        ctx.scoped("sampling the voxel grid", || {
+            let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("grid probe"),
+                entries: &[
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 0,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable },
+                            view_dimension: wgpu::TextureViewDimension::D3,
+                            multisampled: false,
+                        },
+                        count: None,
+                    },
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 1,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Sampler(if filterable {
+                            wgpu::SamplerBindingType::Filtering
+                        } else {
+                            wgpu::SamplerBindingType::NonFiltering
+                        }),
+                        count: None,
+                    },
+                    crate::model::storage_entry(2, true),
+                    crate::model::storage_entry(3, false),
+                ],
+            });
+            let pl = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("grid probe"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            let pipeline = dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("sample_grid"),
+                layout: Some(&pl),
+                module: &module,
+                entry_point: Some("sample_grid"),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+            let q: &[[f32; 4]] = if at.is_empty() { &[[0.0; 4]] } else { at };
+            let qb = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("grid queries"),
+                contents: bytemuck::cast_slice(q),
+                usage: wgpu::BufferUsages::STORAGE,
+            });
+            let bg = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("grid probe"),
+                layout: &layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(&self.view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::Sampler(&sampler),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: qb.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: out_buf.as_entire_binding(),
+                    },
+                ],
+            });
+            let mut enc = dev.create_command_encoder(&Default::default());
+            {
+                let mut pass = enc.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&pipeline);
+                pass.set_bind_group(0, &bg, &[]);
+                pass.dispatch_workgroups((q.len() as u32).div_ceil(64), 1, 1);
+            }
+            ctx.queue.submit([enc.finish()]);
+        })?;
+        let bytes = ctx.read_buffer(&out_buf, "the grid samples")?;
+        let v: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
+        Ok(v[..at.len()].iter().map(|s| [s[0], s[1]]).collect())
+    }
+}

@@ -191,3 +191,89 @@ fn grid_requests_past_the_limits_are_errors_before_allocation() {
         64 * 64 * 64 * 8
     );
 }
+
+#[test]
+fn grid_sampling_marks_invalid_neighbours_and_the_border() {
+    let Some(ctx) = test_context() else { return };
+    let model = isovox_core::builtin::by_name("twisted_bar").unwrap();
+    let gm = GpuModel::upload(&ctx, &model).unwrap();
+    let vox = Voxelizer::new(&ctx, &gm).unwrap();
+    let spec = GridSpec::for_model(&model, [12, 12, 24]);
+    let grid = vox
+        .voxelize(
+            &ctx,
+            &gm,
+            &spec,
+            &VoxelizeOptions {
+                levels: Some(2),
+                ..Default::default()
+            },
+            &mut |_| {},
+        )
+        .unwrap();
+    let data = grid.read_level(&ctx, 0).unwrap();
+    let r = spec.res;
+    let tc = |i: f32, j: f32, k: f32| {
+        [
+            (i + 0.5) / r[0] as f32,
+            (j + 0.5) / r[1] as f32,
+            (k + 0.5) / r[2] as f32,
+            0.0,
+        ]
+    };
+    // Voxel centres return the voxel; outside the grid the border is invalid (0, 0).
+    let mut q = Vec::new();
+    for k in 0..r[2] {
+        for j in 0..r[1] {
+            for i in 0..r[0] {
+                q.push(tc(i as f32, j as f32, k as f32));
+            }
+        }
+    }
+    let n_centres = q.len();
+    q.push([-0.3, 0.5, 0.5, 0.0]);
+    q.push([0.5, 1.4, 0.5, 0.0]);
+    // Half-way between a valid voxel and an invalid neighbour along x.
+    let mut pairs = Vec::new();
+    for k in 0..r[2] {
+        for j in 0..r[1] {
+            for i in 0..r[0] - 1 {
+                let (a, b) = (idx(i, j, k, r), idx(i + 1, j, k, r));
+                if data[a][1] == 1.0 && data[b][1] == 0.0 {
+                    pairs.push((a, b));
+                    q.push(tc(i as f32 + 0.5, j as f32, k as f32));
+                }
+            }
+        }
+    }
+    assert!(!pairs.is_empty());
+    let s = grid.sample(&ctx, &q).unwrap();
+    for n in 0..n_centres {
+        assert!(
+            (s[n][0] - data[n][0]).abs() <= 1e-4 * (1.0 + data[n][0].abs())
+                && (s[n][1] - data[n][1]).abs() < 1e-6,
+            "voxel {n}: sampled {:?} stored {:?}",
+            s[n],
+            data[n]
+        );
+    }
+    if ctx.features.clamp_to_border {
+        assert_eq!(s[n_centres], [0.0, 0.0], "the border must read as invalid");
+        assert_eq!(s[n_centres + 1], [0.0, 0.0]);
+    }
+    if ctx.features.float32_filterable {
+        for (m, (a, _)) in pairs.iter().enumerate() {
+            let v = s[n_centres + 2 + m];
+            assert!(
+                (v[1] - 0.5).abs() < 1e-3,
+                "between valid and invalid: validity {} (want 0.5)",
+                v[1]
+            );
+            assert!(
+                (v[0] - 0.5 * data[*a][0]).abs() <= 1e-3 * (1.0 + data[*a][0].abs()),
+                "premultiplied field {}",
+                v[0]
+            );
+        }
+    }
+}
