@@ -18,12 +18,11 @@ struct Patch {
 
 @group(2) @binding(0) var<storage, read> patches: array<Patch>;
 @group(2) @binding(1) var<storage, read> surfaces: array<SurfaceDesc>;
-@group(2) @binding(2) var<storage, read> face_knots: array<f32>;
-// Homogeneous (w x, w y, w z, w), model-local coordinates.
-@group(2) @binding(3) var<storage, read> face_coefs: array<vec4<f32>>;
+// Homogeneous (w x, w y, w z, w), model-local coordinates. The knots are in the model's `knots`.
+@group(2) @binding(2) var<storage, read> face_coefs: array<vec4<f32>>;
 
 // One face surface: n = (ns, nt, _, _), order = (os, ot, rational, _),
-// offs = (knots s, knots t, first control point, _) into `face_knots` / `face_coefs`.
+// offs = (knots s, knots t, first control point, _) into `knots` / `face_coefs`.
 struct SurfaceDesc {
     n: vec4<u32>,
     order: vec4<u32>,
@@ -36,90 +35,29 @@ struct SurfacePoint {
     dt: vec3<f32>,
 }
 
-fn face_knot(f: SurfaceDesc, axis: u32, i: u32) -> f32 {
-    return face_knots[f.offs[axis] + i];
-}
-
-fn face_span(f: SurfaceDesc, axis: u32, t: f32) -> u32 {
-    let p = f.order[axis] - 1u;
-    let n = f.n[axis];
-    if t >= face_knot(f, axis, n) {
-        var sp = n - 1u;
-        while sp > p && face_knot(f, axis, sp) >= face_knot(f, axis, sp + 1u) {
-            sp -= 1u;
-        }
-        return sp;
-    }
-    var lo = p;
-    var hi = n;
-    while hi - lo > 1u {
-        let mid = (lo + hi) / 2u;
-        if t < face_knot(f, axis, mid) {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
-    return lo;
-}
-
-// `basis_d1` on a face's knot vector (same recurrence).
-fn face_basis(f: SurfaceDesc, axis: u32, span: u32, t: f32) -> Basis {
-    let p = f.order[axis] - 1u;
-    var b: Basis;
-    var nm1: array<f32, 8>;
-    var left: array<f32, 8>;
-    var right: array<f32, 8>;
-    b.n[0] = 1.0;
-    for (var j = 1u; j < SPLINE_ORDER; j++) {
-        if j <= p {
-            if j == p {
-                nm1 = b.n;
-            }
-            left[j] = t - face_knot(f, axis, span + 1u - j);
-            right[j] = face_knot(f, axis, span + j) - t;
-            var saved = 0.0;
-            for (var r = 0u; r < j; r++) {
-                let temp = b.n[r] / (right[r + 1u] + left[j - r]);
-                b.n[r] = saved + right[r + 1u] * temp;
-                saved = left[j - r] * temp;
-            }
-            b.n[j] = saved;
-        }
-    }
-    if p > 0u {
-        for (var r = 0u; r < SPLINE_ORDER; r++) {
-            if r <= p {
-                var d = 0.0;
-                if r >= 1u {
-                    d += nm1[r - 1u] / (face_knot(f, axis, span + r) - face_knot(f, axis, span + r - p));
-                }
-                if r < p {
-                    d -= nm1[r] / (face_knot(f, axis, span + r + 1u) - face_knot(f, axis, span + r + 1u - p));
-                }
-                b.dn[r] = d * f32(p);
-            }
-        }
-    }
-    return b;
+// The surface as a `SplineDesc` (same layout: n, order, offs per axis), so that the volume's
+// `find_span`, `basis_d1` and domain functions serve the faces too.
+fn as_spline(f: SurfaceDesc) -> SplineDesc {
+    return SplineDesc(f.n, f.order, f.offs);
 }
 
 fn face_domain_lo(f: SurfaceDesc) -> vec2<f32> {
-    return vec2<f32>(face_knot(f, 0u, f.order.x - 1u), face_knot(f, 1u, f.order.y - 1u));
+    return vec2<f32>(domain_lo(as_spline(f), 0u), domain_lo(as_spline(f), 1u));
 }
 
 fn face_domain_hi(f: SurfaceDesc) -> vec2<f32> {
-    return vec2<f32>(face_knot(f, 0u, f.n.x), face_knot(f, 1u, f.n.y));
+    return vec2<f32>(domain_hi(as_spline(f), 0u), domain_hi(as_spline(f), 1u));
 }
 
 fn surface_eval(f: SurfaceDesc, st_in: vec2<f32>) -> SurfacePoint {
     let lo = face_domain_lo(f);
     let hi = face_domain_hi(f);
     let st = select(clamp(st_in, lo, hi), lo, st_in != st_in);
-    let ss = face_span(f, 0u, st.x);
-    let ts = face_span(f, 1u, st.y);
-    let bs = face_basis(f, 0u, ss, st.x);
-    let bt = face_basis(f, 1u, ts, st.y);
+    let sd = as_spline(f);
+    let ss = find_span(sd, 0u, st.x);
+    let ts = find_span(sd, 1u, st.y);
+    let bs = basis_d1(sd, 0u, ss, st.x);
+    let bt = basis_d1(sd, 1u, ts, st.y);
     let os = f.order.x;
     let ot = f.order.y;
     var a0 = vec4<f32>(0.0);

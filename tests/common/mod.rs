@@ -39,9 +39,9 @@ impl Gpu {
         tf: &TransferFunction,
         background: [f32; 4],
     ) -> Frame {
-        let gm = GpuModel::upload(&self.ctx, model).unwrap();
         let patches = PatchSet::new(model, &Default::default());
-        let rc = Raycaster::new(&self.ctx, &gm, &patches).unwrap();
+        let gm = GpuModel::upload_with_faces(&self.ctx, model, &patches).unwrap();
+        let rc = Raycaster::new(&self.ctx, &gm).unwrap();
         let iopts = IntersectOptions::reference(model.size());
         let (set, iopts) = isovox::gpu::raycast::f32_settings(set, &iopts, model.size());
         rc.render(&self.ctx, &gm, view, &set, &iopts, tf, background)

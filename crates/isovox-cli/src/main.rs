@@ -557,9 +557,9 @@ fn render(
         )
     } else {
         let ctx = isovox_gpu::GpuContext::headless()?;
-        let gm = isovox_gpu::GpuModel::upload(&ctx, &model)?;
         let patches = PatchSet::new(&model, &Default::default());
-        let rc = isovox_gpu::raycast::Raycaster::new(&ctx, &gm, &patches)?;
+        let gm = isovox_gpu::GpuModel::upload_with_faces(&ctx, &model, &patches)?;
+        let rc = isovox_gpu::raycast::Raycaster::new(&ctx, &gm)?;
         let (set_gpu, iopts_gpu) = isovox_gpu::raycast::f32_settings(&set, &iopts, size_m);
         let mut frame = rc.render_with_progress(
             &ctx,

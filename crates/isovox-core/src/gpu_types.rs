@@ -196,18 +196,21 @@ pub struct GpuPatch {
 }
 const _: () = assert!(size_of::<GpuPatch>() == 80);
 
-/// The boundary faces and their sub-patches, packed for upload (model-local coordinates).
+/// The boundary faces and their sub-patches, packed for upload (model-local coordinates). Their
+/// knots live in the model's knot buffer ([`PackedModel::knots`]), so the WGSL face code is the
+/// volume code (`find_span`, `basis_d1` on a `SplineDesc` view of the surface).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PackedFaces {
     pub surfaces: Vec<GpuSurface>,
     pub patches: Vec<GpuPatch>,
-    pub knots: Vec<f32>,
     pub coefs: Vec<[f32; 4]>,
 }
 
 impl PackedFaces {
-    /// Packs `set`, rebasing coordinates by `origin` (the model's [`PackedModel::origin`]).
-    pub fn new(set: &crate::intersect::PatchSet, origin: DVec3) -> Self {
+    /// Packs `set` into `model` (knots appended to its knot list), rebasing coordinates by the
+    /// model's origin.
+    pub fn new(set: &crate::intersect::PatchSet, model: &mut PackedModel) -> Self {
+        let origin = model.origin;
         let mut p = PackedFaces::default();
         let mut index = vec![[u32::MAX; 6]; set.faces.len()];
         for (b, faces) in set.faces.iter().enumerate() {
@@ -216,8 +219,8 @@ impl PackedFaces {
                 index[b][f] = p.surfaces.len() as u32;
                 let mut offs = [0u32; 4];
                 for (d, kv) in s.knots().iter().enumerate() {
-                    offs[d] = p.knots.len() as u32;
-                    p.knots.extend(kv.knots().iter().map(|&k| k as f32));
+                    offs[d] = model.knots.len() as u32;
+                    model.knots.extend(kv.knots().iter().map(|&k| k as f32));
                 }
                 offs[2] = p.coefs.len() as u32;
                 let n = s.n_ctrl();
@@ -233,7 +236,8 @@ impl PackedFaces {
                 }
                 let o = [s.knots()[0].order() as u32, s.knots()[1].order() as u32];
                 p.surfaces.push(GpuSurface {
-                    n: [n[0] as u32, n[1] as u32, 0, 0],
+                    // n[2] = 1 keeps the `SplineDesc` view valid (dim slot).
+                    n: [n[0] as u32, n[1] as u32, 1, 3],
                     order: [o[0], o[1], s.weights().is_some() as u32, 0],
                     offs,
                 });

@@ -3,7 +3,8 @@
 
 use crate::device::{GpuContext, GpuError};
 use isovox_core::Model;
-use isovox_core::gpu_types::PackedModel;
+use isovox_core::gpu_types::{PackedFaces, PackedModel};
+use isovox_core::intersect::PatchSet;
 use wgpu::util::DeviceExt;
 
 /// Bind-group layout entry helpers shared by the kernels.
@@ -54,6 +55,20 @@ pub struct GpuModel {
     pub packed: PackedModel,
     pub layout: wgpu::BindGroupLayout,
     pub bind_group: wgpu::BindGroup,
+    /// The boundary faces (group 2 of the ray-caster, `shaders/faces.wgsl`), when uploaded with
+    /// [`GpuModel::upload_with_faces`].
+    pub faces: Option<GpuFaces>,
+    _buffers: Vec<wgpu::Buffer>,
+}
+
+/// The boundary faces of a model on the GPU.
+#[derive(Debug)]
+pub struct GpuFaces {
+    pub packed: PackedFaces,
+    pub layout: wgpu::BindGroupLayout,
+    pub bind_group: wgpu::BindGroup,
+    /// World-space bounds of the uploaded sub-patches, in buffer order (for the tile lists).
+    pub patch_boxes: Vec<isovox_core::Aabb>,
     _buffers: Vec<wgpu::Buffer>,
 }
 
@@ -76,13 +91,51 @@ impl GpuModel {
     /// Packs and uploads `model`; sizes past the device's storage-buffer limit are an error
     /// before anything is allocated.
     pub fn upload(ctx: &GpuContext, model: &Model) -> Result<Self, GpuError> {
-        let packed = PackedModel::new(model);
+        Self::upload_packed(ctx, PackedModel::new(model), None)
+    }
+
+    /// Like [`GpuModel::upload`], with the boundary faces of `patches` for the ray-caster (their
+    /// knots join the model's knot buffer).
+    pub fn upload_with_faces(
+        ctx: &GpuContext,
+        model: &Model,
+        patches: &PatchSet,
+    ) -> Result<Self, GpuError> {
+        let mut packed = PackedModel::new(model);
+        let faces = PackedFaces::new(patches, &mut packed);
+        let boxes = patches
+            .patches
+            .iter()
+            .filter(|p| {
+                patches
+                    .faces
+                    .get(p.block as usize)
+                    .is_some_and(|fs| fs[p.face as usize].is_some())
+            })
+            .map(|p| p.bbox)
+            .collect();
+        Self::upload_packed(ctx, packed, Some((faces, boxes)))
+    }
+
+    fn upload_packed(
+        ctx: &GpuContext,
+        packed: PackedModel,
+        faces: Option<(PackedFaces, Vec<isovox_core::Aabb>)>,
+    ) -> Result<Self, GpuError> {
         let limit = ctx.limits.max_storage_buffer_binding_size;
         for (what, bytes) in [
             ("the control values", packed.coefs.len() as u64 * 16),
             ("the knots", packed.knots.len() as u64 * 4),
             ("the block table", packed.blocks.len() as u64 * 128),
             ("the element bounds", packed.elements.len() as u64 * 48),
+            (
+                "the face patches",
+                faces.as_ref().map_or(0, |f| f.0.patches.len() as u64 * 80),
+            ),
+            (
+                "the face control points",
+                faces.as_ref().map_or(0, |f| f.0.coefs.len() as u64 * 16),
+            ),
         ] {
             if bytes > limit {
                 return Err(GpuError::Limit {
@@ -91,14 +144,6 @@ impl GpuModel {
                     limit,
                     limit_name: "max_storage_buffer_binding_size",
                 });
-            }
-        }
-        // WebGPU forbids zero-sized bindings: pad empty arrays with one zero element.
-        fn bytes_or_pad<T: bytemuck::Pod + Default>(v: &[T]) -> Vec<u8> {
-            if v.is_empty() {
-                bytemuck::bytes_of(&T::default()).to_vec()
-            } else {
-                bytemuck::cast_slice(v).to_vec()
             }
         }
         let dev = &ctx.device;
@@ -138,11 +183,77 @@ impl GpuModel {
             });
             (bind_group, buffers)
         })
-        .map(|(bind_group, buffers)| Self {
-            packed,
-            layout: layout.clone(),
-            bind_group,
-            _buffers: buffers,
+        .and_then(|(bind_group, buffers)| {
+            let faces = match faces {
+                Some((pf, boxes)) => Some(upload_faces(ctx, pf, boxes)?),
+                None => None,
+            };
+            Ok(Self {
+                packed,
+                layout: layout.clone(),
+                bind_group,
+                faces,
+                _buffers: buffers,
+            })
         })
     }
+}
+
+/// WebGPU forbids zero-sized bindings: empty arrays are padded with one zero element.
+fn bytes_or_pad<T: bytemuck::Pod + Default>(v: &[T]) -> Vec<u8> {
+    if v.is_empty() {
+        bytemuck::bytes_of(&T::default()).to_vec()
+    } else {
+        bytemuck::cast_slice(v).to_vec()
+    }
+}
+
+fn upload_faces(
+    ctx: &GpuContext,
+    packed: PackedFaces,
+    patch_boxes: Vec<isovox_core::Aabb>,
+) -> Result<GpuFaces, GpuError> {
+    let dev = &ctx.device;
+    ctx.scoped("uploading the boundary faces", || {
+        let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("faces"),
+            entries: &[
+                storage_entry(0, true),
+                storage_entry(1, true),
+                storage_entry(2, true),
+            ],
+        });
+        let mk = |label: &str, data: Vec<u8>| {
+            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: &data,
+                usage: wgpu::BufferUsages::STORAGE,
+            })
+        };
+        let buffers = vec![
+            mk("patches", bytes_or_pad(&packed.patches)),
+            mk("surfaces", bytes_or_pad(&packed.surfaces)),
+            mk("face coefs", bytes_or_pad(&packed.coefs)),
+        ];
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        let bind_group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("faces"),
+            layout: &layout,
+            entries: &entries,
+        });
+        GpuFaces {
+            packed,
+            layout,
+            bind_group,
+            patch_boxes,
+            _buffers: buffers,
+        }
+    })
 }

@@ -8,8 +8,7 @@
 use crate::device::{GpuContext, GpuError};
 use crate::model::{GpuModel, storage_entry, uniform_entry};
 use bytemuck::{Pod, Zeroable};
-use isovox_core::gpu_types::PackedFaces;
-use isovox_core::intersect::{IntersectOptions, PatchSet};
+use isovox_core::intersect::IntersectOptions;
 use isovox_core::raycast::{MarchSettings, View};
 use isovox_core::scene::TransferFunction;
 use wgpu::util::DeviceExt;
@@ -102,42 +101,25 @@ impl Frame {
     }
 }
 
-/// Pipelines and the model's face buffers.
+/// The ray-casting pipelines for one model (its faces are in the [`GpuModel`]).
 #[derive(Debug)]
 pub struct Raycaster {
     intersect: wgpu::ComputePipeline,
     march: wgpu::ComputePipeline,
     frame_layout: wgpu::BindGroupLayout,
-    faces_bind_group: wgpu::BindGroup,
-    n_patches: u32,
-    /// World-space bounds of the sub-patches, for the per-frame tile lists.
-    patch_boxes: Vec<isovox_core::Aabb>,
-    _face_buffers: Vec<wgpu::Buffer>,
 }
 
 impl Raycaster {
-    pub fn new(ctx: &GpuContext, model: &GpuModel, patches: &PatchSet) -> Result<Self, GpuError> {
+    /// Pipelines for `model`, which must carry its faces ([`GpuModel::upload_with_faces`]).
+    pub fn new(ctx: &GpuContext, model: &GpuModel) -> Result<Self, GpuError> {
         let dev = &ctx.device;
+        let faces = model.faces.as_ref().ok_or_else(|| GpuError::Internal {
+            what: "creating the ray-caster".into(),
+            message: "the model was uploaded without its boundary faces (use GpuModel::upload_with_faces)".into(),
+        })?;
         let module = ctx.shader("raycast")?;
         let constants = model.constants();
-        let faces = PackedFaces::new(patches, model.packed.origin);
-        fn bytes_or_pad<T: Pod + Default>(v: &[T]) -> Vec<u8> {
-            if v.is_empty() {
-                bytemuck::bytes_of(&T::default()).to_vec()
-            } else {
-                bytemuck::cast_slice(v).to_vec()
-            }
-        }
         ctx.scoped("creating the ray-caster", || {
-            let faces_layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("faces"),
-                entries: &[
-                    storage_entry(0, true),
-                    storage_entry(1, true),
-                    storage_entry(2, true),
-                    storage_entry(3, true),
-                ],
-            });
             let frame_layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("frame"),
                 entries: &[
@@ -152,38 +134,12 @@ impl Raycaster {
                     storage_entry(8, true),
                 ],
             });
-            let mk = |label: &str, data: Vec<u8>| {
-                dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some(label),
-                    contents: &data,
-                    usage: wgpu::BufferUsages::STORAGE,
-                })
-            };
-            let bufs = vec![
-                mk("patches", bytes_or_pad(&faces.patches)),
-                mk("surfaces", bytes_or_pad(&faces.surfaces)),
-                mk("face knots", bytes_or_pad(&faces.knots)),
-                mk("face coefs", bytes_or_pad(&faces.coefs)),
-            ];
-            let entries: Vec<wgpu::BindGroupEntry> = bufs
-                .iter()
-                .enumerate()
-                .map(|(i, b)| wgpu::BindGroupEntry {
-                    binding: i as u32,
-                    resource: b.as_entire_binding(),
-                })
-                .collect();
-            let faces_bind_group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("faces"),
-                layout: &faces_layout,
-                entries: &entries,
-            });
             let pl = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some("raycast"),
                 bind_group_layouts: &[
                     Some(&model.layout),
                     Some(&frame_layout),
-                    Some(&faces_layout),
+                    Some(&faces.layout),
                 ],
                 immediate_size: 0,
             });
@@ -204,20 +160,6 @@ impl Raycaster {
                 intersect: entry("intersect_pixels"),
                 march: entry("march_pixels"),
                 frame_layout,
-                faces_bind_group,
-                n_patches: faces.patches.len() as u32,
-                patch_boxes: patches
-                    .patches
-                    .iter()
-                    .filter(|p| {
-                        patches
-                            .faces
-                            .get(p.block as usize)
-                            .is_some_and(|fs| fs[p.face as usize].is_some())
-                    })
-                    .map(|p| p.bbox)
-                    .collect(),
-                _face_buffers: bufs,
             }
         })
     }
@@ -283,8 +225,11 @@ impl Raycaster {
         };
         let (lo, hi) = tf.domain();
         let table = tf.bake(TF_ENTRIES);
-        let tiles = isovox_core::raycast::TileLists::new(view, self.patch_boxes.iter().copied());
-        debug_assert_eq!(self.patch_boxes.len(), self.n_patches as usize);
+        let faces = model.faces.as_ref().ok_or_else(|| GpuError::Internal {
+            what: "ray-casting".into(),
+            message: "the model was uploaded without its boundary faces".into(),
+        })?;
+        let tiles = isovox_core::raycast::TileLists::new(view, faces.patch_boxes.iter().copied());
         let mp = MarchParams {
             f: [
                 set.step as f32,
@@ -432,7 +377,7 @@ impl Raycaster {
                     pass.set_pipeline(pipeline);
                     pass.set_bind_group(0, &model.bind_group, &[]);
                     pass.set_bind_group(1, bg, &[]);
-                    pass.set_bind_group(2, &self.faces_bind_group, &[]);
+                    pass.set_bind_group(2, &faces.bind_group, &[]);
                     pass.dispatch_workgroups(w.div_ceil(8), rows.div_ceil(8), 1);
                 }
                 ctx.queue.submit([enc.finish()]);
