@@ -516,3 +516,224 @@ fn march_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
 fn length_of(v: vec3<f32>) -> f32 {
     return length(v);
 }
+
+// ---- Level of detail: the grid methods (thesis 3.5-3.7, 5.2) ----
+//
+// `march_pixels_grid` is `march_pixels` with the voxel grid, specialised per method by the
+// override METHOD (only the chosen method's branches remain after specialisation):
+// 1 voxelized (grid box in/out, grid only), 2 thin and 3 thick boundary-accurate, 4-6 the
+// hybrids direct/thin, direct/thick, direct/voxelized (per sample, the geometric criterion
+// 0.5 min(eps_w, eps_h) > V_d switches to the grid and stays switched), 7 the LOD hierarchy
+// (level 0 the spline, level l >= 1 mip l - 1 of the grid, each chosen by the same criterion with
+// that level's V_d). Keep the numbers in sync with `GridMethod` in crates/isovox-gpu/src/raycast.rs.
+
+override METHOD: u32 = 2u;
+
+const M_VOXELIZED: u32 = 1u;
+const M_THIN: u32 = 2u;
+const M_THICK: u32 = 3u;
+const M_HYBRID_THIN: u32 = 4u;
+const M_HYBRID_THICK: u32 = 5u;
+const M_HYBRID_VOXELIZED: u32 = 6u;
+const M_LOD: u32 = 7u;
+
+struct GridParams {
+    // model-local min corner of the grid box
+    grid_min: vec4<f32>,
+    // size of the grid box; w = mip levels
+    grid_size: vec4<f32>,
+    // voxel diagonal V_d of level l in diag[l / 4][l % 4]
+    diag: array<vec4<f32>, 4>,
+    // x = validity a sample needs (all eight voxels valid: 1 - 1e-4)
+    misc: vec4<f32>,
+}
+
+@group(3) @binding(0) var grid_tex: texture_3d<f32>;
+@group(3) @binding(1) var grid_sampler: sampler;
+@group(3) @binding(2) var<uniform> gp: GridParams;
+
+fn voxel_diagonal(level: u32) -> f32 {
+    return gp.diag[level / 4u][level % 4u];
+}
+
+// A grid sample at model-local x: (scalar, 1) if every voxel it touches is valid, else (0, 0).
+// Outside the grid box is invalid explicitly (so clamp-to-edge samplers behave like the border).
+fn grid_sample(x: vec3<f32>, level: u32) -> vec2<f32> {
+    let tc = (x - gp.grid_min.xyz) / gp.grid_size.xyz;
+    if any(tc < vec3<f32>(0.0)) || any(tc > vec3<f32>(1.0)) {
+        return vec2<f32>(0.0);
+    }
+    let v = textureSampleLevel(grid_tex, grid_sampler, tc, f32(level)).xy;
+    if v.y >= gp.misc.x {
+        return vec2<f32>(v.x / v.y, 1.0);
+    }
+    return vec2<f32>(0.0);
+}
+
+// The grid level the criterion allows at x (0 = the spline; l >= 1 = mip l - 1), never below
+// `current` (once met along a ray it stays met).
+fn lod_level(x: vec3<f32>, current: u32) -> u32 {
+    let r = pixel_radius(x);
+    var level = current;
+    let levels = u32(gp.grid_size.w);
+    for (var l = current; l < levels; l++) {
+        if r > voxel_diagonal(l) {
+            level = l + 1u;
+        }
+    }
+    return level;
+}
+
+// Ray / axis-aligned box (model-local): (lambda in, lambda out), empty when in > out.
+fn ray_grid_box(o: vec3<f32>, d: vec3<f32>) -> vec2<f32> {
+    let inv = 1.0 / select(d, vec3<f32>(1e-30), d == vec3<f32>(0.0));
+    let t0 = (gp.grid_min.xyz - o) * inv;
+    let t1 = (gp.grid_min.xyz + gp.grid_size.xyz - o) * inv;
+    let l_in = max(max(max(min(t0.x, t1.x), min(t0.y, t1.y)), min(t0.z, t1.z)), 0.0);
+    let l_out = min(min(max(t0.x, t1.x), max(t0.y, t1.y)), max(t0.z, t1.z));
+    return vec2<f32>(l_in, l_out);
+}
+
+@compute @workgroup_size(8, 8)
+fn march_pixels_grid(@builtin(global_invocation_id) gid_band: vec3<u32>) {
+    let gid = vec3<u32>(gid_band.x, gid_band.y + mp.isect_u.z, gid_band.z);
+    let w = u32(view.lens.z);
+    let h = u32(view.lens.w);
+    if gid.x >= w || gid.y >= h {
+        return;
+    }
+    let pixel = gid.x + w * gid.y;
+    let d = pixel_ray(gid.x, gid.y);
+    let step = mp.f.x;
+    let early = mp.f.y;
+    let voxelized = METHOD == M_VOXELIZED;
+    // The voxelized method has one span, the grid box; the others the paired segments.
+    var n_segs = seg_info[pixel].x;
+    var box = vec2<f32>(0.0);
+    if voxelized {
+        box = ray_grid_box(view.eye.xyz, d);
+        n_segs = select(0u, 1u, box.x < box.y);
+    }
+    var acc: Accum;
+    acc.rgb = vec3<f32>(0.0);
+    acc.alpha = 0.0;
+    var samples = 0u;
+    var spline_samples = 0u;
+    var grid_samples = 0u;
+    var capped = 0u;
+    var seg = 0u;
+    var i = 0u;
+    var p = vec3<f32>(0.0);
+    var x_prev = vec3<f32>(0.0);
+    var s_prev = 0.0;
+    var have_prev = false;
+    var b = 0u;
+    var span = vec2<f32>(0.0);
+    var uvw_out = vec3<f32>(0.0);
+    // Hybrids and LOD: the grid level in use (0 = spline); thick: the last sample was a grid one.
+    var level = select(0u, 1u, METHOD == M_VOXELIZED || METHOD == M_THIN || METHOD == M_THICK);
+    var after_grid = false;
+    loop {
+        if seg >= n_segs || acc.alpha >= early {
+            break;
+        }
+        if samples >= mp.u.w {
+            capped = 1u;
+            break;
+        }
+        if i == 0u {
+            if voxelized {
+                span = box;
+                have_prev = false;
+            } else {
+                let sg = segments[pixel * MAX_SEGMENTS + seg];
+                span = sg.span.xy;
+                b = u32(sg.span.z);
+                p = sg.uvw_in.xyz;
+                uvw_out = sg.uvw_out.xyz;
+                // The in point from the spline (all boundary-accurate methods and hybrids).
+                x_prev = spline_eval(blocks[b].geometry, p).value;
+                s_prev = shown_field(blocks[b], p);
+                have_prev = true;
+                samples += 1u;
+                spline_samples += 1u;
+                after_grid = false;
+            }
+            i = 1u;
+            continue;
+        }
+        let along = f32(i) * step;
+        let last = along >= span.y - span.x;
+        let g = view.eye.xyz + (span.x + min(along, span.y - span.x)) * d;
+        // Which source this sample uses: 0 = spline (Newton), l >= 1 = grid level l - 1.
+        var use_level = 0u;
+        if METHOD == M_HYBRID_THIN || METHOD == M_HYBRID_THICK || METHOD == M_HYBRID_VOXELIZED {
+            if level == 0u && pixel_radius(g) > voxel_diagonal(0u) {
+                level = 1u;
+            }
+            use_level = level;
+        } else if METHOD == M_LOD {
+            level = lod_level(g, level);
+            use_level = level;
+        } else {
+            use_level = 1u;
+        }
+        // The out point is the spline's for every method but the voxelized ones (once on the grid).
+        let spline_out = last && !voxelized && !(METHOD == M_HYBRID_VOXELIZED && use_level > 0u);
+        var x = g;
+        var s = 0.0;
+        var valid = true;
+        if spline_out {
+            x = spline_eval(blocks[b].geometry, uvw_out).value;
+            s = shown_field(blocks[b], uvw_out);
+            spline_samples += 1u;
+        } else if use_level > 0u {
+            let gs = grid_sample(g, use_level - 1u);
+            if gs.y > 0.0 {
+                s = gs.x;
+                grid_samples += 1u;
+                after_grid = true;
+            } else if METHOD == M_THICK || METHOD == M_HYBRID_THICK || METHOD == M_LOD {
+                // No grid data here: the spline, from the last spline parameter; after grid
+                // samples with 16 iterations and no frustum stop (thesis 5.2.1).
+                let iters = select(mp.u.y, 16u, after_grid);
+                let frustum = select(pixel_radius(g), 0.0, after_grid || mp.u.z == 0u);
+                let inv = invert_newton(blocks[b].geometry, g, p, iters, max(mp.f.w, frustum), 4u);
+                p = inv.uvw;
+                x = inv.point;
+                s = shown_field(blocks[b], p);
+                spline_samples += 1u;
+                after_grid = false;
+            } else {
+                // Thin and voxelized: skip; the distance joins the next valid sample's interval.
+                valid = false;
+            }
+        } else {
+            let frustum = select(0.0, pixel_radius(g), mp.u.z != 0u);
+            let inv = invert_newton(blocks[b].geometry, g, p, mp.u.y, max(mp.f.w, frustum), 4u);
+            p = inv.uvw;
+            x = inv.point;
+            s = shown_field(blocks[b], p);
+            spline_samples += 1u;
+        }
+        samples += 1u;
+        if valid {
+            if have_prev {
+                acc = composite_interval(acc, s_prev, s, length_of(x - x_prev));
+            }
+            x_prev = x;
+            s_prev = s;
+            have_prev = true;
+        }
+        if last {
+            seg += 1u;
+            i = 0u;
+        } else {
+            i += 1u;
+        }
+    }
+    let bg = view.background;
+    let rest = 1.0 - acc.alpha;
+    colors[pixel] = vec4<f32>(acc.rgb + rest * bg.rgb, acc.alpha + rest * bg.a);
+    ray_stats[pixel] = vec4<u32>(samples, spline_samples, grid_samples, capped);
+}

@@ -61,8 +61,20 @@ enum Command {
         /// A scene (`.toml`), a model file (`.g2`, `.xml`, `.hdf5` with --field) or `builtin:NAME`;
         /// without it, the embedded default scene (the twisted bar).
         input: Option<String>,
-        #[arg(long, value_enum)]
-        method: Option<RenderMethod>,
+        /// direct, reference, voxelized, thin_boundary_accurate, thick_boundary_accurate,
+        /// hybrid_direct_thin, hybrid_direct_thick, hybrid_direct_voxelized, lod_hierarchy
+        /// (default: the scene's).
+        #[arg(long, value_parser = parse_method)]
+        method: Option<isovox_core::scene::Method>,
+        /// Voxel grid for the grid methods: `N` per axis or `NXxNYxNZ` (default: the scene's).
+        #[arg(long, value_parser = parse_res)]
+        grid: Option<Resolution>,
+        /// Write the hybrid ratio image (grey: black = all spline samples, white = all grid).
+        #[arg(long)]
+        ratio: Option<PathBuf>,
+        /// Write the samples-per-pixel image (grey, white = the image's max(#S)).
+        #[arg(long)]
+        samples: Option<PathBuf>,
         /// Sampling distance ds in model units (default: the scene's).
         #[arg(long)]
         step: Option<f64>,
@@ -100,6 +112,16 @@ struct DiffArgs {
     output: Option<PathBuf>,
 }
 
+fn parse_method(s: &str) -> Result<isovox_core::scene::Method, String> {
+    isovox_core::scene::Method::from_name(s).ok_or_else(|| {
+        let names: Vec<&str> = isovox_core::scene::Method::ALL
+            .iter()
+            .map(|m| m.name())
+            .collect();
+        format!("unknown method '{s}' (one of: {})", names.join(", "))
+    })
+}
+
 fn parse_size(s: &str) -> Result<[u32; 2], String> {
     let (w, h) = s
         .split_once(['x', 'X'])
@@ -116,15 +138,6 @@ fn parse_size(s: &str) -> Result<[u32; 2], String> {
         }
     };
     Ok([p(w)?, p(h)?])
-}
-
-/// Ray-casting method selectable on the command line (the level-of-detail methods follow).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-enum RenderMethod {
-    /// Pixel-accurate direct method: Newton per sample, frustum stop.
-    Direct,
-    /// The reference: half the step, 40 supersampling steps, tight Newton, no frustum stop.
-    Reference,
 }
 
 /// A grid resolution from the command line.
@@ -176,6 +189,9 @@ fn run(cli: Cli) -> Result<()> {
         Command::Render {
             input,
             method,
+            grid,
+            ratio,
+            samples,
             step,
             size,
             output,
@@ -187,7 +203,12 @@ fn run(cli: Cli) -> Result<()> {
             level,
         } => render(
             input.as_deref().unwrap_or(DEFAULT_SCENE),
-            method,
+            RenderOptions {
+                method,
+                grid,
+                ratio,
+                samples,
+            },
             step,
             size,
             &output,
@@ -485,10 +506,18 @@ fn scene_for(
     Ok((scene, model, warnings))
 }
 
+/// The level-of-detail options of `render`.
+struct RenderOptions {
+    method: Option<isovox_core::scene::Method>,
+    grid: Option<Resolution>,
+    ratio: Option<PathBuf>,
+    samples: Option<PathBuf>,
+}
+
 #[allow(clippy::too_many_arguments)]
 fn render(
     input: &str,
-    method: Option<RenderMethod>,
+    lod: RenderOptions,
     step: Option<f64>,
     size: Option<[u32; 2]>,
     output: &std::path::Path,
@@ -501,6 +530,9 @@ fn render(
 ) -> Result<()> {
     use isovox_core::intersect::{IntersectOptions, PatchSet};
     use isovox_core::raycast::{MarchSettings, View, render_cpu};
+    use isovox_core::scene::Method;
+    use isovox_core::voxel::GridSpec;
+    use isovox_gpu::raycast::GridMethod;
     let (scene, model, warnings) = scene_for(input, field_file, field, level)
         .with_context(|| format!("cannot load {input}"))?;
     for w in &warnings {
@@ -514,8 +546,11 @@ fn render(
     {
         bail!("--step {s}: the sampling distance must be a positive number");
     }
-    let range = model.field_range().unwrap_or((0.0, 1.0));
-    let range = if model.has_field() { range } else { (0.0, 1.0) };
+    let range = if model.has_field() {
+        model.field_range().unwrap_or((0.0, 1.0))
+    } else {
+        (0.0, 1.0)
+    };
     let tf = scene
         .transfer_function(Some(range))
         .map_err(|e| anyhow::anyhow!("{input}: transfer_function: {e}"))?;
@@ -523,36 +558,38 @@ fn render(
     let view = View::with_size(&scene.camera, w, h);
     let size_m = model.size();
     let step = step.unwrap_or(scene.render.step);
-    let method = method.unwrap_or(RenderMethod::Direct);
+    let method = lod.method.unwrap_or(scene.render.method);
     let set = match method {
-        RenderMethod::Direct => MarchSettings {
+        Method::Reference => MarchSettings::reference(&scene.render, size_m, 0.5 * step),
+        _ => MarchSettings {
             step,
             ..MarchSettings::direct(&scene.render, size_m)
         },
-        RenderMethod::Reference => MarchSettings::reference(&scene.render, size_m, 0.5 * step),
     };
+    let grid_method = GridMethod::of(method);
+    if cpu && grid_method.is_some() {
+        bail!(
+            "--cpu renders the direct and reference methods only ({} needs the GPU voxel grid)",
+            method.name()
+        );
+    }
     let iopts = IntersectOptions::reference(size_m);
-    let bar = indicatif::ProgressBar::new(1000);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("ray-casting {bar:40} {percent:>3}% {elapsed}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
     let start = std::time::Instant::now();
-    let (rgba, max_s, mean_s, overflow, unpaired, capped, device) = if cpu {
+    let mut grid_note = String::new();
+    let (rgba, stats, overflow, unpaired, device) = if cpu {
         let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
         let img = render_cpu(&model, &tf, &view, &set, &iopts, scene.background, threads);
-        let max_s = img.stats.iter().map(|s| s.samples).max().unwrap_or(0);
-        let mean_s =
-            img.stats.iter().map(|s| s.samples as f64).sum::<f64>() / img.stats.len().max(1) as f64;
+        let stats: Vec<[u32; 4]> = img
+            .stats
+            .iter()
+            .map(|s| [s.samples, s.spline_samples, s.grid_samples, s.capped as u32])
+            .collect();
         let unpaired = img.stats.iter().map(|s| s.unpaired).sum::<u32>();
-        let capped = img.stats.iter().filter(|s| s.capped).count();
         (
             img.rgba,
-            max_s,
-            mean_s,
+            stats,
             0,
             unpaired,
-            capped,
             format!("CPU f64, {threads} threads"),
         )
     } else {
@@ -561,28 +598,67 @@ fn render(
         let gm = isovox_gpu::GpuModel::upload_with_faces(&ctx, &model, &patches)?;
         let rc = isovox_gpu::raycast::Raycaster::new(&ctx, &gm)?;
         let (set_gpu, iopts_gpu) = isovox_gpu::raycast::f32_settings(&set, &iopts, size_m);
-        let mut frame = rc.render_with_progress(
-            &ctx,
-            &gm,
-            &view,
-            &set_gpu,
-            &iopts_gpu,
-            &tf,
-            scene.background,
-            &mut |f| bar.set_position((f * 1000.0) as u64),
-        )?;
+        // The grid only for a method that samples it, with only the mip levels it can select.
+        let grid = match grid_method {
+            Some(gmeth) => {
+                let spec = match lod.grid {
+                    Some(Resolution::Cubic(n)) => GridSpec::for_model(&model, [n; 3]),
+                    Some(Resolution::PerAxis(r)) => GridSpec::for_model(&model, r),
+                    None => GridSpec::for_model(&model, scene.render.voxel_resolution.dims()),
+                };
+                let vox = isovox_gpu::voxelize::Voxelizer::new(&ctx, &gm)?;
+                let levels = gmeth.levels_needed(spec.full_mip_count());
+                let opts = isovox_gpu::voxelize::VoxelizeOptions {
+                    levels: Some(levels),
+                    ..Default::default()
+                };
+                let bar = progress_bar("voxelizing");
+                let g = vox.voxelize(&ctx, &gm, &spec, &opts, &mut |f| {
+                    bar.set_position((f * 1000.0) as u64)
+                })?;
+                bar.finish_and_clear();
+                let [nx, ny, nz] = spec.res;
+                grid_note = format!(
+                    "; grid {nx}x{ny}x{nz}, {} level(s), {:.1} MiB, voxelized in {:.2} s",
+                    g.levels,
+                    g.bytes as f64 / (1 << 20) as f64,
+                    g.seconds
+                );
+                Some((g, gmeth))
+            }
+            None => None,
+        };
+        let bar = progress_bar("ray-casting");
+        let once = |progress: &mut dyn FnMut(f32)| match &grid {
+            Some((g, m)) => rc.render_grid(
+                &ctx,
+                &gm,
+                g,
+                *m,
+                &view,
+                &set_gpu,
+                &iopts_gpu,
+                &tf,
+                scene.background,
+                progress,
+            ),
+            None => rc.render_with_progress(
+                &ctx,
+                &gm,
+                &view,
+                &set_gpu,
+                &iopts_gpu,
+                &tf,
+                scene.background,
+                progress,
+            ),
+        };
+        let mut frame = once(&mut |f| bar.set_position((f * 1000.0) as u64))?;
+        bar.finish_and_clear();
         if frames > 1 {
             let mut times = Vec::new();
             for _ in 0..frames {
-                frame = rc.render(
-                    &ctx,
-                    &gm,
-                    &view,
-                    &set_gpu,
-                    &iopts_gpu,
-                    &tf,
-                    scene.background,
-                )?;
+                frame = once(&mut |_| {})?;
                 times.push(frame.seconds);
             }
             times.sort_by(f64::total_cmp);
@@ -591,16 +667,14 @@ fn render(
                 times[times.len() / 2]
             );
         }
-        let (m, me, o, u, c) = (
-            frame.max_samples(),
-            frame.mean_samples(),
-            frame.overflow_pixels,
+        (
+            frame.rgba.clone(),
+            frame.stats.clone(),
+            frame.overflow_pixels as usize,
             frame.unpaired,
-            frame.capped(),
-        );
-        (frame.rgba, m, me, o as usize, u, c, ctx.describe())
+            ctx.describe(),
+        )
     };
-    bar.finish_and_clear();
     let seconds = start.elapsed().as_secs_f64();
     let image = isovox_eval::RgbaImage {
         width: w,
@@ -612,12 +686,52 @@ fn render(
     if let Some(e) = exr {
         image.write_exr(e)?;
     }
+    let max_s = stats.iter().map(|s| s[0]).max().unwrap_or(0);
+    let mean_s = stats.iter().map(|s| s[0] as f64).sum::<f64>() / stats.len().max(1) as f64;
+    let spline: u64 = stats.iter().map(|s| s[1] as u64).sum();
+    let gridn: u64 = stats.iter().map(|s| s[2] as u64).sum();
+    let capped = stats.iter().filter(|s| s[3] != 0).count();
+    if let Some(p) = &lod.ratio {
+        // Thesis fig. 5.6/5.9b: the share of grid samples per pixel; pixels without samples black.
+        let img = isovox_eval::RgbaImage::from_fn(w, h, |x, y| {
+            let s = stats[(x + w * y) as usize];
+            let t = if s[1] + s[2] == 0 {
+                0.0
+            } else {
+                s[2] as f32 / (s[1] + s[2]) as f32
+            };
+            let l = isovox_eval::srgb_to_linear(t as f64) as f32;
+            [l, l, l, 1.0]
+        });
+        img.write_png(p)?;
+    }
+    if let Some(p) = &lod.samples {
+        let img = isovox_eval::RgbaImage::from_fn(w, h, |x, y| {
+            let t = stats[(x + w * y) as usize][0] as f32 / max_s.max(1) as f32;
+            let l = isovox_eval::srgb_to_linear(t as f64) as f32;
+            [l, l, l, 1.0]
+        });
+        img.write_png(p)?;
+    }
     println!(
-        "{}: {w}x{h}, {method:?} (step {:.5}), {seconds:.2} s on {device}; samples per ray max {max_s}, mean {mean_s:.1}; {non_finite} non-finite pixels; {overflow} overflowed pixels; {unpaired} unpaired hits; {capped} capped rays",
+        "{}: {w}x{h}, {} (step {:.5}), {seconds:.2} s on {device}; samples per ray max {max_s}, mean {mean_s:.1}; spline {spline}, grid {gridn} samples ({:.1}% grid); {non_finite} non-finite pixels; {overflow} overflowed pixels; {unpaired} unpaired hits; {capped} capped rays{grid_note}",
         output.display(),
+        method.name(),
         set.step,
+        100.0 * gridn as f64 / (spline + gridn).max(1) as f64,
     );
     Ok(())
+}
+
+fn progress_bar(what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(1000);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(&format!(
+            "{what} {{bar:40}} {{percent:>3}}% {{elapsed}}"
+        ))
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
 }
 
 fn diff(d: &DiffArgs) -> Result<()> {

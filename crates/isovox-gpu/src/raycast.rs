@@ -44,6 +44,62 @@ struct MarchParams {
 }
 const _: () = assert!(size_of::<MarchParams>() == 80);
 
+impl Raycaster {
+    fn grid_bind_group(
+        &self,
+        ctx: &GpuContext,
+        model: &GpuModel,
+        grid: &crate::voxelize::VoxelGrid,
+    ) -> Result<wgpu::BindGroup, GpuError> {
+        let o = model.packed.origin;
+        let lo = grid.spec.bbox.min - o;
+        let size = grid.spec.bbox.size();
+        let mut diag = [[0.0f32; 4]; 4];
+        for l in 0..grid.levels.min(16) {
+            diag[(l / 4) as usize][(l % 4) as usize] = grid.spec.voxel_diagonal(l) as f32;
+        }
+        let params = GridParams {
+            grid_min: [lo.x as f32, lo.y as f32, lo.z as f32, 0.0],
+            grid_size: [
+                size.x as f32,
+                size.y as f32,
+                size.z as f32,
+                grid.levels.min(16) as f32,
+            ],
+            diag,
+            misc: [GRID_VALID, 0.0, 0.0, 0.0],
+        };
+        let sampler = crate::voxelize::VoxelGrid::sampler(ctx);
+        ctx.scoped("binding the voxel grid", || {
+            let ub = ctx
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("grid params"),
+                    contents: bytemuck::bytes_of(&params),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                });
+            ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("grid"),
+                layout: &self.grid_layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(&grid.view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::Sampler(&sampler),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: ub.as_entire_binding(),
+                    },
+                ],
+            })
+        })
+    }
+}
+
 /// The f32 counterparts of CPU settings for a model of `size`: Newton tolerances no tighter than
 /// f32 can reach (2e-6 of the size for samples, 1e-6 for intersections, merged within 1e-5),
 /// and no tangent seeds (see `shaders/raycast.wgsl`).
@@ -101,12 +157,69 @@ impl Frame {
     }
 }
 
+/// The grid methods of `march_pixels_grid` (its `METHOD` override). Keep in sync with the
+/// `M_*` constants in raycast.wgsl.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum GridMethod {
+    Voxelized = 1,
+    ThinBoundaryAccurate = 2,
+    ThickBoundaryAccurate = 3,
+    HybridDirectThin = 4,
+    HybridDirectThick = 5,
+    HybridDirectVoxelized = 6,
+    LodHierarchy = 7,
+}
+
+impl GridMethod {
+    /// The grid method of a scene method, or `None` for the spline-only ones (direct, reference).
+    pub fn of(m: isovox_core::scene::Method) -> Option<Self> {
+        use isovox_core::scene::Method as M;
+        Some(match m {
+            M::Direct | M::Reference => return None,
+            M::Voxelized => Self::Voxelized,
+            M::ThinBoundaryAccurate => Self::ThinBoundaryAccurate,
+            M::ThickBoundaryAccurate => Self::ThickBoundaryAccurate,
+            M::HybridDirectThin => Self::HybridDirectThin,
+            M::HybridDirectThick => Self::HybridDirectThick,
+            M::HybridDirectVoxelized => Self::HybridDirectVoxelized,
+            M::LodHierarchy => Self::LodHierarchy,
+        })
+    }
+    /// Whether the method needs the first pass (intersections): all but the voxelized method.
+    pub fn needs_intersections(self) -> bool {
+        self != Self::Voxelized
+    }
+    /// Mip levels the method can sample (the hierarchy all; the others level 0 only).
+    pub fn levels_needed(self, full: u32) -> u32 {
+        if self == Self::LodHierarchy { full } else { 1 }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+struct GridParams {
+    grid_min: [f32; 4],
+    grid_size: [f32; 4],
+    diag: [[f32; 4]; 4],
+    misc: [f32; 4],
+}
+const _: () = assert!(size_of::<GridParams>() == 112);
+
+/// Validity a grid sample needs: all eight voxels valid (trilinear weights sum to 1).
+pub const GRID_VALID: f32 = 1.0 - 1e-4;
+
 /// The ray-casting pipelines for one model (its faces are in the [`GpuModel`]).
 #[derive(Debug)]
 pub struct Raycaster {
     intersect: wgpu::ComputePipeline,
     march: wgpu::ComputePipeline,
     frame_layout: wgpu::BindGroupLayout,
+    grid_layout: wgpu::BindGroupLayout,
+    grid_pipeline_layout: wgpu::PipelineLayout,
+    module: wgpu::ShaderModule,
+    constants: Vec<(&'static str, f64)>,
+    /// `march_pixels_grid` per method, specialised on first use.
+    grid_pipelines: std::sync::Mutex<std::collections::HashMap<GridMethod, wgpu::ComputePipeline>>,
 }
 
 impl Raycaster {
@@ -156,12 +269,115 @@ impl Raycaster {
                     cache: None,
                 })
             };
+            let filterable = ctx.features.float32_filterable;
+            let grid_layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("grid"),
+                entries: &[
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 0,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable },
+                            view_dimension: wgpu::TextureViewDimension::D3,
+                            multisampled: false,
+                        },
+                        count: None,
+                    },
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 1,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Sampler(if filterable {
+                            wgpu::SamplerBindingType::Filtering
+                        } else {
+                            wgpu::SamplerBindingType::NonFiltering
+                        }),
+                        count: None,
+                    },
+                    uniform_entry(2),
+                ],
+            });
+            let grid_pipeline_layout =
+                dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some("raycast grid"),
+                    bind_group_layouts: &[
+                        Some(&model.layout),
+                        Some(&frame_layout),
+                        Some(&faces.layout),
+                        Some(&grid_layout),
+                    ],
+                    immediate_size: 0,
+                });
             Self {
                 intersect: entry("intersect_pixels"),
                 march: entry("march_pixels"),
+                grid_layout,
+                grid_pipeline_layout,
+                module: module.clone(),
+                constants: constants.clone(),
+                grid_pipelines: Default::default(),
                 frame_layout,
             }
         })
+    }
+
+    fn grid_pipeline(
+        &self,
+        ctx: &GpuContext,
+        method: GridMethod,
+    ) -> Result<wgpu::ComputePipeline, GpuError> {
+        let mut map = self.grid_pipelines.lock().map_err(|e| GpuError::Internal {
+            what: "ray-casting".into(),
+            message: e.to_string(),
+        })?;
+        if let Some(p) = map.get(&method) {
+            return Ok(p.clone());
+        }
+        let mut constants = self.constants.clone();
+        constants.push(("METHOD", method as u32 as f64));
+        let p = ctx.scoped("creating a grid-method pipeline", || {
+            ctx.device
+                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some("march_pixels_grid"),
+                    layout: Some(&self.grid_pipeline_layout),
+                    module: &self.module,
+                    entry_point: Some("march_pixels_grid"),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &constants,
+                        ..Default::default()
+                    },
+                    cache: None,
+                })
+        })?;
+        map.insert(method, p.clone());
+        Ok(p)
+    }
+
+    /// Renders one frame with a grid method (level of detail) on `grid`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn render_grid(
+        &self,
+        ctx: &GpuContext,
+        model: &GpuModel,
+        grid: &crate::voxelize::VoxelGrid,
+        method: GridMethod,
+        view: &View,
+        set: &MarchSettings,
+        iopts: &IntersectOptions,
+        tf: &TransferFunction,
+        background: [f32; 4],
+        progress: &mut dyn FnMut(f32),
+    ) -> Result<Frame, GpuError> {
+        self.render_impl(
+            ctx,
+            model,
+            Some((grid, method)),
+            view,
+            set,
+            iopts,
+            tf,
+            background,
+            progress,
+        )
     }
 
     /// Renders one frame with the direct method.
@@ -192,7 +408,31 @@ impl Raycaster {
         background: [f32; 4],
         progress: &mut dyn FnMut(f32),
     ) -> Result<Frame, GpuError> {
+        self.render_impl(ctx, model, None, view, set, iopts, tf, background, progress)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn render_impl(
+        &self,
+        ctx: &GpuContext,
+        model: &GpuModel,
+        grid: Option<(&crate::voxelize::VoxelGrid, GridMethod)>,
+        view: &View,
+        set: &MarchSettings,
+        iopts: &IntersectOptions,
+        tf: &TransferFunction,
+        background: [f32; 4],
+        progress: &mut dyn FnMut(f32),
+    ) -> Result<Frame, GpuError> {
         let start = std::time::Instant::now();
+        let grid_pass = match grid {
+            Some((g, m)) => Some((
+                self.grid_pipeline(ctx, m)?,
+                self.grid_bind_group(ctx, model, g)?,
+                m,
+            )),
+            None => None,
+        };
         let dev = &ctx.device;
         let (w, h) = (view.width, view.height);
         let n = (w as u64) * (h as u64);
@@ -372,12 +612,27 @@ impl Raycaster {
                 ctx.queue
                     .write_buffer(march_buf, 0, bytemuck::bytes_of(&band));
                 let mut enc = dev.create_command_encoder(&Default::default());
-                for pipeline in [&self.intersect, &self.march] {
+                let first = grid_pass.as_ref().is_none_or(|g| g.2.needs_intersections());
+                if first {
                     let mut pass = enc.begin_compute_pass(&Default::default());
-                    pass.set_pipeline(pipeline);
+                    pass.set_pipeline(&self.intersect);
                     pass.set_bind_group(0, &model.bind_group, &[]);
                     pass.set_bind_group(1, bg, &[]);
                     pass.set_bind_group(2, &faces.bind_group, &[]);
+                    pass.dispatch_workgroups(w.div_ceil(8), rows.div_ceil(8), 1);
+                }
+                {
+                    let mut pass = enc.begin_compute_pass(&Default::default());
+                    pass.set_bind_group(0, &model.bind_group, &[]);
+                    pass.set_bind_group(1, bg, &[]);
+                    pass.set_bind_group(2, &faces.bind_group, &[]);
+                    match &grid_pass {
+                        Some((pipeline, grid_bg, _)) => {
+                            pass.set_pipeline(pipeline);
+                            pass.set_bind_group(3, grid_bg, &[]);
+                        }
+                        None => pass.set_pipeline(&self.march),
+                    }
                     pass.dispatch_workgroups(w.div_ceil(8), rows.div_ceil(8), 1);
                 }
                 ctx.queue.submit([enc.finish()]);
