@@ -609,3 +609,49 @@ impl VoxelGrid {
         Ok(v[..at.len()].iter().map(|s| [s[0], s[1]]).collect())
     }
 }
+
+/// The grid a renderer keeps between frames: rebuilt only when the grid itself changes (its
+/// resolution or box, or more mip levels are needed), never for a new method, transfer function
+/// or camera (post-classification: the grid holds field values).
+#[derive(Debug, Default)]
+pub struct GridCache {
+    grid: Option<VoxelGrid>,
+    /// Voxelizations run so far.
+    pub builds: u32,
+}
+
+impl GridCache {
+    /// The grid for `spec` with at least `levels` mip levels, voxelizing only if needed.
+    pub fn get(
+        &mut self,
+        ctx: &GpuContext,
+        model: &GpuModel,
+        voxelizer: &Voxelizer,
+        spec: &GridSpec,
+        levels: u32,
+        progress: &mut dyn FnMut(f32),
+    ) -> Result<&VoxelGrid, GpuError> {
+        let fits = self
+            .grid
+            .as_ref()
+            .is_some_and(|g| g.spec == *spec && g.levels >= levels.min(spec.full_mip_count()));
+        if !fits {
+            self.grid = None;
+            let opts = VoxelizeOptions {
+                levels: Some(levels),
+                ..Default::default()
+            };
+            self.grid = Some(voxelizer.voxelize(ctx, model, spec, &opts, progress)?);
+            self.builds += 1;
+        }
+        self.grid.as_ref().ok_or_else(|| GpuError::Internal {
+            what: "the grid cache".into(),
+            message: "no grid".into(),
+        })
+    }
+
+    /// Drops the grid (a new model).
+    pub fn clear(&mut self) {
+        self.grid = None;
+    }
+}

@@ -1,0 +1,294 @@
+//! Level of detail on the adapter `GpuContext` finds (lavapipe in CI), small images and grids.
+//!
+//! - Where the geometric criterion never holds (a coarse grid: V_d larger than every pixel
+//!   footprint), every hybrid and the hierarchy give the direct method's image; where it always
+//!   holds (far away), hybrid direct/thin gives thin and hybrid direct/thick gives thick.
+//! - On a trivial geometry (identity map, linear field: thesis 4.4, the control case) every method
+//!   agrees with direct within the dE gates.
+//! - The thin method's artifact (Case C) is reproduced: thick has a lower max dE than thin against
+//!   the CPU reference.
+//! - Switching method or transfer function never re-voxelizes; changing the grid resolution does.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use common::*;
+use isovox::core::intersect::{IntersectOptions, PatchSet};
+use isovox::core::raycast::{MarchSettings, View};
+use isovox::core::scene::{Camera, Scene, TransferFunction};
+use isovox::core::voxel::GridSpec;
+use isovox::core::{Block, KnotVector, Model, SplineVolume};
+use isovox::gpu::raycast::{Frame, GridMethod, Raycaster, f32_settings};
+use isovox::gpu::voxelize::{GridCache, Voxelizer};
+use isovox::gpu::{GpuContext, GpuModel};
+use isovox_eval::delta_e_image;
+
+const ALL_GRID: [GridMethod; 7] = [
+    GridMethod::Voxelized,
+    GridMethod::ThinBoundaryAccurate,
+    GridMethod::ThickBoundaryAccurate,
+    GridMethod::HybridDirectThin,
+    GridMethod::HybridDirectThick,
+    GridMethod::HybridDirectVoxelized,
+    GridMethod::LodHierarchy,
+];
+
+/// One model on the GPU with its ray-caster and grid cache.
+struct Setup {
+    ctx: GpuContext,
+    model: Model,
+    gm: GpuModel,
+    rc: Raycaster,
+    vox: Voxelizer,
+    cache: GridCache,
+}
+
+impl Setup {
+    fn new(ctx: &GpuContext, model: Model) -> Self {
+        let patches = PatchSet::new(&model, &Default::default());
+        let gm = GpuModel::upload_with_faces(ctx, &model, &patches).unwrap();
+        let rc = Raycaster::new(ctx, &gm).unwrap();
+        let vox = Voxelizer::new(ctx, &gm).unwrap();
+        Self {
+            ctx: ctx.clone(),
+            model,
+            gm,
+            rc,
+            vox,
+            cache: GridCache::default(),
+        }
+    }
+
+    fn settings(&self, scene: &Scene) -> (MarchSettings, IntersectOptions) {
+        let size = self.model.size();
+        let set = MarchSettings::direct(&scene.render, size);
+        f32_settings(&set, &IntersectOptions::reference(size), size)
+    }
+
+    fn direct(&self, scene: &Scene, view: &View, tf: &TransferFunction) -> Frame {
+        let (set, io) = self.settings(scene);
+        self.rc
+            .render(&self.ctx, &self.gm, view, &set, &io, tf, scene.background)
+            .unwrap()
+    }
+
+    fn grid(
+        &mut self,
+        scene: &Scene,
+        view: &View,
+        tf: &TransferFunction,
+        m: GridMethod,
+        res: [u32; 3],
+    ) -> Frame {
+        let (set, io) = self.settings(scene);
+        let spec = GridSpec::for_model(&self.model, res);
+        let levels = m.levels_needed(spec.full_mip_count());
+        let grid = self
+            .cache
+            .get(&self.ctx, &self.gm, &self.vox, &spec, levels, &mut |_| {})
+            .unwrap();
+        self.rc
+            .render_grid(
+                &self.ctx,
+                &self.gm,
+                grid,
+                m,
+                view,
+                &set,
+                &io,
+                tf,
+                scene.background,
+                &mut |_| {},
+            )
+            .unwrap()
+    }
+}
+
+fn de(a: &Frame, b: &Frame) -> isovox_eval::DeltaE {
+    delta_e_image(&frame_image(a).to_srgb8(), &frame_image(b).to_srgb8()).unwrap()
+}
+
+/// The camera moved `factor` times further from its target (the model shrinks on screen, each
+/// pixel's footprint grows `factor` times).
+fn far(camera: &Camera, factor: f64) -> Camera {
+    let eye = glam::DVec3::from_array(camera.eye);
+    let target = glam::DVec3::from_array(camera.target);
+    let mut c = camera.clone();
+    c.eye = (target + (eye - target) * factor).to_array();
+    c.near = camera.near * factor;
+    c.far = camera.far * factor;
+    c
+}
+
+#[test]
+fn hybrids_follow_the_criterion_at_its_extremes() {
+    let Some(gpu) = Gpu::new() else { return };
+    let (scene, model, tf) = scene("case_a_switchover.toml");
+    let mut s = Setup::new(&gpu.ctx, model);
+    // Never: a 6x6x24 grid (V_d about 0.075) against pixel radii below 0.01.
+    let view = View::with_size(&scene.camera, 96, 72);
+    let direct = s.direct(&scene, &view, &tf);
+    // The hierarchy first: it builds the full mip chain, which the hybrids then reuse.
+    for m in [
+        GridMethod::LodHierarchy,
+        GridMethod::HybridDirectThin,
+        GridMethod::HybridDirectThick,
+        GridMethod::HybridDirectVoxelized,
+    ] {
+        let f = s.grid(&scene, &view, &tf, m, [6, 6, 24]);
+        assert_eq!(
+            f.stats.iter().map(|st| st[2]).sum::<u32>(),
+            0,
+            "{m:?}: grid samples where the criterion never holds"
+        );
+        let d = de(&f, &direct);
+        eprintln!("never: {m:?} vs direct: max dE {:.4}", d.max);
+        assert!(
+            d.max < 0.5,
+            "{m:?} differs from direct (max dE {}) though it never used the grid",
+            d.max
+        );
+    }
+    // Always: 15 times further (Case B: the pixel radius grows 15 times, above V_d = 0.039).
+    let view = View::with_size(&far(&scene.camera, 15.0), 96, 72);
+    for (hybrid, plain) in [
+        (
+            GridMethod::HybridDirectThin,
+            GridMethod::ThinBoundaryAccurate,
+        ),
+        (
+            GridMethod::HybridDirectThick,
+            GridMethod::ThickBoundaryAccurate,
+        ),
+    ] {
+        let h = s.grid(&scene, &view, &tf, hybrid, [12, 12, 48]);
+        let p = s.grid(&scene, &view, &tf, plain, [12, 12, 48]);
+        assert!(
+            h.stats.iter().map(|st| st[2]).sum::<u32>() > 0,
+            "{hybrid:?}: no grid samples far away"
+        );
+        let d = de(&h, &p);
+        eprintln!("always: {hybrid:?} vs {plain:?}: max dE {:.4}", d.max);
+        assert!(
+            d.max < 0.5,
+            "{hybrid:?} differs from {plain:?} (max dE {}) though the criterion always held",
+            d.max
+        );
+    }
+    // One grid for all of that: resolution changes rebuilt it, methods did not.
+    assert_eq!(
+        s.cache.builds, 2,
+        "the grid is voxelized once per resolution"
+    );
+}
+
+#[test]
+fn every_method_agrees_with_direct_on_the_control_case() {
+    let Some(gpu) = Gpu::new() else { return };
+    // Identity map on [0, 1]^3, linear field rho = x + y + z (trilinear reconstruction is exact).
+    let k = || KnotVector::new(vec![0.0, 0.0, 1.0, 1.0], 2).unwrap();
+    let mut coefs = Vec::new();
+    let mut field = Vec::new();
+    for kk in 0..2 {
+        for j in 0..2 {
+            for i in 0..2 {
+                coefs.extend([i as f64, j as f64, kk as f64]);
+                field.push((i + j + kk) as f64);
+            }
+        }
+    }
+    let geo = SplineVolume::new([k(), k(), k()], 3, coefs, None).unwrap();
+    let f = SplineVolume::new([k(), k(), k()], 1, field, None).unwrap();
+    let model = Model {
+        blocks: vec![Block::new("cube", geo, Some(f)).unwrap()],
+        field_name: Some("x+y+z".into()),
+    };
+    let mut scene = Scene::default_scene();
+    scene.camera = Camera::fit(
+        &model.bbox(),
+        glam::DVec3::new(-1.0, -0.7, -0.5),
+        glam::DVec3::Z,
+        30.0,
+        [64, 48],
+    );
+    scene.render.step = 0.02;
+    scene.render.standard_length = 0.1;
+    let tf = scene.transfer_function(model.field_range()).unwrap();
+    let mut s = Setup::new(&gpu.ctx, model);
+    let view = View::new(&scene.camera);
+    let direct = s.direct(&scene, &view, &tf);
+    for m in ALL_GRID {
+        // The voxelized method starts and ends half a voxel inside the boundary (a sample there
+        // touches the invalid border), which at grazing corners costs more than the max gate at
+        // 64^3: it gets 128^3. The others meet the boundary on the spline.
+        let res = if m == GridMethod::Voxelized || m == GridMethod::HybridDirectVoxelized {
+            [128; 3]
+        } else {
+            [64; 3]
+        };
+        let f = s.grid(&scene, &view, &tf, m, res);
+        let d = de(&f, &direct);
+        eprintln!(
+            "control case: {m:?} vs direct: mean dE {:.3}, max {:.3}",
+            d.mean, d.max
+        );
+        assert!(
+            d.mean < 1.0 && d.max < 5.0,
+            "{m:?}: mean dE {}, max {} against direct on the control case",
+            d.mean,
+            d.max
+        );
+    }
+}
+
+#[test]
+fn thick_reduces_the_thin_artifact_of_case_c() {
+    let Some(gpu) = Gpu::new() else { return };
+    let (scene, model, tf) = scene("case_c_artifacts.toml");
+    let view = View::with_size(&scene.camera, 96, 72);
+    let mut s = Setup::new(&gpu.ctx, model);
+    // The GPU reference (thesis 5.3: half the step, 40 supersampling steps, tight Newton): a
+    // silhouette pixel that f32 decides differently from f64 then counts against neither method.
+    let size = s.model.size();
+    let (rset, rio) = f32_settings(
+        &MarchSettings::reference(&scene.render, size, 0.5 * scene.render.step),
+        &IntersectOptions::reference(size),
+        size,
+    );
+    let reference = frame_image(
+        &s.rc
+            .render(&s.ctx, &s.gm, &view, &rset, &rio, &tf, scene.background)
+            .unwrap(),
+    );
+    let thin = s.grid(
+        &scene,
+        &view,
+        &tf,
+        GridMethod::ThinBoundaryAccurate,
+        [24, 24, 96],
+    );
+    let thick = s.grid(
+        &scene,
+        &view,
+        &tf,
+        GridMethod::ThickBoundaryAccurate,
+        [24, 24, 96],
+    );
+    let r = reference.to_srgb8();
+    let d_thin = delta_e_image(&frame_image(&thin).to_srgb8(), &r).unwrap();
+    let d_thick = delta_e_image(&frame_image(&thick).to_srgb8(), &r).unwrap();
+    eprintln!(
+        "case C vs reference: thin max dE {:.2} mean {:.3}; thick max {:.2} mean {:.3}",
+        d_thin.max, d_thin.mean, d_thick.max, d_thick.mean
+    );
+    assert!(
+        d_thick.max < d_thin.max,
+        "thick (max dE {}) should beat thin (max dE {}) on case C",
+        d_thick.max,
+        d_thin.max
+    );
+    assert_eq!(
+        s.cache.builds, 1,
+        "switching thin -> thick must not re-voxelize"
+    );
+}
