@@ -528,6 +528,9 @@ fn length_of(v: vec3<f32>) -> f32 {
 // that level's V_d). Keep the numbers in sync with `GridMethod` in crates/isovox-gpu/src/raycast.rs.
 
 override METHOD: u32 = 2u;
+// Whether the grid texture can be filtered by the sampler (FLOAT32_FILTERABLE); if not, the
+// shader interpolates trilinearly by hand from eight texel loads (the same weights).
+override GRID_FILTERABLE: bool = true;
 
 const M_VOXELIZED: u32 = 1u;
 const M_THIN: u32 = 2u;
@@ -563,11 +566,35 @@ fn grid_sample(x: vec3<f32>, level: u32) -> vec2<f32> {
     if any(tc < vec3<f32>(0.0)) || any(tc > vec3<f32>(1.0)) {
         return vec2<f32>(0.0);
     }
-    let v = textureSampleLevel(grid_tex, grid_sampler, tc, f32(level)).xy;
+    var v: vec2<f32>;
+    if GRID_FILTERABLE {
+        v = textureSampleLevel(grid_tex, grid_sampler, tc, f32(level)).xy;
+    } else {
+        v = trilinear_by_hand(tc, level);
+    }
     if v.y >= gp.misc.x {
         return vec2<f32>(v.x / v.y, 1.0);
     }
     return vec2<f32>(0.0);
+}
+
+// Trilinear interpolation from texel loads, texels outside the grid reading as the invalid border.
+fn trilinear_by_hand(tc: vec3<f32>, level: u32) -> vec2<f32> {
+    let dims = vec3<i32>(textureDimensions(grid_tex, level));
+    let p = tc * vec3<f32>(dims) - 0.5;
+    let i0 = vec3<i32>(floor(p));
+    let f = p - floor(p);
+    var acc = vec2<f32>(0.0);
+    for (var c = 0u; c < 8u; c++) {
+        let o = vec3<i32>(i32(c & 1u), i32((c >> 1u) & 1u), i32((c >> 2u) & 1u));
+        let q = i0 + o;
+        let wv = select(1.0 - f, f, vec3<bool>(o == vec3<i32>(1)));
+        let wgt = wv.x * wv.y * wv.z;
+        if all(q >= vec3<i32>(0)) && all(q < dims) {
+            acc += wgt * textureLoad(grid_tex, q, i32(level)).xy;
+        }
+    }
+    return acc;
 }
 
 // The grid level the criterion allows at x (0 = the spline; l >= 1 = mip l - 1), never below

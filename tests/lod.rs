@@ -292,3 +292,40 @@ fn thick_reduces_the_thin_artifact_of_case_c() {
         "switching thin -> thick must not re-voxelize"
     );
 }
+
+#[test]
+fn trilinear_by_hand_matches_the_sampler() {
+    // The fallback for adapters without FLOAT32_FILTERABLE: eight texel loads with the same
+    // weights as the sampler's trilinear filter (and the border as invalid).
+    let Some(gpu) = Gpu::new() else { return };
+    let (scene, model, tf) = scene("twisted_bar.toml");
+    let view = View::with_size(&scene.camera, 64, 48);
+    let mut s = Setup::new(&gpu.ctx, model);
+    let hw = s.grid(
+        &scene,
+        &view,
+        &tf,
+        GridMethod::ThinBoundaryAccurate,
+        [16, 16, 64],
+    );
+    s.rc.manual_filtering = true;
+    let by_hand = s.grid(
+        &scene,
+        &view,
+        &tf,
+        GridMethod::ThinBoundaryAccurate,
+        [16, 16, 64],
+    );
+    let d = de(&hw, &by_hand);
+    eprintln!(
+        "trilinear by hand vs sampler: mean dE {:.4}, max {:.4}",
+        d.mean, d.max
+    );
+    assert!(
+        d.mean < 0.05 && d.max < 1.0,
+        "mean dE {}, max {}",
+        d.mean,
+        d.max
+    );
+    assert_eq!(s.cache.builds, 1);
+}

@@ -53,6 +53,22 @@ enum Command {
         #[arg(long)]
         level: Option<usize>,
     },
+    /// Render a scene with every method (one voxel grid for all), write each image with its
+    /// hybrid-ratio and dE images, and print a table: time, samples, grid share, dE against the
+    /// CPU reference.
+    Methods {
+        /// A scene (`.toml`); default: the embedded default scene.
+        input: Option<String>,
+        /// Voxel grid: `N` per axis or `NXxNYxNZ` (default: the scene's).
+        #[arg(long, value_parser = parse_res)]
+        grid: Option<Resolution>,
+        /// Image size `WxH` (default: the scene's).
+        #[arg(long, value_parser = parse_size)]
+        size: Option<[u32; 2]>,
+        /// Output directory.
+        #[arg(short, long)]
+        out: PathBuf,
+    },
     /// CIEDE2000 colour difference of two images of the same size (all pixels): max, mean, variance.
     Diff(DiffArgs),
     /// Ray-cast a scene (or a model file, with a fitted camera and a default transfer function)
@@ -186,6 +202,12 @@ fn run(cli: Cli) -> Result<()> {
             level,
         } => info(&input, field_file, field, level),
         Command::Diff(d) => diff(&d),
+        Command::Methods {
+            input,
+            grid,
+            size,
+            out,
+        } => methods(input.as_deref().unwrap_or(DEFAULT_SCENE), grid, size, &out),
         Command::Render {
             input,
             method,
@@ -751,6 +773,163 @@ fn diff(d: &DiffArgs) -> Result<()> {
         isovox_eval::MEAN_GATE,
         isovox_eval::MAX_GATE,
         if pass { "pass" } else { "fail" }
+    );
+    Ok(())
+}
+
+fn methods(
+    input: &str,
+    grid: Option<Resolution>,
+    size: Option<[u32; 2]>,
+    out: &std::path::Path,
+) -> Result<()> {
+    use isovox_core::intersect::{IntersectOptions, PatchSet};
+    use isovox_core::raycast::{MarchSettings, View, render_cpu};
+    use isovox_core::scene::Method;
+    use isovox_core::voxel::GridSpec;
+    use isovox_gpu::raycast::{GridMethod, f32_settings};
+    let (scene, model, warnings) =
+        scene_for(input, None, None, None).with_context(|| format!("cannot load {input}"))?;
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let range = if model.has_field() {
+        model.field_range().unwrap_or((0.0, 1.0))
+    } else {
+        (0.0, 1.0)
+    };
+    let tf = scene
+        .transfer_function(Some(range))
+        .map_err(|e| anyhow::anyhow!("{input}: transfer_function: {e}"))?;
+    let [w, h] = size.unwrap_or(scene.camera.resolution);
+    let view = View::with_size(&scene.camera, w, h);
+    let size_m = model.size();
+    let iopts = IntersectOptions::reference(size_m);
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let t = std::time::Instant::now();
+    let rset = MarchSettings::reference(&scene.render, size_m, 0.5 * scene.render.step);
+    let reference = isovox_eval::RgbaImage {
+        width: w,
+        height: h,
+        data: render_cpu(&model, &tf, &view, &rset, &iopts, scene.background, threads).rgba,
+    };
+    reference.write_png(out.join("reference.png"))?;
+    println!(
+        "reference (CPU f64, step {:.5}, 40 supersampling steps): {:.2} s",
+        rset.step,
+        t.elapsed().as_secs_f64()
+    );
+    let ctx = isovox_gpu::GpuContext::headless()?;
+    let patches = PatchSet::new(&model, &Default::default());
+    let gm = isovox_gpu::GpuModel::upload_with_faces(&ctx, &model, &patches)?;
+    let rc = isovox_gpu::raycast::Raycaster::new(&ctx, &gm)?;
+    let vox = isovox_gpu::voxelize::Voxelizer::new(&ctx, &gm)?;
+    let spec = match grid {
+        Some(Resolution::Cubic(n)) => GridSpec::for_model(&model, [n; 3]),
+        Some(Resolution::PerAxis(r)) => GridSpec::for_model(&model, r),
+        None => GridSpec::for_model(&model, scene.render.voxel_resolution.dims()),
+    };
+    let mut cache = isovox_gpu::voxelize::GridCache::default();
+    let set = MarchSettings::direct(&scene.render, size_m);
+    let (set_gpu, io_gpu) = f32_settings(&set, &iopts, size_m);
+    println!(
+        "{} on {w}x{h}, step {:.5}, adapter {}",
+        input,
+        set.step,
+        ctx.describe()
+    );
+    println!(
+        "| method | frame s | max #S | mean #S | grid share | mean dE | max dE | var dE | gates |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for method in Method::ALL
+        .iter()
+        .copied()
+        .filter(|m| *m != Method::Reference)
+    {
+        let frame = match GridMethod::of(method) {
+            None => {
+                rc.render(&ctx, &gm, &view, &set_gpu, &io_gpu, &tf, scene.background)?;
+                rc.render(&ctx, &gm, &view, &set_gpu, &io_gpu, &tf, scene.background)?
+            }
+            Some(gmeth) => {
+                // All levels at once: the hierarchy needs them, and one grid serves every method.
+                let _ = gmeth;
+                let g = cache.get(&ctx, &gm, &vox, &spec, spec.full_mip_count(), &mut |_| {})?;
+                rc.render_grid(
+                    &ctx,
+                    &gm,
+                    g,
+                    gmeth,
+                    &view,
+                    &set_gpu,
+                    &io_gpu,
+                    &tf,
+                    scene.background,
+                    &mut |_| {},
+                )?;
+                rc.render_grid(
+                    &ctx,
+                    &gm,
+                    g,
+                    gmeth,
+                    &view,
+                    &set_gpu,
+                    &io_gpu,
+                    &tf,
+                    scene.background,
+                    &mut |_| {},
+                )?
+            }
+        };
+        let img = isovox_eval::RgbaImage {
+            width: w,
+            height: h,
+            data: frame.rgba.clone(),
+        };
+        img.write_png(out.join(format!("{}.png", method.name())))?;
+        let ratio = isovox_eval::RgbaImage::from_fn(w, h, |x, y| {
+            let s = frame.stats[(x + w * y) as usize];
+            let t = if s[1] + s[2] == 0 {
+                0.0
+            } else {
+                s[2] as f64 / (s[1] + s[2]) as f64
+            };
+            let l = isovox_eval::srgb_to_linear(t) as f32;
+            [l, l, l, 1.0]
+        });
+        ratio.write_png(out.join(format!("{}_ratio.png", method.name())))?;
+        let de = isovox_eval::delta_e_image(&img.to_srgb8(), &reference.to_srgb8())?;
+        isovox_eval::write_png8(
+            &de.color_map(),
+            out.join(format!("{}_dE.png", method.name())),
+        )?;
+        let spline: u64 = frame.stats.iter().map(|s| s[1] as u64).sum();
+        let gridn: u64 = frame.stats.iter().map(|s| s[2] as u64).sum();
+        println!(
+            "| {} | {:.3} | {} | {:.1} | {:.1}% | {:.3} | {:.2} | {:.3} | {} |",
+            method.name(),
+            frame.seconds,
+            frame.max_samples(),
+            frame.mean_samples(),
+            100.0 * gridn as f64 / (spline + gridn).max(1) as f64,
+            de.mean,
+            de.max,
+            de.variance,
+            if de.passes(isovox_eval::MEAN_GATE, isovox_eval::MAX_GATE) {
+                "pass"
+            } else {
+                "-"
+            }
+        );
+    }
+    let [nx, ny, nz] = spec.res;
+    println!(
+        "grid {nx}x{ny}x{nz} (V_d {:.5}), voxelized {} time(s); images in {}",
+        spec.voxel_diagonal(0),
+        cache.builds,
+        out.display()
     );
     Ok(())
 }

@@ -218,8 +218,11 @@ pub struct Raycaster {
     grid_pipeline_layout: wgpu::PipelineLayout,
     module: wgpu::ShaderModule,
     constants: Vec<(&'static str, f64)>,
+    /// Interpolate the grid by hand even where the sampler could (tests the fallback path).
+    pub manual_filtering: bool,
     /// `march_pixels_grid` per method, specialised on first use.
-    grid_pipelines: std::sync::Mutex<std::collections::HashMap<GridMethod, wgpu::ComputePipeline>>,
+    grid_pipelines:
+        std::sync::Mutex<std::collections::HashMap<(GridMethod, bool), wgpu::ComputePipeline>>,
 }
 
 impl Raycaster {
@@ -315,6 +318,7 @@ impl Raycaster {
                 module: module.clone(),
                 constants: constants.clone(),
                 grid_pipelines: Default::default(),
+                manual_filtering: false,
                 frame_layout,
             }
         })
@@ -329,11 +333,14 @@ impl Raycaster {
             what: "ray-casting".into(),
             message: e.to_string(),
         })?;
-        if let Some(p) = map.get(&method) {
+        let key = (method, self.manual_filtering);
+        if let Some(p) = map.get(&key) {
             return Ok(p.clone());
         }
         let mut constants = self.constants.clone();
         constants.push(("METHOD", method as u32 as f64));
+        let filterable = ctx.features.float32_filterable && !self.manual_filtering;
+        constants.push(("GRID_FILTERABLE", filterable as u32 as f64));
         let p = ctx.scoped("creating a grid-method pipeline", || {
             ctx.device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -348,7 +355,7 @@ impl Raycaster {
                     cache: None,
                 })
         })?;
-        map.insert(method, p.clone());
+        map.insert(key, p.clone());
         Ok(p)
     }
 

@@ -480,9 +480,10 @@ impl VoxelGrid {
     }
 
     /// The sampler the ray-caster uses on this grid: trilinear where `FLOAT32_FILTERABLE` is
-    /// available (else nearest, and the shader filters by hand), clamp-to-border with a
-    /// transparent (= invalid) border where available (else clamp-to-edge, and the shader treats
-    /// coordinates outside the grid as invalid).
+    /// available (else nearest, and `raycast.wgsl` interpolates by hand from eight texel loads:
+    /// `GRID_FILTERABLE = false`), clamp-to-border with a transparent (= invalid) border where
+    /// available (else clamp-to-edge; the ray-caster treats coordinates outside the grid as
+    /// invalid in either case).
     pub fn sampler(ctx: &GpuContext) -> wgpu::Sampler {
         let f = ctx.features;
         let filter = if f.float32_filterable {
