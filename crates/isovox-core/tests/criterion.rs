@@ -57,7 +57,7 @@ fn footprint_grows_linearly_with_depth_and_vanishes_at_the_eye() {
     assert!((r2 / r1 - 2.0).abs() < 1e-9, "{r1} {r2}");
     // Right in front of the near plane and at the eye.
     let r = v.pixel_radius(v.eye + 1e-9 * v.forward);
-    assert!(r.is_finite() && r >= 0.0 && r < 1e-10);
+    assert!((0.0..1e-10).contains(&r));
     assert_eq!(v.pixel_radius(v.eye), 0.0);
     // Behind the eye: never good enough for the grid.
     assert_eq!(v.pixel_radius(v.eye - v.forward), 0.0);
