@@ -71,7 +71,8 @@ struct GpuSegment {
 @group(1) @binding(4) var<storage, read> tf_table: array<vec4<f32>>;
 // Per pixel: linear RGBA over the background.
 @group(1) @binding(5) var<storage, read_write> colors: array<vec4<f32>>;
-// Per pixel: samples, spline samples, grid samples, 1 if capped.
+// Per pixel: samples, spline samples, grid samples, and bit 0 = capped, bits 1.. = the coarsest
+// level a grid sample came from (0 none, l >= 1 grid mip l - 1).
 @group(1) @binding(6) var<storage, read_write> ray_stats: array<vec4<u32>>;
 // Screen tiles of TILE x TILE pixels: (first index into tile_patches, count) per tile, and the
 // sub-patches whose projected bound touches the tile (raycast.rs `TileLists`). Which patches a
@@ -145,7 +146,9 @@ fn tangent_seed(j: u32) -> vec2<f32> {
 // intersect.rs `newton`: F(s, t, lambda) = S(s, t) - (o + lambda d), damped, (s, t) clamped to
 // the face domain with frozen coordinates, POLISH_ITERS more steps after convergence, one
 // evaluation site. Returns (lambda, s, t, 1), or w = 0 if it did not converge.
-fn ray_newton(f: SurfaceDesc, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32) -> vec4<f32> {
+// `o` is a point on the ray near the patch (the caller's origin moved to the patch box), so that
+// f32 keeps its precision for a camera far away; `near` is relative to it.
+fn ray_newton(f: SurfaceDesc, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32, near: f32) -> vec4<f32> {
     let lo = face_domain_lo(f);
     let hi = face_domain_hi(f);
     let tol = mp.isect.x;
@@ -195,7 +198,7 @@ fn ray_newton(f: SurfaceDesc, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambd
             h *= 0.5;
         }
     }
-    let ok = sqrt(fr) <= tol && x.z >= mp.isect.z;
+    let ok = sqrt(fr) <= tol && x.z >= near;
     return vec4<f32>(x.z, x.xy, select(0.0, 1.0, ok));
 }
 
@@ -269,7 +272,9 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
             seed = tangent_seed(j - 1u);
         }
         let f = surfaces[pa.info.x];
-        let root = ray_newton(f, o, d, mix(pa.st.xy, pa.st.zw, seed), l_mid);
+        // Newton from a ray origin moved to the patch (f32 precision for distant cameras).
+        let local = ray_newton(f, o + l_mid * d, d, mix(pa.st.xy, pa.st.zw, seed), 0.0, mp.isect.z - l_mid);
+        let root = vec4<f32>(l_mid + local.x, local.yzw);
         let keep = root.w != 0.0 && owns(pa, root.yz);
         j += 1u;
         if !keep {
@@ -660,6 +665,7 @@ fn march_pixels_grid(@builtin(global_invocation_id) gid_band: vec3<u32>) {
     // Hybrids and LOD: the grid level in use (0 = spline); thick: the last sample was a grid one.
     var level = select(0u, 1u, METHOD == M_VOXELIZED || METHOD == M_THIN || METHOD == M_THICK);
     var after_grid = false;
+    var max_level = 0u;
     loop {
         if seg >= n_segs || acc.alpha >= early {
             break;
@@ -715,11 +721,20 @@ fn march_pixels_grid(@builtin(global_invocation_id) gid_band: vec3<u32>) {
             s = shown_field(blocks[b], uvw_out);
             spline_samples += 1u;
         } else if use_level > 0u {
-            let gs = grid_sample(g, use_level - 1u);
+            var gs = grid_sample(g, use_level - 1u);
+            // The hierarchy: a coarse sample that touches the boundary is invalid; finer levels
+            // are tried before the spline (they are pixel-accurate here as well).
+            if METHOD == M_LOD {
+                while gs.y == 0.0 && use_level > 1u {
+                    use_level -= 1u;
+                    gs = grid_sample(g, use_level - 1u);
+                }
+            }
             if gs.y > 0.0 {
                 s = gs.x;
                 grid_samples += 1u;
                 after_grid = true;
+                max_level = max(max_level, use_level);
             } else if METHOD == M_THICK || METHOD == M_HYBRID_THICK || METHOD == M_LOD {
                 // No grid data here: the spline, from the last spline parameter; after grid
                 // samples with 16 iterations and no frustum stop (thesis 5.2.1).
@@ -762,5 +777,5 @@ fn march_pixels_grid(@builtin(global_invocation_id) gid_band: vec3<u32>) {
     let bg = view.background;
     let rest = 1.0 - acc.alpha;
     colors[pixel] = vec4<f32>(acc.rgb + rest * bg.rgb, acc.alpha + rest * bg.a);
-    ray_stats[pixel] = vec4<u32>(samples, spline_samples, grid_samples, capped);
+    ray_stats[pixel] = vec4<u32>(samples, spline_samples, grid_samples, capped | (max_level << 1u));
 }

@@ -175,11 +175,26 @@ fn hybrids_follow_the_criterion_at_its_extremes() {
             d.max
         );
     }
-    // One grid for all of that: resolution changes rebuilt it, methods did not.
-    assert_eq!(
-        s.cache.builds, 2,
-        "the grid is voxelized once per resolution"
+    // The hierarchy far away climbs to coarser mip levels (level l >= 2 is mip l - 1): 10x
+    // further the pixel radius (about 0.06) exceeds V_d of mip 1 of a 24x24x96 grid (0.039).
+    let view = View::with_size(&far(&scene.camera, 10.0), 96, 72);
+    let lod = s.grid(&scene, &view, &tf, GridMethod::LodHierarchy, [24, 24, 96]);
+    let tot = |f: &Frame, k: usize| f.stats.iter().map(|st| st[k] as u64).sum::<u64>();
+    eprintln!(
+        "far (10x): LOD coarsest level used {}; samples {}, spline {}, grid {}",
+        lod.max_level(),
+        tot(&lod, 0),
+        tot(&lod, 1),
+        tot(&lod, 2)
     );
+    assert!(
+        lod.max_level() >= 2,
+        "the hierarchy never left the full grid far away (level {})",
+        lod.max_level()
+    );
+    // Grids built: 6x6x24 with its mip chain (the hierarchy came first), 12x12x48 with one level
+    // (the hybrids and thin/thick need no more), 24x24x96 with its chain. Methods never rebuilt it.
+    assert_eq!(s.cache.builds, 3, "voxelizations");
 }
 
 #[test]

@@ -712,7 +712,7 @@ fn render(
     let mean_s = stats.iter().map(|s| s[0] as f64).sum::<f64>() / stats.len().max(1) as f64;
     let spline: u64 = stats.iter().map(|s| s[1] as u64).sum();
     let gridn: u64 = stats.iter().map(|s| s[2] as u64).sum();
-    let capped = stats.iter().filter(|s| s[3] != 0).count();
+    let capped = stats.iter().filter(|s| s[3] & 1 != 0).count();
     if let Some(p) = &lod.ratio {
         // Thesis fig. 5.6/5.9b: the share of grid samples per pixel; pixels without samples black.
         let img = isovox_eval::RgbaImage::from_fn(w, h, |x, y| {

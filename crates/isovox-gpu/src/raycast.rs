@@ -129,7 +129,8 @@ pub struct Frame {
     pub height: u32,
     /// Linear RGBA over the background, row-major, top row first.
     pub rgba: Vec<[f32; 4]>,
-    /// Per pixel: samples, spline samples, grid samples, capped (0/1).
+    /// Per pixel: samples, spline samples, grid samples, and bit 0 capped, bits 1.. the coarsest
+    /// level a grid sample came from (0 none, l >= 1 grid mip l - 1).
     pub stats: Vec<[u32; 4]>,
     /// Pixels whose hits overflowed the per-pixel list, and the hits lost.
     pub overflow_pixels: u32,
@@ -153,7 +154,11 @@ impl Frame {
         self.stats.iter().map(|s| s[0] as f64).sum::<f64>() / self.stats.len().max(1) as f64
     }
     pub fn capped(&self) -> usize {
-        self.stats.iter().filter(|s| s[3] != 0).count()
+        self.stats.iter().filter(|s| s[3] & 1 != 0).count()
+    }
+    /// The coarsest level any grid sample came from (0: none; l >= 1: grid mip l - 1).
+    pub fn max_level(&self) -> u32 {
+        self.stats.iter().map(|s| s[3] >> 1).max().unwrap_or(0)
     }
 }
 
