@@ -553,7 +553,6 @@ fn render(
     use isovox_core::intersect::{IntersectOptions, PatchSet};
     use isovox_core::raycast::{MarchSettings, View, render_cpu};
     use isovox_core::scene::Method;
-    use isovox_core::voxel::GridSpec;
     use isovox_gpu::raycast::GridMethod;
     let (scene, model, warnings) = scene_for(input, field_file, field, level)
         .with_context(|| format!("cannot load {input}"))?;
@@ -568,14 +567,7 @@ fn render(
     {
         bail!("--step {s}: the sampling distance must be a positive number");
     }
-    let range = if model.has_field() {
-        model.field_range().unwrap_or((0.0, 1.0))
-    } else {
-        (0.0, 1.0)
-    };
-    let tf = scene
-        .transfer_function(Some(range))
-        .map_err(|e| anyhow::anyhow!("{input}: transfer_function: {e}"))?;
+    let tf = transfer_function(input, &scene, &model)?;
     let [w, h] = size.unwrap_or(scene.camera.resolution);
     let view = View::with_size(&scene.camera, w, h);
     let size_m = model.size();
@@ -623,11 +615,7 @@ fn render(
         // The grid only for a method that samples it, with only the mip levels it can select.
         let grid = match grid_method {
             Some(gmeth) => {
-                let spec = match lod.grid {
-                    Some(Resolution::Cubic(n)) => GridSpec::for_model(&model, [n; 3]),
-                    Some(Resolution::PerAxis(r)) => GridSpec::for_model(&model, r),
-                    None => GridSpec::for_model(&model, scene.render.voxel_resolution.dims()),
-                };
+                let spec = grid_spec(&model, lod.grid, &scene);
                 let vox = isovox_gpu::voxelize::Voxelizer::new(&ctx, &gm)?;
                 let levels = gmeth.levels_needed(spec.full_mip_count());
                 let opts = isovox_gpu::voxelize::VoxelizeOptions {
@@ -786,7 +774,6 @@ fn methods(
     use isovox_core::intersect::{IntersectOptions, PatchSet};
     use isovox_core::raycast::{MarchSettings, View, render_cpu};
     use isovox_core::scene::Method;
-    use isovox_core::voxel::GridSpec;
     use isovox_gpu::raycast::{GridMethod, f32_settings};
     let (scene, model, warnings) =
         scene_for(input, None, None, None).with_context(|| format!("cannot load {input}"))?;
@@ -794,14 +781,7 @@ fn methods(
         eprintln!("warning: {w}");
     }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let range = if model.has_field() {
-        model.field_range().unwrap_or((0.0, 1.0))
-    } else {
-        (0.0, 1.0)
-    };
-    let tf = scene
-        .transfer_function(Some(range))
-        .map_err(|e| anyhow::anyhow!("{input}: transfer_function: {e}"))?;
+    let tf = transfer_function(input, &scene, &model)?;
     let [w, h] = size.unwrap_or(scene.camera.resolution);
     let view = View::with_size(&scene.camera, w, h);
     let size_m = model.size();
@@ -825,11 +805,7 @@ fn methods(
     let gm = isovox_gpu::GpuModel::upload_with_faces(&ctx, &model, &patches)?;
     let rc = isovox_gpu::raycast::Raycaster::new(&ctx, &gm)?;
     let vox = isovox_gpu::voxelize::Voxelizer::new(&ctx, &gm)?;
-    let spec = match grid {
-        Some(Resolution::Cubic(n)) => GridSpec::for_model(&model, [n; 3]),
-        Some(Resolution::PerAxis(r)) => GridSpec::for_model(&model, r),
-        None => GridSpec::for_model(&model, scene.render.voxel_resolution.dims()),
-    };
+    let spec = grid_spec(&model, grid, &scene);
     let mut cache = isovox_gpu::voxelize::GridCache::default();
     let set = MarchSettings::direct(&scene.render, size_m);
     let (set_gpu, io_gpu) = f32_settings(&set, &iopts, size_m);
@@ -932,4 +908,35 @@ fn methods(
         out.display()
     );
     Ok(())
+}
+
+/// The scene's transfer function over the model's field range (over [0, 1] for the parameter w
+/// a model without field shows).
+fn transfer_function(
+    input: &str,
+    scene: &isovox_core::scene::Scene,
+    model: &Model,
+) -> Result<isovox_core::scene::TransferFunction> {
+    let range = if model.has_field() {
+        model.field_range().unwrap_or((0.0, 1.0))
+    } else {
+        (0.0, 1.0)
+    };
+    scene
+        .transfer_function(Some(range))
+        .map_err(|e| anyhow::anyhow!("{input}: transfer_function: {e}"))
+}
+
+/// The voxel grid a render uses: `--grid` (N per axis or NXxNYxNZ), else the scene's.
+fn grid_spec(
+    model: &Model,
+    grid: Option<Resolution>,
+    scene: &isovox_core::scene::Scene,
+) -> isovox_core::voxel::GridSpec {
+    use isovox_core::voxel::GridSpec;
+    match grid {
+        Some(Resolution::Cubic(n)) => GridSpec::for_model(model, [n; 3]),
+        Some(Resolution::PerAxis(r)) => GridSpec::for_model(model, r),
+        None => GridSpec::for_model(model, scene.render.voxel_resolution.dims()),
+    }
 }

@@ -277,32 +277,11 @@ impl Raycaster {
                     cache: None,
                 })
             };
-            let filterable = ctx.features.float32_filterable;
+            let grid_entries =
+                crate::voxelize::grid_layout_entries(ctx.features.float32_filterable);
             let grid_layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("grid"),
-                entries: &[
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 0,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Texture {
-                            sample_type: wgpu::TextureSampleType::Float { filterable },
-                            view_dimension: wgpu::TextureViewDimension::D3,
-                            multisampled: false,
-                        },
-                        count: None,
-                    },
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 1,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Sampler(if filterable {
-                            wgpu::SamplerBindingType::Filtering
-                        } else {
-                            wgpu::SamplerBindingType::NonFiltering
-                        }),
-                        count: None,
-                    },
-                    uniform_entry(2),
-                ],
+                entries: &[grid_entries[0], grid_entries[1], uniform_entry(2)],
             });
             let grid_pipeline_layout =
                 dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
