@@ -1,0 +1,135 @@
+//! Opening files: scenes (`.toml`) as they are, model files (`.g2`, G+Smo `.xml`, IFEM
+//! `.hdf5`) with a fitted camera and the default transfer function, as the CLI's `render`
+//! does, so that the app and the CLI show the same picture of the same file.
+//!
+//! An IFEM result holds several fields; without a chosen one the loader reports the list
+//! (as the CLI's `info` does) and the UI lets the user pick.
+
+use isovox_core::Model;
+use isovox_core::formats::{self, LoadOptions, ifem::IfemField};
+use isovox_core::scene::{Camera, ModelSource, Scene};
+use std::path::{Path, PathBuf};
+
+/// Why a file did not open. The messages name the file, the place and the problem (the
+/// [`isovox_core::LoadError`] Display).
+#[derive(Debug, thiserror::Error)]
+pub enum OpenError {
+    #[error(transparent)]
+    Load(#[from] isovox_core::LoadError),
+    /// An IFEM file needs a field chosen from `fields`.
+    #[error("{path}: choose a field; the file has {}", fields.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", "))]
+    ChooseField {
+        path: PathBuf,
+        fields: Vec<IfemField>,
+    },
+    #[error("{path}: the model has no blocks")]
+    Empty { path: PathBuf },
+}
+
+/// A file opened: its scene (camera, transfer function, settings), its model and the
+/// readers' warnings.
+#[derive(Debug)]
+pub struct Opened {
+    pub scene: Scene,
+    pub model: Model,
+    pub warnings: Vec<String>,
+}
+
+/// The embedded default scene (the twisted bar) with its model.
+pub fn default_scene() -> Result<Opened, OpenError> {
+    let scene = Scene::default_scene();
+    let loaded = scene.load_model()?;
+    Ok(Opened {
+        scene,
+        model: loaded.model,
+        warnings: loaded.warnings,
+    })
+}
+
+/// Opens `path`: a scene file, or a model file (`field` picks an IFEM field).
+pub fn open(path: &Path, field: Option<&str>) -> Result<Opened, OpenError> {
+    let is = |exts: &[&str]| {
+        path.extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| exts.iter().any(|x| e.eq_ignore_ascii_case(x)))
+    };
+    if is(&["toml"]) {
+        let scene = Scene::load(path)?;
+        let loaded = scene.load_model()?;
+        if loaded.model.blocks.is_empty() {
+            return Err(OpenError::Empty { path: path.into() });
+        }
+        return Ok(Opened {
+            scene,
+            model: loaded.model,
+            warnings: loaded.warnings,
+        });
+    }
+    if is(&["hdf5", "h5"]) && field.is_none() {
+        let fields = formats::ifem::list_fields(path)?;
+        return Err(OpenError::ChooseField {
+            path: path.into(),
+            fields,
+        });
+    }
+    let loaded = formats::load_model(
+        path,
+        &LoadOptions {
+            field_name: field.map(str::to_string),
+            ..Default::default()
+        },
+    )?;
+    let model = loaded.model;
+    if model.blocks.is_empty() {
+        return Err(OpenError::Empty { path: path.into() });
+    }
+    let mut warnings = loaded.warnings;
+    let mut scene = Scene::default_scene();
+    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    scene.model = ModelSource::File {
+        path: absolute,
+        field_path: None,
+        field_name: field.map(str::to_string),
+        level: None,
+    };
+    scene.base_dir = PathBuf::new();
+    let res = scene.camera.resolution;
+    // The CLI's fitted camera and step for a model file.
+    scene.camera = Camera::fit(
+        &model.bbox(),
+        glam::DVec3::new(-1.0, -0.6, -0.8),
+        glam::DVec3::Z,
+        35.0,
+        res,
+    );
+    scene.render.step = model.size() / 200.0;
+    scene.render.standard_length = scene.render.step;
+    if !model.has_field() {
+        warnings.push("the model has no field: showing the parameter w of each block".into());
+    }
+    Ok(Opened {
+        scene,
+        model,
+        warnings,
+    })
+}
+
+/// The scene as a file the CLI renders from anywhere: model paths made absolute.
+pub fn portable_scene(scene: &Scene) -> Scene {
+    let mut s = scene.clone();
+    s.model = match scene.resolved_model() {
+        ModelSource::File {
+            path,
+            field_path,
+            field_name,
+            level,
+        } => ModelSource::File {
+            path: std::path::absolute(&path).unwrap_or(path),
+            field_path: field_path.map(|p| std::path::absolute(&p).unwrap_or(p)),
+            field_name,
+            level,
+        },
+        builtin => builtin,
+    };
+    s
+}

@@ -1,0 +1,266 @@
+//! The main window, headless (egui_kittest on wgpu, lavapipe here): panels and a rendered
+//! volume in the view, driven through the widgets. Rendering is made deterministic by waiting
+//! for the render worker (`IsovoxApp::wait_idle`) between UI passes.
+//!
+//! Snapshots: `tests/snapshots/*.png` (`UPDATE_SNAPSHOTS=1` rewrites them). The frame-time
+//! read-out varies run to run and is masked.
+#![allow(clippy::unwrap_used)]
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::{Harness, SnapshotOptions};
+use isovox_app::app::ViewMode;
+use isovox_app::{AppOptions, IsovoxApp};
+use isovox_core::scene::{Method, VoxelResolution};
+
+/// The GPU is there, or (outside CI) the test is skipped.
+fn have_gpu() -> bool {
+    isovox_gpu::device::test_context().is_some()
+}
+
+fn harness() -> Harness<'static, IsovoxApp> {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(800.0, 600.0))
+        .with_accessibility_check(false)
+        .wgpu()
+        .build_eframe(|cc| {
+            IsovoxApp::new(
+                &cc.egui_ctx,
+                &AppOptions {
+                    render_scale: Some(0.5),
+                    ..Default::default()
+                },
+                None,
+            )
+            .unwrap()
+        });
+    settle(&mut h);
+    h
+}
+
+/// UI passes and worker waits until a pass sends nothing new.
+fn settle(h: &mut Harness<'static, IsovoxApp>) {
+    for _ in 0..20 {
+        h.run_steps(2);
+        if h.state().is_idle() {
+            h.run_steps(1);
+            if h.state().is_idle() {
+                return;
+            }
+        }
+        h.state_mut().wait_idle();
+    }
+    panic!("the app did not settle");
+}
+
+fn snapshot_options() -> SnapshotOptions {
+    // Text antialiasing and the renderer's last bits may differ between machines; the view
+    // itself is checked by numbers below.
+    SnapshotOptions::new()
+        .threshold(2.0)
+        .max_failed_pixels(1500)
+}
+
+fn snapshot(h: &mut Harness<'static, IsovoxApp>, name: &str) {
+    if let Some(r) = h.state().timing_rect {
+        h.mask(r);
+    }
+    h.snapshot_options(name, &snapshot_options());
+}
+
+/// Pixels of the view image that are not the (white) background.
+fn non_background(app: &mut IsovoxApp) -> (usize, usize) {
+    let img = app.view_pixels().unwrap();
+    let n = img
+        .pixels
+        .iter()
+        .filter(|c| {
+            let [r, g, b, _] = c.to_array();
+            r < 235 || g < 235 || b < 235
+        })
+        .count();
+    (n, img.pixels.len())
+}
+
+#[test]
+fn main_window_shows_the_twisted_bar() {
+    if !have_gpu() {
+        return;
+    }
+    let t = std::time::Instant::now();
+    let mut h = harness();
+    let app = h.state_mut();
+    let shown = app.shown.as_ref().unwrap();
+    assert!(!shown.request.interactive);
+    let [w, h_px] = shown.request.size;
+    assert!(
+        (200..=400).contains(&w) && (150..=300).contains(&h_px),
+        "view {w}x{h_px}"
+    );
+    assert_eq!(shown.frame.non_finite(), 0);
+    let (n, total) = non_background(app);
+    assert!(
+        n > total / 20 && n < total * 9 / 10,
+        "{n} of {total} pixels show the bar"
+    );
+    assert!(app.adapter.is_some());
+    eprintln!(
+        "first frame {w}x{h_px}: {:.3} s; window test set-up {:.1} s",
+        app.shown.as_ref().unwrap().seconds,
+        t.elapsed().as_secs_f64()
+    );
+    // The panels are there.
+    h.get_by_label("Transfer function");
+    h.get_by_label("Camera");
+    h.get_by_label("Rendering");
+    snapshot(&mut h, "main_window");
+    // The rendered window shows the volume: non-background colours in the view's rect.
+    let image = h.render().unwrap();
+    let rect = h.state().view_rect.unwrap();
+    let mut coloured = 0;
+    let mut count = 0;
+    for y in rect.min.y as u32..rect.max.y as u32 {
+        for x in rect.min.x as u32..rect.max.x as u32 {
+            let p = image.get_pixel(x, y).0;
+            count += 1;
+            if p[0].abs_diff(p[1]) > 40 || p[1].abs_diff(p[2]) > 40 {
+                coloured += 1;
+            }
+        }
+    }
+    assert!(coloured > count / 50, "{coloured} of {count} coloured");
+}
+
+#[test]
+fn switch_method_and_step_through_the_widgets() {
+    if !have_gpu() {
+        return;
+    }
+    let mut h = harness();
+    let before = h.state().shown.as_ref().unwrap().frame.clone();
+    // A small grid keeps lavapipe quick (the default scene asks for 512^3).
+    h.state_mut().settings.voxel_resolution = VoxelResolution::PerAxis([24, 24, 64]);
+    h.get_by_label("method").click();
+    h.run_steps(2);
+    h.get_by_label("voxelized").click();
+    settle(&mut h);
+    let app = h.state();
+    assert_eq!(app.settings.method, Method::Voxelized);
+    let shown = app.shown.as_ref().unwrap();
+    assert_eq!(shown.request.settings.method, Method::Voxelized);
+    assert!(app.grid_info.is_some());
+    let grid: u64 = shown.frame.stats.iter().map(|s| s[2] as u64).sum();
+    let spline: u64 = shown.frame.stats.iter().map(|s| s[1] as u64).sum();
+    assert!(grid > 0 && spline == 0, "grid {grid}, spline {spline}");
+    assert_ne!(shown.frame.rgba, before.rgba);
+    // The hybrid-ratio view of a voxelized frame is white where there are samples.
+    h.get_by_label("Hybrid ratio").click();
+    settle(&mut h);
+    assert_eq!(h.state().view_mode, ViewMode::HybridRatio);
+    let img = h.state_mut().view_pixels().unwrap();
+    assert!(img.pixels.iter().any(|c| c.r() == 255));
+    snapshot(&mut h, "voxelized_hybrid_ratio");
+    h.get_by_label("Colour").click();
+    // The step: set through the widget (accesskit's SetValue, what a screen reader does).
+    let step = h.state().settings.step;
+    h.get_by_label("step").set_value_accesskit(2.0 * step);
+    settle(&mut h);
+    let app = h.state();
+    assert!(
+        (app.settings.step - 2.0 * step).abs() < 1e-9,
+        "{}",
+        app.settings.step
+    );
+    assert!(
+        (app.shown.as_ref().unwrap().request.settings.step - 2.0 * step).abs() < 1e-9,
+        "the frame was not re-rendered with the new step"
+    );
+}
+
+#[test]
+fn a_failed_load_shows_the_error_and_keeps_the_model() {
+    if !have_gpu() {
+        return;
+    }
+    let mut h = harness();
+    let generation = h.state().model.generation;
+    let dir = std::env::temp_dir().join(format!("isovox-app-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("broken.g2");
+    std::fs::write(&bad, "700 1 0 0\n3 0\n2 2 0 0 1 1\nnot-a-number\n").unwrap();
+    let path = h.get_by_label("path");
+    path.focus();
+    path.type_text(&bad.display().to_string());
+    h.run_steps(1);
+    h.get_by_label("Open").click();
+    settle(&mut h);
+    let app = h.state();
+    let err = app.error.clone().unwrap();
+    assert!(err.contains("broken.g2"), "{err}");
+    assert_eq!(app.model.generation, generation, "the model was replaced");
+    assert_eq!(app.model.model.blocks.len(), 1);
+    assert!(app.shown.is_some());
+    h.get_by_label_contains("broken.g2");
+    snapshot(&mut h, "failed_load");
+}
+
+#[test]
+fn the_saved_scene_round_trips_and_the_cli_form_matches() {
+    if !have_gpu() {
+        return;
+    }
+    let mut h = harness();
+    // Move the camera a little and edit the transfer function so the scene is not the default.
+    isovox_app::camera::orbit(&mut h.state_mut().camera, 0.3, 0.1);
+    h.state_mut().tf.add_point(0.4);
+    settle(&mut h);
+    let dir = std::env::temp_dir().join(format!("isovox-app-scene-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("view.toml");
+    h.state_mut().save_scene(&path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let loaded = isovox_core::scene::Scene::from_str(&text, &path).unwrap();
+    let mut expected = h.state().current_scene();
+    expected.base_dir = loaded.base_dir.clone();
+    assert_eq!(loaded, expected);
+    // The transfer function resolves to what the app renders with.
+    let model = loaded.load_model().unwrap().model;
+    let range = isovox_app::transfer::model_range(&model);
+    let tf = loaded.transfer_function(Some(range)).unwrap();
+    assert_eq!(tf, h.state().shown.as_ref().unwrap().request.tf);
+    assert_eq!(
+        loaded.camera.resolution,
+        h.state().shown.as_ref().unwrap().request.size
+    );
+    // Screenshots of the frame: PNG and EXR.
+    h.state().save_frame(&dir.join("frame.png")).unwrap();
+    h.state().save_frame(&dir.join("frame.exr")).unwrap();
+    let png = isovox_eval::read_png(dir.join("frame.png")).unwrap();
+    assert_eq!(png.width(), loaded.camera.resolution[0]);
+}
+
+#[test]
+fn delta_e_view_against_the_cpu_reference() {
+    if !have_gpu() {
+        return;
+    }
+    let mut h = harness();
+    // A smaller view keeps the CPU reference quick.
+    h.state_mut().render_scale = 0.2;
+    settle(&mut h);
+    h.get_by_label("dE vs reference").click();
+    h.run_steps(1);
+    let t = std::time::Instant::now();
+    h.get_by_label("Compute reference").click();
+    h.run_steps(1);
+    settle(&mut h);
+    eprintln!(
+        "reference {:?}: {:.1} s",
+        h.state().reference.as_ref().map(|r| r.0.size),
+        t.elapsed().as_secs_f64()
+    );
+    h.run_steps(2);
+    let de = h.state().delta_e.expect("dE statistics shown");
+    // The direct GPU method against the CPU reference: small differences.
+    assert!(de.mean < 2.0 && de.max.is_finite(), "{de:?}");
+    h.get_by_label_contains("dE max");
+}
