@@ -360,11 +360,11 @@ impl IsovoxApp {
                 Err(_) => break,
             }
         }
-        if let Some(job) = self.reference_job.take() {
-            if let Some(img) = job.wait() {
-                self.reference = Some((job.key.clone(), img));
-                self.view_texture_mode = None;
-            }
+        if let Some(job) = self.reference_job.take()
+            && let Some(img) = job.wait()
+        {
+            self.reference = Some((job.key.clone(), img));
+            self.view_texture_mode = None;
         }
     }
 
@@ -698,8 +698,11 @@ impl IsovoxApp {
                 egui::ScrollArea::vertical().show(ui, |ui| self.left_panel(ui));
             });
         egui::Panel::bottom("isovox-bottom")
-            .default_size(180.0)
+            .exact_size(176.0)
             .show(ui, |ui| self.bottom_panel(ui));
+        if self.error.is_some() || !self.warnings.is_empty() {
+            egui::Panel::bottom("isovox-messages").show(ui, |ui| self.messages_ui(ui));
+        }
         egui::CentralPanel::default().show(ui, |ui| self.view(ui));
         self.run_script(ui.ctx());
     }
@@ -1019,7 +1022,11 @@ impl IsovoxApp {
                 self.tf_ui(ui);
             });
             ui.separator();
-            ui.vertical(|ui| self.status_ui(ui));
+            ui.vertical(|ui| {
+                egui::ScrollArea::vertical()
+                    .id_salt("isovox-status")
+                    .show(ui, |ui| self.status_ui(ui));
+            });
         });
     }
 
@@ -1056,7 +1063,8 @@ impl IsovoxApp {
         self.tf.ui(ui);
     }
 
-    fn status_ui(&mut self, ui: &mut egui::Ui) {
+    /// Errors and warnings, the full width of the view.
+    fn messages_ui(&mut self, ui: &mut egui::Ui) {
         if let Some(e) = self.error.clone() {
             ui.horizontal_wrapped(|ui| {
                 ui.colored_label(Color32::from_rgb(220, 50, 50), e);
@@ -1068,6 +1076,9 @@ impl IsovoxApp {
         for w in &self.warnings {
             ui.colored_label(Color32::from_rgb(200, 150, 0), w);
         }
+    }
+
+    fn status_ui(&mut self, ui: &mut egui::Ui) {
         ui.weak(format!(
             "adapter: {}",
             self.adapter.as_deref().unwrap_or("(starting)")

@@ -100,8 +100,9 @@ pub fn render_reference(
     let patches = PatchSet::new(model, &Default::default());
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
     let mut rgba = vec![[0.0f32; 4]; (w * h) as usize];
-    let mut buckets: Vec<Vec<(usize, &mut [[f32; 4]])>> =
-        (0..threads).map(|_| Vec::new()).collect();
+    // Rows dealt round-robin to the threads, as render_cpu does.
+    type Row<'a> = (usize, &'a mut [[f32; 4]]);
+    let mut buckets: Vec<Vec<Row>> = (0..threads).map(|_| Vec::new()).collect();
     for (i, row) in rgba.chunks_mut(w as usize).enumerate() {
         buckets[i % threads].push((i, row));
     }

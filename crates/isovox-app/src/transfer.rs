@@ -476,7 +476,6 @@ pub fn histogram(model: &Model, range: (f64, f64), bins: usize) -> Vec<u32> {
 /// transparency shows (a colour with alpha a is blended over the checks with weight a).
 pub fn colour_bar(painter: &egui::Painter, rect: Rect, rgba: impl Fn(f32) -> [f32; 4]) {
     let check = 6.0;
-    let cols = (rect.width() / check).ceil() as usize;
     let rows = (rect.height() / check).ceil() as usize;
     let n = (rect.width() as usize).max(1);
     for x in 0..n {
@@ -485,7 +484,7 @@ pub fn colour_bar(painter: &egui::Painter, rect: Rect, rgba: impl Fn(f32) -> [f3
         for row in 0..rows.max(1) {
             let y0 = rect.min.y + row as f32 * check;
             let y1 = (y0 + check).min(rect.max.y);
-            let checker = ((x as f32 / check) as usize + row) % 2 == 0;
+            let checker = ((x as f32 / check) as usize + row).is_multiple_of(2);
             let bg = if checker { 0.8 } else { 0.45 };
             let mix = |ch: f32| {
                 let v = ch * c[3] + bg * (1.0 - c[3]);
@@ -501,7 +500,6 @@ pub fn colour_bar(painter: &egui::Painter, rect: Rect, rgba: impl Fn(f32) -> [f3
             );
         }
     }
-    let _ = cols;
     painter.rect_stroke(
         rect,
         0.0,

@@ -183,13 +183,13 @@ fn a_failed_load_shows_the_error_and_keeps_the_model() {
     }
     let mut h = harness();
     let generation = h.state().model.generation;
-    let dir = std::env::temp_dir().join(format!("isovox-app-bad-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let bad = dir.join("broken.g2");
-    std::fs::write(&bad, "700 1 0 0\n3 0\n2 2 0 0 1 1\nnot-a-number\n").unwrap();
+    // A committed broken file, by a relative path (tests run in the crate's directory), so the
+    // error text in the snapshot is the same everywhere.
+    let bad = "tests/data/broken.g2";
+    assert!(std::path::Path::new(bad).is_file());
     let path = h.get_by_label("path");
     path.focus();
-    path.type_text(&bad.display().to_string());
+    path.type_text(bad);
     h.run_steps(1);
     h.get_by_label("Open").click();
     settle(&mut h);
