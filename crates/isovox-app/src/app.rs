@@ -79,7 +79,7 @@ impl ViewMode {
 pub struct ShownFrame {
     pub request: RenderRequest,
     pub frame: Arc<Frame>,
-    /// Frame time: GPU time where measured, else wall clock (submit to readback).
+    /// Frame time in seconds: wall clock, submit to readback (see `apply`).
     pub seconds: f64,
 }
 
@@ -404,6 +404,8 @@ impl IsovoxApp {
                 if grid.is_some() {
                     self.grid_info = grid;
                 }
+                // Wall clock, submit to readback. Once `Frame::gpu_seconds` (timestamp queries)
+                // lands in isovox-gpu this becomes `frame.gpu_seconds.unwrap_or(frame.seconds)`.
                 let seconds = frame.seconds;
                 self.frame_times.push_back((seconds, request.interactive));
                 while self.frame_times.len() > FRAME_HISTORY {
@@ -1125,7 +1127,7 @@ impl IsovoxApp {
         let top = ui.cursor().min;
         if let Some((last, interactive)) = self.frame_times.back() {
             ui.label(format!(
-                "frame {:.3} s{}",
+                "frame {:.3} s (wall){}",
                 last,
                 if *interactive { " (interactive)" } else { "" }
             ));

@@ -260,7 +260,45 @@ fn delta_e_view_against_the_cpu_reference() {
     );
     h.run_steps(2);
     let de = h.state().delta_e.expect("dE statistics shown");
+    eprintln!("direct vs CPU reference: {de:?}");
     // The direct GPU method against the CPU reference: small differences.
     assert!(de.mean < 2.0 && de.max.is_finite(), "{de:?}");
     h.get_by_label_contains("dE max");
+}
+
+#[test]
+fn dragging_orbits_at_reduced_resolution_then_renders_full_size() {
+    if !have_gpu() {
+        return;
+    }
+    let mut h = harness();
+    let full = h.state().shown.as_ref().unwrap().request.size;
+    let eye = h.state().camera.eye;
+    let centre = h.state().view_rect.unwrap().center();
+    h.hover_at(centre);
+    h.run_steps(1);
+    h.drag_at(centre);
+    h.run_steps(1);
+    for dx in [10.0, 20.0, 40.0] {
+        h.hover_at(centre + egui::vec2(dx, 0.0));
+        h.run_steps(1);
+    }
+    h.state_mut().wait_idle();
+    let app = h.state();
+    assert_ne!(app.camera.eye, eye, "the drag did not orbit");
+    let shown = app.shown.as_ref().unwrap();
+    assert!(
+        shown.request.interactive,
+        "no interactive frame while dragging"
+    );
+    assert_eq!(
+        shown.request.size,
+        full.map(|n| (n / isovox_app::app::INTERACTIVE_DIVISOR).max(8))
+    );
+    h.drop_at(centre + egui::vec2(40.0, 0.0));
+    settle(&mut h);
+    let shown = h.state().shown.as_ref().unwrap();
+    assert!(!shown.request.interactive);
+    assert_eq!(shown.request.size, full);
+    assert_eq!(shown.request.camera.eye, h.state().camera.eye);
 }
