@@ -30,6 +30,17 @@ fn gpu_reference_agrees_with_cpu_reference() {
         let frame = gpu.render(&model, &view, &set, &tf, scene.background);
         assert_eq!(frame.non_finite(), 0, "{name}: non-finite GPU pixels");
         assert_eq!(frame.overflow_pixels, 0, "{name}: overflowed pixels");
+        // GPU timestamps: present exactly when the adapter has them, positive, and within the
+        // wall time of the frame (which adds set-up and readback).
+        match (gpu.ctx.features.timestamps, frame.gpu_seconds) {
+            (true, Some(g)) => assert!(
+                g > 0.0 && g <= frame.seconds,
+                "{name}: GPU time {g} s, wall time {} s",
+                frame.seconds
+            ),
+            (false, None) => {}
+            (has, got) => panic!("{name}: timestamps {has}, GPU time {got:?}"),
+        }
         let de = delta_e_image(&frame_image(&frame).to_srgb8(), &cpu.to_srgb8()).unwrap();
         eprintln!(
             "{name}: GPU vs CPU reference: mean dE {:.4}, max {:.3}, {} unpaired hits",

@@ -248,7 +248,7 @@ impl IsovoxApp {
     fn with_opened(
         egui_ctx: egui::Context,
         worker: RenderWorker,
-        opened: Opened,
+        mut opened: Opened,
         source: String,
     ) -> Self {
         let tf = TfEditor::new(&opened.scene.transfer_function, &opened.model);
@@ -256,7 +256,7 @@ impl IsovoxApp {
             egui_ctx,
             worker,
             camera: opened.scene.camera.clone(),
-            settings: opened.scene.render.clone(),
+            settings: interactive_settings(&opened.scene.render, &mut opened.warnings),
             lod_levels: None,
             scene: opened.scene,
             model: Arc::new(SharedModel {
@@ -324,10 +324,10 @@ impl IsovoxApp {
         }
     }
 
-    fn set_opened(&mut self, opened: Opened, source: String) {
+    fn set_opened(&mut self, mut opened: Opened, source: String) {
         self.tf = TfEditor::new(&opened.scene.transfer_function, &opened.model);
         self.camera = opened.scene.camera.clone();
-        self.settings = opened.scene.render.clone();
+        self.settings = interactive_settings(&opened.scene.render, &mut opened.warnings);
         self.scene = opened.scene;
         self.warnings = opened.warnings;
         self.model = Arc::new(SharedModel {
@@ -404,9 +404,8 @@ impl IsovoxApp {
                 if grid.is_some() {
                     self.grid_info = grid;
                 }
-                // Wall clock, submit to readback. Once `Frame::gpu_seconds` (timestamp queries)
-                // lands in isovox-gpu this becomes `frame.gpu_seconds.unwrap_or(frame.seconds)`.
-                let seconds = frame.seconds;
+                // GPU time by timestamps where the adapter has them, else wall clock.
+                let seconds = frame.gpu_seconds.unwrap_or(frame.seconds);
                 self.frame_times.push_back((seconds, request.interactive));
                 while self.frame_times.len() > FRAME_HISTORY {
                     self.frame_times.pop_front();
@@ -1388,4 +1387,27 @@ impl eframe::App for IsovoxApp {
     fn persist_egui_memory(&self) -> bool {
         false
     }
+}
+
+/// The most voxels the app builds for a scene without being asked (128^3, 16 MiB): the thesis'
+/// 512^3 grid (1 GiB) takes minutes to voxelize on a CPU adapter. Larger scene grids are lowered
+/// to 128 per axis with a warning; the voxel-resolution control raises them again.
+pub const INTERACTIVE_MAX_VOXELS: u64 = 1 << 21;
+
+/// A scene's render settings as the app starts with them (see [`INTERACTIVE_MAX_VOXELS`]).
+pub fn interactive_settings(r: &RenderSettings, warnings: &mut Vec<String>) -> RenderSettings {
+    let mut out = r.clone();
+    let d = r.voxel_resolution.dims();
+    let voxels = d.iter().map(|&n| n as u64).product::<u64>();
+    if voxels > INTERACTIVE_MAX_VOXELS {
+        out.voxel_resolution = VoxelResolution::Uniform(128);
+        warnings.push(format!(
+            "the scene's {}x{}x{} voxel grid ({} MiB) is lowered to 128x128x128 for interactive use; raise it under Voxel resolution",
+            d[0],
+            d[1],
+            d[2],
+            voxels * 8 >> 20
+        ));
+    }
+    out
 }

@@ -15,7 +15,7 @@ use isovox_core::raycast::{MarchSettings, View};
 use isovox_core::scene::{Camera, Method, RenderSettings, TransferFunction};
 use isovox_core::voxel::GridSpec;
 use isovox_gpu::raycast::{Frame, GridMethod, Raycaster, f32_settings};
-use isovox_gpu::voxelize::{GridCache, Voxelizer};
+use isovox_gpu::voxelize::{GridCache, VoxelSource, Voxelizer};
 use isovox_gpu::{GpuContext, GpuError, GpuModel};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender};
@@ -214,6 +214,8 @@ fn render_request(
     {
         *uploaded = None;
         cache.clear();
+        // On a CPU adapter (lavapipe) the f64 CPU twin of the voxelizer is the faster one.
+        cache.source = VoxelSource::auto(ctx, Arc::new(model.clone()));
         send(WorkerEvent::Progress {
             id,
             stage: Stage::Uploading,

@@ -9,6 +9,8 @@ use isovox_core::Model;
 use isovox_core::formats::{self, LoadOptions};
 use std::path::PathBuf;
 
+mod sweep;
+
 #[derive(Parser, Debug)]
 #[command(
     name = "isovox",
@@ -71,6 +73,9 @@ enum Command {
     },
     /// CIEDE2000 colour difference of two images of the same size (all pixels): max, mean, variance.
     Diff(DiffArgs),
+    /// What accuracy costs in time: per case a reference, then every method at halving sampling
+    /// distances with max/mean #S, dE and frame time; tables (Markdown, CSV), images and plots.
+    Sweep(sweep::SweepArgs),
     /// Ray-cast a scene (or a model file, with a fitted camera and a default transfer function)
     /// on the GPU and write the image.
     Render {
@@ -202,6 +207,7 @@ fn run(cli: Cli) -> Result<()> {
             level,
         } => info(&input, field_file, field, level),
         Command::Diff(d) => diff(&d),
+        Command::Sweep(a) => sweep::sweep(&a),
         Command::Methods {
             input,
             grid,
@@ -752,12 +758,17 @@ fn diff(d: &DiffArgs) -> Result<()> {
         isovox_eval::write_png8(&de.color_map(), o)?;
     }
     let pass = de.passes(isovox_eval::MEAN_GATE, isovox_eval::MAX_GATE);
+    let worst = de
+        .argmax()
+        .map_or(String::new(), |(x, y)| format!(" at pixel ({x}, {y})"));
     println!(
-        "dE (CIEDE2000, {} pixels): max {:.4}, mean {:.4}, variance {:.4}; gates mean < {} and max < {}: {}",
+        "dE (CIEDE2000, {} pixels): max {:.4}{worst}, mean {:.4}, variance {:.4}; {} pixels above {}; gates mean < {} and max < {}: {}",
         de.count,
         de.max,
         de.mean,
         de.variance,
+        de.count_above(isovox_eval::MAX_GATE),
+        isovox_eval::MAX_GATE,
         isovox_eval::MEAN_GATE,
         isovox_eval::MAX_GATE,
         if pass { "pass" } else { "fail" }

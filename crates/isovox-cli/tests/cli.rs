@@ -158,3 +158,80 @@ fn voxelize_writes_a_vti() {
     assert!(bytes.len() > tail);
     let _ = std::fs::remove_file(out);
 }
+
+/// `isovox sweep --quick` on case A with three methods: the tables (2 rows per method), the CSV,
+/// the plots, the row-5 images and the summary; the second run reads the cached reference and
+/// measures the same dE (the renders are deterministic).
+#[test]
+fn sweep_quick_writes_tables_plots_and_images() {
+    let out = std::env::temp_dir().join(format!("isovox-cli-{}-sweep", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let args = [
+        "sweep",
+        "a",
+        "--quick",
+        "--methods",
+        "direct,voxelized,hybrid_direct_thin",
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    let (ok, stdout, err) = isovox(&args);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("rendered in"), "{stdout}");
+    let csv = std::fs::read_to_string(out.join("case_a_switchover.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 1 + 3 * 2, "{csv}");
+    for l in &lines[1..] {
+        let f: Vec<&str> = l.split(',').collect();
+        assert_eq!(f[0], "case_a_switchover");
+        assert_eq!(f[14], "0", "non-finite pixels: {l}");
+        assert_eq!(f[10], "3072", "pixels: {l}");
+        let de_mean: f64 = f[7].parse().unwrap();
+        assert!(de_mean.is_finite() && de_mean >= 0.0, "{l}");
+    }
+    // Steps 2x and 1x the scene's 0.008.
+    assert!(lines[1].contains(",direct,0.016,") && lines[2].contains(",direct,0.008,"));
+    for f in [
+        "case_a_switchover.md",
+        "case_a_switchover_de_vs_step.png",
+        "case_a_switchover_de_vs_time.png",
+        "summary.md",
+        "case_a_switchover/reference.png",
+        "case_a_switchover/direct.png",
+        "case_a_switchover/direct_dE.png",
+        "case_a_switchover/hybrid_direct_thin_ratio.png",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    assert!(!out.join("case_a_switchover/direct_ratio.png").exists());
+    let (ok, stdout2, err) = isovox(&args);
+    assert!(ok, "{err}");
+    assert!(stdout2.contains("cached"), "{stdout2}");
+    let csv2 = std::fs::read_to_string(out.join("case_a_switchover.csv")).unwrap();
+    let de = |c: &str| -> Vec<String> {
+        c.lines()
+            .skip(1)
+            .map(|l| l.split(',').skip(6).take(3).collect::<Vec<_>>().join(","))
+            .collect()
+    };
+    assert_eq!(de(&csv), de(&csv2));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn sweep_rejects_bad_arguments() {
+    let o = std::env::temp_dir().join(format!("isovox-cli-{}-sweep-bad", std::process::id()));
+    let o = o.to_str().unwrap();
+    let (ok, _, err) = isovox(&["sweep", "e", "-o", o]);
+    assert!(!ok && err.contains("unknown case 'e'"), "{err}");
+    let (ok, _, err) = isovox(&["sweep", "a", "--methods", "reference", "-o", o]);
+    assert!(
+        !ok && err.contains("the reference is what every row is compared against"),
+        "{err}"
+    );
+    let (ok, _, err) = isovox(&["sweep", "a", "--frames", "0", "-o", o]);
+    assert!(!ok && err.contains("--frames"), "{err}");
+    let (ok, _, err) = isovox(&["sweep", "missing.toml", "-o", o]);
+    assert!(!ok && err.contains("missing.toml"), "{err}");
+    let _ = std::fs::remove_dir_all(o);
+}

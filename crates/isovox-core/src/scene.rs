@@ -56,6 +56,45 @@ pub const DEFAULT_SCENE_TOML: &str = include_str!("../../../assets/scenes/twiste
 /// The name the default scene's messages use, relative to the repository root.
 pub const DEFAULT_SCENE_PATH: &str = "assets/scenes/twisted_bar.toml";
 
+/// The thesis' four experiment cases (chapter 5), embedded from `assets/scenes/`:
+/// (short name, file stem, one line on the case, TOML). `isovox sweep a b c d` runs them.
+pub const CASES: [(&str, &str, &str, &str); 4] = [
+    (
+        "a",
+        "case_a_switchover",
+        "hybrid switchover: the twisted bar where the geometric criterion switches inside the volume (thesis 5.4, table 5.1)",
+        include_str!("../../../assets/scenes/case_a_switchover.toml"),
+    ),
+    (
+        "b",
+        "case_b_far",
+        "far: the twisted bar far enough that the criterion holds everywhere (thesis 5.5, table 5.2)",
+        include_str!("../../../assets/scenes/case_b_far.toml"),
+    ),
+    (
+        "c",
+        "case_c_artifacts",
+        "visual artifacts: near camera, largely opaque black transfer function with narrow colour peaks (thesis 5.6, table 5.3)",
+        include_str!("../../../assets/scenes/case_c_artifacts.toml"),
+    ),
+    (
+        "d",
+        "case_d_multiblock",
+        "multiple volume blocks: the 22-block part with its von Mises-like field (thesis 5.7, table 5.4)",
+        include_str!("../../../assets/scenes/case_d_multiblock.toml"),
+    ),
+];
+
+/// An embedded case by its short name (`a`) or file stem (`case_a_switchover`): (stem, title,
+/// scene).
+pub fn case(name: &str) -> Option<(&'static str, &'static str, Scene)> {
+    let (_, stem, title, text) = CASES
+        .iter()
+        .find(|(short, stem, _, _)| *short == name || *stem == name)?;
+    let scene = Scene::from_str(text, format!("assets/scenes/{stem}.toml")).ok()?;
+    Some((stem, title, scene))
+}
+
 /// Largest image side accepted.
 pub const MAX_RESOLUTION: u32 = 16384;
 /// Largest voxel-grid side accepted.

@@ -939,3 +939,20 @@ fn scenes_load_built_in_and_file_models() {
         "{unknown}"
     );
 }
+
+/// The embedded cases are the committed files, byte for byte, and each parses to the same scene
+/// as the file on disk (up to its path).
+#[test]
+fn embedded_cases_are_the_committed_scene_files() {
+    for (short, stem, _, text) in scene::CASES {
+        let file = scenes_dir().join(format!("{stem}.toml"));
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), text, "{stem}");
+        let (s, _, embedded) = scene::case(short).unwrap();
+        assert_eq!(s, stem);
+        let on_disk = Scene::load(&file).unwrap();
+        assert_eq!(embedded.camera, on_disk.camera, "{stem}");
+        assert_eq!(embedded.to_toml(), on_disk.to_toml(), "{stem}");
+        assert!(scene::case(stem).is_some());
+    }
+    assert!(scene::case("e").is_none());
+}

@@ -53,4 +53,12 @@ pub enum EvalError {
         /// The buffer's length.
         actual: usize,
     },
+    /// Drawing a plot failed.
+    #[error("{path}: plotting: {message}")]
+    Plot {
+        /// The plot's file.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
 }

@@ -8,14 +8,17 @@
 //! - [`delta_e_image`] / [`DeltaE`]: per-pixel dE00 between two 8-bit images with max, mean and
 //!   variance, the thesis' colour-coded dE map (table 3.1) and its gates
 //!   ([`MEAN_GATE`], [`MAX_GATE`]);
-//! - [`compare_to_reference`]: a reference-image check for tests with a bless switch.
+//! - [`compare_to_reference`]: a reference-image check for tests with a bless switch;
+//! - [`sweep`] and [`plot`]: the accuracy/time sweep's tables, summary and plots.
 
 pub mod ciede2000;
 pub mod color;
 mod compare;
 mod delta;
 mod error;
+pub mod plot;
 mod raster;
+pub mod sweep;
 
 pub use ciede2000::{ciede2000, ciede2000_srgb8};
 pub use color::{linear_rgb_to_lab, linear_to_srgb, srgb_to_linear, srgb8_to_lab, xyz_to_lab};

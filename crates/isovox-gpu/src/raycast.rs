@@ -136,8 +136,11 @@ pub struct Frame {
     pub overflow_pixels: u32,
     /// Hits that could not be paired (grazing rays), summed over the image.
     pub unpaired: u32,
-    /// Seconds for both passes (wall clock, submit to readback).
+    /// Seconds for both passes (wall clock, per-frame set-up and readback included).
     pub seconds: f64,
+    /// Seconds the passes took on the device, summed over the bands (GPU timestamps), where the
+    /// adapter has `TIMESTAMP_QUERY`.
+    pub gpu_seconds: Option<f64>,
 }
 
 impl Frame {
@@ -592,7 +595,30 @@ impl Raycaster {
             &frame_buffers.3,
             &frame_buffers.4,
         );
+        // Two timestamps per band (start of the first pass, end of the last), summed afterwards.
+        let bands = h.div_ceil(BAND_ROWS);
+        let timer = ctx
+            .features
+            .timestamps
+            .then(|| {
+                ctx.scoped("creating the frame timer", || {
+                    let set = dev.create_query_set(&wgpu::QuerySetDescriptor {
+                        label: Some("frame timestamps"),
+                        ty: wgpu::QueryType::Timestamp,
+                        count: 2 * bands,
+                    });
+                    let resolve = dev.create_buffer(&wgpu::BufferDescriptor {
+                        label: Some("frame timestamps"),
+                        size: 16 * bands as u64,
+                        usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                        mapped_at_creation: false,
+                    });
+                    (set, resolve)
+                })
+            })
+            .transpose()?;
         let mut row = 0;
+        let mut band_index = 0u32;
         while row < h {
             let rows = BAND_ROWS.min(h - row);
             let band = MarchParams {
@@ -604,8 +630,18 @@ impl Raycaster {
                     .write_buffer(march_buf, 0, bytemuck::bytes_of(&band));
                 let mut enc = dev.create_command_encoder(&Default::default());
                 let first = grid_pass.as_ref().is_none_or(|g| g.2.needs_intersections());
+                let stamp = |at: u32| wgpu::ComputePassDescriptor {
+                    label: None,
+                    timestamp_writes: timer.as_ref().map(|(set, _)| {
+                        wgpu::ComputePassTimestampWrites {
+                            query_set: set,
+                            beginning_of_pass_write_index: (at == 0).then_some(2 * band_index),
+                            end_of_pass_write_index: (at == 1).then_some(2 * band_index + 1),
+                        }
+                    }),
+                };
                 if first {
-                    let mut pass = enc.begin_compute_pass(&Default::default());
+                    let mut pass = enc.begin_compute_pass(&stamp(0));
                     pass.set_pipeline(&self.intersect);
                     pass.set_bind_group(0, &model.bind_group, &[]);
                     pass.set_bind_group(1, bg, &[]);
@@ -613,7 +649,12 @@ impl Raycaster {
                     pass.dispatch_workgroups(w.div_ceil(8), rows.div_ceil(8), 1);
                 }
                 {
-                    let mut pass = enc.begin_compute_pass(&Default::default());
+                    // The march pass writes the end stamp, and the start stamp too without pass 1.
+                    let mut desc = stamp(1);
+                    if let (false, Some(t)) = (first, desc.timestamp_writes.as_mut()) {
+                        t.beginning_of_pass_write_index = Some(2 * band_index);
+                    }
+                    let mut pass = enc.begin_compute_pass(&desc);
                     pass.set_bind_group(0, &model.bind_group, &[]);
                     pass.set_bind_group(1, bg, &[]);
                     pass.set_bind_group(2, &faces.bind_group, &[]);
@@ -630,6 +671,7 @@ impl Raycaster {
             })?;
             ctx.wait("ray-casting")?;
             row += rows;
+            band_index += 1;
             progress(row as f32 / h as f32);
         }
         let rgba: Vec<[f32; 4]> =
@@ -643,6 +685,25 @@ impl Raycaster {
             &ctx.read_buffer(seg_info, "the segment counts")?[..(n * 16) as usize],
         )
         .to_vec();
+        let gpu_seconds = match &timer {
+            Some((set, resolve)) => {
+                let mut enc = dev.create_command_encoder(&Default::default());
+                enc.resolve_query_set(set, 0..2 * bands, resolve, 0);
+                ctx.queue.submit([enc.finish()]);
+                let ticks: Vec<u64> = bytemuck::cast_slice(
+                    &ctx.read_buffer(resolve, "the frame timestamps")?[..16 * bands as usize],
+                )
+                .to_vec();
+                let period = ctx.queue.get_timestamp_period() as f64 * 1e-9;
+                Some(
+                    ticks
+                        .chunks_exact(2)
+                        .map(|t| t[1].saturating_sub(t[0]) as f64 * period)
+                        .sum(),
+                )
+            }
+            None => None,
+        };
         let overflow_pixels = info.iter().filter(|i| i[1] > 0 || i[3] > 0).count() as u32;
         let unpaired = info.iter().map(|i| i[2]).sum();
         Ok(Frame {
@@ -653,6 +714,7 @@ impl Raycaster {
             overflow_pixels,
             unpaired,
             seconds: start.elapsed().as_secs_f64(),
+            gpu_seconds,
         })
     }
 }

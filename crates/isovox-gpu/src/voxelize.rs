@@ -244,6 +244,144 @@ impl Voxelizer {
         Ok(bytes)
     }
 
+    fn allocate(ctx: &GpuContext, spec: &GridSpec, levels: u32) -> Result<wgpu::Texture, GpuError> {
+        let [nx, ny, nz] = spec.res;
+        ctx.scoped("allocating the voxel grid", || {
+            ctx.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("voxel grid"),
+                size: wgpu::Extent3d {
+                    width: nx,
+                    height: ny,
+                    depth_or_array_layers: nz,
+                },
+                mip_level_count: levels,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D3,
+                format: GRID_FORMAT,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING
+                    | wgpu::TextureUsages::STORAGE_BINDING
+                    | wgpu::TextureUsages::COPY_SRC
+                    | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
+            })
+        })
+    }
+
+    /// Levels 1.. of `texture` from level 0 (`shaders/mip.wgsl`, the twin of
+    /// `isovox_core::voxel::downsample`).
+    fn build_mips(
+        &self,
+        ctx: &GpuContext,
+        texture: &wgpu::Texture,
+        spec: &GridSpec,
+        levels: u32,
+    ) -> Result<(), GpuError> {
+        let dev = &ctx.device;
+        let level_view = |l: u32| {
+            texture.create_view(&wgpu::TextureViewDescriptor {
+                base_mip_level: l,
+                mip_level_count: Some(1),
+                ..Default::default()
+            })
+        };
+        for l in 1..levels {
+            let (src, dst) = (level_view(l - 1), level_view(l));
+            let r = spec.level_res(l);
+            ctx.scoped("building a mip level", || {
+                let bg = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("mip"),
+                    layout: &self.mip_layout,
+                    entries: &[
+                        wgpu::BindGroupEntry {
+                            binding: 0,
+                            resource: wgpu::BindingResource::TextureView(&src),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 1,
+                            resource: wgpu::BindingResource::TextureView(&dst),
+                        },
+                    ],
+                });
+                let mut enc = dev.create_command_encoder(&Default::default());
+                {
+                    let mut pass = enc.begin_compute_pass(&Default::default());
+                    pass.set_pipeline(&self.mip);
+                    pass.set_bind_group(0, &bg, &[]);
+                    pass.dispatch_workgroups(r[0].div_ceil(4), r[1].div_ceil(4), r[2].div_ceil(4));
+                }
+                ctx.queue.submit([enc.finish()]);
+            })?;
+        }
+        Ok(())
+    }
+
+    /// A grid from the CPU twin's level 0 ([`isovox_core::voxel::voxelize_cpu`], the same
+    /// algorithm in f64): uploaded, then its mips built on the device. On a CPU adapter
+    /// (lavapipe) the multi-threaded twin is the faster voxelizer; see [`VoxelSource`].
+    pub fn upload(
+        &self,
+        ctx: &GpuContext,
+        cpu: &isovox_core::voxel::CpuGrid,
+        opts: &VoxelizeOptions,
+        seconds_so_far: f64,
+    ) -> Result<VoxelGrid, GpuError> {
+        let start = std::time::Instant::now();
+        let spec = &cpu.spec;
+        let levels = opts
+            .levels
+            .unwrap_or(spec.full_mip_count())
+            .clamp(1, spec.full_mip_count());
+        let budget = opts
+            .memory_budget
+            .unwrap_or_else(|| default_memory_budget(ctx));
+        let bytes = Self::check(ctx, spec, levels, budget)?;
+        if cpu.data.len() as u64 != spec.voxel_count() {
+            return Err(GpuError::Internal {
+                what: "uploading a voxel grid".into(),
+                message: format!(
+                    "{} voxels for a grid of {}",
+                    cpu.data.len(),
+                    spec.voxel_count()
+                ),
+            });
+        }
+        let texture = Self::allocate(ctx, spec, levels)?;
+        let [nx, ny, nz] = spec.res;
+        ctx.scoped("uploading the voxel grid", || {
+            ctx.queue.write_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                bytemuck::cast_slice(&cpu.data),
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(nx * 8),
+                    rows_per_image: Some(ny),
+                },
+                wgpu::Extent3d {
+                    width: nx,
+                    height: ny,
+                    depth_or_array_layers: nz,
+                },
+            );
+        })?;
+        self.build_mips(ctx, &texture, spec, levels)?;
+        ctx.wait("uploading the voxel grid")?;
+        let view = texture.create_view(&Default::default());
+        Ok(VoxelGrid {
+            spec: *spec,
+            levels,
+            texture,
+            view,
+            stats: cpu.stats,
+            bytes,
+            seconds: seconds_so_far + start.elapsed().as_secs_f64(),
+        })
+    }
+
     /// Voxelizes `model` into a new grid; `progress` gets the done fraction after every slab.
     pub fn voxelize(
         &self,
@@ -263,25 +401,7 @@ impl Voxelizer {
             .unwrap_or_else(|| default_memory_budget(ctx));
         let bytes = Self::check(ctx, spec, levels, budget)?;
         let dev = &ctx.device;
-        let [nx, ny, nz] = spec.res;
-        let texture = ctx.scoped("allocating the voxel grid", || {
-            dev.create_texture(&wgpu::TextureDescriptor {
-                label: Some("voxel grid"),
-                size: wgpu::Extent3d {
-                    width: nx,
-                    height: ny,
-                    depth_or_array_layers: nz,
-                },
-                mip_level_count: levels,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D3,
-                format: GRID_FORMAT,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING
-                    | wgpu::TextureUsages::STORAGE_BINDING
-                    | wgpu::TextureUsages::COPY_SRC,
-                view_formats: &[],
-            })
-        })?;
+        let texture = Self::allocate(ctx, spec, levels)?;
         let level_view = |l: u32| {
             texture.create_view(&wgpu::TextureViewDescriptor {
                 base_mip_level: l,
@@ -391,34 +511,7 @@ impl Voxelizer {
                 progress(done as f32 / total);
             }
         }
-        for l in 1..levels {
-            let (src, dst) = (level_view(l - 1), level_view(l));
-            let r = spec.level_res(l);
-            ctx.scoped("building a mip level", || {
-                let bg = dev.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("mip"),
-                    layout: &self.mip_layout,
-                    entries: &[
-                        wgpu::BindGroupEntry {
-                            binding: 0,
-                            resource: wgpu::BindingResource::TextureView(&src),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 1,
-                            resource: wgpu::BindingResource::TextureView(&dst),
-                        },
-                    ],
-                });
-                let mut enc = dev.create_command_encoder(&Default::default());
-                {
-                    let mut pass = enc.begin_compute_pass(&Default::default());
-                    pass.set_pipeline(&self.mip);
-                    pass.set_bind_group(0, &bg, &[]);
-                    pass.dispatch_workgroups(r[0].div_ceil(4), r[1].div_ceil(4), r[2].div_ceil(4));
-                }
-                ctx.queue.submit([enc.finish()]);
-            })?;
-        }
+        self.build_mips(ctx, &texture, spec, levels)?;
         ctx.wait("voxelizing")?;
         let view = texture.create_view(&Default::default());
         Ok(VoxelGrid {
@@ -602,9 +695,55 @@ pub struct GridCache {
     grid: Option<VoxelGrid>,
     /// Voxelizations run so far.
     pub builds: u32,
+    /// Which voxelizer fills level 0.
+    pub source: VoxelSource,
+}
+
+/// Which implementation of the voxelizer fills a grid's level 0. Both run the same algorithm
+/// (coarse seed pass, then per-voxel Newton; `shaders/voxelize.wgsl` and
+/// `isovox_core::voxel::voxelize_cpu` mirror each other and a test holds them together).
+#[derive(Clone, Debug, Default)]
+pub enum VoxelSource {
+    /// The compute shader (the right place on a real GPU).
+    #[default]
+    Gpu,
+    /// The f64 CPU twin on `threads` threads, uploaded. On lavapipe it is about 40x faster than
+    /// the compute shader, whose work runs on the same CPU cores in f32 SIMD lanes.
+    CpuTwin {
+        model: std::sync::Arc<isovox_core::Model>,
+        threads: usize,
+    },
+}
+
+impl VoxelSource {
+    /// The CPU twin where the adapter is a CPU (lavapipe, WARP), the compute shader elsewhere.
+    pub fn auto(ctx: &GpuContext, model: std::sync::Arc<isovox_core::Model>) -> Self {
+        if ctx.info.device_type == wgpu::DeviceType::Cpu {
+            let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+            Self::CpuTwin { model, threads }
+        } else {
+            Self::Gpu
+        }
+    }
+    /// A short description for reports.
+    pub fn describe(&self) -> String {
+        match self {
+            Self::Gpu => "compute shader".into(),
+            Self::CpuTwin { threads, .. } => format!("CPU twin, {threads} threads, uploaded"),
+        }
+    }
 }
 
 impl GridCache {
+    /// An empty cache whose grids `source` builds.
+    pub fn with_source(source: VoxelSource) -> Self {
+        Self {
+            grid: None,
+            builds: 0,
+            source,
+        }
+    }
+
     /// The grid for `spec` with at least `levels` mip levels, voxelizing only if needed.
     pub fn get(
         &mut self,
@@ -625,7 +764,16 @@ impl GridCache {
                 levels: Some(levels),
                 ..Default::default()
             };
-            self.grid = Some(voxelizer.voxelize(ctx, model, spec, &opts, progress)?);
+            self.grid = Some(match &self.source {
+                VoxelSource::Gpu => voxelizer.voxelize(ctx, model, spec, &opts, progress)?,
+                VoxelSource::CpuTwin { model: m, threads } => {
+                    let start = std::time::Instant::now();
+                    progress(0.0);
+                    let cpu = isovox_core::voxel::voxelize_cpu(m, spec, &opts.newton, *threads);
+                    progress(1.0);
+                    voxelizer.upload(ctx, &cpu, &opts, start.elapsed().as_secs_f64())?
+                }
+            });
             self.builds += 1;
         }
         self.grid.as_ref().ok_or_else(|| GpuError::Internal {

@@ -277,3 +277,42 @@ fn grid_sampling_marks_invalid_neighbours_and_the_border() {
         }
     }
 }
+
+/// The CPU twin's grid, uploaded (the voxelizer lavapipe uses), holds exactly the CPU values in
+/// level 0 and the CPU downsample in every mip (bit-equal: the mip kernel averages in f32 like
+/// `downsample`); through the cache it is built once.
+#[test]
+fn uploaded_cpu_twin_grid_equals_the_cpu_grid_and_its_mips() {
+    let Some(ctx) = test_context() else { return };
+    let model = std::sync::Arc::new(isovox_core::builtin::by_name("twisted_bar").unwrap());
+    let spec = GridSpec::for_model(&model, [20, 18, 33]);
+    let gm = GpuModel::upload(&ctx, &model).unwrap();
+    let vox = Voxelizer::new(&ctx, &gm).unwrap();
+    let cpu = voxelize_cpu(&model, &spec, &VoxelNewton::default(), 2);
+    let mut cache =
+        isovox_gpu::voxelize::GridCache::with_source(isovox_gpu::voxelize::VoxelSource::CpuTwin {
+            model: model.clone(),
+            threads: 2,
+        });
+    let levels = spec.full_mip_count();
+    let grid = cache
+        .get(&ctx, &gm, &vox, &spec, levels, &mut |_| {})
+        .unwrap();
+    assert_eq!(grid.levels, levels);
+    assert_eq!(grid.read_level(&ctx, 0).unwrap(), cpu.data);
+    let mut expect = cpu.data.clone();
+    for l in 1..levels {
+        expect = downsample(&expect, spec.level_res(l - 1), spec.level_res(l));
+        let got = grid.read_level(&ctx, l).unwrap();
+        let worst = got
+            .iter()
+            .zip(&expect)
+            .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
+            .fold(0.0f32, f32::max);
+        assert!(worst <= 1e-6, "level {l}: worst difference {worst}");
+    }
+    cache
+        .get(&ctx, &gm, &vox, &spec, levels, &mut |_| {})
+        .unwrap();
+    assert_eq!(cache.builds, 1);
+}

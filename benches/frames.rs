@@ -1,0 +1,120 @@
+//! Frame time of every method on each of the thesis' four cases at the scene's sampling distance
+//! (0.008, the row of figures 5.5 and 5.7), on the adapter `GpuContext` picks. Criterion times
+//! the whole frame (set-up, both passes, readback); the GPU time by timestamps of one frame is
+//! printed beside it, with the samples per ray and the grid share.
+//!
+//! The grid is built once per model (outside the timing) with every mip level, by the CPU twin
+//! on a CPU adapter and the compute shader elsewhere (`VoxelSource::auto`).
+//!
+//! `cargo bench --bench frames` runs it (`ISOVOX_BENCH_GRID=N` overrides the scenes' 512-voxel
+//! grids); `ISOVOX_BENCH_SMALL=1` renders 32x24 pixels on a 24-voxel grid (what CI runs, once,
+//! through `cargo test --benches`).
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use isovox::core::intersect::{IntersectOptions, PatchSet};
+use isovox::core::raycast::{MarchSettings, View};
+use isovox::core::scene::{CASES, Method};
+use isovox::core::voxel::GridSpec;
+use isovox::gpu::raycast::{GridMethod, Raycaster, f32_settings};
+use isovox::gpu::voxelize::{GridCache, VoxelSource, Voxelizer};
+use isovox::gpu::{GpuContext, GpuModel};
+use std::sync::Arc;
+use std::time::Duration;
+
+fn frames(c: &mut Criterion) {
+    let ctx = match GpuContext::headless() {
+        Ok(ctx) => ctx,
+        Err(e) => {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "CI is set and there is no GPU adapter: {e}"
+            );
+            eprintln!("skipped: no GPU adapter ({e})");
+            return;
+        }
+    };
+    eprintln!("adapter: {}", ctx.describe());
+    let small = std::env::var_os("ISOVOX_BENCH_SMALL").is_some();
+    let grid_override: Option<u32> = std::env::var("ISOVOX_BENCH_GRID")
+        .ok()
+        .and_then(|s| s.parse().ok());
+    let mut group = c.benchmark_group("frame");
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(1))
+        .measurement_time(Duration::from_secs(2));
+    for (short, _, _, _) in CASES {
+        let (stem, _, scene) = isovox::core::scene::case(short).expect("embedded case");
+        let model = Arc::new(scene.load_model().expect("built-in model").model);
+        let tf = scene
+            .transfer_function(model.field_range())
+            .expect("transfer function");
+        let [w, h] = if small {
+            [32, 24]
+        } else {
+            scene.camera.resolution
+        };
+        let view = View::with_size(&scene.camera, w, h);
+        let size = model.size();
+        let patches = PatchSet::new(&model, &Default::default());
+        let gm = GpuModel::upload_with_faces(&ctx, &model, &patches).expect("upload");
+        let rc = Raycaster::new(&ctx, &gm).expect("pipelines");
+        let vox = Voxelizer::new(&ctx, &gm).expect("pipelines");
+        let res = match (small, grid_override) {
+            (true, _) => [24; 3],
+            (false, Some(n)) => [n; 3],
+            (false, None) => scene.render.voxel_resolution.dims(),
+        };
+        let spec = GridSpec::for_model(&model, res);
+        let mut cache = GridCache::with_source(VoxelSource::auto(&ctx, model.clone()));
+        let grid = cache
+            .get(&ctx, &gm, &vox, &spec, spec.full_mip_count(), &mut |_| {})
+            .expect("grid");
+        let set = MarchSettings::direct(&scene.render, size);
+        let (set, iopts) = f32_settings(&set, &IntersectOptions::reference(size), size);
+        for method in Method::ALL.into_iter().filter(|m| *m != Method::Reference) {
+            let render = || {
+                match GridMethod::of(method) {
+                    Some(m) => rc.render_grid(
+                        &ctx,
+                        &gm,
+                        grid,
+                        m,
+                        &view,
+                        &set,
+                        &iopts,
+                        &tf,
+                        scene.background,
+                        &mut |_| {},
+                    ),
+                    None => rc.render(&ctx, &gm, &view, &set, &iopts, &tf, scene.background),
+                }
+                .expect("frame")
+            };
+            let f = render();
+            assert_eq!(
+                f.non_finite(),
+                0,
+                "{stem} {}: non-finite pixels",
+                method.name()
+            );
+            let spline: u64 = f.stats.iter().map(|s| s[1] as u64).sum();
+            let gridn: u64 = f.stats.iter().map(|s| s[2] as u64).sum();
+            eprintln!(
+                "{stem}/{} {w}x{h} step {}: GPU {} ms, max #S {}, mean #S {:.1}, grid share {:.0}%",
+                method.name(),
+                set.step,
+                f.gpu_seconds
+                    .map_or("-".to_string(), |g| format!("{:.1}", 1e3 * g)),
+                f.max_samples(),
+                f.mean_samples(),
+                100.0 * gridn as f64 / (spline + gridn).max(1) as f64
+            );
+            group.bench_function(format!("{stem}/{}", method.name()), |b| b.iter(render));
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, frames);
+criterion_main!(benches);

@@ -1,0 +1,140 @@
+//! The sweep's tables, pass marks, summary speedups and plots on a synthetic sweep (no GPU).
+#![allow(clippy::unwrap_used)]
+
+use isovox_eval::sweep::{CaseSweep, Gate, SweepRow, fmt_step, summary, summary_markdown};
+
+fn row(method: &str, step: f64, de_max: f64, de_mean: f64, seconds: f64) -> SweepRow {
+    SweepRow {
+        method: method.into(),
+        step,
+        max_samples: (1.0 / step) as u32,
+        mean_samples: 0.5 / step,
+        grid_share: 0.25,
+        de_max,
+        de_mean,
+        de_var: 0.1,
+        de_above_max: usize::from(de_max >= 5.0),
+        pixels: 3072,
+        gpu_seconds: Some(seconds),
+        wall_seconds: seconds * 1.1,
+        capped: 0,
+        non_finite: 0,
+    }
+}
+
+fn case() -> CaseSweep {
+    CaseSweep {
+        case: "case_x".into(),
+        title: "synthetic".into(),
+        adapter: "test adapter".into(),
+        size: [64, 48],
+        frames: 3,
+        setup: vec!["grid: none".into()],
+        rows: vec![
+            row("direct", 0.008, 9.0, 0.9, 0.2),
+            row("direct", 0.004, 4.0, 0.5, 0.4),
+            row("direct", 0.002, 2.0, 0.2, 0.8),
+            row("hybrid_direct_thin", 0.008, 6.0, 0.9, 0.05),
+            row("hybrid_direct_thin", 0.004, 4.9, 0.99, 0.1),
+            // Passes the gates on dE but has a NaN pixel: never a pass.
+            SweepRow {
+                non_finite: 1,
+                ..row("hybrid_direct_thin", 0.002, 1.0, 0.1, 0.01)
+            },
+        ],
+    }
+}
+
+#[test]
+fn gates_fastest_passing_rows_and_speedups() {
+    let c = case();
+    assert_eq!(c.methods(), ["direct", "hybrid_direct_thin"]);
+    let passes: Vec<bool> = c.rows.iter().map(|r| r.passes()).collect();
+    assert_eq!(passes, [false, true, true, false, true, false]);
+    assert_eq!(c.fastest_passing("direct").unwrap().step, 0.004);
+    assert_eq!(c.fastest_passing("hybrid_direct_thin").unwrap().step, 0.004);
+    // A mean of exactly the gate fails (strict inequality as in the thesis).
+    assert!(!row("m", 0.1, 1.0, 1.0, 1.0).passes());
+    assert!(!row("m", 0.1, 5.0, 0.5, 1.0).passes());
+    let s = summary(&[c.clone()], Gate::Strict);
+    let cells = &s[0].1;
+    let thin = cells[1].1.as_ref().unwrap();
+    assert!((thin.speedup.unwrap() - 4.0).abs() < 1e-12);
+    assert!((cells[0].1.as_ref().unwrap().speedup.unwrap() - 1.0).abs() < 1e-12);
+    // Without timestamps the wall time is compared.
+    let mut no_ts = c;
+    for r in &mut no_ts.rows {
+        r.gpu_seconds = None;
+    }
+    assert!((no_ts.fastest_passing("direct").unwrap().frame_seconds() - 0.44).abs() < 1e-12);
+}
+
+#[test]
+fn markdown_and_csv_have_one_line_per_row() {
+    let c = case();
+    let md = c.markdown();
+    assert_eq!(md.matches("| **pass**").count(), 3, "{md}");
+    assert_eq!(md.matches("1 non-finite").count(), 1);
+    assert!(md.contains("### direct") && md.contains("### hybrid_direct_thin"));
+    // Thesis formatting of the steps and the FPS of the first row (1 / 0.2 s).
+    // One pixel of 3072 above 5 is within the 0.1% outlier share: pass*.
+    assert!(
+        md.contains(
+            "| 0.008 | 125 | 62.5 | 25% | 9.00 | 0.900 | 0.100 | 1 | 200.0 | 220.0 | 5.00 | pass* |"
+        ),
+        "{md}"
+    );
+    let csv = c.csv();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 1 + c.rows.len());
+    let header = lines[0].split(',').count();
+    assert!(lines.iter().all(|l| l.split(',').count() == header));
+    assert!(lines[2].ends_with(",true,true"), "{}", lines[2]);
+    assert!(lines[1].ends_with(",false,true"), "{}", lines[1]);
+    let sm = summary_markdown(&[c.clone()], Gate::Strict);
+    assert!(
+        sm.contains("| hybrid_direct_thin | 100.0 @ 0.004 (4.0x) |"),
+        "{sm}"
+    );
+    // With outliers allowed, the 0.008 rows pass: direct 200 ms, the hybrid 50 ms.
+    let relaxed = summary_markdown(&[c], Gate::WithOutliers);
+    assert!(
+        relaxed.contains("| direct | 200.0 @ 0.008 (1.0x) |"),
+        "{relaxed}"
+    );
+    assert!(
+        relaxed.contains("| hybrid_direct_thin | 50.0 @ 0.008 (4.0x) |"),
+        "{relaxed}"
+    );
+    assert_eq!(fmt_step(0.128), "0.128");
+    assert_eq!(fmt_step(0.0005), "0.0005");
+    assert_eq!(fmt_step(1.0), "1.0");
+}
+
+#[test]
+fn plots_draw_every_method_and_the_gates() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = case();
+    type Plot = fn(&CaseSweep, &std::path::Path) -> Result<(), isovox_eval::EvalError>;
+    let plots: [(&str, Plot); 2] = [
+        ("step.png", |c, p| isovox_eval::plot::plot_de_vs_step(c, p)),
+        ("time.png", |c, p| isovox_eval::plot::plot_de_vs_time(c, p)),
+    ];
+    for (name, f) in plots {
+        let p = dir.path().join(name);
+        f(&c, &p).unwrap();
+        let img = image::open(&p).unwrap().to_rgb8();
+        assert_eq!(img.dimensions(), (1200, 480));
+        let count = |rgb: [u8; 3]| img.pixels().filter(|p| p.0 == rgb).count();
+        // The first two palette colours (one per method) and black (gates, axes, text).
+        assert!(count([31, 119, 180]) > 50, "{name}: no direct line");
+        assert!(count([255, 127, 14]) > 50, "{name}: no hybrid line");
+        assert!(count([0, 0, 0]) > 500, "{name}: no axes or gates");
+    }
+    let empty = CaseSweep {
+        rows: Vec::new(),
+        ..c
+    };
+    let e = isovox_eval::plot::plot_de_vs_step(&empty, dir.path().join("e.png")).unwrap_err();
+    assert!(e.to_string().contains("no rows"), "{e}");
+}
