@@ -1406,7 +1406,7 @@ pub fn interactive_settings(r: &RenderSettings, warnings: &mut Vec<String>) -> R
             d[0],
             d[1],
             d[2],
-            voxels * 8 >> 20
+            (voxels * 8) >> 20
         ));
     }
     out

@@ -673,13 +673,19 @@ fn render(
         bar.finish_and_clear();
         if frames > 1 {
             let mut times = Vec::new();
+            let mut gpu_times = Vec::new();
             for _ in 0..frames {
                 frame = once(&mut |_| {})?;
                 times.push(frame.seconds);
+                gpu_times.extend(frame.gpu_seconds);
             }
             times.sort_by(f64::total_cmp);
+            gpu_times.sort_by(f64::total_cmp);
+            let gpu = gpu_times
+                .get(gpu_times.len() / 2)
+                .map_or(String::new(), |g| format!("GPU {g:.4} s (timestamps), "));
             eprintln!(
-                "frame time: median {:.4} s over {frames} frames (after a warm-up frame)",
+                "frame time: median {gpu}wall {:.4} s over {frames} frames (after a warm-up frame)",
                 times[times.len() / 2]
             );
         }

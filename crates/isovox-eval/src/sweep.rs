@@ -261,11 +261,11 @@ pub struct SummaryCell {
     pub speedup: Option<f64>,
 }
 
+/// One case's column of the summary: (case, per method (method, its cell)).
+pub type SummaryColumn = (String, Vec<(String, Option<SummaryCell>)>);
+
 /// For each case and method, the fastest passing row and its speedup over direct.
-pub fn summary(
-    cases: &[CaseSweep],
-    gate: Gate,
-) -> Vec<(String, Vec<(String, Option<SummaryCell>)>)> {
+pub fn summary(cases: &[CaseSweep], gate: Gate) -> Vec<SummaryColumn> {
     cases
         .iter()
         .map(|c| {

@@ -56,7 +56,7 @@ fn gates_fastest_passing_rows_and_speedups() {
     // A mean of exactly the gate fails (strict inequality as in the thesis).
     assert!(!row("m", 0.1, 1.0, 1.0, 1.0).passes());
     assert!(!row("m", 0.1, 5.0, 0.5, 1.0).passes());
-    let s = summary(&[c.clone()], Gate::Strict);
+    let s = summary(std::slice::from_ref(&c), Gate::Strict);
     let cells = &s[0].1;
     let thin = cells[1].1.as_ref().unwrap();
     assert!((thin.speedup.unwrap() - 4.0).abs() < 1e-12);
@@ -91,7 +91,7 @@ fn markdown_and_csv_have_one_line_per_row() {
     assert!(lines.iter().all(|l| l.split(',').count() == header));
     assert!(lines[2].ends_with(",true,true"), "{}", lines[2]);
     assert!(lines[1].ends_with(",false,true"), "{}", lines[1]);
-    let sm = summary_markdown(&[c.clone()], Gate::Strict);
+    let sm = summary_markdown(std::slice::from_ref(&c), Gate::Strict);
     assert!(
         sm.contains("| hybrid_direct_thin | 100.0 @ 0.004 (4.0x) |"),
         "{sm}"
