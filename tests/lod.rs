@@ -149,8 +149,9 @@ fn hybrids_follow_the_criterion_at_its_extremes() {
             d.max
         );
     }
-    // Always: 15 times further (Case B: the pixel radius grows 15 times, above V_d = 0.039).
-    let view = View::with_size(&far(&scene.camera, 15.0), 96, 72);
+    // Always: 7.5 times further, about 16 from the bar (the pixel radius grows 7.5 times, above
+    // V_d = 0.039 of the 12x12x48 grid).
+    let view = View::with_size(&far(&scene.camera, 7.5), 96, 72);
     for (hybrid, plain) in [
         (
             GridMethod::HybridDirectThin,
@@ -175,13 +176,13 @@ fn hybrids_follow_the_criterion_at_its_extremes() {
             d.max
         );
     }
-    // The hierarchy far away climbs to coarser mip levels (level l >= 2 is mip l - 1): 10x
+    // The hierarchy far away climbs to coarser mip levels (level l >= 2 is mip l - 1): 5x
     // further the pixel radius (about 0.06) exceeds V_d of mip 1 of a 24x24x96 grid (0.039).
-    let view = View::with_size(&far(&scene.camera, 10.0), 96, 72);
+    let view = View::with_size(&far(&scene.camera, 5.0), 96, 72);
     let lod = s.grid(&scene, &view, &tf, GridMethod::LodHierarchy, [24, 24, 96]);
     let tot = |f: &Frame, k: usize| f.stats.iter().map(|st| st[k] as u64).sum::<u64>();
     eprintln!(
-        "far (10x): LOD coarsest level used {}; samples {}, spline {}, grid {}",
+        "far (5x): LOD coarsest level used {}; samples {}, spline {}, grid {}",
         lod.max_level(),
         tot(&lod, 0),
         tot(&lod, 1),

@@ -79,7 +79,7 @@ impl ViewMode {
 pub struct ShownFrame {
     pub request: RenderRequest,
     pub frame: Arc<Frame>,
-    /// Frame time in seconds: wall clock, submit to readback (see `apply`).
+    /// Frame time in seconds: GPU timestamps where the adapter has them, else wall clock.
     pub seconds: f64,
 }
 
@@ -1125,8 +1125,12 @@ impl IsovoxApp {
         // Frame time: text and plot (varies run to run; tests mask this rect).
         let top = ui.cursor().min;
         if let Some((last, interactive)) = self.frame_times.back() {
+            let clock = match self.shown.as_ref().map(|s| s.frame.gpu_seconds) {
+                Some(Some(_)) => "GPU",
+                _ => "wall",
+            };
             ui.label(format!(
-                "frame {:.3} s (wall){}",
+                "frame {:.3} s ({clock}){}",
                 last,
                 if *interactive { " (interactive)" } else { "" }
             ));
