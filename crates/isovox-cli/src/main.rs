@@ -628,17 +628,23 @@ fn render(
                     levels: Some(levels),
                     ..Default::default()
                 };
+                // On a CPU adapter (lavapipe) the CPU twin is the faster voxelizer.
+                let source = isovox_gpu::voxelize::VoxelSource::auto(
+                    &ctx,
+                    std::sync::Arc::new(model.clone()),
+                );
                 let bar = progress_bar("voxelizing");
-                let g = vox.voxelize(&ctx, &gm, &spec, &opts, &mut |f| {
+                let g = source.build(&ctx, &gm, &vox, &spec, &opts, &mut |f| {
                     bar.set_position((f * 1000.0) as u64)
                 })?;
                 bar.finish_and_clear();
                 let [nx, ny, nz] = spec.res;
                 grid_note = format!(
-                    "; grid {nx}x{ny}x{nz}, {} level(s), {:.1} MiB, voxelized in {:.2} s",
+                    "; grid {nx}x{ny}x{nz}, {} level(s), {:.1} MiB, voxelized in {:.2} s by the {}",
                     g.levels,
                     g.bytes as f64 / (1 << 20) as f64,
-                    g.seconds
+                    g.seconds,
+                    source.describe()
                 );
                 Some((g, gmeth))
             }
@@ -823,7 +829,9 @@ fn methods(
     let rc = isovox_gpu::raycast::Raycaster::new(&ctx, &gm)?;
     let vox = isovox_gpu::voxelize::Voxelizer::new(&ctx, &gm)?;
     let spec = grid_spec(&model, grid, &scene);
-    let mut cache = isovox_gpu::voxelize::GridCache::default();
+    let mut cache = isovox_gpu::voxelize::GridCache::with_source(
+        isovox_gpu::voxelize::VoxelSource::auto(&ctx, std::sync::Arc::new(model.clone())),
+    );
     let set = MarchSettings::direct(&scene.render, size_m);
     let (set_gpu, io_gpu) = f32_settings(&set, &iopts, size_m);
     println!(

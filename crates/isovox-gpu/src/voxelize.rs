@@ -725,6 +725,27 @@ impl VoxelSource {
             Self::Gpu
         }
     }
+    /// Builds a grid for `spec` with this voxelizer.
+    pub fn build(
+        &self,
+        ctx: &GpuContext,
+        model: &GpuModel,
+        voxelizer: &Voxelizer,
+        spec: &GridSpec,
+        opts: &VoxelizeOptions,
+        progress: &mut dyn FnMut(f32),
+    ) -> Result<VoxelGrid, GpuError> {
+        match self {
+            Self::Gpu => voxelizer.voxelize(ctx, model, spec, opts, progress),
+            Self::CpuTwin { model: m, threads } => {
+                let start = std::time::Instant::now();
+                progress(0.0);
+                let cpu = isovox_core::voxel::voxelize_cpu(m, spec, &opts.newton, *threads);
+                progress(1.0);
+                voxelizer.upload(ctx, &cpu, opts, start.elapsed().as_secs_f64())
+            }
+        }
+    }
     /// A short description for reports.
     pub fn describe(&self) -> String {
         match self {
@@ -764,16 +785,10 @@ impl GridCache {
                 levels: Some(levels),
                 ..Default::default()
             };
-            self.grid = Some(match &self.source {
-                VoxelSource::Gpu => voxelizer.voxelize(ctx, model, spec, &opts, progress)?,
-                VoxelSource::CpuTwin { model: m, threads } => {
-                    let start = std::time::Instant::now();
-                    progress(0.0);
-                    let cpu = isovox_core::voxel::voxelize_cpu(m, spec, &opts.newton, *threads);
-                    progress(1.0);
-                    voxelizer.upload(ctx, &cpu, &opts, start.elapsed().as_secs_f64())?
-                }
-            });
+            self.grid = Some(
+                self.source
+                    .build(ctx, model, voxelizer, spec, &opts, progress)?,
+            );
             self.builds += 1;
         }
         self.grid.as_ref().ok_or_else(|| GpuError::Internal {
