@@ -15,25 +15,17 @@ use isovox::core::intersect::{IntersectOptions, PatchSet};
 use isovox::core::raycast::{MarchSettings, View};
 use isovox::core::scene::{CASES, Method};
 use isovox::core::voxel::GridSpec;
+use isovox::gpu::GpuModel;
 use isovox::gpu::raycast::{GridMethod, Raycaster, f32_settings};
 use isovox::gpu::voxelize::{GridCache, VoxelSource, Voxelizer};
-use isovox::gpu::{GpuContext, GpuModel};
 use std::sync::Arc;
 use std::time::Duration;
 
 fn frames(c: &mut Criterion) {
-    let ctx = match GpuContext::headless() {
-        Ok(ctx) => ctx,
-        Err(e) => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "CI is set and there is no GPU adapter: {e}"
-            );
-            eprintln!("skipped: no GPU adapter ({e})");
-            return;
-        }
+    // The one device helper of the tests: prints the adapter; no adapter fails under CI.
+    let Some(ctx) = isovox::gpu::device::test_context() else {
+        return;
     };
-    eprintln!("adapter: {}", ctx.describe());
     let small = std::env::var_os("ISOVOX_BENCH_SMALL").is_some();
     let grid_override: Option<u32> = std::env::var("ISOVOX_BENCH_GRID")
         .ok()

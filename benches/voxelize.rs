@@ -11,23 +11,15 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use isovox::core::voxel::GridSpec;
+use isovox::gpu::GpuModel;
 use isovox::gpu::voxelize::{VoxelizeOptions, Voxelizer};
-use isovox::gpu::{GpuContext, GpuModel};
 use std::time::Duration;
 
 fn voxelize(c: &mut Criterion) {
-    let ctx = match GpuContext::headless() {
-        Ok(ctx) => ctx,
-        Err(e) => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "CI is set and there is no GPU adapter: {e}"
-            );
-            eprintln!("skipped: no GPU adapter ({e})");
-            return;
-        }
+    // The one device helper of the tests: prints the adapter; no adapter fails under CI.
+    let Some(ctx) = isovox::gpu::device::test_context() else {
+        return;
     };
-    eprintln!("adapter: {}", ctx.describe());
     let small = std::env::var_os("ISOVOX_BENCH_SMALL").is_some();
     let sizes: &[u32] = if small { &[16, 32] } else { &[128, 256] };
     let mut group = c.benchmark_group("voxelize");

@@ -720,18 +720,7 @@ fn render(
     let gridn: u64 = stats.iter().map(|s| s[2] as u64).sum();
     let capped = stats.iter().filter(|s| s[3] & 1 != 0).count();
     if let Some(p) = &lod.ratio {
-        // Thesis fig. 5.6/5.9b: the share of grid samples per pixel; pixels without samples black.
-        let img = isovox_eval::RgbaImage::from_fn(w, h, |x, y| {
-            let s = stats[(x + w * y) as usize];
-            let t = if s[1] + s[2] == 0 {
-                0.0
-            } else {
-                s[2] as f32 / (s[1] + s[2]) as f32
-            };
-            let l = isovox_eval::srgb_to_linear(t as f64) as f32;
-            [l, l, l, 1.0]
-        });
-        img.write_png(p)?;
+        hybrid_ratio_image(w, h, &stats).write_png(p)?;
     }
     if let Some(p) = &lod.samples {
         let img = isovox_eval::RgbaImage::from_fn(w, h, |x, y| {
@@ -890,17 +879,8 @@ fn methods(
             data: frame.rgba.clone(),
         };
         img.write_png(out.join(format!("{}.png", method.name())))?;
-        let ratio = isovox_eval::RgbaImage::from_fn(w, h, |x, y| {
-            let s = frame.stats[(x + w * y) as usize];
-            let t = if s[1] + s[2] == 0 {
-                0.0
-            } else {
-                s[2] as f64 / (s[1] + s[2]) as f64
-            };
-            let l = isovox_eval::srgb_to_linear(t) as f32;
-            [l, l, l, 1.0]
-        });
-        ratio.write_png(out.join(format!("{}_ratio.png", method.name())))?;
+        hybrid_ratio_image(w, h, &frame.stats)
+            .write_png(out.join(format!("{}_ratio.png", method.name())))?;
         let de = isovox_eval::delta_e_image(&img.to_srgb8(), &reference.to_srgb8())?;
         isovox_eval::write_png8(
             &de.color_map(),
@@ -964,4 +944,19 @@ fn grid_spec(
         Some(Resolution::PerAxis(r)) => GridSpec::for_model(model, r),
         None => GridSpec::for_model(model, scene.render.voxel_resolution.dims()),
     }
+}
+
+/// Thesis fig. 5.6/5.9b: the share of grid samples per pixel as grey (white = all grid); pixels
+/// without samples black. `stats` as in `Frame::stats`, row-major `w` x `h`.
+fn hybrid_ratio_image(w: u32, h: u32, stats: &[[u32; 4]]) -> isovox_eval::RgbaImage {
+    isovox_eval::RgbaImage::from_fn(w, h, |x, y| {
+        let s = stats[(x + w * y) as usize];
+        let t = if s[1] + s[2] == 0 {
+            0.0
+        } else {
+            s[2] as f64 / (s[1] + s[2]) as f64
+        };
+        let l = isovox_eval::srgb_to_linear(t) as f32;
+        [l, l, l, 1.0]
+    })
 }

@@ -407,17 +407,8 @@ fn sweep_case(
                 isovox_eval::write_png8(&srgb, case_dir.join(format!("{name}.png")))?;
                 isovox_eval::write_png8(&de.color_map(), case_dir.join(format!("{name}_dE.png")))?;
                 if gmeth.is_some() {
-                    let ratio = RgbaImage::from_fn(w, h, |x, y| {
-                        let s = frame.stats[(x + w * y) as usize];
-                        let t = if s[1] + s[2] == 0 {
-                            0.0
-                        } else {
-                            s[2] as f64 / (s[1] + s[2]) as f64
-                        };
-                        let l = isovox_eval::srgb_to_linear(t) as f32;
-                        [l, l, l, 1.0]
-                    });
-                    ratio.write_png(case_dir.join(format!("{name}_ratio.png")))?;
+                    crate::hybrid_ratio_image(w, h, &frame.stats)
+                        .write_png(case_dir.join(format!("{name}_ratio.png")))?;
                 }
             }
             rows_out.push(row);
