@@ -12,10 +12,11 @@
 // face, every candidate is refined on the exact spline, and the same loop runs on the CPU in f64.
 // The cost is a loop over all sub-patches per pixel (a BVH or screen tiles are the optimisation).
 //
-// The GPU runs intersect.rs's algorithm with `tangent_seeds` off by default: in f32 the extra
-// seeds at a fold converge to near-misses (rays passing within the f32 tolerance of a silhouette),
-// which gives odd hit counts; the centre seed with the ownership rule gave 0 unpaired hits on the
-// test scenes. The CPU reference keeps them on (f64, tolerance 1e-10 of the model size).
+// The GPU runs intersect.rs's algorithm with the tangent seeds as a second pass, only for pixels
+// where the centre seeds left a block with an odd hit count: in f32 the extra seeds at a fold also
+// converge to near-misses (rays passing within the f32 tolerance of a silhouette), so running them
+// everywhere raised the unpaired hits of case C from 55 to 320; the CPU reference runs them
+// everywhere (f64, tolerance 1e-10 of the model size).
 //
 // Rows are rendered in bands (`mp.isect_u.z` = first row) so long renders report progress and no
 // dispatch runs long enough to trip a driver watchdog.
@@ -28,10 +29,13 @@
 
 const MAX_HITS: u32 = 32u;
 const MAX_SEGMENTS: u32 = 16u;
+// raycast.rs `MAX_STARTS`: keep in sync.
+const MAX_STARTS: u32 = 8u;
 
 struct ViewParams {
-    // model-local eye
+    // model-local eye; w = blocks containing the eye (entries of `starts`)
     eye: vec4<f32>,
+    // w = the model's bounding radius about the model-local origin
     forward: vec4<f32>,
     right: vec4<f32>,
     up: vec4<f32>,
@@ -40,6 +44,8 @@ struct ViewParams {
     // A, C (eq. 5.1), 2 / width, 2 / height (pixel size in clip space)
     pixel: vec4<f32>,
     background: vec4<f32>,
+    // intersect.rs `StartPoint`s (the eye inside blocks): xyz = parameter, w = block
+    starts: array<vec4<f32>, MAX_STARTS>,
 }
 
 struct MarchParams {
@@ -108,6 +114,10 @@ fn pixel_radius(x: vec3<f32>) -> f32 {
 // intersect.rs constants: keep in sync.
 const POLISH_ITERS: u32 = 2u;
 const MAX_HALVINGS: u32 = 6u;
+const RESIDUAL_FLOOR_ULPS: f32 = 8.0;
+const TANGENT_COS: f32 = 1e-4;
+// f32::EPSILON (2^-23).
+const F32_EPSILON: f32 = 1.1920929e-7;
 const BORDER_EPS: f32 = 1e-6;
 
 // intersect.rs `patch_interval` (`ray_box`): (lambda in, lambda out, 1) or z = 0 for no hit.
@@ -151,7 +161,7 @@ fn tangent_seed(j: u32) -> vec2<f32> {
 fn ray_newton(f: SurfaceDesc, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32, near: f32) -> vec4<f32> {
     let lo = face_domain_lo(f);
     let hi = face_domain_hi(f);
-    let tol = mp.isect.x;
+    var tol = mp.isect.x;
     var x = vec3<f32>(clamp(seed, lo, hi), lambda0);
     var fr = 3.4e38;
     var step = vec3<f32>(0.0);
@@ -167,6 +177,9 @@ fn ray_newton(f: SurfaceDesc, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambd
         if fc < fr {
             x = cand;
             fr = fc;
+            let floor = RESIDUAL_FLOOR_ULPS * F32_EPSILON
+                * (length(e.ds) * max(abs(x.x), 1.0) + length(e.dt) * max(abs(x.y), 1.0) + length(e.point));
+            tol = max(mp.isect.x, floor);
             let converged = sqrt(fr) <= tol;
             if converged {
                 polish += 1u;
@@ -227,6 +240,11 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
     let pixel = gid.x + w * gid.y;
     let o = view.eye.xyz;
     let d = pixel_ray(gid.x, gid.y);
+    // One point of the ray near the model, rounded once, from which every patch's Newton starts
+    // (moved on by a model-sized distance): a camera 1e4 model sizes away rounds o + l d to 1e-3
+    // of the model, and rounding it per patch would give each patch a slightly different ray.
+    let l0 = max(mp.isect.z, -dot(o, d) - view.forward.w);
+    let o0 = o + l0 * d;
     // Hits in depth order (ties: lower block first), de-duplicated on insertion.
     var hit_l: array<f32, 32>;
     var hit_b: array<u32, 32>;
@@ -238,21 +256,57 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
     var n_hits = 0u;
     var overflow = 0u;
     let merge = mp.isect.y;
+    // intersect.rs `start_hit`: a hit at `near` for each block that contains the eye (sorted by
+    // block on the host), never the most grazing one; face 0xffffffff matches no real face.
+    let n_starts = min(u32(view.eye.w), MAX_STARTS);
+    for (var q = 0u; q < n_starts; q++) {
+        let sp = view.starts[q];
+        hit_l[q] = mp.isect.z;
+        hit_b[q] = u32(sp.w);
+        hit_cos[q] = 3.4e38;
+        hit_p[q] = o + mp.isect.z * d;
+        hit_uvw[q] = sp.xyz;
+        hit_f[q] = 0xffffffffu;
+        hit_st[q] = sp.yz;
+    }
+    n_hits = n_starts;
     // One flat loop over (patch k, seed j): j = 0 is the centre (kept if the patch owns the
     // root), j = 1..8 the tangent seeds where the ray is nearly tangent (any root on the face).
     // A single Newton call site: a loop around Newton inside another loop miscompiles on
     // lavapipe.
+    // Pass 0 runs the centre seeds of every patch; pass 1 (only where pass 0 left a block with
+    // an odd hit count, and `tangent_seeds` is on) the tangent seeds of the nearly tangent
+    // patches. The CPU reference runs both everywhere; in f32 the extra seeds also converge to
+    // near-misses at folds, so the GPU pays for them (and risks them) only where a root is
+    // evidently missing.
     let range = tile_ranges[gid.x / TILE + mp.isect_u.y * (gid.y / TILE)];
     var k = 0u;
     var j = 0u;
+    var tangent_pass = false;
     var tangent = false;
     var l_mid = 0.0;
     var pa: Patch;
     loop {
         if k >= range.y {
-            break;
+            if tangent_pass || mp.isect_u.w == 0u {
+                break;
+            }
+            var odd = false;
+            for (var q = 0u; q < n_hits; q++) {
+                var c = 0u;
+                for (var r = 0u; r < n_hits; r++) {
+                    c += select(0u, 1u, hit_b[r] == hit_b[q]);
+                }
+                odd = odd || (c % 2u) == 1u;
+            }
+            if !odd {
+                break;
+            }
+            tangent_pass = true;
+            k = 0u;
+            j = 0u;
+            continue;
         }
-        var seed: vec2<f32>;
         if j == 0u {
             pa = patches[tile_patches[range.x + k]];
             let iv = patch_interval(pa, o, d);
@@ -261,9 +315,14 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
                 continue;
             }
             l_mid = 0.5 * (iv.x + iv.y);
-            tangent = mp.isect_u.w != 0u && near_tangent(pa, d);
-            seed = vec2<f32>(0.5);
-        } else {
+            tangent = tangent_pass && near_tangent(pa, d);
+            if tangent_pass {
+                // The centre seed ran in pass 0.
+                j = 1u;
+            }
+        }
+        var seed = vec2<f32>(0.5);
+        if j > 0u {
             if !tangent || j > 8u {
                 k += 1u;
                 j = 0u;
@@ -273,9 +332,11 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
         }
         let f = surfaces[pa.info.x];
         // Newton from a ray origin moved to the patch (f32 precision for distant cameras).
-        let local = ray_newton(f, o + l_mid * d, d, mix(pa.st.xy, pa.st.zw, seed), 0.0, mp.isect.z - l_mid);
+        let local = ray_newton(f, o0 + (l_mid - l0) * d, d, mix(pa.st.xy, pa.st.zw, seed), 0.0, mp.isect.z - l_mid);
         let root = vec4<f32>(l_mid + local.x, local.yzw);
-        let keep = root.w != 0.0 && owns(pa, root.yz);
+        // intersect.rs: the centre seed's root only where the patch owns it, a tangent seed's
+        // anywhere on the face.
+        let keep = root.w != 0.0 && (j > 0u || owns(pa, root.yz));
         j += 1u;
         if !keep {
             continue;
@@ -283,15 +344,23 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
         let b = pa.info.y;
         let e = surface_eval(f, root.yz);
         let point = e.point;
+        let n = cross(e.ds, e.dt);
+        let nl = length(n);
+        let cos_theta = select(0.0, dot(n, d) / nl, nl > 0.0);
         // Duplicates: the same block within merge_tol, or the same face at (nearly) the same
         // (s, t) (f32: two runs that converge to one grazing root can lie further apart along the
         // ray than merge_tol, but not in (s, t)).
         let st_merge = 1e-5 * (face_domain_hi(f) - face_domain_lo(f));
         let fid = pa.info.x;
+        // intersect.rs: a duplicate keeps the least grazing |cos theta| of the two (a ray
+        // through an edge of a face it runs along is transversal to the other face).
         var dup = false;
         for (var q = 0u; q < n_hits; q++) {
             if hit_b[q] == b && (length(hit_p[q] - point) <= merge || (hit_f[q] == fid && all(abs(hit_st[q] - root.yz) <= st_merge))) {
                 dup = true;
+                if abs(cos_theta) > abs(hit_cos[q]) {
+                    hit_cos[q] = cos_theta;
+                }
             }
         }
         if dup {
@@ -301,9 +370,6 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
             overflow += 1u;
             continue;
         }
-        let n = cross(e.ds, e.dt);
-        let nl = length(n);
-        let cos_theta = select(0.0, dot(n, d) / nl, nl > 0.0);
         let uvw = face_uvw(blocks[b], pa.info.z, root.yz);
         var pos = n_hits;
         while pos > 0u && (hit_l[pos - 1u] > root.x || (hit_l[pos - 1u] == root.x && hit_b[pos - 1u] > b)) {
@@ -325,8 +391,10 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
         hit_uvw[pos] = uvw;
         n_hits += 1u;
     }
-    // intersect.rs `pair_segments`: per block in depth order; an odd count drops the most
-    // grazing hit (smallest |cos theta|, ties: the later one) and counts it.
+    // intersect.rs `pair_segments`: per block in depth order. Where the transversal hits
+    // (|cos theta| > TANGENT_COS) are even, the tangent ones are touches and dropped; else an
+    // odd count drops the most grazing hit (smallest |cos theta|, ties: the later one) and
+    // counts it.
     var used: array<bool, 32>;
     var unpaired = 0u;
     for (var q = 0u; q < n_hits; q++) {
@@ -334,19 +402,27 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
             continue;
         }
         var count = 0u;
+        var transversal = 0u;
         var drop = MAX_HITS;
         var drop_cos = 3.4e38;
         for (var r = q; r < n_hits; r++) {
             if hit_b[r] == hit_b[q] {
                 count += 1u;
                 let c = abs(hit_cos[r]);
+                transversal += select(0u, 1u, c > TANGENT_COS);
                 if c <= drop_cos {
                     drop = r;
                     drop_cos = c;
                 }
             }
         }
-        if (count % 2u) == 1u {
+        if (transversal % 2u) == 0u {
+            for (var r = q; r < n_hits; r++) {
+                if hit_b[r] == hit_b[q] && abs(hit_cos[r]) <= TANGENT_COS {
+                    used[r] = true;
+                }
+            }
+        } else if (count % 2u) == 1u {
             used[drop] = true;
             unpaired += 1u;
         }

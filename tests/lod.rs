@@ -13,14 +13,11 @@
 mod common;
 
 use common::*;
-use isovox::core::intersect::{IntersectOptions, PatchSet};
+use isovox::core::intersect::IntersectOptions;
 use isovox::core::raycast::{MarchSettings, View};
-use isovox::core::scene::{Camera, Scene, TransferFunction};
-use isovox::core::voxel::GridSpec;
+use isovox::core::scene::{Camera, Scene};
 use isovox::core::{Block, KnotVector, Model, SplineVolume};
-use isovox::gpu::raycast::{Frame, GridMethod, Raycaster, f32_settings};
-use isovox::gpu::voxelize::{GridCache, Voxelizer};
-use isovox::gpu::{GpuContext, GpuModel};
+use isovox::gpu::raycast::{Frame, GridMethod, f32_settings};
 use isovox_eval::delta_e_image;
 
 const ALL_GRID: [GridMethod; 7] = [
@@ -32,77 +29,6 @@ const ALL_GRID: [GridMethod; 7] = [
     GridMethod::HybridDirectVoxelized,
     GridMethod::LodHierarchy,
 ];
-
-/// One model on the GPU with its ray-caster and grid cache.
-struct Setup {
-    ctx: GpuContext,
-    model: Model,
-    gm: GpuModel,
-    rc: Raycaster,
-    vox: Voxelizer,
-    cache: GridCache,
-}
-
-impl Setup {
-    fn new(ctx: &GpuContext, model: Model) -> Self {
-        let patches = PatchSet::new(&model, &Default::default());
-        let gm = GpuModel::upload_with_faces(ctx, &model, &patches).unwrap();
-        let rc = Raycaster::new(ctx, &gm).unwrap();
-        let vox = Voxelizer::new(ctx, &gm).unwrap();
-        Self {
-            ctx: ctx.clone(),
-            model,
-            gm,
-            rc,
-            vox,
-            cache: GridCache::default(),
-        }
-    }
-
-    fn settings(&self, scene: &Scene) -> (MarchSettings, IntersectOptions) {
-        let size = self.model.size();
-        let set = MarchSettings::direct(&scene.render, size);
-        f32_settings(&set, &IntersectOptions::reference(size), size)
-    }
-
-    fn direct(&self, scene: &Scene, view: &View, tf: &TransferFunction) -> Frame {
-        let (set, io) = self.settings(scene);
-        self.rc
-            .render(&self.ctx, &self.gm, view, &set, &io, tf, scene.background)
-            .unwrap()
-    }
-
-    fn grid(
-        &mut self,
-        scene: &Scene,
-        view: &View,
-        tf: &TransferFunction,
-        m: GridMethod,
-        res: [u32; 3],
-    ) -> Frame {
-        let (set, io) = self.settings(scene);
-        let spec = GridSpec::for_model(&self.model, res);
-        let levels = m.levels_needed(spec.full_mip_count());
-        let grid = self
-            .cache
-            .get(&self.ctx, &self.gm, &self.vox, &spec, levels, &mut |_| {})
-            .unwrap();
-        self.rc
-            .render_grid(
-                &self.ctx,
-                &self.gm,
-                grid,
-                m,
-                view,
-                &set,
-                &io,
-                tf,
-                scene.background,
-                &mut |_| {},
-            )
-            .unwrap()
-    }
-}
 
 fn de(a: &Frame, b: &Frame) -> isovox_eval::DeltaE {
     delta_e_image(&frame_image(a).to_srgb8(), &frame_image(b).to_srgb8()).unwrap()

@@ -5,7 +5,10 @@ use isovox::core::Model;
 use isovox::core::intersect::{IntersectOptions, PatchSet};
 use isovox::core::raycast::{MarchSettings, View, render_cpu};
 use isovox::core::scene::{Scene, TransferFunction};
+use isovox::core::voxel::GridSpec;
 use isovox::gpu::raycast::{Frame, Raycaster};
+use isovox::gpu::raycast::{GridMethod, f32_settings};
+use isovox::gpu::voxelize::{GridCache, Voxelizer};
 use isovox::gpu::{GpuContext, GpuModel};
 use isovox_eval::RgbaImage;
 use std::path::PathBuf;
@@ -43,7 +46,7 @@ impl Gpu {
         let gm = GpuModel::upload_with_faces(&self.ctx, model, &patches).unwrap();
         let rc = Raycaster::new(&self.ctx, &gm).unwrap();
         let iopts = IntersectOptions::reference(model.size());
-        let (set, iopts) = isovox::gpu::raycast::f32_settings(set, &iopts, model.size());
+        let (set, iopts) = f32_settings(set, &iopts, model.size());
         rc.render(&self.ctx, &gm, view, &set, &iopts, tf, background)
             .unwrap()
     }
@@ -77,5 +80,76 @@ pub fn frame_image(f: &Frame) -> RgbaImage {
         width: f.width,
         height: f.height,
         data: f.rgba.clone(),
+    }
+}
+
+/// One model on the GPU with its ray-caster and grid cache.
+pub struct Setup {
+    pub ctx: GpuContext,
+    pub model: Model,
+    pub gm: GpuModel,
+    pub rc: Raycaster,
+    pub vox: Voxelizer,
+    pub cache: GridCache,
+}
+
+impl Setup {
+    pub fn new(ctx: &GpuContext, model: Model) -> Self {
+        let patches = PatchSet::new(&model, &Default::default());
+        let gm = GpuModel::upload_with_faces(ctx, &model, &patches).unwrap();
+        let rc = Raycaster::new(ctx, &gm).unwrap();
+        let vox = Voxelizer::new(ctx, &gm).unwrap();
+        Self {
+            ctx: ctx.clone(),
+            model,
+            gm,
+            rc,
+            vox,
+            cache: GridCache::default(),
+        }
+    }
+
+    pub fn settings(&self, scene: &Scene) -> (MarchSettings, IntersectOptions) {
+        let size = self.model.size();
+        let set = MarchSettings::direct(&scene.render, size);
+        f32_settings(&set, &IntersectOptions::reference(size), size)
+    }
+
+    pub fn direct(&self, scene: &Scene, view: &View, tf: &TransferFunction) -> Frame {
+        let (set, io) = self.settings(scene);
+        self.rc
+            .render(&self.ctx, &self.gm, view, &set, &io, tf, scene.background)
+            .unwrap()
+    }
+
+    pub fn grid(
+        &mut self,
+        scene: &Scene,
+        view: &View,
+        tf: &TransferFunction,
+        m: GridMethod,
+        res: [u32; 3],
+    ) -> Frame {
+        let (set, io) = self.settings(scene);
+        let spec = GridSpec::for_model(&self.model, res);
+        let levels = m.levels_needed(spec.full_mip_count());
+        let grid = self
+            .cache
+            .get(&self.ctx, &self.gm, &self.vox, &spec, levels, &mut |_| {})
+            .unwrap();
+        self.rc
+            .render_grid(
+                &self.ctx,
+                &self.gm,
+                grid,
+                m,
+                view,
+                &set,
+                &io,
+                tf,
+                scene.background,
+                &mut |_| {},
+            )
+            .unwrap()
     }
 }

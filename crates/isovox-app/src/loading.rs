@@ -59,10 +59,12 @@ pub fn open(path: &Path, field: Option<&str>) -> Result<Opened, OpenError> {
         if loaded.model.blocks.is_empty() {
             return Err(OpenError::Empty { path: path.into() });
         }
+        let mut warnings = loaded.warnings;
+        warn_constant_field(path, &loaded.model, &mut warnings);
         return Ok(Opened {
             scene,
             model: loaded.model,
-            warnings: loaded.warnings,
+            warnings,
         });
     }
     if is(&["hdf5", "h5"]) && field.is_none() {
@@ -107,11 +109,26 @@ pub fn open(path: &Path, field: Option<&str>) -> Result<Opened, OpenError> {
     if !model.has_field() {
         warnings.push("the model has no field: showing the parameter w of each block".into());
     }
+    warn_constant_field(path, &model, &mut warnings);
     Ok(Opened {
         scene,
         model,
         warnings,
     })
+}
+
+/// A constant field renders (as the CLI's `render` does) with the transfer function's colour at
+/// the low end of its widened range; say so, since with most presets that end is transparent.
+fn warn_constant_field(path: &Path, model: &Model, warnings: &mut Vec<String>) {
+    if let Some((lo, hi)) = model.field_range()
+        && model.has_field()
+        && hi <= lo
+    {
+        warnings.push(format!(
+            "{}: the field is constant ({lo}); it shows the transfer function's colour at the low end of its range",
+            path.display()
+        ));
+    }
 }
 
 /// The scene as a file the CLI renders from anywhere: model paths made absolute.

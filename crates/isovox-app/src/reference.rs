@@ -98,6 +98,7 @@ pub fn render_reference(
     let [w, h] = key.size;
     let view = View::with_size(&key.camera, w, h);
     let patches = PatchSet::new(model, &Default::default());
+    let starts = isovox_core::intersect::start_points(model, view.eye);
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
     let mut rgba = vec![[0.0f32; 4]; (w * h) as usize];
     // Rows dealt round-robin to the threads, as render_cpu does.
@@ -108,7 +109,7 @@ pub fn render_reference(
     }
     std::thread::scope(|s| {
         for bucket in buckets {
-            let (patches, view, set, iopts) = (&patches, &view, &set, &iopts);
+            let (patches, view, set, iopts, starts) = (&patches, &view, &set, &iopts, &starts);
             s.spawn(move || {
                 let mut scratch = (Vec::new(), Vec::new());
                 for (py, row) in bucket {
@@ -126,6 +127,7 @@ pub fn render_reference(
                             set,
                             iopts,
                             key.background,
+                            starts,
                             &mut scratch,
                         )
                         .0;

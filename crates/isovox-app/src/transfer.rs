@@ -66,10 +66,9 @@ impl TfEditor {
                     None,
                 )
             });
-        let mut range = range.map_or(field_range, |r| (r[0], r[1]));
-        if range.1.is_nan() || range.0.is_nan() || range.1 <= range.0 {
-            range = (range.0 - 0.5, range.0 + 0.5);
-        }
+        let range = range.map_or(field_range, |r| (r[0], r[1]));
+        // A constant field: widened upwards as the renderer does (the low end's colour shows).
+        let mut range = isovox_core::scene::widen_range(range.0, range.1).unwrap_or((0.0, 1.0));
         let points = match domain {
             TfDomain::Normalized => points,
             TfDomain::Field => {

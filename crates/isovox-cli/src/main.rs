@@ -43,7 +43,7 @@ enum Command {
         /// A model file, a scene (`.toml`) or `builtin:NAME`.
         input: String,
         /// Resolution: `N` (cubic voxels, N along the longest axis) or `NXxNYxNZ`.
-        #[arg(long, value_parser = parse_res)]
+        #[arg(long, value_parser = parse_res, allow_hyphen_values = true)]
         res: Resolution,
         /// Output `.vti` file.
         #[arg(short, long)]
@@ -62,10 +62,10 @@ enum Command {
         /// A scene (`.toml`); default: the embedded default scene.
         input: Option<String>,
         /// Voxel grid: `N` per axis or `NXxNYxNZ` (default: the scene's).
-        #[arg(long, value_parser = parse_res)]
+        #[arg(long, value_parser = parse_res, allow_hyphen_values = true)]
         grid: Option<Resolution>,
         /// Image size `WxH` (default: the scene's).
-        #[arg(long, value_parser = parse_size)]
+        #[arg(long, value_parser = parse_size, allow_hyphen_values = true)]
         size: Option<[u32; 2]>,
         /// Output directory.
         #[arg(short, long)]
@@ -88,7 +88,7 @@ enum Command {
         #[arg(long, value_parser = parse_method)]
         method: Option<isovox_core::scene::Method>,
         /// Voxel grid for the grid methods: `N` per axis or `NXxNYxNZ` (default: the scene's).
-        #[arg(long, value_parser = parse_res)]
+        #[arg(long, value_parser = parse_res, allow_hyphen_values = true)]
         grid: Option<Resolution>,
         /// Write the hybrid ratio image (grey: black = all spline samples, white = all grid).
         #[arg(long)]
@@ -97,10 +97,10 @@ enum Command {
         #[arg(long)]
         samples: Option<PathBuf>,
         /// Sampling distance ds in model units (default: the scene's).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         step: Option<f64>,
         /// Image size `WxH` (default: the scene's).
-        #[arg(long, value_parser = parse_size)]
+        #[arg(long, value_parser = parse_size, allow_hyphen_values = true)]
         size: Option<[u32; 2]>,
         /// Output PNG (sRGB 8-bit).
         #[arg(short, long)]
@@ -112,7 +112,7 @@ enum Command {
         #[arg(long)]
         cpu: bool,
         /// GPU: render this many frames after a warm-up frame and report the median frame time.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
         frames: u32,
         #[arg(long)]
         field_file: Option<PathBuf>,
@@ -493,6 +493,9 @@ fn voxelize(
     Ok(())
 }
 
+/// The smallest GPU sampling distance, relative to the model size (f32 ray marching).
+const MIN_GPU_STEP: f64 = 1e-6;
+
 /// The name standing for the embedded default scene.
 const DEFAULT_SCENE: &str = "default-scene";
 
@@ -572,6 +575,30 @@ fn render(
         && !(s.is_finite() && s > 0.0)
     {
         bail!("--step {s}: the sampling distance must be a positive number");
+    }
+    let (step_given, step_name) = match step {
+        Some(s) => (s, format!("--step {s:?}")),
+        None => (
+            scene.render.step,
+            format!("{input}: render.step {:?}", scene.render.step),
+        ),
+    };
+    // The GPU marches in f32: below 1e-6 of the model size a step no longer advances the ray
+    // (and `step 0.00000` would be reported for an image made with some other step).
+    let min_step = MIN_GPU_STEP * model.size();
+    if !cpu && step_given < min_step {
+        bail!(
+            "{step_name}: the sampling distance is below {min_step:.3e} (1e-6 of the model size {:.4}), where the GPU's f32 ray marching cannot advance; use a larger step or --cpu",
+            model.size()
+        );
+    }
+    if let Some((lo, hi)) = model.field_range()
+        && model.has_field()
+        && hi <= lo
+    {
+        eprintln!(
+            "warning: {input}: the field is constant ({lo}); it shows the transfer function's colour at the low end of its range"
+        );
     }
     let tf = transfer_function(input, &scene, &model)?;
     let [w, h] = size.unwrap_or(scene.camera.resolution);

@@ -36,9 +36,9 @@
 //! - Newton finds roots, it does not prove there are no more: a ray crossing one sub-patch
 //!   several times within a hair's breadth can still lose a root (then [`pair_segments`] drops
 //!   one hit and counts it). Without the tangent seeds about 0.5 % of the grazing rays above did.
-//! - Pairing assumes that the ray starts outside every block (at `lambda = near`). A camera
-//!   inside a block sees that block's exit first; the caller has to know that (e.g. by locating
-//!   the near point) and open a segment at `near`.
+//! - Pairing assumes that the ray starts outside every block; a camera inside a block (or on a
+//!   face) is handled by locating the eye once per frame ([`start_points`]) and adding a start
+//!   hit at `near` for each block that contains it.
 //! - Before dedup a ray collects every verified root of every Newton run: on the built-in models
 //!   up to about 5 times the final count on average (tangent seeds), which sizes a GPU hit array
 //!   unless it deduplicates on insertion.
@@ -63,6 +63,17 @@ pub const POLISH_ITERS: u32 = 2;
 /// sub-patch and still be accepted. A root on a shared border is then found by both neighbours
 /// (dedup merges them) instead of, through rounding, by neither.
 pub const BORDER_EPS: f64 = 1e-9;
+/// Units of rounding in the residual floor of [`newton`]: `|F|` below
+/// `RESIDUAL_FLOOR_ULPS * eps * (|S_s| max(|s|, 1) + |S_t| max(|t|, 1) + |S|)` is as small as the
+/// face can be evaluated at representable parameters and coordinates, so it counts as converged
+/// even where `tol` is smaller: in f32 (the WGSL twin, `eps` = 2^-23) where a strongly
+/// non-uniform rational parametrisation (weights 0.05..20) makes `|S_s|` large, and in f64 for a
+/// model far from the origin (1e6 away, size 1: `tol` = 1e-10 is below the coordinates' rounding;
+/// the GPU rebases coordinates to the model's centre, the CPU reference does not).
+pub const RESIDUAL_FLOOR_ULPS: f64 = 8.0;
+/// `|cos theta|` at or below which a hit counts as tangent (the ray runs along the face there):
+/// [`pair_segments`] drops tangent hits where the transversal ones pair up by themselves.
+pub const TANGENT_COS: f64 = 1e-4;
 /// Angle (radians) added to a sub-patch's normal cone before a ray counts as transversal to it.
 pub const CONE_MARGIN: f64 = 0.1;
 
@@ -185,6 +196,45 @@ pub struct Hit {
     /// Cosine of the angle between `d` and the face normal `S_s x S_t` (0 where degenerate):
     /// near 0 for a grazing hit. Its sign depends on the face's parametrisation, not on in/out.
     pub cos_theta: f64,
+}
+
+/// A ray origin inside a block (the camera inside the model, or on one of its faces): the block
+/// and the origin's parameter in it. [`intersect_ray`] adds a start hit at `lambda = near` for
+/// each, so that pairing, which assumes rays start outside, opens the block's first segment at
+/// the origin; a real hit within `merge_tol` of the origin (the camera on a face) merges with it,
+/// so a ray leaving through that face sees nothing of the block and one entering it marches
+/// from the face.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StartPoint {
+    pub block: u32,
+    pub uvw: [f64; 3],
+}
+
+/// The blocks that contain `origin` (f64 inversion, [`crate::model::Locator::containing`]):
+/// once per frame, since every pixel ray starts at the eye.
+pub fn start_points(model: &Model, origin: DVec3) -> Vec<StartPoint> {
+    crate::model::Locator::new(model)
+        .containing(origin)
+        .into_iter()
+        .map(|l| StartPoint {
+            block: l.block as u32,
+            uvw: l.uvw,
+        })
+        .collect()
+}
+
+/// The hit that stands for a ray starting inside a block: `cos_theta = f64::MAX` so that it is
+/// never the most grazing hit [`pair_segments`] drops while real hits remain.
+fn start_hit(start: &StartPoint, origin: DVec3, dir: DVec3, near: f64) -> Hit {
+    Hit {
+        lambda: near,
+        block: start.block,
+        face: Face::UMin,
+        st: [start.uvw[1], start.uvw[2]],
+        uvw: start.uvw,
+        point: origin + near * dir,
+        cos_theta: f64::MAX,
+    }
 }
 
 /// The part of a ray inside one block: `[lambda_in, lambda_out]`.
@@ -716,6 +766,7 @@ pub fn newton(
     let dom = surface.domain();
     let mut x = [kv[0].clamp(seed[0]), kv[1].clamp(seed[1]), lambda0];
     let mut f = f64::INFINITY;
+    let mut tol = opts.tol;
     let mut step = DVec3::ZERO;
     let mut h = 0.0;
     let mut halvings = 0;
@@ -733,7 +784,13 @@ pub fn newton(
         if fc < f {
             x = cand;
             f = fc;
-            let converged = f.sqrt() <= opts.tol;
+            let floor = RESIDUAL_FLOOR_ULPS
+                * f64::EPSILON
+                * (e.ds.length() * x[0].abs().max(1.0)
+                    + e.dt.length() * x[1].abs().max(1.0)
+                    + e.point.length());
+            tol = opts.tol.max(floor);
+            let converged = f.sqrt() <= tol;
             if converged {
                 polish += 1;
             }
@@ -763,13 +820,13 @@ pub fn newton(
             halvings = 0;
         } else {
             halvings += 1;
-            if halvings > MAX_HALVINGS || f.sqrt() <= opts.tol {
+            if halvings > MAX_HALVINGS || f.sqrt() <= tol {
                 break; // stalled; or converged and at rounding level (no halving when polishing)
             }
             h *= 0.5;
         }
     }
-    let ok = f.sqrt() <= opts.tol && x[2] >= opts.near && x[2].is_finite();
+    let ok = f.sqrt() <= tol && x[2] >= opts.near && x[2].is_finite();
     ok.then_some((x[2], [x[0], x[1]]))
 }
 
@@ -859,7 +916,8 @@ pub struct IntersectStats {
 }
 
 /// All intersections of the ray `o + lambda d` (`lambda >= near`) with the boundary faces of
-/// every block of `set`, into `out` (cleared first): sorted by depth (ties by block, then face),
+/// every block of `set`, plus a start hit per [`StartPoint`] (blocks containing the origin),
+/// into `out` (cleared first): sorted by depth (ties by block, then face),
 /// then deduplicated: a hit of the same block as an earlier kept hit within `merge_tol` of it is
 /// dropped (edges and corners, shared sub-patch borders, a root found from several seeds); hits
 /// of different blocks at one point (a shared face) are all kept.
@@ -876,10 +934,12 @@ pub fn intersect_ray(
     origin: DVec3,
     dir: DVec3,
     opts: &IntersectOptions,
+    starts: &[StartPoint],
     out: &mut Vec<Hit>,
 ) -> IntersectStats {
     out.clear();
     let mut stats = IntersectStats::default();
+    out.extend(starts.iter().map(|s| start_hit(s, origin, dir, opts.near)));
     for patch in &set.patches {
         let Some(surface) = set.surface(patch) else {
             continue;
@@ -930,6 +990,11 @@ pub fn intersect_ray(
                 break;
             }
             if hk.block == hi.block && hk.point.distance(hi.point) <= opts.merge_tol {
+                // The least grazing |cos theta| of the two: a ray through an edge of a face it
+                // runs along is transversal to the other face.
+                if hi.cos_theta.abs() > hk.cos_theta.abs() {
+                    out[k].cos_theta = hi.cos_theta;
+                }
                 dup = true;
                 break;
             }
@@ -945,9 +1010,11 @@ pub fn intersect_ray(
 
 /// Pairs the hits of each block, in depth order, into segments `(1st, 2nd), (3rd, 4th), ...`,
 /// into `out` (cleared first, sorted by `lambda_in`, ties by block). `hits` must be sorted by
-/// depth (as [`intersect_ray`] leaves them). Face orientation is never used. A block with an odd
-/// number of hits (a grazing or tangent hit, or a missed root) first drops its most grazing hit
-/// (smallest `|cos_theta|`; ties: the later one), counted in [`PairStats::unpaired`].
+/// depth (as [`intersect_ray`] leaves them). Face orientation is never used. Where a block's
+/// transversal hits (`|cos_theta| > TANGENT_COS`) are even, its tangent hits are touches (a ray
+/// along a planar face finds a root on every sub-patch it runs over) and are dropped. Otherwise a
+/// block with an odd number of hits (a missed root) drops its most grazing hit (smallest
+/// `|cos_theta|`; ties: the later one), counted in [`PairStats::unpaired`].
 pub fn pair_segments(hits: &[Hit], out: &mut Vec<Segment>) -> PairStats {
     out.clear();
     let mut stats = PairStats::default();
@@ -957,26 +1024,34 @@ pub fn pair_segments(hits: &[Hit], out: &mut Vec<Segment>) -> PairStats {
             continue; // not the first hit of its block
         }
         let mut count = 0usize;
+        let mut transversal = 0usize;
         let mut drop = usize::MAX;
         let mut drop_cos = f64::INFINITY;
         for (k, h) in hits.iter().enumerate().skip(i) {
             if h.block == b {
                 count += 1;
                 let c = h.cos_theta.abs();
+                if c > TANGENT_COS {
+                    transversal += 1;
+                }
                 if c.is_nan() || c <= drop_cos {
                     drop = k;
                     drop_cos = c;
                 }
             }
         }
-        if count.is_multiple_of(2) {
+        // Even transversal hits: the tangent ones are touches (a ray along a face, or touching a
+        // fold) and are dropped. Else an odd count drops the most grazing hit.
+        let touches = transversal.is_multiple_of(2);
+        if touches || count.is_multiple_of(2) {
             drop = usize::MAX;
         } else {
             stats.unpaired += 1;
         }
         let mut open: Option<usize> = None;
         for (k, h) in hits.iter().enumerate().skip(i) {
-            if h.block != b || k == drop {
+            let touch = touches && (h.cos_theta.is_nan() || h.cos_theta.abs() <= TANGENT_COS);
+            if h.block != b || k == drop || touch {
                 continue;
             }
             match open {

@@ -128,6 +128,41 @@ impl Model {
     pub fn num_control_points(&self) -> usize {
         self.blocks.iter().map(|b| b.geometry.num_ctrl()).sum()
     }
+
+    /// The model under `x -> scale x + offset` (a change of units, a part placed far from the
+    /// origin): the geometry's control points are mapped, weights and fields kept. B-splines and
+    /// NURBS are affine invariant, so this is exact; the scale-relative tolerances everywhere
+    /// make the image of the transformed model under the transformed camera the same.
+    pub fn transformed(&self, scale: f64, offset: DVec3) -> Result<Model, SplineError> {
+        if !(scale.is_finite() && scale > 0.0 && offset.is_finite()) {
+            return Err(SplineError::Other(format!(
+                "transform scale {scale} must be finite and > 0, offset {offset} finite"
+            )));
+        }
+        let blocks = self
+            .blocks
+            .iter()
+            .map(|b| {
+                let g = &b.geometry;
+                let coefs: Vec<f64> = g
+                    .coefs()
+                    .chunks_exact(3)
+                    .flat_map(|p| (DVec3::new(p[0], p[1], p[2]) * scale + offset).to_array())
+                    .collect();
+                let geometry = SplineVolume::new(
+                    g.knots().clone(),
+                    3,
+                    coefs,
+                    g.weights().map(<[f64]>::to_vec),
+                )?;
+                Block::new(b.name.clone(), geometry, b.field.clone())
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Model {
+            blocks,
+            field_name: self.field_name.clone(),
+        })
+    }
 }
 
 /// Finds the block and parameter of points: per block a seed grid and its bounding box.
@@ -168,6 +203,30 @@ impl<'a> Locator<'a> {
             opts: InversionOptions::tight(size),
             max_seeds: 8,
         }
+    }
+
+    /// Every block that contains `x` (a point on a shared face or edge lies in several), with
+    /// its parameter: where a camera inside the model starts its rays' segments.
+    pub fn containing(&self, x: DVec3) -> Vec<Located> {
+        (0..self.model.blocks.len())
+            .filter(|&b| self.boxes[b].contains(x))
+            .filter_map(|b| {
+                let inv = invert_seeded(
+                    &self.model.blocks[b].geometry,
+                    &self.seeds[b],
+                    x,
+                    None,
+                    &self.opts,
+                    self.max_seeds,
+                );
+                (inv.status == InversionStatus::Inside).then_some(Located {
+                    block: b,
+                    uvw: inv.uvw,
+                    distance: inv.distance,
+                    iterations: inv.iterations,
+                })
+            })
+            .collect()
     }
 
     /// The block and parameter of `x`, or `None` if x lies in no block. `hint` (block, uvw)

@@ -16,7 +16,10 @@
 //!    scalar at the out intersection ends the segment; early ray termination at `early_alpha`;
 //! 5. the background composited under the result.
 
-use crate::intersect::{Hit, IntersectOptions, PatchSet, Segment, intersect_ray, pair_segments};
+use crate::intersect::{
+    Hit, IntersectOptions, PatchSet, Segment, StartPoint, intersect_ray, pair_segments,
+    start_points,
+};
 use crate::inversion::InversionOptions;
 use crate::model::Model;
 use crate::scene::{Camera, TransferFunction};
@@ -335,13 +338,14 @@ pub fn render_pixel(
     set: &MarchSettings,
     iopts: &IntersectOptions,
     background: [f32; 4],
+    starts: &[StartPoint],
     scratch: &mut (Vec<Hit>, Vec<Segment>),
 ) -> ([f32; 4], RayStats) {
     let (origin, dir) = view.ray(px, py);
     let (hits, segs) = scratch;
     hits.clear();
     segs.clear();
-    intersect_ray(patches, origin, dir, iopts, hits);
+    intersect_ray(patches, origin, dir, iopts, starts, hits);
     let pair = pair_segments(hits, segs);
     let mut stats = RayStats {
         unpaired: pair.unpaired,
@@ -378,6 +382,7 @@ pub fn render_cpu(
     threads: usize,
 ) -> CpuImage {
     let patches = PatchSet::new(model, &Default::default());
+    let starts = start_points(model, view.eye);
     let (w, h) = (view.width, view.height);
     let mut rgba = vec![[0.0f32; 4]; (w * h) as usize];
     let mut stats = vec![RayStats::default(); (w * h) as usize];
@@ -394,7 +399,7 @@ pub fn render_cpu(
     }
     std::thread::scope(|s| {
         for bucket in buckets {
-            let patches = &patches;
+            let (patches, starts) = (&patches, &starts);
             s.spawn(move || {
                 let mut scratch = (Vec::new(), Vec::new());
                 for (py, row, st) in bucket {
@@ -409,6 +414,7 @@ pub fn render_cpu(
                             set,
                             iopts,
                             background,
+                            starts,
                             &mut scratch,
                         );
                         row[px as usize] = c;

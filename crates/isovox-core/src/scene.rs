@@ -570,8 +570,13 @@ impl TransferFunctionSpec {
     }
 
     /// The transfer function in field units. Normalized values map onto `range` if given, else
-    /// onto `field_range`, else onto [0, 1]; an empty range `[lo, lo]` (a constant field) is
-    /// widened to `[lo - 0.5, lo + 0.5]`.
+    /// onto `field_range`, else onto [0, 1].
+    ///
+    /// An empty (or, relative to its magnitude, vanishing) range `[lo, lo]`, a constant field, is
+    /// widened upwards to `[lo, lo + w]` with `w = 1e-5 max(|lo|, |hi|)` (1e-5 for a field that is
+    /// 0 everywhere), as ParaView does: the field then shows the transfer function's colour at
+    /// its low end, and the domain stays finite and non-empty in f32 on the GPU. A non-finite
+    /// range is an error.
     pub fn resolve(&self, field_range: Option<(f64, f64)>) -> Result<TransferFunction, String> {
         let (points, domain, range) = self
             .parts()
@@ -579,14 +584,19 @@ impl TransferFunctionSpec {
         let map: Box<dyn Fn(f64) -> f64> = match domain {
             TfDomain::Field => Box::new(|v| v),
             TfDomain::Normalized => {
-                let (mut lo, mut hi) = range
+                let (lo, hi) = range
                     .map(|r| (r[0], r[1]))
                     .or(field_range)
                     .unwrap_or((0.0, 1.0));
-                if hi.is_nan() || lo.is_nan() || hi <= lo {
-                    (lo, hi) = (lo - 0.5, lo + 0.5);
-                }
-                Box::new(move |v| lo + v * (hi - lo))
+                let (lo, hi) = widen_range(lo, hi)?;
+                // Not `lo + v (hi - lo)`: `hi - lo` overflows for a range like [-1e308, 1e308].
+                Box::new(move |v| {
+                    if v >= 1.0 {
+                        hi
+                    } else {
+                        lo * (1.0 - v) + hi * v
+                    }
+                })
             }
         };
         TransferFunction::new(
@@ -598,6 +608,33 @@ impl TransferFunctionSpec {
                 })
                 .collect(),
         )
+    }
+}
+
+/// `[lo, hi]` as the transfer function's domain: an error where not finite or reversed, and
+/// widened upwards where empty or too narrow for f32 (see [`TransferFunctionSpec::resolve`]).
+pub fn widen_range(lo: f64, hi: f64) -> Result<(f64, f64), String> {
+    if !(lo.is_finite() && hi.is_finite()) {
+        return Err(format!("the value range [{lo}, {hi}] is not finite"));
+    }
+    if hi < lo {
+        return Err(format!(
+            "the value range [{lo}, {hi}] is reversed (lo > hi)"
+        ));
+    }
+    let scale = lo.abs().max(hi.abs());
+    let min_width = if scale > 0.0 { 1e-5 * scale } else { 1e-5 };
+    // Half the width is accepted, so that a widened range passes unchanged (the app saves it
+    // as the scene's explicit range).
+    if hi - lo >= 0.5 * min_width {
+        return Ok((lo, hi));
+    }
+    let hi = lo + min_width;
+    if hi.is_finite() {
+        Ok((lo, hi))
+    } else {
+        // At the top of the f64 range: widen downwards instead.
+        Ok((lo - min_width, lo))
     }
 }
 
@@ -990,7 +1027,19 @@ impl Scene {
             }
         }
         let dir = c.target() - c.eye();
-        let scale = c.eye().length().max(c.target().length()).max(1.0);
+        // Largest coordinates, not lengths: `length()` overflows for coordinates near 1e308.
+        let scale = c
+            .eye()
+            .abs()
+            .max_element()
+            .max(c.target().abs().max_element())
+            .max(1.0);
+        check(dir.length().is_finite(), "camera.target", || {
+            format!(
+                "the distance from the eye {:?} to the target {:?} is not finite: the coordinates are too large",
+                c.eye, c.target
+            )
+        })?;
         check(dir.length() > 1e-12 * scale, "camera.target", || {
             format!(
                 "the target {:?} equals the eye: no view direction",
@@ -998,10 +1047,12 @@ impl Scene {
             )
         })?;
         let up = c.up();
-        check(up.length() > 0.0, "camera.up", || {
+        let up_scale = up.abs().max_element();
+        check(up_scale > 0.0, "camera.up", || {
             "the up vector is zero".into()
         })?;
-        let sin = up.normalize().cross(dir.normalize()).length();
+        // Scaled first, so that an up vector like [1e308, 1e308, 0] normalizes.
+        let sin = (up / up_scale).normalize().cross(dir.normalize()).length();
         check(sin > 1e-6, "camera.up", || {
             format!(
                 "the up vector {:?} is parallel to the view direction {:?}",

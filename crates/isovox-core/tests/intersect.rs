@@ -7,7 +7,7 @@
 use glam::DVec3;
 use isovox_core::intersect::{
     Hit, IntersectOptions, IntersectStats, PatchOptions, PatchSet, Segment, SkipReason,
-    intersect_ray, pair_segments, patch_point, sub_patch_bezier,
+    TANGENT_COS, intersect_ray, pair_segments, patch_point, sub_patch_bezier,
 };
 use isovox_core::knots::KnotVector;
 use isovox_core::model::{Block, Model};
@@ -102,7 +102,7 @@ fn outside(rng: &mut Rng, m: &Model) -> DVec3 {
 fn trace(s: &Setup, origin: DVec3, dir: DVec3) -> (Vec<Hit>, Vec<Segment>, u32, IntersectStats) {
     let mut hits = Vec::new();
     let mut segs = Vec::new();
-    let rs = intersect_ray(&s.set, origin, dir, &s.opts, &mut hits);
+    let rs = intersect_ray(&s.set, origin, dir, &s.opts, &[], &mut hits);
     let stats = pair_segments(&hits, &mut segs);
     (hits, segs, stats.unpaired, rs)
 }
@@ -379,7 +379,7 @@ fn near_plane_and_degenerate_rays() {
     let mut opts = s.opts;
     opts.near = 1.5;
     let mut hits = Vec::new();
-    intersect_ray(&s.set, origin, dir, &opts, &mut hits);
+    intersect_ray(&s.set, origin, dir, &opts, &[], &mut hits);
     assert_eq!(hits.len(), 1);
     assert!((hits[0].lambda - 2.0).abs() < 1e-12);
     let mut segs = Vec::new();
@@ -724,28 +724,45 @@ fn pairing_is_per_block_in_depth_order_and_drops_the_most_grazing_odd_hit() {
         point: DVec3::new(lambda, 0.0, 0.0),
         cos_theta,
     };
-    // Block 0: 1, 2, 5, 6 (two segments); block 1: 1.5, 3, 4 with a grazing touch at 3.
-    let hits = [
+    // Block 0: 1, 2, 5, 6 (two segments); block 1: 1.5, 3, 4 with a grazing hit at 3: above
+    // TANGENT_COS it is a crossing whose partner was missed (dropped and counted), at or below
+    // it a touch (dropped, not counted, since the transversal hits pair up by themselves).
+    for (grazing, unpaired) in [(1e-3, 1), (TANGENT_COS, 0), (0.0, 0)] {
+        let hits = [
+            hit(1.0, 0, 0.9),
+            hit(1.5, 1, -0.8),
+            hit(2.0, 0, -0.9),
+            hit(3.0, 1, grazing),
+            hit(4.0, 1, 0.7),
+            hit(5.0, 0, 0.5),
+            hit(6.0, 0, -0.5),
+        ];
+        let mut segs = Vec::new();
+        let stats = pair_segments(&hits, &mut segs);
+        assert_eq!(stats.unpaired, unpaired, "grazing {grazing}");
+        let got: Vec<_> = segs
+            .iter()
+            .map(|g| (g.block, g.lambda_in, g.lambda_out))
+            .collect();
+        assert_eq!(got, vec![(0, 1.0, 2.0), (1, 1.5, 4.0), (0, 5.0, 6.0)]);
+        assert_eq!(segs[1].uvw_out, [4.0, 0.0, 0.0]);
+    }
+    // A ray along a face: tangent roots between two transversal edge hits are all dropped.
+    let along = [
         hit(1.0, 0, 0.9),
-        hit(1.5, 1, -0.8),
+        hit(1.2, 0, 0.0),
+        hit(1.4, 0, 1e-7),
+        hit(1.6, 0, -1e-6),
         hit(2.0, 0, -0.9),
-        hit(3.0, 1, 1e-4),
-        hit(4.0, 1, 0.7),
-        hit(5.0, 0, 0.5),
-        hit(6.0, 0, -0.5),
     ];
     let mut segs = Vec::new();
-    let stats = pair_segments(&hits, &mut segs);
-    assert_eq!(stats.unpaired, 1);
-    let got: Vec<_> = segs
-        .iter()
-        .map(|g| (g.block, g.lambda_in, g.lambda_out))
-        .collect();
-    assert_eq!(got, vec![(0, 1.0, 2.0), (1, 1.5, 4.0), (0, 5.0, 6.0)]);
-    assert_eq!(segs[1].uvw_out, [4.0, 0.0, 0.0]);
+    assert_eq!(pair_segments(&along, &mut segs).unpaired, 0);
+    assert_eq!(segs.len(), 1);
+    assert_eq!((segs[0].lambda_in, segs[0].lambda_out), (1.0, 2.0));
+    let hits = [hit(1.0, 0, 0.9)];
     // Empty and single-hit lists.
     assert_eq!(pair_segments(&[], &mut segs).unpaired, 0);
     assert!(segs.is_empty());
-    assert_eq!(pair_segments(&hits[..1], &mut segs).unpaired, 1);
+    assert_eq!(pair_segments(&hits, &mut segs).unpaired, 1);
     assert!(segs.is_empty());
 }

@@ -792,11 +792,12 @@ fn normalized_points_map_onto_the_field_or_explicit_range() {
             .domain(),
         (-1.0, 1.0)
     );
-    // A constant field still gives a usable function.
-    assert_eq!(
-        spec.resolve(Some((5.0, 5.0))).expect("resolves").domain(),
-        (4.5, 5.5)
-    );
+    // A constant field still gives a usable function, widened upwards (as ParaView does): the
+    // field shows the function's low end.
+    let constant = spec.resolve(Some((5.0, 5.0))).expect("resolves");
+    let (lo, hi) = constant.domain();
+    assert!(lo == 5.0 && (hi - 5.00005).abs() < 1e-12, "{lo} {hi}");
+    assert_eq!(constant.eval(5.0), [0.0, 0.0, 0.0, 0.0]);
     assert_eq!(spec.resolve(None).expect("resolves").domain(), (0.0, 1.0));
     let field = TransferFunctionSpec::Points {
         points: vec![[100.0, 0.0, 0.0, 0.0, 0.0], [200.0, 1.0, 1.0, 1.0, 1.0]],

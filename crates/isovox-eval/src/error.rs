@@ -5,29 +5,31 @@ use std::path::PathBuf;
 /// What can go wrong in this crate. I/O errors name the file.
 #[derive(Debug, thiserror::Error)]
 pub enum EvalError {
+    // The messages include their cause, so the cause is not also exposed as `source()` (anyhow's
+    // `{:#}` would print it twice: "out: Is a directory (os error 21): Is a directory ...").
     /// Creating a folder or opening a file failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         /// The file or folder.
         path: PathBuf,
         /// The underlying error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// Encoding or decoding a PNG (or another format the `image` crate handles) failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Image {
         /// The file.
         path: PathBuf,
         /// The underlying error.
-        source: image::ImageError,
+        error: image::ImageError,
     },
     /// Reading or writing an OpenEXR file failed.
-    #[error("{path}: OpenEXR: {source}")]
+    #[error("{path}: OpenEXR: {error}")]
     Exr {
         /// The file.
         path: PathBuf,
         /// The underlying error.
-        source: exr::error::Error,
+        error: exr::error::Error,
     },
     /// Two images that must have the same size do not.
     #[error("image sizes differ: {a_width}x{a_height} vs {b_width}x{b_height}")]

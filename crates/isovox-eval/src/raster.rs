@@ -212,17 +212,17 @@ pub fn read_png(path: impl AsRef<Path>) -> Result<image::RgbaImage, EvalError> {
     let img = image::ImageReader::open(path)
         .map_err(|source| EvalError::Io {
             path: path.to_path_buf(),
-            source,
+            error: source,
         })?
         .with_guessed_format()
         .map_err(|source| EvalError::Io {
             path: path.to_path_buf(),
-            source,
+            error: source,
         })?
         .decode()
         .map_err(|source| EvalError::Image {
             path: path.to_path_buf(),
-            source,
+            error: source,
         })?;
     Ok(img.into_rgba8())
 }
@@ -234,7 +234,7 @@ pub fn write_png8(img: &image::RgbaImage, path: impl AsRef<Path>) -> Result<(), 
     img.save_with_format(path, image::ImageFormat::Png)
         .map_err(|source| EvalError::Image {
             path: path.to_path_buf(),
-            source,
+            error: source,
         })
 }
 
@@ -242,7 +242,7 @@ fn ensure_parent(path: &Path) -> Result<(), EvalError> {
     match path.parent().filter(|p| !p.as_os_str().is_empty()) {
         Some(parent) => std::fs::create_dir_all(parent).map_err(|source| EvalError::Io {
             path: parent.to_path_buf(),
-            source,
+            error: source,
         }),
         None => Ok(()),
     }
@@ -251,7 +251,7 @@ fn ensure_parent(path: &Path) -> Result<(), EvalError> {
 fn exr_error(path: &Path, source: exr::error::Error) -> EvalError {
     EvalError::Exr {
         path: path.to_path_buf(),
-        source,
+        error: source,
     }
 }
 

@@ -29,7 +29,9 @@ pub enum GpuError {
     OutOfMemory { what: String },
     #[error("GPU device lost or internal error in {what}: {message}")]
     Internal { what: String, message: String },
-    #[error("{what} needs {needed} bytes; the device allows {limit} ({limit_name})")]
+    /// `needed` and `limit` are bytes, except for the per-axis limits (`limit_name`
+    /// `max_texture_dimension_3d` and `at least 1 voxel per axis`), where they are voxels.
+    #[error("{}", limit_message(what, *needed, *limit, limit_name))]
     Limit {
         what: String,
         needed: u64,
@@ -40,6 +42,17 @@ pub enum GpuError {
     Readback { what: String, message: String },
     #[error(transparent)]
     Shader(#[from] crate::shader::ShaderError),
+}
+
+/// The text of [`GpuError::Limit`], in the unit of the limit.
+fn limit_message(what: &str, needed: u64, limit: u64, limit_name: &str) -> String {
+    match limit_name {
+        "max_texture_dimension_3d" => format!(
+            "{what} has {needed} voxels on an axis; the device allows {limit} ({limit_name})"
+        ),
+        "at least 1 voxel per axis" => format!("{what}: every axis needs at least 1 voxel"),
+        _ => format!("{what} needs {needed} bytes; the device allows {limit} ({limit_name})"),
+    }
 }
 
 /// Optional features the device actually has.

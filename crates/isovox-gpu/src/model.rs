@@ -69,6 +69,9 @@ pub struct GpuFaces {
     pub bind_group: wgpu::BindGroup,
     /// World-space bounds of the uploaded sub-patches, in buffer order (for the tile lists).
     pub patch_boxes: Vec<isovox_core::Aabb>,
+    /// The model on the CPU, to locate the camera once per frame when it is inside a block
+    /// (`isovox_core::intersect::start_points`).
+    pub model: std::sync::Arc<Model>,
     _buffers: Vec<wgpu::Buffer>,
 }
 
@@ -114,13 +117,14 @@ impl GpuModel {
             })
             .map(|p| p.bbox)
             .collect();
-        Self::upload_packed(ctx, packed, Some((faces, boxes)))
+        let cpu = std::sync::Arc::new(model.clone());
+        Self::upload_packed(ctx, packed, Some((faces, boxes, cpu)))
     }
 
     fn upload_packed(
         ctx: &GpuContext,
         packed: PackedModel,
-        faces: Option<(PackedFaces, Vec<isovox_core::Aabb>)>,
+        faces: Option<(PackedFaces, Vec<isovox_core::Aabb>, std::sync::Arc<Model>)>,
     ) -> Result<Self, GpuError> {
         let limit = ctx.limits.max_storage_buffer_binding_size;
         for (what, bytes) in [
@@ -185,7 +189,7 @@ impl GpuModel {
         })
         .and_then(|(bind_group, buffers)| {
             let faces = match faces {
-                Some((pf, boxes)) => Some(upload_faces(ctx, pf, boxes)?),
+                Some((pf, boxes, cpu)) => Some(upload_faces(ctx, pf, boxes, cpu)?),
                 None => None,
             };
             Ok(Self {
@@ -212,6 +216,7 @@ fn upload_faces(
     ctx: &GpuContext,
     packed: PackedFaces,
     patch_boxes: Vec<isovox_core::Aabb>,
+    model: std::sync::Arc<Model>,
 ) -> Result<GpuFaces, GpuError> {
     let dev = &ctx.device;
     ctx.scoped("uploading the boundary faces", || {
@@ -253,6 +258,7 @@ fn upload_faces(
             layout,
             bind_group,
             patch_boxes,
+            model,
             _buffers: buffers,
         }
     })

@@ -30,8 +30,14 @@ struct ViewParams {
     lens: [f32; 4],
     pixel: [f32; 4],
     background: [f32; 4],
+    /// The blocks containing the eye (count in `eye.w`): xyz = parameter, w = block.
+    starts: [[f32; 4]; MAX_STARTS],
 }
-const _: () = assert!(size_of::<ViewParams>() == 112);
+const _: () = assert!(size_of::<ViewParams>() == 112 + 16 * MAX_STARTS);
+
+/// Blocks the eye can lie in at once (a corner shared by 8 blocks). Keep in sync with
+/// `MAX_STARTS` in raycast.wgsl.
+pub const MAX_STARTS: usize = 8;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
@@ -102,7 +108,8 @@ impl Raycaster {
 
 /// The f32 counterparts of CPU settings for a model of `size`: Newton tolerances no tighter than
 /// f32 can reach (2e-6 of the size for samples, 1e-6 for intersections, merged within 1e-5),
-/// and no tangent seeds (see `shaders/raycast.wgsl`).
+/// and the tangent seeds only as a second pass for pixels where a block's hit count came out odd
+/// (see `shaders/raycast.wgsl`).
 pub fn f32_settings(
     set: &MarchSettings,
     iopts: &IntersectOptions,
@@ -116,7 +123,6 @@ pub fn f32_settings(
         IntersectOptions {
             tol: 1e-6 * size,
             merge_tol: 1e-5 * size,
-            tangent_seeds: false,
             ..*iopts
         },
     )
@@ -443,9 +449,27 @@ impl Raycaster {
         let o = model.packed.origin;
         let v4 = |v: glam::DVec3, w: f32| [v.x as f32, v.y as f32, v.z as f32, w];
         let (a, c) = view.projection_ac();
+        let faces = model.faces.as_ref().ok_or_else(|| GpuError::Internal {
+            what: "ray-casting".into(),
+            message: "the model was uploaded without its boundary faces".into(),
+        })?;
+        // The camera inside blocks: located once per frame in f64, sorted by block (the hit
+        // list's tie order), as the CPU reference does.
+        let mut located = isovox_core::intersect::start_points(&faces.model, view.eye);
+        located.sort_by_key(|s| s.block);
+        located.truncate(MAX_STARTS);
+        let mut starts = [[0.0f32; 4]; MAX_STARTS];
+        for (dst, s) in starts.iter_mut().zip(&located) {
+            *dst = [
+                s.uvw[0] as f32,
+                s.uvw[1] as f32,
+                s.uvw[2] as f32,
+                s.block as f32,
+            ];
+        }
         let vp = ViewParams {
-            eye: v4(view.eye - o, 0.0),
-            forward: v4(view.forward, 0.0),
+            eye: v4(view.eye - o, located.len() as f32),
+            forward: v4(view.forward, (0.5 * faces.model.size()) as f32),
             right: v4(view.right, 0.0),
             up: v4(view.up, 0.0),
             lens: [
@@ -456,13 +480,10 @@ impl Raycaster {
             ],
             pixel: [a as f32, c as f32, 2.0 / w as f32, 2.0 / h as f32],
             background,
+            starts,
         };
         let (lo, hi) = tf.domain();
         let table = tf.bake(TF_ENTRIES);
-        let faces = model.faces.as_ref().ok_or_else(|| GpuError::Internal {
-            what: "ray-casting".into(),
-            message: "the model was uploaded without its boundary faces".into(),
-        })?;
         let tiles = isovox_core::raycast::TileLists::new(view, faces.patch_boxes.iter().copied());
         let mp = MarchParams {
             f: [

@@ -217,17 +217,19 @@ impl Voxelizer {
                     limit_name: "at least 1 voxel per axis",
                 });
             }
-            if r > max {
-                return Err(GpuError::Limit {
-                    what: format!(
-                        "a voxel grid of {}x{}x{}",
-                        spec.res[0], spec.res[1], spec.res[2]
-                    ),
-                    needed: r as u64,
-                    limit: max as u64,
-                    limit_name: "max_texture_dimension_3d",
-                });
-            }
+        }
+        // The longest axis, so that the message names the worst one.
+        let longest = spec.res.iter().copied().max().unwrap_or(0);
+        if longest > max {
+            return Err(GpuError::Limit {
+                what: format!(
+                    "a voxel grid of {}x{}x{}",
+                    spec.res[0], spec.res[1], spec.res[2]
+                ),
+                needed: longest as u64,
+                limit: max as u64,
+                limit_name: "max_texture_dimension_3d",
+            });
         }
         let bytes = spec.bytes(levels);
         if bytes > budget {
@@ -738,6 +740,16 @@ impl VoxelSource {
         match self {
             Self::Gpu => voxelizer.voxelize(ctx, model, spec, opts, progress),
             Self::CpuTwin { model: m, threads } => {
+                // The limits before the CPU grid is allocated (`upload` checks them too late
+                // for a grid of 100000^3).
+                let levels = opts
+                    .levels
+                    .unwrap_or(spec.full_mip_count())
+                    .clamp(1, spec.full_mip_count());
+                let budget = opts
+                    .memory_budget
+                    .unwrap_or_else(|| default_memory_budget(ctx));
+                Voxelizer::check(ctx, spec, levels, budget)?;
                 let start = std::time::Instant::now();
                 progress(0.0);
                 let cpu = isovox_core::voxel::voxelize_cpu(m, spec, &opts.newton, *threads);

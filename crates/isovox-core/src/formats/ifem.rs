@@ -56,6 +56,8 @@ type Patches = [(usize, SplineVolume)];
 struct Ifem<'p> {
     path: &'p Path,
     file: hdf5_pure::File,
+    /// Bytes of the file, the bound on what a dataset may claim to hold.
+    file_size: u64,
     /// Bases by (level the basis is stored at, name).
     bases: BTreeMap<(usize, String), Vec<(usize, SplineVolume)>>,
 }
@@ -99,11 +101,13 @@ impl<'p> Ifem<'p> {
         if !hdf5_pure::is_hdf5_bytes(&bytes) {
             return Err(err(path, "/", "not an HDF5 file (no HDF5 signature)"));
         }
+        let file_size = bytes.len() as u64;
         let file = hdf5_pure::File::from_bytes(bytes)
             .map_err(|e| err(path, "/", format!("cannot open HDF5: {e}")))?;
         Ok(Self {
             path,
             file,
+            file_size,
             bases: BTreeMap::new(),
         })
     }
@@ -158,6 +162,7 @@ impl<'p> Ifem<'p> {
             let mut patches = Vec::new();
             for (num, name) in numbered(self.datasets(&group)?) {
                 let ds_path = format!("{group}/{name}");
+                self.check_size(&ds_path, 1)?;
                 let ds = self.h5(&ds_path, self.file.dataset(&ds_path))?;
                 let raw = self.h5(&ds_path, ds.read_i8())?;
                 let bytes: Vec<u8> = raw
@@ -213,6 +218,29 @@ impl<'p> Ifem<'p> {
             })
     }
 
+    /// Checks that the dataset's shape fits what the file can hold (`elem` bytes per value, at
+    /// most deflate's 1032:1 ratio), so that a corrupt shape is an error, not an absurd
+    /// allocation.
+    fn check_size(&self, ds_path: &str, elem: u64) -> Result<usize, LoadError> {
+        let n = self.len(ds_path)?;
+        let bytes = (n as u64).saturating_mul(elem);
+        let max = self
+            .file_size
+            .saturating_mul(MAX_COMPRESSION)
+            .saturating_add(1 << 20);
+        if bytes > max {
+            return Err(err(
+                self.path,
+                ds_path,
+                format!(
+                    "the dataset claims {n} values ({bytes} bytes), more than the file of {} bytes can hold: the HDF5 structure is corrupt",
+                    self.file_size
+                ),
+            ));
+        }
+        Ok(n)
+    }
+
     fn fields(&mut self) -> Result<Vec<IfemField>, LoadError> {
         let mut out = Vec::new();
         for level in self.levels()? {
@@ -265,9 +293,48 @@ impl<'p> Ifem<'p> {
     }
 }
 
+/// Deflate's largest compression ratio: a dataset holds at most this many bytes per file byte.
+const MAX_COMPRESSION: u64 = 1032;
+
+thread_local! {
+    /// Nesting depth of [`guarded`] calls on this thread: panics inside are caught and reported
+    /// as errors, so the panic hook stays quiet for them.
+    static GUARDED: std::cell::Cell<u32> = const { std::cell::Cell::new(0) };
+}
+
+/// Runs `f`, which calls the HDF5 reader, turning a panic inside it (hdf5-pure on a corrupt
+/// file) into an error naming the file: no panic escapes this module. The panic hook is chained
+/// once so that a caught panic prints nothing; other panics print as before.
+fn guarded<T>(path: &Path, f: impl FnOnce() -> Result<T, LoadError>) -> Result<T, LoadError> {
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if GUARDED.with(std::cell::Cell::get) == 0 {
+                previous(info);
+            }
+        }));
+    });
+    GUARDED.with(|g| g.set(g.get() + 1));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    GUARDED.with(|g| g.set(g.get().saturating_sub(1)));
+    r.unwrap_or_else(|payload| {
+        let what = payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "no message".into());
+        Err(err(
+            path,
+            "/",
+            format!("the HDF5 structure is corrupt (the HDF5 reader failed: {what})"),
+        ))
+    })
+}
+
 /// Lists the fields of an IFEM HDF5 result: level, basis, name, patch count and components.
 pub fn list_fields(path: &Path) -> Result<Vec<IfemField>, LoadError> {
-    Ifem::open(path)?.fields()
+    guarded(path, || Ifem::open(path)?.fields())
 }
 
 /// Reads field `field` of an IFEM HDF5 result as a model: one block per patch, geometry the
@@ -285,6 +352,15 @@ pub fn read_ifem(
 
 /// [`read_ifem`] with the warnings it made.
 pub fn read_ifem_with_warnings(
+    path: &Path,
+    field: &str,
+    level: Option<usize>,
+    component: Option<usize>,
+) -> Result<(Model, Vec<String>), LoadError> {
+    guarded(path, || read_ifem_unguarded(path, field, level, component))
+}
+
+fn read_ifem_unguarded(
     path: &Path,
     field: &str,
     level: Option<usize>,
@@ -333,6 +409,7 @@ pub fn read_ifem_with_warnings(
     for (num, geom) in &patches {
         let ds_path = format!("/{level}/{basis}/fields/{field}/{num}");
         let basis_path = format!("/{bl}/{basis}/basis/{num}");
+        h.check_size(&ds_path, 8)?;
         let ds = h.h5(&ds_path, h.file.dataset(&ds_path))?;
         let values = h.h5(&ds_path, ds.read_f64())?;
         let n = geom.num_ctrl();
@@ -411,4 +488,31 @@ pub fn read_ifem_with_warnings(
         },
         warnings,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A panic inside the HDF5 reader (none is known in hdf5-pure 0.47, whose fuzzing in
+    /// `tests/fuzz.rs` finds only errors) becomes an error naming the file.
+    #[test]
+    fn a_panic_in_the_reader_is_an_error() {
+        let p = Path::new("broken.hdf5");
+        let r: Result<(), LoadError> = guarded(p, || panic!("index out of bounds"));
+        let e = r.expect_err("caught").to_string();
+        assert_eq!(
+            e,
+            "broken.hdf5: token '/': the HDF5 structure is corrupt (the HDF5 reader failed: index out of bounds)"
+        );
+        let r: Result<(), LoadError> = guarded(p, || panic!("{} of {}", 3, 4));
+        assert!(
+            r.expect_err("caught")
+                .to_string()
+                .ends_with("failed: 3 of 4)")
+        );
+        // Not guarded any more: the counter is back to 0.
+        assert_eq!(GUARDED.with(std::cell::Cell::get), 0);
+        assert_eq!(guarded(p, || Ok(5)).ok(), Some(5));
+    }
 }
