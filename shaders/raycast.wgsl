@@ -35,7 +35,6 @@ const MAX_STARTS: u32 = 8u;
 struct ViewParams {
     // model-local eye; w = blocks containing the eye (entries of `starts`)
     eye: vec4<f32>,
-    // w = the model's bounding radius about the model-local origin
     forward: vec4<f32>,
     right: vec4<f32>,
     up: vec4<f32>,
@@ -46,6 +45,9 @@ struct ViewParams {
     background: vec4<f32>,
     // intersect.rs `StartPoint`s (the eye inside blocks): xyz = parameter, w = block
     starts: array<vec4<f32>, MAX_STARTS>,
+    // The point of the view axis nearest the model-local origin (eye + w forward, from f64):
+    // rays are anchored there, so that a camera far away keeps f32 precision at the model.
+    anchor: vec4<f32>,
 }
 
 struct MarchParams {
@@ -59,7 +61,32 @@ struct MarchParams {
     isect_u: vec4<u32>,
     // transfer-function table: lo, hi, entries, unused
     tf: vec4<f32>,
+    // march chunks: y = samples per ray in one chunk (x, z, w unused)
+    chunk: vec4<u32>,
 }
+
+// A ray's marching state between chunks. The march kernels run in chunks of `mp.chunk.y` samples
+// per ray, resumed from here, because lavapipe ends every loop of an invocation after 65535
+// iterations in all (gallivm's LP_MAX_TGSI_LOOP_ITERATIONS, shared by all loops): a ray of a few
+// hundred samples would otherwise stop short, silently. Keep in sync with raycast.rs.
+struct MarchState {
+    // accumulated rgb, alpha
+    acc: vec4<f32>,
+    // parameter of the last spline sample, w = the previous sample's field value
+    p: vec4<f32>,
+    // the previous sample's point, w = 1 if there is one (grid methods)
+    x_prev: vec4<f32>,
+    // segment, sample index in it, samples, flags (MS_*)
+    cursor: vec4<u32>,
+    // spline samples, grid samples, current level, coarsest level used (grid methods)
+    counts: vec4<u32>,
+}
+
+const MS_CAPPED: u32 = 1u;
+const MS_DONE: u32 = 2u;
+const MS_AFTER_GRID: u32 = 4u;
+// ray_stats.w: set where a loop ended without any of its reasons (the driver's loop limit).
+const STATS_TRUNCATED: u32 = 0x80000000u;
 
 // A segment: x = lambda in, y = lambda out, z = block (f32), w unused; then uvw in, uvw out.
 struct GpuSegment {
@@ -85,15 +112,24 @@ struct GpuSegment {
 // ray tests changes, not what a test does: the lists are conservative.
 @group(1) @binding(7) var<storage, read> tile_ranges: array<vec2<u32>>;
 @group(1) @binding(8) var<storage, read> tile_patches: array<u32>;
+@group(1) @binding(9) var<storage, read_write> march_state: array<MarchState>;
+// Rays that paused at the end of their chunk (cleared by the host before the last chunk it
+// checks).
+@group(1) @binding(10) var<storage, read_write> active_rays: atomic<u32>;
 
 const TILE: u32 = 16u;
 
 fn pixel_ray(px: u32, py: u32) -> vec3<f32> {
+    return normalize(view.forward.xyz + pixel_offset(px, py));
+}
+
+// The pixel's offset from the view axis on the plane at distance 1: d = normalize(forward + q).
+fn pixel_offset(px: u32, py: u32) -> vec3<f32> {
     let w = view.lens.z;
     let h = view.lens.w;
     let x = (2.0 * (f32(px) + 0.5) / w - 1.0) * view.lens.x * view.lens.y;
     let y = (1.0 - 2.0 * (f32(py) + 0.5) / h) * view.lens.x;
-    return normalize(view.forward.xyz + x * view.right.xyz + y * view.up.xyz);
+    return x * view.right.xyz + y * view.up.xyz;
 }
 
 // raycast.rs `View::pixel_radius`: 0.5 min(eps_w, eps_h) of eq. 5.6/5.7, 0 at or behind the eye.
@@ -121,11 +157,12 @@ const F32_EPSILON: f32 = 1.1920929e-7;
 const BORDER_EPS: f32 = 1e-6;
 
 // intersect.rs `patch_interval` (`ray_box`): (lambda in, lambda out, 1) or z = 0 for no hit.
-fn patch_interval(pa: Patch, o: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
+// `o` is any point of the ray (lambda measured from it), `near` relative to it.
+fn patch_interval(pa: Patch, o: vec3<f32>, d: vec3<f32>, near: f32) -> vec3<f32> {
     let inv = 1.0 / select(d, vec3<f32>(1e-30), d == vec3<f32>(0.0));
     let t0 = (pa.bbox_min.xyz - o) * inv;
     let t1 = (pa.bbox_max.xyz - o) * inv;
-    let l_in = max(max(max(min(t0.x, t1.x), min(t0.y, t1.y)), min(t0.z, t1.z)), mp.isect.z);
+    let l_in = max(max(max(min(t0.x, t1.x), min(t0.y, t1.y)), min(t0.z, t1.z)), near);
     let l_out = min(min(max(t0.x, t1.x), max(t0.y, t1.y)), max(t0.z, t1.z));
     return vec3<f32>(l_in, l_out, select(0.0, 1.0, l_out >= l_in));
 }
@@ -240,11 +277,15 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
     let pixel = gid.x + w * gid.y;
     let o = view.eye.xyz;
     let d = pixel_ray(gid.x, gid.y);
-    // One point of the ray near the model, rounded once, from which every patch's Newton starts
-    // (moved on by a model-sized distance): a camera 1e4 model sizes away rounds o + l d to 1e-3
-    // of the model, and rounding it per patch would give each patch a slightly different ray.
-    let l0 = max(mp.isect.z, -dot(o, d) - view.forward.w);
-    let o0 = o + l0 * d;
+    // The ray's point at lambda = l0 (the anchor's distance), from the anchor without
+    // cancellation: eye + l0 d = anchor + l0 (d - forward), d - forward = q / n - forward |q|^2 /
+    // (n (1 + n)). A camera 1e4 model sizes away would otherwise round o + l d to 1e-3 of the
+    // model. The patch tests and Newton measure lambda from o0.
+    let q = pixel_offset(gid.x, gid.y);
+    let qq = dot(q, q);
+    let nq = sqrt(1.0 + qq);
+    let l0 = view.anchor.w;
+    let o0 = view.anchor.xyz + l0 * (q / nq - view.forward.xyz * (qq / (nq * (1.0 + nq))));
     // Hits in depth order (ties: lower block first), de-duplicated on insertion.
     var hit_l: array<f32, 32>;
     var hit_b: array<u32, 32>;
@@ -309,7 +350,7 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
         }
         if j == 0u {
             pa = patches[tile_patches[range.x + k]];
-            let iv = patch_interval(pa, o, d);
+            let iv = patch_interval(pa, o0, d, mp.isect.z - l0);
             if iv.z == 0.0 {
                 k += 1u;
                 continue;
@@ -332,8 +373,10 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
         }
         let f = surfaces[pa.info.x];
         // Newton from a ray origin moved to the patch (f32 precision for distant cameras).
-        let local = ray_newton(f, o0 + (l_mid - l0) * d, d, mix(pa.st.xy, pa.st.zw, seed), 0.0, mp.isect.z - l_mid);
-        let root = vec4<f32>(l_mid + local.x, local.yzw);
+        // l_mid is relative to o0: the patch box test, Newton and its near limit all work on
+        // model-sized distances from o0.
+        let local = ray_newton(f, o0 + l_mid * d, d, mix(pa.st.xy, pa.st.zw, seed), 0.0, mp.isect.z - l0 - l_mid);
+        let root = vec4<f32>(l0 + l_mid + local.x, local.yzw);
         // intersect.rs: the centre seed's root only where the patch owns it, a tangent seed's
         // anywhere on the face.
         let keep = root.w != 0.0 && (j > 0u || owns(pa, root.yz));
@@ -391,6 +434,9 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
         hit_uvw[pos] = uvw;
         n_hits += 1u;
     }
+    // The loop above ends only once every patch is done: anything else is the driver's loop
+    // limit (lavapipe), reported in bit 31 of seg_info.w.
+    let cut = select(0u, STATS_TRUNCATED, k < range.y);
     // intersect.rs `pair_segments`: per block in depth order. Where the transversal hits
     // (|cos theta| > TANGENT_COS) are even, the tangent ones are touches and dropped; else an
     // odd count drops the most grazing hit (smallest |cos theta|, ties: the later one) and
@@ -452,7 +498,7 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
             c -= 1u;
         }
     }
-    seg_info[pixel] = vec4<u32>(n_segs, overflow, unpaired, n_pairs - n_segs);
+    seg_info[pixel] = vec4<u32>(n_segs, overflow, unpaired, (n_pairs - n_segs) | cut);
     n_pairs = 0u;
 }
 
@@ -530,25 +576,40 @@ fn march_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
     let n_segs = seg_info[pixel].x;
     let step = mp.f.x;
     let early = mp.f.y;
+    // Resume the ray where its last chunk paused (or start it).
+    let st = resume_state(pixel);
+    if (st.cursor.w & MS_DONE) != 0u {
+        return;
+    }
     var acc: Accum;
-    acc.rgb = vec3<f32>(0.0);
-    acc.alpha = 0.0;
-    var samples = 0u;
-    var capped = 0u;
+    acc.rgb = st.acc.xyz;
+    acc.alpha = st.acc.w;
+    var samples = st.cursor.z;
+    var capped = st.cursor.w & MS_CAPPED;
     // One flat loop over (segment, sample): `i == 0` starts a segment at its in point.
-    var seg = 0u;
-    var i = 0u;
-    var p = vec3<f32>(0.0);
-    var x_prev = vec3<f32>(0.0);
-    var s_prev = 0.0;
+    var seg = st.cursor.x;
+    var i = st.cursor.y;
+    var p = st.p.xyz;
+    var x_prev = st.x_prev.xyz;
+    var s_prev = st.p.w;
     var b = 0u;
     var sg: GpuSegment;
+    if i > 0u {
+        sg = segments[pixel * MAX_SEGMENTS + seg];
+        b = u32(sg.span.z);
+    }
+    let budget = samples + mp.chunk.y;
+    var paused = false;
     loop {
         if seg >= n_segs || acc.alpha >= early {
             break;
         }
         if samples >= mp.u.w {
             capped = 1u;
+            break;
+        }
+        if samples >= budget {
+            paused = true;
             break;
         }
         if i == 0u {
@@ -588,10 +649,29 @@ fn march_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
             i += 1u;
         }
     }
+    let flags = capped | select(MS_DONE, 0u, paused);
+    march_state[pixel] = MarchState(
+        vec4<f32>(acc.rgb, acc.alpha),
+        vec4<f32>(p, s_prev),
+        vec4<f32>(x_prev, 0.0),
+        vec4<u32>(seg, i, samples, flags),
+        vec4<u32>(0u),
+    );
+    if paused {
+        atomicAdd(&active_rays, 1u);
+        return;
+    }
+    let truncated = select(STATS_TRUNCATED, 0u, seg >= n_segs || acc.alpha >= early || capped != 0u);
     let bg = view.background;
     let rest = 1.0 - acc.alpha;
     colors[pixel] = vec4<f32>(acc.rgb + rest * bg.rgb, acc.alpha + rest * bg.a);
-    ray_stats[pixel] = vec4<u32>(samples, samples, 0u, capped);
+    ray_stats[pixel] = vec4<u32>(samples, samples, 0u, capped | truncated);
+}
+
+// The state a chunk starts from: the last chunk's; the host clears the buffer at the start of
+// a frame, and a zero state is a ray before its first sample.
+fn resume_state(pixel: u32) -> MarchState {
+    return march_state[pixel];
 }
 
 fn length_of(v: vec3<f32>) -> f32 {
@@ -722,32 +802,56 @@ fn march_pixels_grid(@builtin(global_invocation_id) gid_band: vec3<u32>) {
         box = ray_grid_box(view.eye.xyz, d);
         n_segs = select(0u, 1u, box.x < box.y);
     }
+    // Resume the ray where its last chunk paused (or start it).
+    let st = resume_state(pixel);
+    if (st.cursor.w & MS_DONE) != 0u {
+        return;
+    }
     var acc: Accum;
-    acc.rgb = vec3<f32>(0.0);
-    acc.alpha = 0.0;
-    var samples = 0u;
-    var spline_samples = 0u;
-    var grid_samples = 0u;
-    var capped = 0u;
-    var seg = 0u;
-    var i = 0u;
-    var p = vec3<f32>(0.0);
-    var x_prev = vec3<f32>(0.0);
-    var s_prev = 0.0;
-    var have_prev = false;
+    acc.rgb = st.acc.xyz;
+    acc.alpha = st.acc.w;
+    var samples = st.cursor.z;
+    var spline_samples = st.counts.x;
+    var grid_samples = st.counts.y;
+    var capped = st.cursor.w & MS_CAPPED;
+    var seg = st.cursor.x;
+    var i = st.cursor.y;
+    var p = st.p.xyz;
+    var x_prev = st.x_prev.xyz;
+    var s_prev = st.p.w;
+    var have_prev = st.x_prev.w != 0.0;
     var b = 0u;
     var span = vec2<f32>(0.0);
     var uvw_out = vec3<f32>(0.0);
+    if i > 0u {
+        if voxelized {
+            span = box;
+        } else {
+            let sg = segments[pixel * MAX_SEGMENTS + seg];
+            span = sg.span.xy;
+            b = u32(sg.span.z);
+            uvw_out = sg.uvw_out.xyz;
+        }
+    }
     // Hybrids and LOD: the grid level in use (0 = spline); thick: the last sample was a grid one.
-    var level = select(0u, 1u, METHOD == M_VOXELIZED || METHOD == M_THIN || METHOD == M_THICK);
-    var after_grid = false;
-    var max_level = 0u;
+    var level = st.counts.z;
+    if samples == 0u {
+        level = select(0u, 1u, METHOD == M_VOXELIZED || METHOD == M_THIN || METHOD == M_THICK);
+    }
+    var after_grid = (st.cursor.w & MS_AFTER_GRID) != 0u;
+    var max_level = st.counts.w;
+    let budget = samples + mp.chunk.y;
+    var paused = false;
     loop {
         if seg >= n_segs || acc.alpha >= early {
             break;
         }
         if samples >= mp.u.w {
             capped = 1u;
+            break;
+        }
+        if samples >= budget {
+            paused = true;
             break;
         }
         if i == 0u {
@@ -850,8 +954,21 @@ fn march_pixels_grid(@builtin(global_invocation_id) gid_band: vec3<u32>) {
             i += 1u;
         }
     }
+    let flags = capped | select(MS_DONE, 0u, paused) | select(0u, MS_AFTER_GRID, after_grid);
+    march_state[pixel] = MarchState(
+        vec4<f32>(acc.rgb, acc.alpha),
+        vec4<f32>(p, s_prev),
+        vec4<f32>(x_prev, select(0.0, 1.0, have_prev)),
+        vec4<u32>(seg, i, samples, flags),
+        vec4<u32>(spline_samples, grid_samples, level, max_level),
+    );
+    if paused {
+        atomicAdd(&active_rays, 1u);
+        return;
+    }
+    let truncated = select(STATS_TRUNCATED, 0u, seg >= n_segs || acc.alpha >= early || capped != 0u);
     let bg = view.background;
     let rest = 1.0 - acc.alpha;
     colors[pixel] = vec4<f32>(acc.rgb + rest * bg.rgb, acc.alpha + rest * bg.a);
-    ray_stats[pixel] = vec4<u32>(samples, spline_samples, grid_samples, capped | (max_level << 1u));
+    ray_stats[pixel] = vec4<u32>(samples, spline_samples, grid_samples, capped | (max_level << 1u) | truncated);
 }

@@ -41,9 +41,9 @@ struct Case {
     /// Where the method's own error exceeds the gates (documented per case), the GPU is gated
     /// against its CPU f64 twin with the same settings instead of the reference.
     method_limit: Option<&'static str>,
-    /// Where f32 cannot represent the rays well enough (documented per case): up to 0.1% of the
-    /// pixels may be unpaired or above the max gate (the sweep's pass* rule).
-    f32_limit: Option<&'static str>,
+    /// Where a few pixels legitimately differ (documented per case): up to 0.1% of the pixels may
+    /// be unpaired or above the max gate (the sweep's pass* rule).
+    outliers: Option<&'static str>,
 }
 
 /// What one case gave.
@@ -67,13 +67,13 @@ impl Case {
             },
             model,
             method_limit: None,
-            f32_limit: None,
+            outliers: None,
         }
     }
 
     /// Allows 0.1% outlier pixels, for the stated reason.
-    fn f32_limit(mut self, why: &'static str) -> Self {
-        self.f32_limit = Some(why);
+    fn outliers(mut self, why: &'static str) -> Self {
+        self.outliers = Some(why);
         self
     }
 
@@ -124,16 +124,16 @@ impl Case {
                 setup.grid(&scene, &view, &self.tf, method, res),
             ),
         ] {
-            let allowed = if self.f32_limit.is_some() {
+            let allowed = if self.outliers.is_some() {
                 (a.rgba.len() / 1000) as u32
             } else {
                 0
             };
             let counts = (a.non_finite(), a.overflow_pixels, a.unpaired);
-            if counts.0 > 0 || counts.1 > 0 || counts.2 > allowed {
+            if counts.0 > 0 || counts.1 > 0 || counts.2 > allowed || a.truncated_pixels > 0 {
                 fail(format!(
-                    "{what}: {} non-finite pixels, {} overflowed, {} unpaired hits",
-                    counts.0, counts.1, counts.2
+                    "{what}: {} non-finite pixels, {} overflowed, {} unpaired hits, {} truncated",
+                    counts.0, counts.1, counts.2, a.truncated_pixels
                 ));
             }
             if a.rgba != b.rgba || a.stats != b.stats {
@@ -169,7 +169,7 @@ impl Case {
         );
         for (what, d) in [("direct", &de_direct), ("hybrid", &de_hybrid)] {
             let outliers = d.count_above(5.0);
-            let allowed = match self.f32_limit {
+            let allowed = match self.outliers {
                 Some(why) if outliers > 0 => {
                     eprintln!("{name}, {what}: {outliers} pixels above max dE 5 ({why})");
                     d.values.len() / 1000
@@ -484,10 +484,16 @@ fn criterion_at_the_image_centre_the_near_plane_and_far_away() {
     let cases = [
         Case::new("criterion at the image centre (x = 0)", bar.clone(), axis),
         Case::new("samples right behind the near plane", bar.clone(), near),
-        Case::new("camera 1e4 model sizes away", bar.clone(), far).f32_limit(
-            "the eye 1e4 model sizes from the model rounds to 1e-3 of its size in f32, so a ray \
-             can pass a silhouette on the other side than the f64 reference's",
-        ),
+        Case::new("camera 1e4 model sizes away", bar.clone(), far)
+            .method_limit(
+                "at 8 pixels tall the pixel-frustum stop lets a sample sit 0.065 model sizes off \
+                 its ray, half the bar's thickness: the f64 direct method misses the max gate on \
+                 6 silhouette pixels; the GPU matches its twin (max dE 4.1)",
+            )
+            .outliers(
+                "the hybrid takes 54% of its samples from the 32^3 grid there; 3 silhouette \
+                 pixels differ from the direct twin by more than 5",
+            ),
     ];
     let out = check_all(&ctx, &cases);
     let share = grid_share(&out[2].hybrid);
@@ -657,13 +663,17 @@ fn steps_larger_than_the_model_and_1e_5_of_it() {
         frame.capped(),
         frame.max_samples(),
     );
-    // The CPU twin hits the cap and counts it; the GPU stays within it. (Known open bug: on
-    // lavapipe the GPU march ends rays after about 230-320 samples whatever the step, so it
-    // never reaches the cap here; see the closing note of issue 8.)
+    // Both cap the same rays at the same count (on lavapipe the GPU marches in chunks under
+    // the driver's loop limit, so a ray is never cut short silently).
     assert!(
         cpu_capped > 0 && cpu_max == cap,
         "CPU: {cpu_capped} capped, max {cpu_max}"
     );
+    assert_eq!(frame.truncated_pixels, 0);
+    assert_eq!(frame.capped(), cpu_capped, "GPU and CPU cap different rays");
+    let gpu_samples: Vec<u32> = frame.stats.iter().map(|s| s[0]).collect();
+    let cpu_samples: Vec<u32> = cpu.stats.iter().map(|s| s.samples).collect();
+    assert_eq!(gpu_samples, cpu_samples, "samples per ray");
 }
 
 /// `../shared/data` beside the repository: `None` (with a message) where it is absent, a failure

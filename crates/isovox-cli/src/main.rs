@@ -722,6 +722,13 @@ fn render(
                 times[times.len() / 2]
             );
         }
+        if frame.truncated_pixels > 0 {
+            eprintln!(
+                "warning: {} pixels were cut short by the driver's loop limit ({}); their colour is wrong",
+                frame.truncated_pixels,
+                ctx.describe()
+            );
+        }
         (
             frame.rgba.clone(),
             frame.stats.clone(),

@@ -165,6 +165,14 @@ impl GpuContext {
         }
     }
 
+    /// Loop iterations the driver allows one shader invocation in all, where it has such a limit:
+    /// Mesa's llvmpipe (lavapipe) ends every loop of an invocation once 65535 iterations were
+    /// spent over all of them (gallivm's `LP_MAX_TGSI_LOOP_ITERATIONS`), silently. The ray-caster
+    /// marches in chunks under it (`raycast::chunk_samples`).
+    pub fn loop_iteration_limit(&self) -> Option<u32> {
+        self.info.name.contains("llvmpipe").then_some(65535)
+    }
+
     /// One line naming the adapter: "llvmpipe (LLVM 15.0.6, 256 bits) (Cpu, Vulkan)".
     pub fn describe(&self) -> String {
         format!(
@@ -176,6 +184,8 @@ impl GpuContext {
     /// Runs `f` inside validation and out-of-memory error scopes and returns their errors as
     /// `Err`. `what` names the operation in the message.
     pub fn scoped<T>(&self, what: &str, f: impl FnOnce() -> T) -> Result<T, GpuError> {
+        // A lost device first: wgpu's helpers (`create_buffer_init`) panic on one.
+        self.check_lost(what)?;
         let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let val = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let internal = self.device.push_error_scope(wgpu::ErrorFilter::Internal);
@@ -205,8 +215,15 @@ impl GpuContext {
         Ok(out)
     }
 
-    /// An error if the device has been lost.
+    /// An error if the device has been lost (a non-blocking poll first, which delivers the
+    /// device-lost callback of a device destroyed since the last one).
     pub fn check_lost(&self, what: &str) -> Result<(), GpuError> {
+        if let Err(e) = self.device.poll(wgpu::PollType::Poll) {
+            return Err(GpuError::Internal {
+                what: what.to_string(),
+                message: e.to_string(),
+            });
+        }
         match self.lost.lock().ok().and_then(|g| g.clone()) {
             Some(message) => Err(GpuError::Internal {
                 what: what.to_string(),

@@ -79,16 +79,19 @@ impl GpuModel {
     /// Pipeline-overridable constants that specialise the spline kernels for this model
     /// (`SPLINE_ORDER` in `shaders/spline.wgsl`: the largest order of any block or field).
     pub fn constants(&self) -> Vec<(&'static str, f64)> {
-        let max_order = self
-            .packed
+        vec![("SPLINE_ORDER", self.spline_order() as f64)]
+    }
+
+    /// The largest order of any block or field (at least 1).
+    pub fn spline_order(&self) -> u32 {
+        self.packed
             .blocks
             .iter()
             .flat_map(|b| b.geometry.order[..3].iter().chain(&b.field.order[..3]))
             .copied()
             .max()
             .unwrap_or(1)
-            .max(1);
-        vec![("SPLINE_ORDER", max_order as f64)]
+            .max(1)
     }
 
     /// Packs and uploads `model`; sizes past the device's storage-buffer limit are an error

@@ -32,8 +32,10 @@ struct ViewParams {
     background: [f32; 4],
     /// The blocks containing the eye (count in `eye.w`): xyz = parameter, w = block.
     starts: [[f32; 4]; MAX_STARTS],
+    /// The view axis' point nearest the model-local origin (f64 to f32), w = its distance.
+    anchor: [f32; 4],
 }
-const _: () = assert!(size_of::<ViewParams>() == 112 + 16 * MAX_STARTS);
+const _: () = assert!(size_of::<ViewParams>() == 128 + 16 * MAX_STARTS);
 
 /// Blocks the eye can lie in at once (a corner shared by 8 blocks). Keep in sync with
 /// `MAX_STARTS` in raycast.wgsl.
@@ -47,8 +49,36 @@ struct MarchParams {
     isect: [f32; 4],
     isect_u: [u32; 4],
     tf: [f32; 4],
+    chunk: [u32; 4],
 }
-const _: () = assert!(size_of::<MarchParams>() == 80);
+const _: () = assert!(size_of::<MarchParams>() == 96);
+
+/// March dispatches per submission while rays remain (each then reads back the paused count).
+const CHUNKS_PER_SUBMIT: u32 = 8;
+/// Submissions per frame that get GPU timestamps (a query set holds at most 4096 queries).
+const MAX_TIMED_SUBMITS: u32 = 2048;
+/// Bytes of one ray's `MarchState` in raycast.wgsl; keep in sync.
+const MARCH_STATE_BYTES: u64 = 80;
+
+/// Loop iterations one march chunk may spend per ray where the driver limits them (half of
+/// lavapipe's 65535, for the estimate's error and the kernel's own loops).
+const CHUNK_LOOP_BUDGET: u32 = 32768;
+
+/// Samples per ray in one march chunk. Where the adapter ends an invocation's loops after a
+/// fixed number of iterations ([`GpuContext::loop_iteration_limit`]), the budget over a
+/// conservative count of loop iterations per sample: the supersampling sub-steps, and per Newton
+/// iteration (plus the initial evaluation, up to 4 halvings, the field) a tensor-product
+/// evaluation of `order^3` terms with its `3 order^2` basis steps and span searches. Elsewhere
+/// one chunk holds the whole ray.
+pub fn chunk_samples(ctx: &GpuContext, set: &MarchSettings, spline_order: u32) -> u32 {
+    if ctx.loop_iteration_limit().is_none() {
+        return set.max_samples.max(1);
+    }
+    let o = spline_order.max(1);
+    let eval = o * o * o + 3 * o * o + 16;
+    let per_sample = (set.supersampling + 1) + (set.newton_iters + 6) * eval;
+    (CHUNK_LOOP_BUDGET / per_sample.max(1)).clamp(1, set.max_samples.max(1))
+}
 
 impl Raycaster {
     fn grid_bind_group(
@@ -142,6 +172,10 @@ pub struct Frame {
     pub overflow_pixels: u32,
     /// Hits that could not be paired (grazing rays), summed over the image.
     pub unpaired: u32,
+    /// Pixels where a kernel's loop ended for none of its own reasons: the driver's loop limit
+    /// cut it (lavapipe, [`GpuContext::loop_iteration_limit`]). 0 unless a chunk estimate is
+    /// wrong; never a silent wrong image.
+    pub truncated_pixels: u32,
     /// Seconds for both passes (wall clock, per-frame set-up and readback included).
     pub seconds: f64,
     /// Seconds the passes took on the device, summed over the bands (GPU timestamps), where the
@@ -262,6 +296,8 @@ impl Raycaster {
                     storage_entry(6, false),
                     storage_entry(7, true),
                     storage_entry(8, true),
+                    storage_entry(9, false),
+                    storage_entry(10, false),
                 ],
             });
             let pl = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -469,7 +505,7 @@ impl Raycaster {
         }
         let vp = ViewParams {
             eye: v4(view.eye - o, located.len() as f32),
-            forward: v4(view.forward, (0.5 * faces.model.size()) as f32),
+            forward: v4(view.forward, 0.0),
             right: v4(view.right, 0.0),
             up: v4(view.up, 0.0),
             lens: [
@@ -481,6 +517,10 @@ impl Raycaster {
             pixel: [a as f32, c as f32, 2.0 / w as f32, 2.0 / h as f32],
             background,
             starts,
+            anchor: {
+                let l = (o - view.eye).dot(view.forward);
+                v4(view.eye - o + l * view.forward, l as f32)
+            },
         };
         let (lo, hi) = tf.domain();
         let table = tf.bake(TF_ENTRIES);
@@ -511,12 +551,15 @@ impl Raycaster {
                 iopts.tangent_seeds as u32,
             ],
             tf: [lo as f32, hi as f32, TF_ENTRIES as f32, 0.0],
+            chunk: [0, chunk_samples(ctx, set, model.spline_order()), 0, 0],
         };
         let out = |label: &str, bytes: u64| {
             dev.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
                 size: bytes.max(16),
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                usage: wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_SRC
+                    | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             })
         };
@@ -539,6 +582,15 @@ impl Raycaster {
             });
             let colors = out("colors", n * 16);
             let stats = out("ray stats", n * 16);
+            let march_state = out("march state", n * MARCH_STATE_BYTES);
+            let active = dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("active rays"),
+                size: 16,
+                usage: wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_SRC
+                    | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
             let tile_ranges = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("tile ranges"),
                 contents: bytemuck::cast_slice(&tiles.ranges),
@@ -594,6 +646,14 @@ impl Raycaster {
                         binding: 8,
                         resource: tile_patches.as_entire_binding(),
                     },
+                    wgpu::BindGroupEntry {
+                        binding: 9,
+                        resource: march_state.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 10,
+                        resource: active.as_entire_binding(),
+                    },
                 ],
             });
             (
@@ -607,6 +667,8 @@ impl Raycaster {
                 view_buf,
                 tile_ranges,
                 tile_patches,
+                march_state,
+                active,
             )
         })?;
         let (march_buf, bg, colors, stats, seg_info) = (
@@ -616,8 +678,13 @@ impl Raycaster {
             &frame_buffers.3,
             &frame_buffers.4,
         );
-        // Two timestamps per band (start of the first pass, end of the last), summed afterwards.
-        let bands = h.div_ceil(BAND_ROWS);
+        let (march_state, active) = (&frame_buffers.10, &frame_buffers.11);
+        // The march runs in chunks of `chunk_samples` samples per ray (see `MarchState` in
+        // raycast.wgsl), CHUNKS_PER_SUBMIT dispatches per submission, until no ray paused in the
+        // last one. Timestamps: a (start, end) pair per submission, summed afterwards; a frame
+        // with more submissions than the query set holds reports no GPU time.
+        let single_chunk = mp.chunk[1] >= set.max_samples;
+        let per_submit = if single_chunk { 1 } else { CHUNKS_PER_SUBMIT };
         let timer = ctx
             .features
             .timestamps
@@ -626,11 +693,11 @@ impl Raycaster {
                     let set = dev.create_query_set(&wgpu::QuerySetDescriptor {
                         label: Some("frame timestamps"),
                         ty: wgpu::QueryType::Timestamp,
-                        count: 2 * bands,
+                        count: 2 * MAX_TIMED_SUBMITS,
                     });
                     let resolve = dev.create_buffer(&wgpu::BufferDescriptor {
                         label: Some("frame timestamps"),
-                        size: 16 * bands as u64,
+                        size: 16 * MAX_TIMED_SUBMITS as u64,
                         usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
                         mapped_at_creation: false,
                     });
@@ -638,61 +705,84 @@ impl Raycaster {
                 })
             })
             .transpose()?;
+        let mut timed = 0u32;
+        let mut untimed = false;
         let mut row = 0;
-        let mut band_index = 0u32;
         while row < h {
             let rows = BAND_ROWS.min(h - row);
             let band = MarchParams {
                 isect_u: [mp.isect_u[0], mp.isect_u[1], row, mp.isect_u[3]],
                 ..mp
             };
-            ctx.scoped("ray-casting a band", || {
-                ctx.queue
-                    .write_buffer(march_buf, 0, bytemuck::bytes_of(&band));
-                let mut enc = dev.create_command_encoder(&Default::default());
-                let first = grid_pass.as_ref().is_none_or(|g| g.2.needs_intersections());
-                let stamp = |at: u32| wgpu::ComputePassDescriptor {
-                    label: None,
-                    timestamp_writes: timer.as_ref().map(|(set, _)| {
-                        wgpu::ComputePassTimestampWrites {
-                            query_set: set,
-                            beginning_of_pass_write_index: (at == 0).then_some(2 * band_index),
-                            end_of_pass_write_index: (at == 1).then_some(2 * band_index + 1),
-                        }
-                    }),
-                };
-                if first {
-                    let mut pass = enc.begin_compute_pass(&stamp(0));
-                    pass.set_pipeline(&self.intersect);
-                    pass.set_bind_group(0, &model.bind_group, &[]);
-                    pass.set_bind_group(1, bg, &[]);
-                    pass.set_bind_group(2, &faces.bind_group, &[]);
-                    pass.dispatch_workgroups(w.div_ceil(8), rows.div_ceil(8), 1);
-                }
-                {
-                    // The march pass writes the end stamp, and the start stamp too without pass 1.
-                    let mut desc = stamp(1);
-                    if let (false, Some(t)) = (first, desc.timestamp_writes.as_mut()) {
-                        t.beginning_of_pass_write_index = Some(2 * band_index);
+            let mut first_submit = true;
+            loop {
+                let pair = (timed < MAX_TIMED_SUBMITS).then_some(timed);
+                untimed |= pair.is_none();
+                ctx.scoped("ray-casting a band", || {
+                    ctx.queue
+                        .write_buffer(march_buf, 0, bytemuck::bytes_of(&band));
+                    let mut enc = dev.create_command_encoder(&Default::default());
+                    let intersect = first_submit
+                        && grid_pass.as_ref().is_none_or(|g| g.2.needs_intersections());
+                    if first_submit && row == 0 {
+                        // Fresh rays: a zero state is a ray at its first sample.
+                        enc.clear_buffer(march_state, 0, None);
                     }
-                    let mut pass = enc.begin_compute_pass(&desc);
-                    pass.set_bind_group(0, &model.bind_group, &[]);
-                    pass.set_bind_group(1, bg, &[]);
-                    pass.set_bind_group(2, &faces.bind_group, &[]);
-                    match &grid_pass {
-                        Some((pipeline, grid_bg, _)) => {
-                            pass.set_pipeline(pipeline);
-                            pass.set_bind_group(3, grid_bg, &[]);
-                        }
-                        None => pass.set_pipeline(&self.march),
+                    let passes = intersect as u32 + per_submit;
+                    let stamp = |k: u32| wgpu::ComputePassDescriptor {
+                        label: None,
+                        timestamp_writes: timer
+                            .as_ref()
+                            .zip(pair)
+                            .filter(|_| k == 0 || k + 1 == passes)
+                            .map(|((set, _), p)| wgpu::ComputePassTimestampWrites {
+                                query_set: set,
+                                beginning_of_pass_write_index: (k == 0).then_some(2 * p),
+                                end_of_pass_write_index: (k + 1 == passes).then_some(2 * p + 1),
+                            }),
+                    };
+                    let mut k = 0;
+                    if intersect {
+                        let mut pass = enc.begin_compute_pass(&stamp(k));
+                        pass.set_pipeline(&self.intersect);
+                        pass.set_bind_group(0, &model.bind_group, &[]);
+                        pass.set_bind_group(1, bg, &[]);
+                        pass.set_bind_group(2, &faces.bind_group, &[]);
+                        pass.dispatch_workgroups(w.div_ceil(8), rows.div_ceil(8), 1);
+                        k += 1;
                     }
-                    pass.dispatch_workgroups(w.div_ceil(8), rows.div_ceil(8), 1);
+                    for c in 0..per_submit {
+                        if c + 1 == per_submit && !single_chunk {
+                            enc.clear_buffer(active, 0, None);
+                        }
+                        let mut pass = enc.begin_compute_pass(&stamp(k));
+                        pass.set_bind_group(0, &model.bind_group, &[]);
+                        pass.set_bind_group(1, bg, &[]);
+                        pass.set_bind_group(2, &faces.bind_group, &[]);
+                        match &grid_pass {
+                            Some((pipeline, grid_bg, _)) => {
+                                pass.set_pipeline(pipeline);
+                                pass.set_bind_group(3, grid_bg, &[]);
+                            }
+                            None => pass.set_pipeline(&self.march),
+                        }
+                        pass.dispatch_workgroups(w.div_ceil(8), rows.div_ceil(8), 1);
+                        k += 1;
+                    }
+                    ctx.queue.submit([enc.finish()]);
+                })?;
+                timed += pair.is_some() as u32;
+                first_submit = false;
+                if single_chunk {
+                    ctx.wait("ray-casting")?;
+                    break;
                 }
-                ctx.queue.submit([enc.finish()]);
-            })?;
-            ctx.wait("ray-casting")?;
+                let left = ctx.read_buffer(active, "the paused ray count")?;
+                if u32::from_le_bytes([left[0], left[1], left[2], left[3]]) == 0 {
+                    break;
+                }
+            }
             row += rows;
-            band_index += 1;
             progress(row as f32 / h as f32);
         }
         let rgba: Vec<[f32; 4]> =
@@ -707,12 +797,12 @@ impl Raycaster {
         )
         .to_vec();
         let gpu_seconds = match &timer {
-            Some((set, resolve)) => {
+            Some((set, resolve)) if !untimed => {
                 let mut enc = dev.create_command_encoder(&Default::default());
-                enc.resolve_query_set(set, 0..2 * bands, resolve, 0);
+                enc.resolve_query_set(set, 0..2 * timed, resolve, 0);
                 ctx.queue.submit([enc.finish()]);
                 let ticks: Vec<u64> = bytemuck::cast_slice(
-                    &ctx.read_buffer(resolve, "the frame timestamps")?[..16 * bands as usize],
+                    &ctx.read_buffer(resolve, "the frame timestamps")?[..16 * timed as usize],
                 )
                 .to_vec();
                 let period = ctx.queue.get_timestamp_period() as f64 * 1e-9;
@@ -723,10 +813,23 @@ impl Raycaster {
                         .sum(),
                 )
             }
-            None => None,
+            _ => None,
         };
-        let overflow_pixels = info.iter().filter(|i| i[1] > 0 || i[3] > 0).count() as u32;
+        const TRUNCATED: u32 = 1 << 31;
+        let overflow_pixels = info
+            .iter()
+            .filter(|i| i[1] > 0 || i[3] & !TRUNCATED > 0)
+            .count() as u32;
         let unpaired = info.iter().map(|i| i[2]).sum();
+        let truncated_pixels = info
+            .iter()
+            .zip(&stats)
+            .filter(|(i, s)| (i[3] | s[3]) & TRUNCATED != 0)
+            .count() as u32;
+        let stats = stats
+            .into_iter()
+            .map(|s| [s[0], s[1], s[2], s[3] & !TRUNCATED])
+            .collect();
         Ok(Frame {
             width: w,
             height: h,
@@ -734,6 +837,7 @@ impl Raycaster {
             stats,
             overflow_pixels,
             unpaired,
+            truncated_pixels,
             seconds: start.elapsed().as_secs_f64(),
             gpu_seconds,
         })
