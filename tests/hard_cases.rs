@@ -2,17 +2,22 @@
 //!
 //! Every case renders with the direct method and with hybrid direct/thick (a 32^3 grid), each
 //! twice, and asserts:
-//! - no NaN/Inf pixel, no overflowed hit list, no unpaired hit;
+//! - no NaN/Inf pixel, no overflowed hit list, no unpaired hit, no ray cut by the driver;
 //! - the two runs are bit-identical (colour and per-pixel statistics);
 //! - against the CPU f64 reference (half the step, 40 supersampling steps, tight Newton, the
 //!   camera located in f64): mean dE < 1 and max dE < 5, the thesis gates.
 //!
-//! The cases (see `cases_*` below): collapsed faces and a degenerate axis, a 1e-4 thin shell, C0
-//! knots, tensor-product weights from 0.05 to 20, a left-handed block, shared faces, 12 stacked
-//! blocks (24 hits along a ray), grazing silhouettes, rays along a face, the camera inside a
-//! block and on a face, the criterion at the image centre, just past the near plane and 1e4 model
-//! sizes away, the same model at 1e-3, 1e4 and 1e6 from the origin, spiky, transparent and opaque
-//! transfer functions, and steps larger than the model and 1e-5 of it (capped rays counted).
+//! Where the method itself misses the gates (stated per case: `Case::method_limit`), the GPU is
+//! gated against the f64 CPU twin of the same method instead, and the method's own error is
+//! printed; `Case::outliers` allows the sweep's pass* rule (0.1% of the pixels) with a reason.
+//!
+//! The cases (one test per group below): collapsed faces and a degenerate axis, a 1e-4 thin
+//! shell, C0 knots, tensor-product weights from 0.05 to 20, a left-handed block, shared faces,
+//! 12 stacked blocks (24 hits along a ray), grazing silhouettes, rays along a face, the camera
+//! inside a block and on a face, the criterion at the image centre, just past the near plane
+//! and 1e4 model sizes away, the same model at 1e-3, 1e4 and 1e6 from the origin, spiky,
+//! transparent and opaque transfer functions, steps larger than the model and 1e-5 of it (capped
+//! rays counted, samples per ray equal to the CPU twin's), and every file in `../shared/data`.
 #![allow(clippy::unwrap_used)]
 
 mod common;

@@ -234,11 +234,12 @@ fn sweep_case(
     let iopts = IntersectOptions::reference(size_m);
     let rset = MarchSettings::reference(&scene.render, size_m, 0.5 * smallest);
     let key = format!(
-        "{}|{w}x{h}|{:?}|{:?}|{}",
+        "{}|{w}x{h}|{:?}|{:?}|{}|{}",
         scene.to_toml(),
         rset,
         iopts,
-        env!("CARGO_PKG_VERSION")
+        env!("CARGO_PKG_VERSION"),
+        isovox_core::raycast::REFERENCE_REVISION
     );
     let cache_dir = args.out.join(".reference-cache");
     std::fs::create_dir_all(&cache_dir)?;

@@ -176,6 +176,9 @@ impl MarchSettings {
     }
 }
 
+/// Revision of the CPU reference's output: bumped whenever a change alters its images (cached
+/// references are keyed by it). 2: camera-inside start hits, tangent touches, residual floor.
+pub const REFERENCE_REVISION: u32 = 2;
 /// Supersampling steps of the reference (thesis 5.3).
 pub const REFERENCE_SUPERSAMPLING: u32 = 40;
 /// Default cap on samples per ray.
