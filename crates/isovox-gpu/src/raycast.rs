@@ -53,7 +53,9 @@ struct MarchParams {
 }
 const _: () = assert!(size_of::<MarchParams>() == 96);
 
-/// March dispatches per submission while rays remain (each then reads back the paused count).
+/// March dispatches per submission after a band's first (which marches one chunk), while rays
+/// remain; each submission then reads back the paused count. One chunk first: an empty dispatch
+/// costs about 3 ms per band on lavapipe (case B at step 0.128: 461 ms with 8, 317 ms with 1).
 const CHUNKS_PER_SUBMIT: u32 = 8;
 /// Submissions per frame that get GPU timestamps (a query set holds at most 4096 queries).
 const MAX_TIMED_SUBMITS: u32 = 2048;
@@ -728,7 +730,10 @@ impl Raycaster {
                         // Fresh rays: a zero state is a ray at its first sample.
                         enc.clear_buffer(march_state, 0, None);
                     }
-                    let passes = intersect as u32 + per_submit;
+                    // The first submission of a band marches one chunk (most rays end in it),
+                    // later ones `per_submit`.
+                    let chunks = if first_submit { 1 } else { per_submit };
+                    let passes = intersect as u32 + chunks;
                     let stamp = |k: u32| wgpu::ComputePassDescriptor {
                         label: None,
                         timestamp_writes: timer
@@ -751,8 +756,8 @@ impl Raycaster {
                         pass.dispatch_workgroups(w.div_ceil(8), rows.div_ceil(8), 1);
                         k += 1;
                     }
-                    for c in 0..per_submit {
-                        if c + 1 == per_submit && !single_chunk {
+                    for c in 0..chunks {
+                        if c + 1 == chunks && !single_chunk {
                             enc.clear_buffer(active, 0, None);
                         }
                         let mut pass = enc.begin_compute_pass(&stamp(k));
