@@ -18,8 +18,11 @@
 // everywhere raised the unpaired hits of case C from 55 to 320; the CPU reference runs them
 // everywhere (f64, tolerance 1e-10 of the model size).
 //
-// Rows are rendered in bands (`mp.isect_u.z` = first row) so long renders report progress and no
-// dispatch runs long enough to trip a driver watchdog.
+// Rows are rendered in bands (of whole tile rows) so long renders report progress and no dispatch
+// runs long enough to trip a driver watchdog. Each kernel runs one 16x16 workgroup per *active*
+// tile (`active_tiles`): a tile no patch box projects into has no segment to find or march, and
+// lavapipe runs every instruction of a kernel for an invocation that returns early (a masked
+// return), so an early-out per pixel saved nothing there (case B: 12 of 192 tiles active).
 // 2. `march_pixels`: the segments front to back; per sample Newton from the previous sample's
 //    parameter (cap, tolerance, pixel-frustum stop), rho, the transfer function, eq. 2.8
 //    compositing over the real distance between approximated sample points, supersampling, early
@@ -28,6 +31,8 @@
 //#import faces
 
 const MAX_HITS: u32 = 32u;
+// Patches whose box a ray crosses, per batch of the intersection pass.
+const CANDIDATES: u32 = 16u;
 const MAX_SEGMENTS: u32 = 16u;
 // raycast.rs `MAX_STARTS`: keep in sync.
 const MAX_STARTS: u32 = 8u;
@@ -57,11 +62,12 @@ struct MarchParams {
     u: vec4<u32>,
     // intersection tolerance, merge tolerance, near distance, unused
     isect: vec4<f32>,
-    // intersection Newton iterations, tiles per row, first row of this band, 1 = tangent seeds
+    // intersection Newton iterations, tiles per row, unused, 1 = tangent seeds
     isect_u: vec4<u32>,
     // transfer-function table: lo, hi, entries, unused
     tf: vec4<f32>,
-    // march chunks: y = samples per ray in one chunk (x, z, w unused)
+    // y = samples per ray in one march chunk, z = the band's first active tile in `tile_patches` (x, w
+    // unused)
     chunk: vec4<u32>,
 }
 
@@ -118,6 +124,16 @@ struct GpuSegment {
 @group(1) @binding(10) var<storage, read_write> active_rays: atomic<u32>;
 
 const TILE: u32 = 16u;
+
+// The pixel of invocation `lid` of a band's workgroup `k`: one workgroup per *active* tile (a
+// patch box or the grid box projects into it, or the eye is inside a block). The active tiles,
+// ascending, follow the patch lists in `tile_patches`; the band's first is entry mp.chunk.z.
+// Pixels of the other tiles keep the host's background, zero statistics and zero segments.
+fn tile_pixel(k: u32, lid: vec2<u32>) -> vec2<u32> {
+    let t = tile_patches[mp.chunk.z + k];
+    let tiles_x = mp.isect_u.y;
+    return vec2<u32>((t % tiles_x) * TILE + lid.x, (t / tiles_x) * TILE + lid.y);
+}
 
 fn pixel_ray(px: u32, py: u32) -> vec3<f32> {
     return normalize(view.forward.xyz + pixel_offset(px, py));
@@ -192,10 +208,16 @@ fn tangent_seed(j: u32) -> vec2<f32> {
 
 // intersect.rs `newton`: F(s, t, lambda) = S(s, t) - (o + lambda d), damped, (s, t) clamped to
 // the face domain with frozen coordinates, POLISH_ITERS more steps after convergence, one
-// evaluation site. Returns (lambda, s, t, 1), or w = 0 if it did not converge.
+// evaluation site. Returns (lambda, s, t, 1), or w = 0 if it did not converge, and the surface
+// at (s, t) (the caller's normal; no second evaluation).
 // `o` is a point on the ray near the patch (the caller's origin moved to the patch box), so that
 // f32 keeps its precision for a camera far away; `near` is relative to it.
-fn ray_newton(f: SurfaceDesc, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32, near: f32) -> vec4<f32> {
+struct RayRoot {
+    root: vec4<f32>,
+    at: SurfacePoint,
+}
+
+fn ray_newton(f: SurfaceDesc, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32, near: f32) -> RayRoot {
     let lo = face_domain_lo(f);
     let hi = face_domain_hi(f);
     var tol = mp.isect.x;
@@ -206,6 +228,7 @@ fn ray_newton(f: SurfaceDesc, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambd
     var halvings = 0u;
     var iterations = 0u;
     var polish = 0u;
+    var best: SurfacePoint;
     loop {
         let cand = vec3<f32>(clamp(x.xy + h * step.xy, lo, hi), x.z + h * step.z);
         let e = surface_eval(f, cand.xy);
@@ -214,6 +237,7 @@ fn ray_newton(f: SurfaceDesc, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambd
         if fc < fr {
             x = cand;
             fr = fc;
+            best = e;
             let floor = RESIDUAL_FLOOR_ULPS * F32_EPSILON
                 * (length(e.ds) * max(abs(x.x), 1.0) + length(e.dt) * max(abs(x.y), 1.0) + length(e.point));
             tol = max(mp.isect.x, floor);
@@ -249,7 +273,7 @@ fn ray_newton(f: SurfaceDesc, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambd
         }
     }
     let ok = sqrt(fr) <= tol && x.z >= near;
-    return vec4<f32>(x.z, x.xy, select(0.0, 1.0, ok));
+    return RayRoot(vec4<f32>(x.z, x.xy, select(0.0, 1.0, ok)), best);
 }
 
 // The volume parameter of a face point: the face's axis at its domain end, (s, t) on the others.
@@ -266,9 +290,9 @@ fn face_uvw(b: Block, face: u32, st: vec2<f32>) -> vec3<f32> {
     return vec3<f32>(st.x, st.y, fixed);
 }
 
-@compute @workgroup_size(8, 8)
-fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
-    let gid = vec3<u32>(gid_band.x, gid_band.y + mp.isect_u.z, gid_band.z);
+@compute @workgroup_size(16, 16)
+fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
+    let gid = tile_pixel(wg.x, lid.xy);
     let w = u32(view.lens.z);
     let h = u32(view.lens.w);
     if gid.x >= w || gid.y >= h {
@@ -286,7 +310,7 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
     let nq = sqrt(1.0 + qq);
     let l0 = view.anchor.w;
     let o0 = view.anchor.xyz + l0 * (q / nq - view.forward.xyz * (qq / (nq * (1.0 + nq))));
-    // Hits in depth order (ties: lower block first), de-duplicated on insertion.
+    // The hits, de-duplicated on insertion (sorted by depth after the loop).
     var hit_l: array<f32, 32>;
     var hit_b: array<u32, 32>;
     var hit_cos: array<f32, 32>;
@@ -311,81 +335,93 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
         hit_st[q] = sp.yz;
     }
     n_hits = n_starts;
-    // One flat loop over (patch k, seed j): j = 0 is the centre (kept if the patch owns the
-    // root), j = 1..8 the tangent seeds where the ray is nearly tangent (any root on the face).
-    // A single Newton call site: a loop around Newton inside another loop miscompiles on
-    // lavapipe.
+    // One flat loop over (candidate c, seed j), fed in batches of up to CANDIDATES patches whose
+    // boxes the ray crosses: j = 0 is the centre (kept if the patch owns the root), j = 0..7 in
+    // the tangent pass the tangent seeds (any root on the face). A single Newton call site: a loop
+    // around Newton inside another loop miscompiles on lavapipe. The box tests run in their own
+    // tight loop: lavapipe executes a divergent loop body for every lane whatever its mask, so a
+    // box test that shared the Newton body cost a whole Newton iteration (case B: 145 of 200 ms).
     // Pass 0 runs the centre seeds of every patch; pass 1 (only where pass 0 left a block with
     // an odd hit count, and `tangent_seeds` is on) the tangent seeds of the nearly tangent
     // patches. The CPU reference runs both everywhere; in f32 the extra seeds also converge to
     // near-misses at folds, so the GPU pays for them (and risks them) only where a root is
     // evidently missing.
     let range = tile_ranges[gid.x / TILE + mp.isect_u.y * (gid.y / TILE)];
+    if range.y == 0u && n_starts == 0u {
+        // No patch near this pixel's tile and the eye outside every block: no segment.
+        seg_info[pixel] = vec4<u32>(0u);
+        return;
+    }
+    var cand_k: array<u32, CANDIDATES>;
+    var cand_l: array<f32, CANDIDATES>;
+    var n_cand = 0u;
+    var c = 0u;
     var k = 0u;
     var j = 0u;
     var tangent_pass = false;
-    var tangent = false;
-    var l_mid = 0.0;
-    var pa: Patch;
+    var finished = false;
     loop {
-        if k >= range.y {
-            if tangent_pass || mp.isect_u.w == 0u {
-                break;
-            }
-            var odd = false;
-            for (var q = 0u; q < n_hits; q++) {
-                var c = 0u;
-                for (var r = 0u; r < n_hits; r++) {
-                    c += select(0u, 1u, hit_b[r] == hit_b[q]);
+        if c >= n_cand {
+            if k >= range.y {
+                if tangent_pass || mp.isect_u.w == 0u {
+                    finished = true;
+                    break;
                 }
-                odd = odd || (c % 2u) == 1u;
+                var odd = false;
+                for (var q = 0u; q < n_hits; q++) {
+                    var count = 0u;
+                    for (var r = 0u; r < n_hits; r++) {
+                        count += select(0u, 1u, hit_b[r] == hit_b[q]);
+                    }
+                    odd = odd || (count % 2u) == 1u;
+                }
+                if !odd {
+                    finished = true;
+                    break;
+                }
+                tangent_pass = true;
+                k = 0u;
             }
-            if !odd {
-                break;
-            }
-            tangent_pass = true;
-            k = 0u;
+            // The next batch: the patches after k whose box the ray crosses (in the tangent pass
+            // only the nearly tangent ones), in tile-list order.
+            n_cand = 0u;
+            c = 0u;
             j = 0u;
+            while k < range.y && n_cand < CANDIDATES {
+                let pb = patches[tile_patches[range.x + k]];
+                let iv = patch_interval(pb, o0, d, mp.isect.z - l0);
+                if iv.z != 0.0 && (!tangent_pass || near_tangent(pb, d)) {
+                    cand_k[n_cand] = k;
+                    cand_l[n_cand] = 0.5 * (iv.x + iv.y);
+                    n_cand += 1u;
+                }
+                k += 1u;
+            }
             continue;
         }
-        if j == 0u {
-            pa = patches[tile_patches[range.x + k]];
-            let iv = patch_interval(pa, o0, d, mp.isect.z - l0);
-            if iv.z == 0.0 {
-                k += 1u;
-                continue;
-            }
-            l_mid = 0.5 * (iv.x + iv.y);
-            tangent = tangent_pass && near_tangent(pa, d);
-            if tangent_pass {
-                // The centre seed ran in pass 0.
-                j = 1u;
-            }
-        }
-        var seed = vec2<f32>(0.5);
-        if j > 0u {
-            if !tangent || j > 8u {
-                k += 1u;
-                j = 0u;
-                continue;
-            }
-            seed = tangent_seed(j - 1u);
+        let pa = patches[tile_patches[range.x + cand_k[c]]];
+        let l_mid = cand_l[c];
+        let seed = select(vec2<f32>(0.5), tangent_seed(j), tangent_pass);
+        let centre = !tangent_pass;
+        j += 1u;
+        if centre || j >= 8u {
+            c += 1u;
+            j = 0u;
         }
         let f = surfaces[pa.info.x];
         // Newton from a ray origin moved to the patch (f32 precision for distant cameras).
         // l_mid is relative to o0: the patch box test, Newton and its near limit all work on
         // model-sized distances from o0.
         let local = ray_newton(f, o0 + l_mid * d, d, mix(pa.st.xy, pa.st.zw, seed), 0.0, mp.isect.z - l0 - l_mid);
-        let root = vec4<f32>(l0 + l_mid + local.x, local.yzw);
+        let root = vec4<f32>(l0 + l_mid + local.root.x, local.root.yzw);
         // intersect.rs: the centre seed's root only where the patch owns it, a tangent seed's
         // anywhere on the face.
-        let keep = root.w != 0.0 && (j > 0u || owns(pa, root.yz));
-        j += 1u;
+        let keep = root.w != 0.0 && (!centre || owns(pa, root.yz));
         if !keep {
             continue;
         }
         let b = pa.info.y;
-        let e = surface_eval(f, root.yz);
+        let e = local.at;
         let point = e.point;
         let n = cross(e.ds, e.dt);
         let nl = length(n);
@@ -414,8 +450,28 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
             continue;
         }
         let uvw = face_uvw(blocks[b], pa.info.z, root.yz);
-        var pos = n_hits;
-        while pos > 0u && (hit_l[pos - 1u] > root.x || (hit_l[pos - 1u] == root.x && hit_b[pos - 1u] > b)) {
+        hit_f[n_hits] = fid;
+        hit_st[n_hits] = root.yz;
+        hit_l[n_hits] = root.x;
+        hit_b[n_hits] = b;
+        hit_cos[n_hits] = cos_theta;
+        hit_p[n_hits] = point;
+        hit_uvw[n_hits] = uvw;
+        n_hits += 1u;
+    }
+    // Hits in depth order, ties: lower block first (stable: a tie keeps the order found, as
+    // intersect.rs's insertion). Sorted once here, not on every insertion: lavapipe runs the
+    // loop body above in full for each (patch, seed) of any lane.
+    for (var a = 1u; a < n_hits; a++) {
+        let kl = hit_l[a];
+        let kb = hit_b[a];
+        let kc = hit_cos[a];
+        let kp = hit_p[a];
+        let ku = hit_uvw[a];
+        let kf = hit_f[a];
+        let ks = hit_st[a];
+        var pos = a;
+        while pos > 0u && (hit_l[pos - 1u] > kl || (hit_l[pos - 1u] == kl && hit_b[pos - 1u] > kb)) {
             hit_l[pos] = hit_l[pos - 1u];
             hit_b[pos] = hit_b[pos - 1u];
             hit_cos[pos] = hit_cos[pos - 1u];
@@ -425,18 +481,17 @@ fn intersect_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
             hit_st[pos] = hit_st[pos - 1u];
             pos -= 1u;
         }
-        hit_f[pos] = fid;
-        hit_st[pos] = root.yz;
-        hit_l[pos] = root.x;
-        hit_b[pos] = b;
-        hit_cos[pos] = cos_theta;
-        hit_p[pos] = point;
-        hit_uvw[pos] = uvw;
-        n_hits += 1u;
+        hit_l[pos] = kl;
+        hit_b[pos] = kb;
+        hit_cos[pos] = kc;
+        hit_p[pos] = kp;
+        hit_uvw[pos] = ku;
+        hit_f[pos] = kf;
+        hit_st[pos] = ks;
     }
     // The loop above ends only once every patch is done: anything else is the driver's loop
     // limit (lavapipe), reported in bit 31 of seg_info.w.
-    let cut = select(0u, STATS_TRUNCATED, k < range.y);
+    let cut = select(STATS_TRUNCATED, 0u, finished);
     // intersect.rs `pair_segments`: per block in depth order. Where the transversal hits
     // (|cos theta| > TANGENT_COS) are even, the tangent ones are touches and dropped; else an
     // odd count drops the most grazing hit (smallest |cos theta|, ties: the later one) and
@@ -563,111 +618,6 @@ fn shown_field(b: Block, uvw: vec3<f32>) -> f32 {
     return (uvw.z - lo) / (hi - lo);
 }
 
-@compute @workgroup_size(8, 8)
-fn march_pixels(@builtin(global_invocation_id) gid_band: vec3<u32>) {
-    let gid = vec3<u32>(gid_band.x, gid_band.y + mp.isect_u.z, gid_band.z);
-    let w = u32(view.lens.z);
-    let h = u32(view.lens.w);
-    if gid.x >= w || gid.y >= h {
-        return;
-    }
-    let pixel = gid.x + w * gid.y;
-    let d = pixel_ray(gid.x, gid.y);
-    let n_segs = seg_info[pixel].x;
-    let step = mp.f.x;
-    let early = mp.f.y;
-    // Resume the ray where its last chunk paused (or start it).
-    let st = resume_state(pixel);
-    if (st.cursor.w & MS_DONE) != 0u {
-        return;
-    }
-    var acc: Accum;
-    acc.rgb = st.acc.xyz;
-    acc.alpha = st.acc.w;
-    var samples = st.cursor.z;
-    var capped = st.cursor.w & MS_CAPPED;
-    // One flat loop over (segment, sample): `i == 0` starts a segment at its in point.
-    var seg = st.cursor.x;
-    var i = st.cursor.y;
-    var p = st.p.xyz;
-    var x_prev = st.x_prev.xyz;
-    var s_prev = st.p.w;
-    var b = 0u;
-    var sg: GpuSegment;
-    if i > 0u {
-        sg = segments[pixel * MAX_SEGMENTS + seg];
-        b = u32(sg.span.z);
-    }
-    let budget = samples + mp.chunk.y;
-    var paused = false;
-    loop {
-        if seg >= n_segs || acc.alpha >= early {
-            break;
-        }
-        if samples >= mp.u.w {
-            capped = 1u;
-            break;
-        }
-        if samples >= budget {
-            paused = true;
-            break;
-        }
-        if i == 0u {
-            sg = segments[pixel * MAX_SEGMENTS + seg];
-            b = u32(sg.span.z);
-            p = sg.uvw_in.xyz;
-            x_prev = spline_eval(blocks[b].geometry, p).value;
-            s_prev = shown_field(blocks[b], p);
-            samples += 1u;
-            i = 1u;
-            continue;
-        }
-        let length = sg.span.y - sg.span.x;
-        let along = f32(i) * step;
-        let last = along >= length;
-        var x: vec3<f32>;
-        var s: f32;
-        if last {
-            x = spline_eval(blocks[b].geometry, sg.uvw_out.xyz).value;
-            s = shown_field(blocks[b], sg.uvw_out.xyz);
-        } else {
-            let g = view.eye.xyz + (sg.span.x + along) * d;
-            let frustum = select(0.0, pixel_radius(g), mp.u.z != 0u);
-            let inv = invert_newton(blocks[b].geometry, g, p, mp.u.y, max(mp.f.w, frustum), 4u);
-            p = inv.uvw;
-            x = inv.point;
-            s = shown_field(blocks[b], p);
-        }
-        samples += 1u;
-        acc = composite_interval(acc, s_prev, s, length_of(x - x_prev));
-        x_prev = x;
-        s_prev = s;
-        if last {
-            seg += 1u;
-            i = 0u;
-        } else {
-            i += 1u;
-        }
-    }
-    let flags = capped | select(MS_DONE, 0u, paused);
-    march_state[pixel] = MarchState(
-        vec4<f32>(acc.rgb, acc.alpha),
-        vec4<f32>(p, s_prev),
-        vec4<f32>(x_prev, 0.0),
-        vec4<u32>(seg, i, samples, flags),
-        vec4<u32>(0u),
-    );
-    if paused {
-        atomicAdd(&active_rays, 1u);
-        return;
-    }
-    let truncated = select(STATS_TRUNCATED, 0u, seg >= n_segs || acc.alpha >= early || capped != 0u);
-    let bg = view.background;
-    let rest = 1.0 - acc.alpha;
-    colors[pixel] = vec4<f32>(acc.rgb + rest * bg.rgb, acc.alpha + rest * bg.a);
-    ray_stats[pixel] = vec4<u32>(samples, samples, 0u, capped | truncated);
-}
-
 // The state a chunk starts from: the last chunk's; the host clears the buffer at the start of
 // a frame, and a zero state is a ray before its first sample.
 fn resume_state(pixel: u32) -> MarchState {
@@ -680,19 +630,21 @@ fn length_of(v: vec3<f32>) -> f32 {
 
 // ---- Level of detail: the grid methods (thesis 3.5-3.7, 5.2) ----
 //
-// `march_pixels_grid` is `march_pixels` with the voxel grid, specialised per method by the
-// override METHOD (only the chosen method's branches remain after specialisation):
-// 1 voxelized (grid box in/out, grid only), 2 thin and 3 thick boundary-accurate, 4-6 the
-// hybrids direct/thin, direct/thick, direct/voxelized (per sample, the geometric criterion
+// `march_pixels` marches every method, specialised by the override METHOD (only the chosen
+// method's branches remain after specialisation, so the direct method carries no grid code and
+// a hybrid no test it never needs): 0 direct (the spline only; the grid binding is a 1-voxel
+// placeholder), 1 voxelized (grid box in/out, grid only), 2 thin and 3 thick boundary-accurate,
+// 4-6 the hybrids direct/thin, direct/thick, direct/voxelized (per sample, the geometric criterion
 // 0.5 min(eps_w, eps_h) > V_d switches to the grid and stays switched), 7 the LOD hierarchy
 // (level 0 the spline, level l >= 1 mip l - 1 of the grid, each chosen by the same criterion with
 // that level's V_d). Keep the numbers in sync with `GridMethod` in crates/isovox-gpu/src/raycast.rs.
 
-override METHOD: u32 = 2u;
+override METHOD: u32 = 0u;
 // Whether the grid texture can be filtered by the sampler (FLOAT32_FILTERABLE); if not, the
 // shader interpolates trilinearly by hand from eight texel loads (the same weights).
 override GRID_FILTERABLE: bool = true;
 
+const M_DIRECT: u32 = 0u;
 const M_VOXELIZED: u32 = 1u;
 const M_THIN: u32 = 2u;
 const M_THICK: u32 = 3u;
@@ -708,7 +660,7 @@ struct GridParams {
     grid_size: vec4<f32>,
     // voxel diagonal V_d of level l in diag[l / 4][l % 4]
     diag: array<vec4<f32>, 4>,
-    // x = validity a sample needs (all eight voxels valid: 1 - 1e-4)
+    // x = validity a sample needs (all eight voxels valid: 1 - 1e-4), yzw = level 0's voxels
     misc: vec4<f32>,
 }
 
@@ -740,22 +692,32 @@ fn grid_sample(x: vec3<f32>, level: u32) -> vec2<f32> {
 }
 
 // Trilinear interpolation from texel loads, texels outside the grid reading as the invalid border.
+// The level's size comes from the mip rule, not `textureDimensions`: in the one-site march loop
+// lavapipe's size query returned wrong sizes (this path then differed from the sampler by max dE
+// 19, grid samples lost). Unrolled: no loop inside the march loop.
 fn trilinear_by_hand(tc: vec3<f32>, level: u32) -> vec2<f32> {
-    let dims = vec3<i32>(textureDimensions(grid_tex, level));
+    // The mip size rule, from level 0's size in the grid parameters (no size query in the loop).
+    let dims = max(vec3<i32>(gp.misc.yzw) >> vec3<u32>(level), vec3<i32>(1));
     let p = tc * vec3<f32>(dims) - 0.5;
     let i0 = vec3<i32>(floor(p));
     let f = p - floor(p);
-    var acc = vec2<f32>(0.0);
-    for (var c = 0u; c < 8u; c++) {
-        let o = vec3<i32>(i32(c & 1u), i32((c >> 1u) & 1u), i32((c >> 2u) & 1u));
-        let q = i0 + o;
-        let wv = select(1.0 - f, f, vec3<bool>(o == vec3<i32>(1)));
-        let wgt = wv.x * wv.y * wv.z;
-        if all(q >= vec3<i32>(0)) && all(q < dims) {
-            acc += wgt * textureLoad(grid_tex, q, i32(level)).xy;
-        }
+    let g = 1.0 - f;
+    let l = i32(level);
+    return g.x * g.y * g.z * texel_or_border(i0, dims, l)
+        + f.x * g.y * g.z * texel_or_border(i0 + vec3<i32>(1, 0, 0), dims, l)
+        + g.x * f.y * g.z * texel_or_border(i0 + vec3<i32>(0, 1, 0), dims, l)
+        + f.x * f.y * g.z * texel_or_border(i0 + vec3<i32>(1, 1, 0), dims, l)
+        + g.x * g.y * f.z * texel_or_border(i0 + vec3<i32>(0, 0, 1), dims, l)
+        + f.x * g.y * f.z * texel_or_border(i0 + vec3<i32>(1, 0, 1), dims, l)
+        + g.x * f.y * f.z * texel_or_border(i0 + vec3<i32>(0, 1, 1), dims, l)
+        + f.x * f.y * f.z * texel_or_border(i0 + vec3<i32>(1, 1, 1), dims, l);
+}
+
+fn texel_or_border(q: vec3<i32>, dims: vec3<i32>, level: i32) -> vec2<f32> {
+    if all(q >= vec3<i32>(0)) && all(q < dims) {
+        return textureLoad(grid_tex, q, level).xy;
     }
-    return acc;
+    return vec2<f32>(0.0);
 }
 
 // The grid level the criterion allows at x (0 = the spline; l >= 1 = mip l - 1), never below
@@ -782,9 +744,9 @@ fn ray_grid_box(o: vec3<f32>, d: vec3<f32>) -> vec2<f32> {
     return vec2<f32>(l_in, l_out);
 }
 
-@compute @workgroup_size(8, 8)
-fn march_pixels_grid(@builtin(global_invocation_id) gid_band: vec3<u32>) {
-    let gid = vec3<u32>(gid_band.x, gid_band.y + mp.isect_u.z, gid_band.z);
+@compute @workgroup_size(16, 16)
+fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
+    let gid = tile_pixel(wg.x, lid.xy);
     let w = u32(view.lens.z);
     let h = u32(view.lens.w);
     if gid.x >= w || gid.y >= h {
@@ -842,6 +804,9 @@ fn march_pixels_grid(@builtin(global_invocation_id) gid_band: vec3<u32>) {
     var max_level = st.counts.w;
     let budget = samples + mp.chunk.y;
     var paused = false;
+    // One flat loop, one sample an iteration, with one spline site (Newton, or no iteration at a
+    // segment's in and out points) and one grid site: lavapipe runs every instruction of the
+    // body for every iteration, so each extra call site would cost every sample.
     loop {
         if seg >= n_segs || acc.alpha >= early {
             break;
@@ -856,31 +821,29 @@ fn march_pixels_grid(@builtin(global_invocation_id) gid_band: vec3<u32>) {
         }
         if i == 0u {
             if voxelized {
+                // The grid box has no in point from the spline: start at its first sample.
                 span = box;
                 have_prev = false;
+                i = 1u;
             } else {
                 let sg = segments[pixel * MAX_SEGMENTS + seg];
                 span = sg.span.xy;
                 b = u32(sg.span.z);
                 p = sg.uvw_in.xyz;
                 uvw_out = sg.uvw_out.xyz;
-                // The in point from the spline (all boundary-accurate methods and hybrids).
-                x_prev = spline_eval(blocks[b].geometry, p).value;
-                s_prev = shown_field(blocks[b], p);
-                have_prev = true;
-                samples += 1u;
-                spline_samples += 1u;
+                have_prev = false;
                 after_grid = false;
             }
-            i = 1u;
-            continue;
         }
+        let first = i == 0u;
         let along = f32(i) * step;
-        let last = along >= span.y - span.x;
+        let last = !first && along >= span.y - span.x;
         let g = view.eye.xyz + (span.x + min(along, span.y - span.x)) * d;
         // Which source this sample uses: 0 = spline (Newton), l >= 1 = grid level l - 1.
         var use_level = 0u;
-        if METHOD == M_HYBRID_THIN || METHOD == M_HYBRID_THICK || METHOD == M_HYBRID_VOXELIZED {
+        if first {
+            use_level = 0u;
+        } else if METHOD == M_HYBRID_THIN || METHOD == M_HYBRID_THICK || METHOD == M_HYBRID_VOXELIZED {
             if level == 0u && pixel_radius(g) > voxel_diagonal(0u) {
                 level = 1u;
             }
@@ -888,19 +851,20 @@ fn march_pixels_grid(@builtin(global_invocation_id) gid_band: vec3<u32>) {
         } else if METHOD == M_LOD {
             level = lod_level(g, level);
             use_level = level;
-        } else {
+        } else if METHOD != M_DIRECT {
             use_level = 1u;
         }
-        // The out point is the spline's for every method but the voxelized ones (once on the grid).
+        // The in and out points are the spline's for every method but the voxelized ones (once
+        // on the grid).
         let spline_out = last && !voxelized && !(METHOD == M_HYBRID_VOXELIZED && use_level > 0u);
+        let boundary = first || spline_out;
         var x = g;
         var s = 0.0;
         var valid = true;
-        if spline_out {
-            x = spline_eval(blocks[b].geometry, uvw_out).value;
-            s = shown_field(blocks[b], uvw_out);
-            spline_samples += 1u;
-        } else if use_level > 0u {
+        var spline = boundary || use_level == 0u;
+        // Thick: a spline sample where the grid has no data.
+        var fallback = false;
+        if METHOD != M_DIRECT && !spline {
             var gs = grid_sample(g, use_level - 1u);
             // The hierarchy: a coarse sample that touches the boundary is invalid; finer levels
             // are tried before the spline (they are pixel-accurate here as well).
@@ -916,27 +880,33 @@ fn march_pixels_grid(@builtin(global_invocation_id) gid_band: vec3<u32>) {
                 after_grid = true;
                 max_level = max(max_level, use_level);
             } else if METHOD == M_THICK || METHOD == M_HYBRID_THICK || METHOD == M_LOD {
-                // No grid data here: the spline, from the last spline parameter; after grid
-                // samples with 16 iterations and no frustum stop (thesis 5.2.1).
-                let iters = select(mp.u.y, 16u, after_grid);
-                let frustum = select(pixel_radius(g), 0.0, after_grid || mp.u.z == 0u);
-                let inv = invert_newton(blocks[b].geometry, g, p, iters, max(mp.f.w, frustum), 4u);
-                p = inv.uvw;
-                x = inv.point;
-                s = shown_field(blocks[b], p);
-                spline_samples += 1u;
-                after_grid = false;
+                spline = true;
+                fallback = true;
             } else {
                 // Thin and voxelized: skip; the distance joins the next valid sample's interval.
                 valid = false;
             }
-        } else {
-            let frustum = select(0.0, pixel_radius(g), mp.u.z != 0u);
-            let inv = invert_newton(blocks[b].geometry, g, p, mp.u.y, max(mp.f.w, frustum), 4u);
+        }
+        if spline {
+            // Newton from the last spline parameter (cap, tolerance, pixel-frustum stop); after
+            // grid samples (thick) with 16 iterations and no frustum stop (thesis 5.2.1); at the
+            // in and out points no iteration: the point of the known parameter.
+            var iters = mp.u.y;
+            var frustum = select(0.0, pixel_radius(g), mp.u.z != 0u);
+            if fallback && after_grid {
+                iters = 16u;
+                frustum = 0.0;
+            }
+            if boundary {
+                iters = 0u;
+            }
+            let seed = select(p, uvw_out, spline_out);
+            let inv = invert_newton(blocks[b].geometry, g, seed, iters, max(mp.f.w, frustum), 4u);
             p = inv.uvw;
             x = inv.point;
             s = shown_field(blocks[b], p);
             spline_samples += 1u;
+            after_grid = false;
         }
         samples += 1u;
         if valid {

@@ -235,6 +235,69 @@ fn thick_reduces_the_thin_artifact_of_case_c() {
     );
 }
 
+/// The per-frame decision of the criterion (`GridMethod::plan` / `specialised`: the bounds of the
+/// pixel radius over the model's box) gives exactly the image and statistics of the per-sample
+/// test, where it decides "never" (the direct method's kernel, no grid) and "always" (thin or
+/// thick), and it leaves the switchover case to the per-sample test.
+#[test]
+fn per_frame_criterion_decisions_match_the_per_sample_test() {
+    use isovox::core::voxel::GridSpec;
+    let (scene, model, tf) = scene("case_a_switchover.toml");
+    let bbox = model.bbox();
+    // The switchover camera with the scene's 256^3 grid: decided per sample.
+    let full = View::new(&scene.camera);
+    let spec = GridSpec::for_model(&model, [256; 3]);
+    for m in [GridMethod::HybridDirectThin, GridMethod::LodHierarchy] {
+        assert_eq!(
+            m.plan(&full, &bbox, &spec).0,
+            Some(m),
+            "{m:?} at the switchover"
+        );
+    }
+    let Some(gpu) = Gpu::new() else { return };
+    let mut s = Setup::new(&gpu.ctx, model);
+    let never = View::with_size(&scene.camera, 96, 72);
+    let always = View::with_size(&far(&scene.camera, 7.5), 96, 72);
+    let cases = [
+        (&never, GridMethod::HybridDirectThin, [6, 6, 24], None),
+        (&never, GridMethod::HybridDirectThick, [6, 6, 24], None),
+        (&never, GridMethod::HybridDirectVoxelized, [6, 6, 24], None),
+        (&never, GridMethod::LodHierarchy, [6, 6, 24], None),
+        (
+            &always,
+            GridMethod::HybridDirectThin,
+            [12, 12, 48],
+            Some(GridMethod::ThinBoundaryAccurate),
+        ),
+        (
+            &always,
+            GridMethod::HybridDirectThick,
+            [12, 12, 48],
+            Some(GridMethod::ThickBoundaryAccurate),
+        ),
+    ];
+    for (view, m, res, expect) in cases {
+        let spec = GridSpec::for_model(&s.model, res);
+        let (run, levels) = m.plan(view, &bbox, &spec);
+        assert_eq!(run, expect, "{m:?} at {res:?}");
+        assert_eq!(
+            levels == 0,
+            expect.is_none(),
+            "{m:?}: {levels} levels planned"
+        );
+        s.rc.specialise = true;
+        let fast = s.grid(&scene, view, &tf, m, res);
+        s.rc.specialise = false;
+        let per_sample = s.grid(&scene, view, &tf, m, res);
+        s.rc.specialise = true;
+        assert!(
+            fast.rgba == per_sample.rgba && fast.stats == per_sample.stats,
+            "{m:?} at {res:?}: the specialised frame ({expect:?}) differs from the per-sample test"
+        );
+        assert_eq!(fast.truncated_pixels + fast.unpaired, 0);
+    }
+}
+
 #[test]
 fn trilinear_by_hand_matches_the_sampler() {
     // The fallback for adapters without FLOAT32_FILTERABLE: eight texel loads with the same

@@ -645,12 +645,24 @@ fn render(
         let gm = isovox_gpu::GpuModel::upload_with_faces(&ctx, &model, &patches)?;
         let rc = isovox_gpu::raycast::Raycaster::new(&ctx, &gm)?;
         let (set_gpu, iopts_gpu) = isovox_gpu::raycast::f32_settings(&set, &iopts, size_m);
-        // The grid only for a method that samples it, with only the mip levels it can select.
-        let grid = match grid_method {
-            Some(gmeth) => {
-                let spec = grid_spec(&model, lod.grid, &scene);
+        // The grid only for a method that samples it, with only the mip levels it can select:
+        // none where the criterion's bounds say that no sample of this camera can use it.
+        let planned = grid_method.map(|gmeth| {
+            let spec = grid_spec(&model, lod.grid, &scene);
+            let (run, levels) = gmeth.plan(&view, &model.bbox(), &spec);
+            (gmeth, spec, run, levels)
+        });
+        if let Some((_, spec, None, _)) = &planned {
+            let (_, r_max) = view.pixel_radius_bounds(&model.bbox());
+            grid_note = format!(
+                "; no grid built: {} never meets the criterion for this camera (pixel radius <= {r_max:.3e} < V_d {:.3e}), so it is the direct method",
+                method.name(),
+                spec.voxel_diagonal(0)
+            );
+        }
+        let grid = match planned {
+            Some((gmeth, spec, Some(_), levels)) => {
                 let vox = isovox_gpu::voxelize::Voxelizer::new(&ctx, &gm)?;
-                let levels = gmeth.levels_needed(spec.full_mip_count());
                 let opts = isovox_gpu::voxelize::VoxelizeOptions {
                     levels: Some(levels),
                     ..Default::default()
@@ -675,7 +687,7 @@ fn render(
                 );
                 Some((g, gmeth))
             }
-            None => None,
+            _ => None,
         };
         let bar = progress_bar("ray-casting");
         let once = |progress: &mut dyn FnMut(f32)| match &grid {

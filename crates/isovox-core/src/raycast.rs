@@ -122,6 +122,58 @@ impl View {
         let (w, h) = self.pixel_footprint(x);
         0.5 * w.min(h)
     }
+
+    /// Bounds `(min, max)` of [`View::pixel_radius`] over the points of `aabb` (world
+    /// coordinates), so that the geometric criterion `pixel_radius > V_d` can be decided for a
+    /// whole block or model: never met where `max <= V_d`, always where `min > V_d`.
+    ///
+    /// `eps = p Z^2 / (coef (|x| + Z) + p Z)` (eq. 5.6/5.7 with `Z = -z_eye > 0`) grows with the
+    /// depth `Z` and shrinks with the lateral `|x|`, so over the box of the corners' eye-space
+    /// coordinates (which holds the box) it is largest at the far depth and the smallest `|x|`,
+    /// smallest at the near depth and the largest `|x|`. A box reaching the eye plane has min 0.
+    pub fn pixel_radius_bounds(&self, aabb: &crate::volume::Aabb) -> (f64, f64) {
+        let (a, c) = self.projection_ac();
+        let (px, py) = (2.0 / self.width as f64, 2.0 / self.height as f64);
+        let mut lo = DVec3::INFINITY;
+        let mut hi = DVec3::NEG_INFINITY;
+        for k in 0..8 {
+            let p = DVec3::new(
+                if k & 1 == 0 { aabb.min.x } else { aabb.max.x },
+                if k & 2 == 0 { aabb.min.y } else { aabb.max.y },
+                if k & 4 == 0 { aabb.min.z } else { aabb.max.z },
+            );
+            let e = self.eye_space(p);
+            lo = lo.min(e);
+            hi = hi.max(e);
+        }
+        // Depth Z = -z: [z_near, z_far].
+        let (z_near, z_far) = (-hi.z, -lo.z);
+        let eps = |p: f64, coef: f64, lateral: f64, z: f64| {
+            if z.is_nan() || z <= 0.0 {
+                return 0.0;
+            }
+            let v = p * z * z / (coef * (lateral + z) + p * z);
+            if v.is_finite() && v > 0.0 { v } else { 0.0 }
+        };
+        let nearest = |l: f64, h: f64| {
+            if l <= 0.0 && h >= 0.0 {
+                0.0
+            } else {
+                l.abs().min(h.abs())
+            }
+        };
+        let farthest = |l: f64, h: f64| l.abs().max(h.abs());
+        let max = 0.5
+            * eps(px, a, nearest(lo.x, hi.x), z_far).min(eps(py, c, nearest(lo.y, hi.y), z_far));
+        let min = 0.5
+            * eps(px, a, farthest(lo.x, hi.x), z_near).min(eps(
+                py,
+                c,
+                farthest(lo.y, hi.y),
+                z_near,
+            ));
+        (min, max)
+    }
 }
 
 /// How samples are taken and composited.
@@ -456,54 +508,9 @@ impl TileLists {
         let tiles_x = view.width.div_ceil(TILE);
         let tiles_y = view.height.div_ceil(TILE);
         let mut per_tile: Vec<Vec<u32>> = vec![Vec::new(); (tiles_x * tiles_y) as usize];
-        let (sx, sy) = (view.tan_half_fov_y * view.aspect, view.tan_half_fov_y);
         for (k, b) in boxes.enumerate() {
-            // Pixel-coordinate rectangle of the projected corners.
-            let (mut x0, mut x1, mut y0, mut y1) = (
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-            );
-            let mut all = false;
-            for c in 0..8 {
-                let p = DVec3::new(
-                    if c & 1 == 0 { b.min.x } else { b.max.x },
-                    if c & 2 == 0 { b.min.y } else { b.max.y },
-                    if c & 4 == 0 { b.min.z } else { b.max.z },
-                );
-                let e = view.eye_space(p);
-                if e.z >= -1e-12 * (1.0 + e.length()) {
-                    all = true;
-                    break;
-                }
-                let (nx, ny) = (e.x / (-e.z * sx), e.y / (-e.z * sy));
-                let px = 0.5 * (nx + 1.0) * view.width as f64;
-                let py = 0.5 * (1.0 - ny) * view.height as f64;
-                x0 = x0.min(px);
-                x1 = x1.max(px);
-                y0 = y0.min(py);
-                y1 = y1.max(py);
-            }
-            let clampt =
-                |v: f64, n: u32| (v / TILE as f64).floor().clamp(0.0, (n - 1) as f64) as u32;
-            let (tx0, tx1, ty0, ty1) = if all {
-                (0, tiles_x - 1, 0, tiles_y - 1)
-            } else {
-                if x1 < -1.0
-                    || y1 < -1.0
-                    || x0 > view.width as f64 + 1.0
-                    || y0 > view.height as f64 + 1.0
-                {
-                    continue;
-                }
-                // One pixel of margin: pixel centres on the rectangle's edge stay inside.
-                (
-                    clampt(x0 - 1.0, tiles_x),
-                    clampt(x1 + 1.0, tiles_x),
-                    clampt(y0 - 1.0, tiles_y),
-                    clampt(y1 + 1.0, tiles_y),
-                )
+            let Some([tx0, tx1, ty0, ty1]) = box_tiles(view, &b) else {
+                continue;
             };
             for ty in ty0..=ty1 {
                 for tx in tx0..=tx1 {
@@ -524,4 +531,48 @@ impl TileLists {
             patches,
         }
     }
+}
+
+/// The tiles of `view` a ray through `aabb` (world coordinates) can start in: the inclusive tile
+/// rectangle `[tx0, tx1, ty0, ty1]` of its projected corners with one pixel of margin, all tiles
+/// where a corner lies at or behind the eye plane, `None` where it projects outside the image.
+pub fn box_tiles(view: &View, aabb: &crate::volume::Aabb) -> Option<[u32; 4]> {
+    let tiles_x = view.width.div_ceil(TILE);
+    let tiles_y = view.height.div_ceil(TILE);
+    let (sx, sy) = (view.tan_half_fov_y * view.aspect, view.tan_half_fov_y);
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for c in 0..8 {
+        let p = DVec3::new(
+            if c & 1 == 0 { aabb.min.x } else { aabb.max.x },
+            if c & 2 == 0 { aabb.min.y } else { aabb.max.y },
+            if c & 4 == 0 { aabb.min.z } else { aabb.max.z },
+        );
+        let e = view.eye_space(p);
+        if e.z >= -1e-12 * (1.0 + e.length()) {
+            return Some([0, tiles_x - 1, 0, tiles_y - 1]);
+        }
+        let (nx, ny) = (e.x / (-e.z * sx), e.y / (-e.z * sy));
+        let px = 0.5 * (nx + 1.0) * view.width as f64;
+        let py = 0.5 * (1.0 - ny) * view.height as f64;
+        x0 = x0.min(px);
+        x1 = x1.max(px);
+        y0 = y0.min(py);
+        y1 = y1.max(py);
+    }
+    if x1 < -1.0 || y1 < -1.0 || x0 > view.width as f64 + 1.0 || y0 > view.height as f64 + 1.0 {
+        return None;
+    }
+    let clampt = |v: f64, n: u32| (v / TILE as f64).floor().clamp(0.0, (n - 1) as f64) as u32;
+    // One pixel of margin: pixel centres on the rectangle's edge stay inside.
+    Some([
+        clampt(x0 - 1.0, tiles_x),
+        clampt(x1 + 1.0, tiles_x),
+        clampt(y0 - 1.0, tiles_y),
+        clampt(y1 + 1.0, tiles_y),
+    ])
 }

@@ -77,3 +77,57 @@ fn off_axis_pixels_have_a_smaller_radius() {
     let off = v.pixel_radius(v.eye + 3.0 * v.forward + 1.0 * v.right);
     assert!(off < on && off > 0.5 * on, "{off} vs {on}");
 }
+
+/// `View::pixel_radius_bounds` holds every point of a box, and is tight at the box's extreme
+/// corners: boxes in front, beside, across the view axis and reaching behind the eye.
+#[test]
+fn radius_bounds_contain_every_point_of_the_box() {
+    use isovox_core::volume::Aabb;
+    let v = view();
+    let boxes = [
+        (DVec3::new(-0.5, -0.5, -0.5), DVec3::new(0.5, 0.5, 0.5)),
+        (DVec3::new(1.0, 0.2, -3.0), DVec3::new(1.5, 0.9, -1.0)),
+        (DVec3::new(-2.0, -1.0, 4.0), DVec3::new(-1.0, 1.0, 4.9)),
+        (DVec3::new(-1.0, -1.0, 3.0), DVec3::new(1.0, 1.0, 7.0)),
+    ];
+    for (k, (lo, hi)) in boxes.into_iter().enumerate() {
+        let b = Aabb { min: lo, max: hi };
+        let (rmin, rmax) = v.pixel_radius_bounds(&b);
+        assert!(
+            rmin.is_finite() && rmax.is_finite() && rmin <= rmax,
+            "box {k}: {rmin} {rmax}"
+        );
+        let (mut seen_lo, mut seen_hi) = (f64::INFINITY, 0.0f64);
+        let n = 24;
+        for i in 0..=n {
+            for j in 0..=n {
+                for l in 0..=n {
+                    let t = DVec3::new(i as f64, j as f64, l as f64) / n as f64;
+                    let r = v.pixel_radius(lo + (hi - lo) * t);
+                    assert!(
+                        r >= rmin * (1.0 - 1e-12) && r <= rmax * (1.0 + 1e-12),
+                        "box {k}: r {r} outside [{rmin}, {rmax}] at {t}"
+                    );
+                    seen_lo = seen_lo.min(r);
+                    seen_hi = seen_hi.max(r);
+                }
+            }
+        }
+        // Not vacuous: within 25% of what the points reach (the box of the eye-space corners is
+        // larger than the box itself when the view is oblique).
+        assert!(
+            seen_hi >= 0.75 * rmax,
+            "box {k}: max {rmax}, points reach {seen_hi}"
+        );
+        assert!(
+            rmin >= 0.75 * seen_lo,
+            "box {k}: min {rmin}, points reach {seen_lo}"
+        );
+    }
+    // A box reaching the eye plane: the criterion can fail there (min 0).
+    let b = Aabb {
+        min: DVec3::new(-1.0, -1.0, 4.0),
+        max: DVec3::new(1.0, 1.0, 6.0),
+    };
+    assert_eq!(v.pixel_radius_bounds(&b).0, 0.0);
+}

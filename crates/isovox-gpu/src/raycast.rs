@@ -15,8 +15,9 @@ use wgpu::util::DeviceExt;
 
 /// Entries of the baked transfer-function table.
 pub const TF_ENTRIES: usize = 4096;
-/// Rows per dispatch band.
+/// Rows per dispatch band (whole tile rows).
 pub const BAND_ROWS: u32 = 32;
+const _: () = assert!(BAND_ROWS.is_multiple_of(isovox_core::raycast::TILE));
 /// Segments per pixel kept (`MAX_SEGMENTS` in raycast.wgsl); keep in sync.
 pub const MAX_SEGMENTS: usize = 16;
 
@@ -105,7 +106,12 @@ impl Raycaster {
                 grid.levels.min(16) as f32,
             ],
             diag,
-            misc: [GRID_VALID, 0.0, 0.0, 0.0],
+            misc: [
+                GRID_VALID,
+                grid.spec.res[0] as f32,
+                grid.spec.res[1] as f32,
+                grid.spec.res[2] as f32,
+            ],
         };
         let sampler = crate::voxelize::VoxelGrid::sampler(ctx);
         ctx.scoped("binding the voxel grid", || {
@@ -207,7 +213,7 @@ impl Frame {
     }
 }
 
-/// The grid methods of `march_pixels_grid` (its `METHOD` override). Keep in sync with the
+/// The grid methods of `march_pixels` (its `METHOD` override; 0 is the direct method). Keep in sync with the
 /// `M_*` constants in raycast.wgsl.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum GridMethod {
@@ -239,6 +245,54 @@ impl GridMethod {
     pub fn needs_intersections(self) -> bool {
         self != Self::Voxelized
     }
+    /// The method a frame runs where the criterion's bounds over the model (`radius`: the
+    /// pixel-frustum radius' `(min, max)`, [`View::pixel_radius_bounds`]) decide it for every
+    /// sample against level 0's voxel diagonal `vd0`: a hybrid or the hierarchy whose criterion
+    /// never holds is the direct method (`None`), a hybrid direct/thin or direct/thick whose
+    /// criterion always holds is the thin or thick boundary-accurate method. Elsewhere the
+    /// method itself, testing per sample. The same image either way (a test holds them
+    /// together); the specialised kernel has no per-sample test and, as the direct method, no
+    /// grid code.
+    pub fn specialised(self, radius: (f64, f64), vd0: f64) -> Option<Self> {
+        let never = radius.1 * (1.0 + CRITERION_MARGIN) < vd0;
+        let always = radius.0 * (1.0 - CRITERION_MARGIN) > vd0;
+        match self {
+            Self::HybridDirectThin
+            | Self::HybridDirectThick
+            | Self::HybridDirectVoxelized
+            | Self::LodHierarchy
+                if never =>
+            {
+                None
+            }
+            Self::HybridDirectThin if always => Some(Self::ThinBoundaryAccurate),
+            Self::HybridDirectThick if always => Some(Self::ThickBoundaryAccurate),
+            m => Some(m),
+        }
+    }
+    /// What this method needs for a frame of `view` on a model within `bbox` with a grid of
+    /// `spec`: the method the frame runs ([`Self::specialised`]; `None`: the direct method) and
+    /// the mip levels it can select (0: no grid at all; the hierarchy only the levels whose
+    /// voxel diagonal some pixel's frustum radius can exceed).
+    pub fn plan(
+        self,
+        view: &View,
+        bbox: &isovox_core::Aabb,
+        spec: &isovox_core::voxel::GridSpec,
+    ) -> (Option<Self>, u32) {
+        let radius = view.pixel_radius_bounds(bbox);
+        let method = self.specialised(radius, spec.voxel_diagonal(0));
+        let full = spec.full_mip_count();
+        let levels = match method {
+            None => 0,
+            Some(Self::LodHierarchy) => (0..full)
+                .filter(|&l| spec.voxel_diagonal(l) < radius.1 * (1.0 + CRITERION_MARGIN))
+                .count()
+                .max(1) as u32,
+            Some(m) => m.levels_needed(full),
+        };
+        (method, levels)
+    }
     /// Mip levels the method can sample (the hierarchy all; the others level 0 only).
     pub fn levels_needed(self, full: u32) -> u32 {
         if self == Self::LodHierarchy { full } else { 1 }
@@ -255,6 +309,10 @@ struct GridParams {
 }
 const _: () = assert!(size_of::<GridParams>() == 112);
 
+/// Relative margin of a per-frame criterion decision ([`GridMethod::specialised`]), far beyond
+/// f32's rounding of the per-sample test (~1e-7 relative).
+const CRITERION_MARGIN: f64 = 1e-4;
+
 /// Validity a grid sample needs: all eight voxels valid (trilinear weights sum to 1).
 pub const GRID_VALID: f32 = 1.0 - 1e-4;
 
@@ -262,7 +320,6 @@ pub const GRID_VALID: f32 = 1.0 - 1e-4;
 #[derive(Debug)]
 pub struct Raycaster {
     intersect: wgpu::ComputePipeline,
-    march: wgpu::ComputePipeline,
     frame_layout: wgpu::BindGroupLayout,
     grid_layout: wgpu::BindGroupLayout,
     grid_pipeline_layout: wgpu::PipelineLayout,
@@ -270,9 +327,15 @@ pub struct Raycaster {
     constants: Vec<(&'static str, f64)>,
     /// Interpolate the grid by hand even where the sampler could (tests the fallback path).
     pub manual_filtering: bool,
-    /// `march_pixels_grid` per method, specialised on first use.
-    grid_pipelines:
-        std::sync::Mutex<std::collections::HashMap<(GridMethod, bool), wgpu::ComputePipeline>>,
+    /// Decide the criterion per frame where its bounds decide it ([`GridMethod::specialised`]);
+    /// off: test it per sample always (tests compare the two).
+    pub specialise: bool,
+    /// `march_pixels` per method (`METHOD`: 0 direct, else a [`GridMethod`]) and filtering,
+    /// specialised on first use.
+    march_pipelines:
+        std::sync::Mutex<std::collections::HashMap<(u32, bool), wgpu::ComputePipeline>>,
+    /// The direct method's grid binding: one invalid voxel it never samples.
+    placeholder_grid: wgpu::BindGroup,
 }
 
 impl Raycaster {
@@ -341,44 +404,50 @@ impl Raycaster {
                     ],
                     immediate_size: 0,
                 });
+            let placeholder_grid = placeholder_grid(ctx, &grid_layout);
             Self {
                 intersect: entry("intersect_pixels"),
-                march: entry("march_pixels"),
                 grid_layout,
                 grid_pipeline_layout,
                 module: module.clone(),
                 constants: constants.clone(),
-                grid_pipelines: Default::default(),
+                march_pipelines: Default::default(),
                 manual_filtering: false,
+                specialise: true,
                 frame_layout,
+                placeholder_grid,
             }
         })
     }
 
-    fn grid_pipeline(
+    fn march_pipeline(
         &self,
         ctx: &GpuContext,
-        method: GridMethod,
+        method: Option<GridMethod>,
     ) -> Result<wgpu::ComputePipeline, GpuError> {
-        let mut map = self.grid_pipelines.lock().map_err(|e| GpuError::Internal {
-            what: "ray-casting".into(),
-            message: e.to_string(),
-        })?;
+        let method = method.map_or(0, |m| m as u32);
+        let mut map = self
+            .march_pipelines
+            .lock()
+            .map_err(|e| GpuError::Internal {
+                what: "ray-casting".into(),
+                message: e.to_string(),
+            })?;
         let key = (method, self.manual_filtering);
         if let Some(p) = map.get(&key) {
             return Ok(p.clone());
         }
         let mut constants = self.constants.clone();
-        constants.push(("METHOD", method as u32 as f64));
+        constants.push(("METHOD", method as f64));
         let filterable = ctx.features.float32_filterable && !self.manual_filtering;
         constants.push(("GRID_FILTERABLE", filterable as u32 as f64));
-        let p = ctx.scoped("creating a grid-method pipeline", || {
+        let p = ctx.scoped("creating a march pipeline", || {
             ctx.device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some("march_pixels_grid"),
+                    label: Some("march_pixels"),
                     layout: Some(&self.grid_pipeline_layout),
                     module: &self.module,
-                    entry_point: Some("march_pixels_grid"),
+                    entry_point: Some("march_pixels"),
                     compilation_options: wgpu::PipelineCompilationOptions {
                         constants: &constants,
                         ..Default::default()
@@ -463,14 +532,24 @@ impl Raycaster {
         progress: &mut dyn FnMut(f32),
     ) -> Result<Frame, GpuError> {
         let start = std::time::Instant::now();
-        let grid_pass = match grid {
-            Some((g, m)) => Some((
-                self.grid_pipeline(ctx, m)?,
-                self.grid_bind_group(ctx, model, g)?,
-                m,
-            )),
+        let faces = model.faces.as_ref().ok_or_else(|| GpuError::Internal {
+            what: "ray-casting".into(),
+            message: "the model was uploaded without its boundary faces".into(),
+        })?;
+        let grid = match grid {
+            Some((g, m)) if self.specialise => {
+                let radius = view.pixel_radius_bounds(&faces.model.bbox());
+                m.specialised(radius, g.spec.voxel_diagonal(0))
+                    .map(|m| (g, m))
+            }
+            other => other,
+        };
+        let march_pipeline = self.march_pipeline(ctx, grid.map(|g| g.1))?;
+        let grid_bind_group = match grid {
+            Some((g, _)) => Some(self.grid_bind_group(ctx, model, g)?),
             None => None,
         };
+        let grid_bind_group = grid_bind_group.as_ref().unwrap_or(&self.placeholder_grid);
         let dev = &ctx.device;
         let (w, h) = (view.width, view.height);
         let n = (w as u64) * (h as u64);
@@ -487,10 +566,6 @@ impl Raycaster {
         let o = model.packed.origin;
         let v4 = |v: glam::DVec3, w: f32| [v.x as f32, v.y as f32, v.z as f32, w];
         let (a, c) = view.projection_ac();
-        let faces = model.faces.as_ref().ok_or_else(|| GpuError::Internal {
-            what: "ray-casting".into(),
-            message: "the model was uploaded without its boundary faces".into(),
-        })?;
         // The camera inside blocks: located once per frame in f64, sorted by block (the hit
         // list's tie order), as the CPU reference does.
         let mut located = isovox_core::intersect::start_points(&faces.model, view.eye);
@@ -527,6 +602,27 @@ impl Raycaster {
         let (lo, hi) = tf.domain();
         let table = tf.bake(TF_ENTRIES);
         let tiles = isovox_core::raycast::TileLists::new(view, faces.patch_boxes.iter().copied());
+        // The tiles with anything to draw: where a patch box projects (pass 1 finds no segment
+        // elsewhere), every tile if the eye is inside a block (each ray starts in it), the grid
+        // box's tiles for the voxelized method (no pass 1).
+        let active_tiles: Vec<u32> = match grid {
+            Some((g, m)) if !m.needs_intersections() => {
+                let mut on = vec![false; tiles.ranges.len()];
+                if let Some([tx0, tx1, ty0, ty1]) =
+                    isovox_core::raycast::box_tiles(view, &g.spec.bbox)
+                {
+                    for ty in ty0..=ty1 {
+                        for tx in tx0..=tx1 {
+                            on[(tx + tiles.tiles_x * ty) as usize] = true;
+                        }
+                    }
+                }
+                (0..on.len() as u32).filter(|&t| on[t as usize]).collect()
+            }
+            _ => (0..tiles.ranges.len() as u32)
+                .filter(|&t| !located.is_empty() || tiles.ranges[t as usize][1] > 0)
+                .collect(),
+        };
         let mp = MarchParams {
             f: [
                 set.step as f32,
@@ -598,16 +694,26 @@ impl Raycaster {
                 contents: bytemuck::cast_slice(&tiles.ranges),
                 usage: wgpu::BufferUsages::STORAGE,
             });
-            let tile_list: &[u32] = if tiles.patches.is_empty() {
-                &[0]
-            } else {
-                &tiles.patches
-            };
+            // The per-tile patch lists, then the active tiles (one binding: lavapipe has 16
+            // storage buffers per stage).
+            let tile_list: Vec<u32> = tiles
+                .patches
+                .iter()
+                .chain(&active_tiles)
+                .copied()
+                .chain(std::iter::once(0))
+                .collect();
             let tile_patches = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("tile patches"),
-                contents: bytemuck::cast_slice(tile_list),
+                contents: bytemuck::cast_slice(&tile_list),
                 usage: wgpu::BufferUsages::STORAGE,
             });
+            // Pixels outside the active tiles: the background, no samples, no segments.
+            ctx.queue.write_buffer(
+                &colors,
+                0,
+                bytemuck::cast_slice(&vec![background; n as usize]),
+            );
             let bg = dev.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("frame"),
                 layout: &self.frame_layout,
@@ -710,10 +816,26 @@ impl Raycaster {
         let mut timed = 0u32;
         let mut untimed = false;
         let mut row = 0;
+        let mut cleared = false;
         while row < h {
             let rows = BAND_ROWS.min(h - row);
+            // This band's active tiles: those of its tile rows.
+            let tile_row = |r: u32| r / isovox_core::raycast::TILE * tiles.tiles_x;
+            let first = active_tiles.partition_point(|&t| t < tile_row(row));
+            let count =
+                (active_tiles.partition_point(|&t| t < tile_row(row + rows + 15)) - first) as u32;
+            if count == 0 {
+                row += rows;
+                progress(row as f32 / h as f32);
+                continue;
+            }
             let band = MarchParams {
-                isect_u: [mp.isect_u[0], mp.isect_u[1], row, mp.isect_u[3]],
+                chunk: [
+                    mp.chunk[0],
+                    mp.chunk[1],
+                    (tiles.patches.len() + first) as u32,
+                    0,
+                ],
                 ..mp
             };
             let mut first_submit = true;
@@ -724,11 +846,13 @@ impl Raycaster {
                     ctx.queue
                         .write_buffer(march_buf, 0, bytemuck::bytes_of(&band));
                     let mut enc = dev.create_command_encoder(&Default::default());
-                    let intersect = first_submit
-                        && grid_pass.as_ref().is_none_or(|g| g.2.needs_intersections());
-                    if first_submit && row == 0 {
+                    let intersect = first_submit && grid.is_none_or(|g| g.1.needs_intersections());
+                    if !cleared {
                         // Fresh rays: a zero state is a ray at its first sample.
                         enc.clear_buffer(march_state, 0, None);
+                        enc.clear_buffer(seg_info, 0, None);
+                        enc.clear_buffer(stats, 0, None);
+                        cleared = true;
                     }
                     // The first submission of a band marches one chunk (most rays end in it),
                     // later ones `per_submit`.
@@ -753,7 +877,7 @@ impl Raycaster {
                         pass.set_bind_group(0, &model.bind_group, &[]);
                         pass.set_bind_group(1, bg, &[]);
                         pass.set_bind_group(2, &faces.bind_group, &[]);
-                        pass.dispatch_workgroups(w.div_ceil(8), rows.div_ceil(8), 1);
+                        pass.dispatch_workgroups(count, 1, 1);
                         k += 1;
                     }
                     for c in 0..chunks {
@@ -764,14 +888,9 @@ impl Raycaster {
                         pass.set_bind_group(0, &model.bind_group, &[]);
                         pass.set_bind_group(1, bg, &[]);
                         pass.set_bind_group(2, &faces.bind_group, &[]);
-                        match &grid_pass {
-                            Some((pipeline, grid_bg, _)) => {
-                                pass.set_pipeline(pipeline);
-                                pass.set_bind_group(3, grid_bg, &[]);
-                            }
-                            None => pass.set_pipeline(&self.march),
-                        }
-                        pass.dispatch_workgroups(w.div_ceil(8), rows.div_ceil(8), 1);
+                        pass.set_pipeline(&march_pipeline);
+                        pass.set_bind_group(3, grid_bind_group, &[]);
+                        pass.dispatch_workgroups(count, 1, 1);
                         k += 1;
                     }
                     ctx.queue.submit([enc.finish()]);
@@ -847,4 +966,49 @@ impl Raycaster {
             gpu_seconds,
         })
     }
+}
+
+/// The grid binding of the direct method's pipeline: a 1-voxel grid, invalid, never sampled
+/// (`METHOD` 0 removes every grid access; the layout is shared with the grid methods).
+fn placeholder_grid(ctx: &GpuContext, layout: &wgpu::BindGroupLayout) -> wgpu::BindGroup {
+    let dev = &ctx.device;
+    let texture = dev.create_texture(&wgpu::TextureDescriptor {
+        label: Some("placeholder grid"),
+        size: wgpu::Extent3d {
+            width: 1,
+            height: 1,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D3,
+        format: wgpu::TextureFormat::Rg32Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING,
+        view_formats: &[],
+    });
+    let view = texture.create_view(&Default::default());
+    let params = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("placeholder grid params"),
+        contents: bytemuck::bytes_of(&GridParams::default()),
+        usage: wgpu::BufferUsages::UNIFORM,
+    });
+    let sampler = crate::voxelize::VoxelGrid::sampler(ctx);
+    dev.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("placeholder grid"),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::Sampler(&sampler),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: params.as_entire_binding(),
+            },
+        ],
+    })
 }
