@@ -66,8 +66,8 @@ struct MarchParams {
     isect_u: vec4<u32>,
     // transfer-function table: lo, hi, entries, unused
     tf: vec4<f32>,
-    // y = samples per ray in one march chunk, z = the band's first active tile in `tile_patches` (x, w
-    // unused)
+    // y = samples per ray in one march chunk, z = the band's first active tile in `tile_patches`,
+    // w = the band's first pixel (x unused)
     chunk: vec4<u32>,
 }
 
@@ -299,6 +299,8 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
         return;
     }
     let pixel = gid.x + w * gid.y;
+    // The band's own index of the pixel: segments and march states are kept per band.
+    let slot = pixel - mp.chunk.w;
     let o = view.eye.xyz;
     let d = pixel_ray(gid.x, gid.y);
     // The ray's point at lambda = l0 (the anchor's distance), from the anchor without
@@ -537,7 +539,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
             if open == MAX_HITS {
                 open = r;
             } else {
-                pair_store(pixel, open, r, hit_l[open], hit_l[r], hit_b[r], hit_uvw[open], hit_uvw[r]);
+                pair_store(slot, open, r, hit_l[open], hit_l[r], hit_b[r], hit_uvw[open], hit_uvw[r]);
                 open = MAX_HITS;
             }
         }
@@ -546,10 +548,10 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
     let n_segs = min(n_pairs, MAX_SEGMENTS);
     for (var a = 1u; a < n_segs; a++) {
         var c = a;
-        while c > 0u && segments[pixel * MAX_SEGMENTS + c - 1u].span.x > segments[pixel * MAX_SEGMENTS + c].span.x {
-            let tmp = segments[pixel * MAX_SEGMENTS + c - 1u];
-            segments[pixel * MAX_SEGMENTS + c - 1u] = segments[pixel * MAX_SEGMENTS + c];
-            segments[pixel * MAX_SEGMENTS + c] = tmp;
+        while c > 0u && segments[slot * MAX_SEGMENTS + c - 1u].span.x > segments[slot * MAX_SEGMENTS + c].span.x {
+            let tmp = segments[slot * MAX_SEGMENTS + c - 1u];
+            segments[slot * MAX_SEGMENTS + c - 1u] = segments[slot * MAX_SEGMENTS + c];
+            segments[slot * MAX_SEGMENTS + c] = tmp;
             c -= 1u;
         }
     }
@@ -560,9 +562,9 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
 // Pairs written by `pair_store` for the current invocation (reset at the end of the pass).
 var<private> n_pairs: u32 = 0u;
 
-fn pair_store(pixel: u32, a: u32, b: u32, l_in: f32, l_out: f32, block: u32, uvw_in: vec3<f32>, uvw_out: vec3<f32>) {
+fn pair_store(slot: u32, a: u32, b: u32, l_in: f32, l_out: f32, block: u32, uvw_in: vec3<f32>, uvw_out: vec3<f32>) {
     if n_pairs < MAX_SEGMENTS {
-        segments[pixel * MAX_SEGMENTS + n_pairs] = GpuSegment(
+        segments[slot * MAX_SEGMENTS + n_pairs] = GpuSegment(
             vec4<f32>(l_in, l_out, f32(block), 0.0),
             vec4<f32>(uvw_in, 0.0),
             vec4<f32>(uvw_out, 0.0),
@@ -620,8 +622,8 @@ fn shown_field(b: Block, uvw: vec3<f32>) -> f32 {
 
 // The state a chunk starts from: the last chunk's; the host clears the buffer at the start of
 // a frame, and a zero state is a ray before its first sample.
-fn resume_state(pixel: u32) -> MarchState {
-    return march_state[pixel];
+fn resume_state(slot: u32) -> MarchState {
+    return march_state[slot];
 }
 
 fn length_of(v: vec3<f32>) -> f32 {
@@ -753,6 +755,8 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         return;
     }
     let pixel = gid.x + w * gid.y;
+    // The band's own index of the pixel: segments and march states are kept per band.
+    let slot = pixel - mp.chunk.w;
     let d = pixel_ray(gid.x, gid.y);
     let step = mp.f.x;
     let early = mp.f.y;
@@ -765,7 +769,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         n_segs = select(0u, 1u, box.x < box.y);
     }
     // Resume the ray where its last chunk paused (or start it).
-    let st = resume_state(pixel);
+    let st = resume_state(slot);
     if (st.cursor.w & MS_DONE) != 0u {
         return;
     }
@@ -789,7 +793,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         if voxelized {
             span = box;
         } else {
-            let sg = segments[pixel * MAX_SEGMENTS + seg];
+            let sg = segments[slot * MAX_SEGMENTS + seg];
             span = sg.span.xy;
             b = u32(sg.span.z);
             uvw_out = sg.uvw_out.xyz;
@@ -826,7 +830,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 have_prev = false;
                 i = 1u;
             } else {
-                let sg = segments[pixel * MAX_SEGMENTS + seg];
+                let sg = segments[slot * MAX_SEGMENTS + seg];
                 span = sg.span.xy;
                 b = u32(sg.span.z);
                 p = sg.uvw_in.xyz;
@@ -925,7 +929,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         }
     }
     let flags = capped | select(MS_DONE, 0u, paused) | select(0u, MS_AFTER_GRID, after_grid);
-    march_state[pixel] = MarchState(
+    march_state[slot] = MarchState(
         vec4<f32>(acc.rgb, acc.alpha),
         vec4<f32>(p, s_prev),
         vec4<f32>(x_prev, select(0.0, 1.0, have_prev)),

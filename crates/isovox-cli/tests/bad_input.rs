@@ -196,11 +196,18 @@ fn zero_negative_and_huge_sizes() {
         &["'100000x100000' for '--size <SIZE>': 100000 is outside 1..=16384"],
     );
     render(&["--size", "64"], &["'64' is not WxH (e.g. 256x192)"]);
+    render(
+        &["--size", "4096x4096"],
+        &[
+            "the colour buffer of a 4096x4096 image needs",
+            "(max_storage_buffer_binding_size)",
+        ],
+    );
     // Within the CLI's limit, but not the device's storage buffers.
     render(
         &["--size", "16384x16384"],
         &[
-            "the segment list of a 16384x16384 image needs",
+            "the segment list of a 16384-pixel-wide band needs",
             "(max_storage_buffer_binding_size)",
         ],
     );

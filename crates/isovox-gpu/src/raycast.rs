@@ -553,15 +553,26 @@ impl Raycaster {
         let dev = &ctx.device;
         let (w, h) = (view.width, view.height);
         let n = (w as u64) * (h as u64);
-        let seg_bytes = n * MAX_SEGMENTS as u64 * 48;
+        // Segments and march states are kept per band (pass 1 and the march of one band run
+        // before the next band's pass 1): 640x480 needs 15.7 MB of segments, not 236 MB.
+        let band_pixels = w as u64 * BAND_ROWS.min(h) as u64;
+        let seg_bytes = band_pixels * MAX_SEGMENTS as u64 * 48;
         let limit = ctx.limits.max_storage_buffer_binding_size;
-        if seg_bytes > limit {
-            return Err(GpuError::Limit {
-                what: format!("the segment list of a {w}x{h} image"),
-                needed: seg_bytes,
-                limit,
-                limit_name: "max_storage_buffer_binding_size",
-            });
+        for (what, needed) in [
+            (
+                format!("the segment list of a {w}-pixel-wide band"),
+                seg_bytes,
+            ),
+            (format!("the colour buffer of a {w}x{h} image"), n * 16),
+        ] {
+            if needed > limit {
+                return Err(GpuError::Limit {
+                    what,
+                    needed,
+                    limit,
+                    limit_name: "max_storage_buffer_binding_size",
+                });
+            }
         }
         let o = model.packed.origin;
         let v4 = |v: glam::DVec3, w: f32| [v.x as f32, v.y as f32, v.z as f32, w];
@@ -680,7 +691,7 @@ impl Raycaster {
             });
             let colors = out("colors", n * 16);
             let stats = out("ray stats", n * 16);
-            let march_state = out("march state", n * MARCH_STATE_BYTES);
+            let march_state = out("march state", band_pixels * MARCH_STATE_BYTES);
             let active = dev.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("active rays"),
                 size: 16,
@@ -816,7 +827,6 @@ impl Raycaster {
         let mut timed = 0u32;
         let mut untimed = false;
         let mut row = 0;
-        let mut cleared = false;
         while row < h {
             let rows = BAND_ROWS.min(h - row);
             // This band's active tiles: those of its tile rows.
@@ -834,7 +844,7 @@ impl Raycaster {
                     mp.chunk[0],
                     mp.chunk[1],
                     (tiles.patches.len() + first) as u32,
-                    0,
+                    row * w,
                 ],
                 ..mp
             };
@@ -847,12 +857,10 @@ impl Raycaster {
                         .write_buffer(march_buf, 0, bytemuck::bytes_of(&band));
                     let mut enc = dev.create_command_encoder(&Default::default());
                     let intersect = first_submit && grid.is_none_or(|g| g.1.needs_intersections());
-                    if !cleared {
-                        // Fresh rays: a zero state is a ray at its first sample.
+                    if first_submit {
+                        // The band's fresh rays: a zero state is a ray at its first sample.
+                        // (The per-image buffers are new, so zero: wgpu clears new buffers.)
                         enc.clear_buffer(march_state, 0, None);
-                        enc.clear_buffer(seg_info, 0, None);
-                        enc.clear_buffer(stats, 0, None);
-                        cleared = true;
                     }
                     // The first submission of a band marches one chunk (most rays end in it),
                     // later ones `per_submit`.
