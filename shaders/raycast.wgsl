@@ -53,6 +53,41 @@ struct ViewParams {
     // The point of the view axis nearest the model-local origin (eye + w forward, from f64):
     // rays are anchored there, so that a camera far away keeps f32 precision at the model.
     anchor: vec4<f32>,
+    // Clipping planes (model-local): xyz = unit normal n, w = c; kept where dot(n, x) <= c. The
+    // first CLIP_PLANES are used.
+    clip: array<vec4<f32>, MAX_CLIP_PLANES>,
+}
+
+// Clipping planes in use (raycast.rs `Clip`): 0 removes all clipping code.
+override CLIP_PLANES: u32 = 0u;
+const MAX_CLIP_PLANES: u32 = 6u;
+// raycast.rs `CUT_NEWTON_ITERS`: Newton at a cut face, from the boundary's parameter.
+const CUT_NEWTON_ITERS: u32 = 16u;
+
+// raycast.rs `Clip::interval`: the ray interval [t0, t1] every clipping plane keeps.
+fn clip_interval(o: vec3<f32>, d: vec3<f32>) -> vec2<f32> {
+    var t = vec2<f32>(-3.4e38, 3.4e38);
+    for (var k = 0u; k < CLIP_PLANES; k++) {
+        let pl = view.clip[k];
+        let den = dot(pl.xyz, d);
+        let num = pl.w - dot(pl.xyz, o);
+        if den > 0.0 {
+            t.y = min(t.y, num / den);
+        } else if den < 0.0 {
+            t.x = max(t.x, num / den);
+        } else if num < 0.0 {
+            t.x = 3.4e38;
+        }
+    }
+    return t;
+}
+
+// The part of a span the clipping planes keep (empty when x > y).
+fn clip_span(span: vec2<f32>, clip: vec2<f32>) -> vec2<f32> {
+    if CLIP_PLANES == 0u {
+        return span;
+    }
+    return vec2<f32>(max(span.x, clip.x), min(span.y, clip.y));
 }
 
 struct MarchParams {
@@ -69,6 +104,8 @@ struct MarchParams {
     // y = samples per ray in one march chunk, z = the band's first active tile in `tile_patches`,
     // w = the band's first pixel (x unused)
     chunk: vec4<u32>,
+    // shading: ambient, diffuse, specular, shininess (SHADING)
+    shade: vec4<f32>,
 }
 
 // A ray's marching state between chunks. The march kernels run in chunks of `mp.chunk.y` samples
@@ -86,6 +123,8 @@ struct MarchState {
     cursor: vec4<u32>,
     // spline samples, grid samples, current level, coarsest level used (grid methods)
     counts: vec4<u32>,
+    // xy = the previous sample's lighting (SHADING)
+    light: vec4<f32>,
 }
 
 const MS_CAPPED: u32 = 1u;
@@ -600,15 +639,58 @@ fn composite(acc: Accum, c: vec4<f32>, ds: f32) -> Accum {
 }
 
 // raycast.rs `Accum::add_interval`: n + 1 linearly interpolated sub-steps.
-fn composite_interval(acc_in: Accum, s0: f32, s1: f32, ds: f32) -> Accum {
+// With SHADING the lighting (`light_of`) is interpolated the same way and applies to the colour.
+fn composite_interval(acc_in: Accum, s0: f32, s1: f32, l0: vec2<f32>, l1: vec2<f32>, ds: f32) -> Accum {
     var acc = acc_in;
     let k = mp.u.x + 1u;
     let sub = ds / f32(k);
     for (var j = 1u; j <= k; j++) {
-        let s = s0 + (s1 - s0) * f32(j) / f32(k);
-        acc = composite(acc, transfer(s), sub);
+        let f = f32(j) / f32(k);
+        let s = s0 + (s1 - s0) * f;
+        var c = transfer(s);
+        if SHADING {
+            let lt = l0 + (l1 - l0) * f;
+            c = vec4<f32>(clamp(c.rgb * lt.x + lt.y, vec3<f32>(0.0), vec3<f32>(1.0)), c.a);
+        }
+        acc = composite(acc, c, sub);
     }
     return acc;
+}
+
+// Local illumination (raycast.rs `light`), off unless the scene has `[render.shading]`:
+// mp.shade = (ambient, diffuse, specular, shininess).
+override SHADING: bool = false;
+
+// raycast.rs `light`: (factor on the colour, specular term) for the world-space gradient `grad`
+// seen along the unit direction `d` (headlight, two-sided; a zero gradient faces the light).
+fn light_of(grad: vec3<f32>, d: vec3<f32>) -> vec2<f32> {
+    let g2 = dot(grad, grad);
+    var c = 1.0;
+    if g2 > 0.0 && g2 < 3.4e38 {
+        c = min(abs(dot(grad, d)) * inverseSqrt(g2), 1.0);
+    }
+    return vec2<f32>(mp.shade.x + mp.shade.y * c, mp.shade.z * pow(c, mp.shade.w));
+}
+
+// raycast.rs `world_gradient`: J^-T g (zero where J is singular).
+fn world_gradient(j: mat3x3<f32>, g: vec3<f32>) -> vec3<f32> {
+    let jt = transpose(j);
+    let det = determinant(jt);
+    if det == 0.0 {
+        return vec3<f32>(0.0);
+    }
+    return inverse3(jt, det) * g;
+}
+
+// voxel.rs `shown_field_gradient`: the shown field and its parameter gradient (yzw).
+fn shown_field_grad(b: Block, uvw: vec3<f32>) -> vec4<f32> {
+    if b.field.n.w > 0u {
+        let e = spline_eval(b.field, uvw);
+        return vec4<f32>(e.value.x, e.du.x, e.dv.x, e.dw.x);
+    }
+    let lo = domain_lo(b.geometry, 2u);
+    let hi = domain_hi(b.geometry, 2u);
+    return vec4<f32>((uvw.z - lo) / (hi - lo), 0.0, 0.0, 1.0 / (hi - lo));
 }
 
 fn shown_field(b: Block, uvw: vec3<f32>) -> f32 {
@@ -722,6 +804,31 @@ fn texel_or_border(q: vec3<i32>, dims: vec3<i32>, level: i32) -> vec2<f32> {
     return vec2<f32>(0.0);
 }
 
+// The grid's gradient at x by differences at level `level`, one voxel each way: central where
+// both neighbours have data, one-sided where one has (at the boundary), zero on an axis where
+// neither has (a zero gradient is lit as facing the light). `s` is the sample at x itself.
+fn grid_gradient(x: vec3<f32>, s: f32, level: u32) -> vec3<f32> {
+    let dims = max(vec3<i32>(gp.misc.yzw) >> vec3<u32>(level), vec3<i32>(1));
+    let h = gp.grid_size.xyz / vec3<f32>(dims);
+    var g = vec3<f32>(0.0);
+    for (var axis = 0u; axis < 3u; axis++) {
+        var e = vec3<f32>(0.0);
+        e[axis] = h[axis];
+        let plus = grid_sample(x + e, level);
+        let minus = grid_sample(x - e, level);
+        var d = 0.0;
+        if plus.y > 0.0 && minus.y > 0.0 {
+            d = (plus.x - minus.x) / (2.0 * h[axis]);
+        } else if plus.y > 0.0 {
+            d = (plus.x - s) / h[axis];
+        } else if minus.y > 0.0 {
+            d = (s - minus.x) / h[axis];
+        }
+        g[axis] = d;
+    }
+    return g;
+}
+
 // The grid level the criterion allows at x (0 = the spline; l >= 1 = mip l - 1), never below
 // `current` (once met along a ray it stays met).
 fn lod_level(x: vec3<f32>, current: u32) -> u32 {
@@ -763,9 +870,10 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     let voxelized = METHOD == M_VOXELIZED;
     // The voxelized method has one span, the grid box; the others the paired segments.
     var n_segs = seg_info[pixel].x;
+    let clip = clip_interval(view.eye.xyz, d);
     var box = vec2<f32>(0.0);
     if voxelized {
-        box = ray_grid_box(view.eye.xyz, d);
+        box = clip_span(ray_grid_box(view.eye.xyz, d), clip);
         n_segs = select(0u, 1u, box.x < box.y);
     }
     // Resume the ray where its last chunk paused (or start it).
@@ -785,16 +893,20 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     var p = st.p.xyz;
     var x_prev = st.x_prev.xyz;
     var s_prev = st.p.w;
+    var light_prev = st.light.xy;
     var have_prev = st.x_prev.w != 0.0;
     var b = 0u;
     var span = vec2<f32>(0.0);
     var uvw_out = vec3<f32>(0.0);
+    // The segment ends on a clipping plane (a Newton sample there, not its out point).
+    var cut_out = false;
     if i > 0u {
         if voxelized {
             span = box;
         } else {
             let sg = segments[slot * MAX_SEGMENTS + seg];
-            span = sg.span.xy;
+            span = clip_span(sg.span.xy, clip);
+            cut_out = span.y < sg.span.y;
             b = u32(sg.span.z);
             uvw_out = sg.uvw_out.xyz;
         }
@@ -808,6 +920,8 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     var max_level = st.counts.w;
     let budget = samples + mp.chunk.y;
     var paused = false;
+    // This segment starts on a clipping plane.
+    var cut_in = false;
     // One flat loop, one sample an iteration, with one spline site (Newton, or no iteration at a
     // segment's in and out points) and one grid site: lavapipe runs every instruction of the
     // body for every iteration, so each extra call site would cost every sample.
@@ -831,12 +945,19 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 i = 1u;
             } else {
                 let sg = segments[slot * MAX_SEGMENTS + seg];
-                span = sg.span.xy;
+                span = clip_span(sg.span.xy, clip);
+                cut_in = span.x > sg.span.x;
+                cut_out = span.y < sg.span.y;
                 b = u32(sg.span.z);
                 p = sg.uvw_in.xyz;
                 uvw_out = sg.uvw_out.xyz;
                 have_prev = false;
                 after_grid = false;
+                if CLIP_PLANES > 0u && !(span.x <= span.y) {
+                    // Clipped away.
+                    seg += 1u;
+                    continue;
+                }
             }
         }
         let first = i == 0u;
@@ -860,10 +981,12 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         }
         // The in and out points are the spline's for every method but the voxelized ones (once
         // on the grid).
-        let spline_out = last && !voxelized && !(METHOD == M_HYBRID_VOXELIZED && use_level > 0u);
+        let spline_out = last && !voxelized && !cut_out
+            && !(METHOD == M_HYBRID_VOXELIZED && use_level > 0u);
         let boundary = first || spline_out;
         var x = g;
         var s = 0.0;
+        var light = vec2<f32>(1.0, 0.0);
         var valid = true;
         var spline = boundary || use_level == 0u;
         // Thick: a spline sample where the grid has no data.
@@ -880,6 +1003,9 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             }
             if gs.y > 0.0 {
                 s = gs.x;
+                if SHADING {
+                    light = light_of(grid_gradient(g, gs.x, use_level - 1u), d);
+                }
                 grid_samples += 1u;
                 after_grid = true;
                 max_level = max(max_level, use_level);
@@ -901,24 +1027,35 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 iters = 16u;
                 frustum = 0.0;
             }
-            if boundary {
+            if first && cut_in {
+                // A cut face: Newton from the boundary's parameter onto the plane.
+                iters = CUT_NEWTON_ITERS;
+                frustum = 0.0;
+            } else if boundary {
                 iters = 0u;
             }
             let seed = select(p, uvw_out, spline_out);
             let inv = invert_newton(blocks[b].geometry, g, seed, iters, max(mp.f.w, frustum), 4u);
             p = inv.uvw;
             x = inv.point;
-            s = shown_field(blocks[b], p);
+            if SHADING {
+                let fg = shown_field_grad(blocks[b], p);
+                s = fg.x;
+                light = light_of(world_gradient(inv.jac, fg.yzw), d);
+            } else {
+                s = shown_field(blocks[b], p);
+            }
             spline_samples += 1u;
             after_grid = false;
         }
         samples += 1u;
         if valid {
             if have_prev {
-                acc = composite_interval(acc, s_prev, s, length_of(x - x_prev));
+                acc = composite_interval(acc, s_prev, s, light_prev, light, length_of(x - x_prev));
             }
             x_prev = x;
             s_prev = s;
+            light_prev = light;
             have_prev = true;
         }
         if last {
@@ -935,6 +1072,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         vec4<f32>(x_prev, select(0.0, 1.0, have_prev)),
         vec4<u32>(seg, i, samples, flags),
         vec4<u32>(spline_samples, grid_samples, level, max_level),
+        vec4<f32>(light_prev, 0.0, 0.0),
     );
     if paused {
         atomicAdd(&active_rays, 1u);

@@ -214,6 +214,8 @@ fn inverse3(m: mat3x3<f32>, det: f32) -> mat3x3<f32> {
 struct Inversion {
     uvw: vec3<f32>,
     point: vec3<f32>,
+    // the Jacobian at uvw (columns d/du, d/dv, d/dw)
+    jac: mat3x3<f32>,
     distance: f32,
     iterations: u32,
     status: u32,
@@ -234,6 +236,7 @@ fn invert_newton(s: SplineDesc, x: vec3<f32>, seed: vec3<f32>, max_iters: u32, t
     var iterations = 0u;
     var stalled = false;
     var point = vec3<f32>(0.0);
+    var jac_u = mat3x3<f32>();
     loop {
         let cand = clamp_param(s, u + t * step);
         let e = spline_eval(s, cand);
@@ -242,6 +245,7 @@ fn invert_newton(s: SplineDesc, x: vec3<f32>, seed: vec3<f32>, max_iters: u32, t
         if fc < f {
             u = cand;
             point = e.value;
+            jac_u = mat3x3<f32>(e.du, e.dv, e.dw);
             f = fc;
             if sqrt(f) <= tol || iterations >= max_iters {
                 break;
@@ -274,6 +278,7 @@ fn invert_newton(s: SplineDesc, x: vec3<f32>, seed: vec3<f32>, max_iters: u32, t
     var out: Inversion;
     out.uvw = u;
     out.point = point;
+    out.jac = jac_u;
     out.distance = sqrt(f);
     out.iterations = iterations;
     out.status = select(select(INV_NOT_CONVERGED, INV_OUTSIDE, stalled), INV_INSIDE, out.distance <= tol);

@@ -243,19 +243,19 @@ fn thick_reduces_the_thin_artifact_of_case_c() {
 fn per_frame_criterion_decisions_match_the_per_sample_test() {
     use isovox::core::voxel::GridSpec;
     let (scene, model, tf) = scene("case_a_switchover.toml");
-    let bbox = model.bbox();
+    let Some(gpu) = Gpu::new() else { return };
+    let mut s = Setup::new(&gpu.ctx, model);
+    let radius = |s: &Setup, v: &View| s.gm.faces.as_ref().unwrap().radius_bounds(v);
     // The switchover camera with the scene's 256^3 grid: decided per sample.
     let full = View::new(&scene.camera);
-    let spec = GridSpec::for_model(&model, [256; 3]);
+    let spec = GridSpec::for_model(&s.model, [256; 3]);
     for m in [GridMethod::HybridDirectThin, GridMethod::LodHierarchy] {
         assert_eq!(
-            m.plan(&full, &bbox, &spec).0,
+            m.plan(radius(&s, &full), &spec).0,
             Some(m),
             "{m:?} at the switchover"
         );
     }
-    let Some(gpu) = Gpu::new() else { return };
-    let mut s = Setup::new(&gpu.ctx, model);
     let never = View::with_size(&scene.camera, 96, 72);
     let always = View::with_size(&far(&scene.camera, 7.5), 96, 72);
     let cases = [
@@ -278,7 +278,7 @@ fn per_frame_criterion_decisions_match_the_per_sample_test() {
     ];
     for (view, m, res, expect) in cases {
         let spec = GridSpec::for_model(&s.model, res);
-        let (run, levels) = m.plan(view, &bbox, &spec);
+        let (run, levels) = m.plan(radius(&s, view), &spec);
         assert_eq!(run, expect, "{m:?} at {res:?}");
         assert_eq!(
             levels == 0,

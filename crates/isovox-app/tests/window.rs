@@ -302,3 +302,46 @@ fn dragging_orbits_at_reduced_resolution_then_renders_full_size() {
     assert_eq!(shown.request.size, full);
     assert_eq!(shown.request.camera.eye, h.state().camera.eye);
 }
+
+#[test]
+fn clipping_plane_and_shading_through_the_widgets() {
+    if !have_gpu() {
+        return;
+    }
+    let mut h = harness();
+    let before = h.state().shown.as_ref().unwrap().frame.clone();
+    h.get_by_label("Add clipping plane").click();
+    settle(&mut h);
+    let app = h.state();
+    let planes = &app.shown.as_ref().unwrap().request.settings.clip_planes;
+    assert_eq!(planes.len(), 1, "the frame was not rendered with the plane");
+    // Through the model's centre, facing the camera: the front half is cut away.
+    let c = app.model.model.bbox().center();
+    assert!((glam::DVec3::from_array(planes[0].origin) - c).length() < 1e-12);
+    let clipped = app.shown.as_ref().unwrap().frame.clone();
+    assert_ne!(clipped.rgba, before.rgba);
+    assert_eq!(clipped.non_finite(), 0);
+    h.get_by_label("shading (headlight, field gradient)")
+        .click();
+    settle(&mut h);
+    let app = h.state();
+    let shown = app.shown.as_ref().unwrap();
+    assert!(shown.request.settings.shading.is_some());
+    assert_ne!(shown.frame.rgba, clipped.rgba);
+    // Both are part of the saved scene.
+    let scene = app.current_scene();
+    assert_eq!(scene.render.clip_planes.len(), 1);
+    assert!(scene.render.shading.is_some());
+    h.get_by_label("Remove").click();
+    settle(&mut h);
+    assert!(
+        h.state()
+            .shown
+            .as_ref()
+            .unwrap()
+            .request
+            .settings
+            .clip_planes
+            .is_empty()
+    );
+}

@@ -96,6 +96,15 @@ enum Command {
         /// Write the samples-per-pixel image (grey, white = the image's max(#S)).
         #[arg(long)]
         samples: Option<PathBuf>,
+        /// A clipping plane `OX,OY,OZ,NX,NY,NZ`: through the origin O, removing the side the
+        /// normal N points to; added to the scene's, repeatable (at most 6 in all).
+        #[arg(long = "clip", value_parser = parse_clip, allow_hyphen_values = true)]
+        clip: Vec<isovox_core::scene::ClipPlane>,
+        /// Local illumination from the field's gradient (headlight; the scene's
+        /// `[render.shading]` if it has one, else ambient 0.3, diffuse 0.7, specular 0.3,
+        /// shininess 24).
+        #[arg(long)]
+        shading: bool,
         /// Sampling distance ds in model units (default: the scene's).
         #[arg(long, allow_hyphen_values = true)]
         step: Option<f64>,
@@ -140,6 +149,31 @@ fn parse_method(s: &str) -> Result<isovox_core::scene::Method, String> {
             .map(|m| m.name())
             .collect();
         format!("unknown method '{s}' (one of: {})", names.join(", "))
+    })
+}
+
+fn parse_clip(s: &str) -> Result<isovox_core::scene::ClipPlane, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| {
+            t.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| format!("'{t}' is not a finite number"))
+        })
+        .collect::<Result<_, _>>()?;
+    let [ox, oy, oz, nx, ny, nz] = v[..] else {
+        return Err(format!(
+            "'{s}' is not OX,OY,OZ,NX,NY,NZ (six numbers: the plane's origin and normal)"
+        ));
+    };
+    if [nx, ny, nz] == [0.0; 3] {
+        return Err(format!("'{s}': the normal is zero"));
+    }
+    Ok(isovox_core::scene::ClipPlane {
+        origin: [ox, oy, oz],
+        normal: [nx, ny, nz],
     })
 }
 
@@ -220,6 +254,8 @@ fn run(cli: Cli) -> Result<()> {
             grid,
             ratio,
             samples,
+            clip,
+            shading,
             step,
             size,
             output,
@@ -236,6 +272,8 @@ fn run(cli: Cli) -> Result<()> {
                 grid,
                 ratio,
                 samples,
+                clip,
+                shading,
             },
             step,
             size,
@@ -543,6 +581,10 @@ struct RenderOptions {
     grid: Option<Resolution>,
     ratio: Option<PathBuf>,
     samples: Option<PathBuf>,
+    /// Clipping planes added to the scene's.
+    clip: Vec<isovox_core::scene::ClipPlane>,
+    /// Shading on (the scene's, or the default).
+    shading: bool,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -563,13 +605,28 @@ fn render(
     use isovox_core::raycast::{MarchSettings, View, render_cpu};
     use isovox_core::scene::Method;
     use isovox_gpu::raycast::GridMethod;
-    let (scene, model, warnings) = scene_for(input, field_file, field, level)
+    let (mut scene, model, warnings) = scene_for(input, field_file, field, level)
         .with_context(|| format!("cannot load {input}"))?;
     for w in &warnings {
         eprintln!("warning: {w}");
     }
     if model.blocks.is_empty() {
         bail!("{input}: the model has no blocks");
+    }
+    if !lod.clip.is_empty() {
+        let given = scene.render.clip_planes.len();
+        scene.render.clip_planes.extend(lod.clip.iter().copied());
+        if scene.render.clip_planes.len() > isovox_core::scene::MAX_CLIP_PLANES {
+            bail!(
+                "--clip: {} clipping planes ({given} in the scene, {} given); at most {} are supported",
+                scene.render.clip_planes.len(),
+                lod.clip.len(),
+                isovox_core::scene::MAX_CLIP_PLANES
+            );
+        }
+    }
+    if lod.shading && scene.render.shading.is_none() {
+        scene.render.shading = Some(Default::default());
     }
     if let Some(s) = step
         && !(s.is_finite() && s > 0.0)
@@ -647,13 +704,17 @@ fn render(
         let (set_gpu, iopts_gpu) = isovox_gpu::raycast::f32_settings(&set, &iopts, size_m);
         // The grid only for a method that samples it, with only the mip levels it can select:
         // none where the criterion's bounds say that no sample of this camera can use it.
+        let radius = gm
+            .faces
+            .as_ref()
+            .map_or((0.0, 0.0), |f| f.radius_bounds(&view));
         let planned = grid_method.map(|gmeth| {
             let spec = grid_spec(&model, lod.grid, &scene);
-            let (run, levels) = gmeth.plan(&view, &model.bbox(), &spec);
+            let (run, levels) = gmeth.plan(radius, &spec);
             (gmeth, spec, run, levels)
         });
         if let Some((_, spec, None, _)) = &planned {
-            let (_, r_max) = view.pixel_radius_bounds(&model.bbox());
+            let r_max = radius.1;
             grid_note = format!(
                 "; no grid built: {} never meets the criterion for this camera (pixel radius <= {r_max:.3e} < V_d {:.3e}), so it is the direct method",
                 method.name(),

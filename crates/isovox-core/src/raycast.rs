@@ -22,7 +22,7 @@ use crate::intersect::{
 };
 use crate::inversion::InversionOptions;
 use crate::model::Model;
-use crate::scene::{Camera, TransferFunction};
+use crate::scene::{Camera, MAX_CLIP_PLANES, TransferFunction};
 use crate::voxel::shown_field;
 use glam::DVec3;
 
@@ -132,6 +132,28 @@ impl View {
     /// coordinates (which holds the box) it is largest at the far depth and the smallest `|x|`,
     /// smallest at the near depth and the largest `|x|`. A box reaching the eye plane has min 0.
     pub fn pixel_radius_bounds(&self, aabb: &crate::volume::Aabb) -> (f64, f64) {
+        self.pixel_radius_bounds_box(aabb)
+    }
+
+    /// [`View::pixel_radius_bounds`] of every sample a ray can take inside a model whose boundary
+    /// lies in the union of `boxes` (its sub-patch boxes): per box, folded. Valid because a
+    /// sample lies on a ray between two boundary hits and along a ray the radius is linear in
+    /// the depth (`|x| = k Z`), so it lies between the radii at the two hits. Much tighter than
+    /// the model's box for oblique views of large models. `(0, 0)` for no boxes.
+    pub fn pixel_radius_bounds_over(
+        &self,
+        boxes: impl IntoIterator<Item = crate::volume::Aabb>,
+    ) -> (f64, f64) {
+        let (lo, hi) = boxes
+            .into_iter()
+            .map(|b| self.pixel_radius_bounds_box(&b))
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), (l, h)| {
+                (lo.min(l), hi.max(h))
+            });
+        (if lo.is_finite() { lo } else { 0.0 }, hi)
+    }
+
+    fn pixel_radius_bounds_box(&self, aabb: &crate::volume::Aabb) -> (f64, f64) {
         let (a, c) = self.projection_ac();
         let (px, py) = (2.0 / self.width as f64, 2.0 / self.height as f64);
         let mut lo = DVec3::INFINITY;
@@ -195,7 +217,104 @@ pub struct MarchSettings {
     pub frustum_stop: bool,
     /// Cap on samples per ray (bounded time for absurd steps); capped rays are counted.
     pub max_samples: u32,
+    /// The scene's clipping planes.
+    pub clip: Clip,
+    /// The scene's local illumination, if any.
+    pub shading: Option<crate::scene::Shading>,
 }
+
+/// A sample's lighting `[factor on the colour, specular term]` for the world-space field
+/// gradient `grad` seen along the unit ray direction `dir` (a headlight: l = h = -dir,
+/// two-sided). A zero or non-finite gradient (a flat field) is lit as facing the light. Twin of
+/// `light_of` in raycast.wgsl.
+pub fn light(sh: &crate::scene::Shading, grad: DVec3, dir: DVec3) -> [f64; 2] {
+    let g2 = grad.length_squared();
+    let c = if g2 > 0.0 && g2.is_finite() {
+        (grad.dot(dir).abs() / g2.sqrt()).min(1.0)
+    } else {
+        1.0
+    };
+    [
+        sh.ambient + sh.diffuse * c,
+        sh.specular * c.powf(sh.shininess),
+    ]
+}
+
+/// The world-space gradient `J^-T g` of a field with parameter gradient `g` where the map's
+/// Jacobian is `j` (zero where `j` is singular). Twin of `world_gradient` in raycast.wgsl.
+pub fn world_gradient(j: glam::DMat3, g: DVec3) -> DVec3 {
+    let det = j.determinant();
+    if det == 0.0 || !det.is_finite() {
+        return DVec3::ZERO;
+    }
+    j.transpose().inverse() * g
+}
+
+/// The lighting of the spline sample at parameter `p` of `block` (`[1, 0]`, unlit, without
+/// shading) and its field value.
+fn lit_sample(
+    model: &Model,
+    block: usize,
+    p: [f64; 3],
+    dir: DVec3,
+    shading: Option<&crate::scene::Shading>,
+) -> (f64, [f64; 2]) {
+    match shading {
+        None => (shown_field(model, block, p), [1.0, 0.0]),
+        Some(sh) => {
+            let (s, g) = crate::voxel::shown_field_gradient(model, block, p);
+            let (_, j) = model.blocks[block].geometry.point_jacobian(p);
+            (s, light(sh, world_gradient(j, g), dir))
+        }
+    }
+}
+
+/// Clipping planes as unit normal and offset, `(n, c)` in `planes[k] = [n.x, n.y, n.z, c]`: a
+/// point `x` is kept where `dot(n, x) <= c` for every plane (world coordinates).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Clip {
+    pub planes: [[f64; 4]; MAX_CLIP_PLANES],
+    pub count: u32,
+}
+
+impl Clip {
+    /// The first [`MAX_CLIP_PLANES`] of `planes` (validated scenes have no more).
+    pub fn new(planes: &[crate::scene::ClipPlane]) -> Self {
+        let mut clip = Self::default();
+        for (dst, p) in clip.planes.iter_mut().zip(planes) {
+            let (n, c) = p.unit();
+            *dst = [n.x, n.y, n.z, c];
+            clip.count += 1;
+        }
+        clip
+    }
+
+    /// The interval `[t0, t1]` of the ray `origin + t dir` that every plane keeps (`t0 > t1`:
+    /// none). `t0 = -inf`, `t1 = inf` where nothing clips. Twin of `clip_interval` in
+    /// raycast.wgsl.
+    pub fn interval(&self, origin: DVec3, dir: DVec3) -> (f64, f64) {
+        let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
+        for p in &self.planes[..self.count as usize] {
+            let n = DVec3::new(p[0], p[1], p[2]);
+            let den = n.dot(dir);
+            let num = p[3] - n.dot(origin);
+            if den > 0.0 {
+                t1 = t1.min(num / den);
+            } else if den < 0.0 {
+                t0 = t0.max(num / den);
+            } else if num < 0.0 {
+                // Parallel and outside.
+                t0 = f64::INFINITY;
+            }
+        }
+        (t0, t1)
+    }
+}
+
+/// Newton iterations for a sample at a cut face (a segment's in point moved onto a clipping
+/// plane): from the boundary's parameter, with no frustum stop (as after grid samples, thesis
+/// 5.2.1). Keep in sync with `CUT_NEWTON_ITERS` in raycast.wgsl.
+pub const CUT_NEWTON_ITERS: u32 = 16;
 
 impl MarchSettings {
     /// The interactive direct method of a scene's settings for a model of `size`.
@@ -209,6 +328,8 @@ impl MarchSettings {
             newton_tol: r.newton_tolerance * size,
             frustum_stop: true,
             max_samples: DEFAULT_MAX_SAMPLES,
+            clip: Clip::new(&r.clip_planes),
+            shading: r.shading,
         }
     }
 
@@ -224,6 +345,8 @@ impl MarchSettings {
             newton_tol: 1e-9 * size,
             frustum_stop: false,
             max_samples: DEFAULT_MAX_SAMPLES * 8,
+            clip: Clip::new(&r.clip_planes),
+            shading: r.shading,
         }
     }
 }
@@ -244,24 +367,32 @@ pub struct Accum {
 }
 
 impl Accum {
-    /// Composites a sample of colour `c` over a distance `ds` with standard length `l`.
-    pub fn add(&mut self, c: [f32; 4], ds: f64, l: f64) {
+    /// Composites a sample of colour `c` over a distance `ds` with standard length `l`, lit by
+    /// `light` (see [`light`]; `None`: unlit).
+    pub fn add(&mut self, c: [f32; 4], light: Option<[f64; 2]>, ds: f64, l: f64) {
         let a_src = (c[3] as f64).clamp(0.0, 1.0);
         let t = (1.0 - a_src).powf(ds / l);
         let w = (1.0 - self.alpha) * (1.0 - t);
         for k in 0..3 {
-            self.rgb[k] += w * c[k] as f64;
+            let ck = match light {
+                None => c[k] as f64,
+                Some([f, spec]) => (c[k] as f64 * f + spec).clamp(0.0, 1.0),
+            };
+            self.rgb[k] += w * ck;
         }
         self.alpha += w;
     }
 
     /// Composites the interval between two scalars (`s0` at the start, `s1` at the end, `ds`
-    /// long) as `n + 1` linearly interpolated sub-steps.
+    /// long) as `n + 1` linearly interpolated sub-steps, the lighting interpolated the same way
+    /// (`light = [l0, l1]`, [`light`]; `None`: unlit).
+    #[allow(clippy::too_many_arguments)]
     pub fn add_interval(
         &mut self,
         tf: &TransferFunction,
         s0: f64,
         s1: f64,
+        light: Option<[[f64; 2]; 2]>,
         ds: f64,
         n: u32,
         l: f64,
@@ -269,8 +400,10 @@ impl Accum {
         let k = n + 1;
         let sub = ds / k as f64;
         for j in 1..=k {
-            let s = s0 + (s1 - s0) * j as f64 / k as f64;
-            self.add(tf.eval(s), sub, l);
+            let f = j as f64 / k as f64;
+            let s = s0 + (s1 - s0) * f;
+            let lt = light.map(|[a, b]| [a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f]);
+            self.add(tf.eval(s), lt, sub, l);
         }
     }
 
@@ -338,11 +471,26 @@ pub fn march_segment(
 ) {
     let b = seg.block as usize;
     let geo = &model.blocks[b].geometry;
-    let length = seg.lambda_out - seg.lambda_in;
-    let g_in = view.eye + seg.lambda_in * dir;
+    // The part of the segment the clipping planes keep; a cut face starts (or ends) it with a
+    // Newton sample on the plane.
+    let (c0, c1) = set.clip.interval(view.eye, dir);
+    let (l_in, l_out) = (seg.lambda_in.max(c0), seg.lambda_out.min(c1));
+    if l_in > l_out || l_in.is_nan() || l_out.is_nan() {
+        return;
+    }
+    let (cut_in, cut_out) = (l_in > seg.lambda_in, l_out < seg.lambda_out);
+    let length = l_out - l_in;
+    let g_in = view.eye + l_in * dir;
     let mut p = seg.uvw_in;
-    let mut x_prev = geo.point(p);
-    let mut s_prev = shown_field(model, b, p);
+    let mut x_prev = if cut_in {
+        let (pn, xn) = sample_newton(model, b, g_in, p, CUT_NEWTON_ITERS, set.newton_tol, 0.0);
+        p = pn;
+        xn
+    } else {
+        geo.point(p)
+    };
+    let shading = set.shading.as_ref();
+    let (mut s_prev, mut light_prev) = lit_sample(model, b, p, dir, shading);
     stats.samples += 1;
     stats.spline_samples += 1;
     let mut i = 1u32;
@@ -352,10 +500,13 @@ pub fn march_segment(
         }
         let along = i as f64 * set.step;
         let last = along >= length;
-        let (x, s) = if last {
-            (geo.point(seg.uvw_out), shown_field(model, b, seg.uvw_out))
+        let (x, (s, light)) = if last && !cut_out {
+            (
+                geo.point(seg.uvw_out),
+                lit_sample(model, b, seg.uvw_out, dir, shading),
+            )
         } else {
-            let g = g_in + along * dir;
+            let g = g_in + along.min(length) * dir;
             let frustum = if set.frustum_stop {
                 view.pixel_radius(g)
             } else {
@@ -363,12 +514,20 @@ pub fn march_segment(
             };
             let (pn, xn) = sample_newton(model, b, g, p, set.newton_iters, set.newton_tol, frustum);
             p = pn;
-            (xn, shown_field(model, b, pn))
+            (xn, lit_sample(model, b, pn, dir, shading))
         };
         stats.samples += 1;
         stats.spline_samples += 1;
         let ds = (x - x_prev).length();
-        acc.add_interval(tf, s_prev, s, ds, set.supersampling, set.standard_length);
+        acc.add_interval(
+            tf,
+            s_prev,
+            s,
+            shading.map(|_| [light_prev, light]),
+            ds,
+            set.supersampling,
+            set.standard_length,
+        );
         if last {
             return;
         }
@@ -378,6 +537,7 @@ pub fn march_segment(
         }
         x_prev = x;
         s_prev = s;
+        light_prev = light;
         i += 1;
     }
 }

@@ -124,6 +124,29 @@ pub struct Scene {
     pub base_dir: PathBuf,
 }
 
+/// Clipping planes a scene may have (keep in sync with `MAX_CLIP_PLANES` in raycast.wgsl).
+pub const MAX_CLIP_PLANES: usize = 6;
+
+/// A clipping plane through `origin` (world coordinates): it keeps the points `x` with
+/// `dot(x - origin, normal) <= 0` and removes the side `normal` points to (ParaView's Clip).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClipPlane {
+    pub origin: [f64; 3],
+    /// Any length but zero.
+    pub normal: [f64; 3],
+}
+
+impl ClipPlane {
+    /// The unit normal `n` and offset `c`: kept where `dot(n, x) <= c`.
+    pub fn unit(&self) -> (DVec3, f64) {
+        let n = DVec3::from_array(self.normal);
+        let n = n / n.abs().max_element();
+        let n = n.normalize();
+        (n, n.dot(DVec3::from_array(self.origin)))
+    }
+}
+
 fn default_background() -> [f32; 4] {
     [1.0, 1.0, 1.0, 1.0]
 }
@@ -852,6 +875,40 @@ pub struct RenderSettings {
     /// Standard length l of eq. 2.8 (default 0.008, the default step, so that at the default step
     /// a sample's opacity is the transfer function's alpha). Fixed while `step` changes.
     pub standard_length: f64,
+    /// Clipping planes (`[[render.clip_plane]]`, at most [`MAX_CLIP_PLANES`]): each removes the
+    /// half space its normal points into, exactly against the spline boundary, so that a cut
+    /// face shows the field inside. None by default (and then no clipping code runs).
+    #[serde(rename = "clip_plane", skip_serializing_if = "Vec::is_empty")]
+    pub clip_planes: Vec<ClipPlane>,
+    /// Local illumination from the field's gradient (`[render.shading]`); off by default (and
+    /// then no shading code runs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shading: Option<Shading>,
+}
+
+/// Local illumination of each sample from the field's gradient (a headlight at the eye,
+/// two-sided, Blinn-Phong): the transfer function's colour times `ambient + diffuse |n . l|`,
+/// plus `specular |n . l|^shininess`, clamped to [0, 1]; opacity unchanged. The gradient is the
+/// spline's (exact, `J^-T grad_u rho`) where the spline is sampled, the grid's (central
+/// differences) where the grid is.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Shading {
+    pub ambient: f64,
+    pub diffuse: f64,
+    pub specular: f64,
+    pub shininess: f64,
+}
+
+impl Default for Shading {
+    fn default() -> Self {
+        Self {
+            ambient: 0.3,
+            diffuse: 0.7,
+            specular: 0.3,
+            shininess: 24.0,
+        }
+    }
 }
 
 impl Default for RenderSettings {
@@ -865,6 +922,8 @@ impl Default for RenderSettings {
             newton_tolerance: 1e-5,
             voxel_resolution: VoxelResolution::default(),
             standard_length: 0.008,
+            clip_planes: Vec::new(),
+            shading: None,
         }
     }
 }
@@ -978,7 +1037,58 @@ impl Scene {
         self.validate_model()?;
         self.validate_camera()?;
         self.validate_transfer_function()?;
-        self.validate_render()
+        self.validate_render()?;
+        self.validate_clip_planes()?;
+        self.validate_shading()
+    }
+
+    fn validate_shading(&self) -> Result<(), ValidationError> {
+        let Some(sh) = &self.render.shading else {
+            return Ok(());
+        };
+        for (key, v, max) in [
+            ("ambient", sh.ambient, 10.0),
+            ("diffuse", sh.diffuse, 10.0),
+            ("specular", sh.specular, 10.0),
+        ] {
+            check(
+                v.is_finite() && (0.0..=max).contains(&v),
+                format!("render.shading.{key}"),
+                || format!("{v} must be in [0, {max}]"),
+            )?;
+        }
+        check(
+            sh.shininess.is_finite() && sh.shininess > 0.0 && sh.shininess <= 1000.0,
+            "render.shading.shininess",
+            || format!("{} must be in (0, 1000]", sh.shininess),
+        )
+    }
+
+    fn validate_clip_planes(&self) -> Result<(), ValidationError> {
+        let planes = &self.render.clip_planes;
+        check(planes.len() <= MAX_CLIP_PLANES, "render.clip_plane", || {
+            format!(
+                "{} clipping planes; at most {MAX_CLIP_PLANES} are supported",
+                planes.len()
+            )
+        })?;
+        for (k, c) in planes.iter().enumerate() {
+            for (key, v) in [("origin", c.origin), ("normal", c.normal)] {
+                for (i, x) in v.iter().enumerate() {
+                    check(
+                        x.is_finite(),
+                        format!("render.clip_plane[{k}].{key}[{i}]"),
+                        || format!("{x} is not finite"),
+                    )?;
+                }
+            }
+            check(
+                c.normal.iter().any(|x| *x != 0.0),
+                format!("render.clip_plane[{k}].normal"),
+                || "the normal is zero".into(),
+            )?;
+        }
+        Ok(())
     }
 
     fn validate_model(&self) -> Result<(), ValidationError> {

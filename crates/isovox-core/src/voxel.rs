@@ -173,6 +173,24 @@ pub fn shown_field(model: &Model, block: usize, uvw: [f64; 3]) -> f64 {
     }
 }
 
+/// [`shown_field`] and its gradient in the parameters, `d rho / d(u, v, w)`.
+pub fn shown_field_gradient(model: &Model, block: usize, uvw: [f64; 3]) -> (f64, DVec3) {
+    let b = &model.blocks[block];
+    match &b.field {
+        Some(f) => {
+            let d = f.eval_derivs(uvw, 1);
+            (d.value[0], DVec3::new(d.d1[0][0], d.d1[1][0], d.d1[2][0]))
+        }
+        None => {
+            let (lo, hi) = b.geometry.domain()[2];
+            (
+                (uvw[2] - lo) / (hi - lo),
+                DVec3::new(0.0, 0.0, 1.0 / (hi - lo)),
+            )
+        }
+    }
+}
+
 /// Element candidates for seeding: (block, element bbox, parameter-box centre).
 fn candidates(model: &Model) -> Vec<(usize, Aabb, [f64; 3])> {
     let mut c = Vec::new();

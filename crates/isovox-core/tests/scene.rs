@@ -957,3 +957,80 @@ fn embedded_cases_are_the_committed_scene_files() {
     }
     assert!(scene::case("e").is_none());
 }
+
+/// Clipping planes (`[[render.clip_plane]]`) and shading (`[render.shading]`): parsed, round-tripped
+/// through `to_toml`, and every bad value named by its key.
+#[test]
+fn clip_planes_and_shading_parse_round_trip_and_fail_by_key() {
+    let effects = "standard_length = 0.008\n\n[render.shading]\nambient = 0.2\nspecular = 0.5\n\n[[render.clip_plane]]\norigin = [0.0, 0.0, 0.1]\nnormal = [0.0, 0.0, 2.0]\n\n[[render.clip_plane]]\norigin = [0.1, 0.0, 0.0]\nnormal = [1.0, 1.0, 0.0]\n";
+    let text = variant("standard_length = 0.008\n", effects);
+    let s = parse(&text).expect("parses");
+    assert_eq!(s.render.clip_planes.len(), 2);
+    assert_eq!(s.render.clip_planes[0].normal, [0.0, 0.0, 2.0]);
+    let sh = s.render.shading.expect("shading");
+    // Unset coefficients take their defaults.
+    assert_eq!((sh.ambient, sh.diffuse, sh.specular), (0.2, 0.7, 0.5));
+    let (n, c) = s.render.clip_planes[0].unit();
+    assert!((n - DVec3::Z).length() < 1e-15 && (c - 0.1).abs() < 1e-15);
+    assert_eq!(parse(&s.to_toml()).expect("round trip"), s);
+    // Without them: none, and nothing written.
+    let base = parse(BASE).unwrap();
+    assert!(base.render.clip_planes.is_empty() && base.render.shading.is_none());
+    assert!(!base.to_toml().contains("clip_plane") && !base.to_toml().contains("shading"));
+
+    let plane = |o: &str, n: &str| {
+        variant(
+            "standard_length = 0.008\n",
+            &format!(
+                "standard_length = 0.008\n[[render.clip_plane]]\norigin = {o}\nnormal = {n}\n"
+            ),
+        )
+    };
+    expect_error(
+        &plane("[0.0, 0.0, 0.0]", "[0.0, 0.0, 0.0]"),
+        "render.clip_plane[0].normal",
+        "the normal is zero",
+    );
+    expect_error(
+        &plane("[0.0, nan, 0.0]", "[0.0, 0.0, 1.0]"),
+        "render.clip_plane[0].origin[1]",
+        "NaN is not finite",
+    );
+    let seven: String = (0..7)
+        .map(|_| "[[render.clip_plane]]\norigin = [0.0, 0.0, 0.0]\nnormal = [1.0, 0.0, 0.0]\n")
+        .collect();
+    expect_error(
+        &variant(
+            "standard_length = 0.008\n",
+            &format!("standard_length = 0.008\n{seven}"),
+        ),
+        "render.clip_plane",
+        "7 clipping planes; at most 6 are supported",
+    );
+    let shading = |k: &str, v: &str| {
+        variant(
+            "standard_length = 0.008\n",
+            &format!("standard_length = 0.008\n[render.shading]\n{k} = {v}\n"),
+        )
+    };
+    expect_error(
+        &shading("ambient", "-0.1"),
+        "render.shading.ambient",
+        "-0.1 must be in [0, 10]",
+    );
+    expect_error(
+        &shading("shininess", "0.0"),
+        "render.shading.shininess",
+        "0 must be in (0, 1000]",
+    );
+    expect_error(
+        &shading("specular", "inf"),
+        "render.shading.specular",
+        "inf must be in [0, 10]",
+    );
+    expect_error(
+        &shading("glossy", "1.0"),
+        "render.shading.glossy",
+        "unknown field `glossy`",
+    );
+}

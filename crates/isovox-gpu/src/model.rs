@@ -75,6 +75,15 @@ pub struct GpuFaces {
     _buffers: Vec<wgpu::Buffer>,
 }
 
+impl GpuFaces {
+    /// Bounds `(min, max)` of the pixel-frustum radius of every sample a ray of `view` can take
+    /// in the model ([`isovox_core::raycast::View::pixel_radius_bounds_over`] its sub-patch
+    /// boxes): where the geometric criterion can hold at all.
+    pub fn radius_bounds(&self, view: &isovox_core::raycast::View) -> (f64, f64) {
+        view.pixel_radius_bounds_over(self.patch_boxes.iter().copied())
+    }
+}
+
 impl GpuModel {
     /// Pipeline-overridable constants that specialise the spline kernels for this model
     /// (`SPLINE_ORDER` in `shaders/spline.wgsl`: the largest order of any block or field).

@@ -35,8 +35,11 @@ struct ViewParams {
     starts: [[f32; 4]; MAX_STARTS],
     /// The view axis' point nearest the model-local origin (f64 to f32), w = its distance.
     anchor: [f32; 4],
+    /// Clipping planes, model-local: unit normal, offset (the first `CLIP_PLANES`).
+    clip: [[f32; 4]; MAX_CLIP_PLANES],
 }
-const _: () = assert!(size_of::<ViewParams>() == 128 + 16 * MAX_STARTS);
+const _: () = assert!(size_of::<ViewParams>() == 128 + 16 * MAX_STARTS + 16 * MAX_CLIP_PLANES);
+use isovox_core::scene::MAX_CLIP_PLANES;
 
 /// Blocks the eye can lie in at once (a corner shared by 8 blocks). Keep in sync with
 /// `MAX_STARTS` in raycast.wgsl.
@@ -51,8 +54,9 @@ struct MarchParams {
     isect_u: [u32; 4],
     tf: [f32; 4],
     chunk: [u32; 4],
+    shade: [f32; 4],
 }
-const _: () = assert!(size_of::<MarchParams>() == 96);
+const _: () = assert!(size_of::<MarchParams>() == 112);
 
 /// March dispatches per submission after a band's first (which marches one chunk), while rays
 /// remain; each submission then reads back the paused count. One chunk first: an empty dispatch
@@ -61,7 +65,7 @@ const CHUNKS_PER_SUBMIT: u32 = 8;
 /// Submissions per frame that get GPU timestamps (a query set holds at most 4096 queries).
 const MAX_TIMED_SUBMITS: u32 = 2048;
 /// Bytes of one ray's `MarchState` in raycast.wgsl; keep in sync.
-const MARCH_STATE_BYTES: u64 = 80;
+const MARCH_STATE_BYTES: u64 = 96;
 
 /// Loop iterations one march chunk may spend per ray where the driver limits them (half of
 /// lavapipe's 65535, for the estimate's error and the kernel's own loops).
@@ -70,7 +74,7 @@ const CHUNK_LOOP_BUDGET: u32 = 32768;
 /// Samples per ray in one march chunk. Where the adapter ends an invocation's loops after a
 /// fixed number of iterations ([`GpuContext::loop_iteration_limit`]), the budget over a
 /// conservative count of loop iterations per sample: the supersampling sub-steps, and per Newton
-/// iteration (plus the initial evaluation, up to 4 halvings, the field) a tensor-product
+/// iteration (plus the initial evaluation, up to 4 halvings, the field, shading's gradient) a tensor-product
 /// evaluation of `order^3` terms with its `3 order^2` basis steps and span searches. Elsewhere
 /// one chunk holds the whole ray.
 pub fn chunk_samples(ctx: &GpuContext, set: &MarchSettings, spline_order: u32) -> u32 {
@@ -79,7 +83,9 @@ pub fn chunk_samples(ctx: &GpuContext, set: &MarchSettings, spline_order: u32) -
     }
     let o = spline_order.max(1);
     let eval = o * o * o + 3 * o * o + 16;
-    let per_sample = (set.supersampling + 1) + (set.newton_iters + 6) * eval;
+    // Shading evaluates the field with its derivatives once more (or six grid samples).
+    let shading = set.shading.is_some() as u32;
+    let per_sample = (set.supersampling + 1) + (set.newton_iters + 6 + shading) * eval;
     (CHUNK_LOOP_BUDGET / per_sample.max(1)).clamp(1, set.max_samples.max(1))
 }
 
@@ -246,7 +252,7 @@ impl GridMethod {
         self != Self::Voxelized
     }
     /// The method a frame runs where the criterion's bounds over the model (`radius`: the
-    /// pixel-frustum radius' `(min, max)`, [`View::pixel_radius_bounds`]) decide it for every
+    /// pixel-frustum radius' `(min, max)`, [`crate::model::GpuFaces::radius_bounds`]) decide it for every
     /// sample against level 0's voxel diagonal `vd0`: a hybrid or the hierarchy whose criterion
     /// never holds is the direct method (`None`), a hybrid direct/thin or direct/thick whose
     /// criterion always holds is the thin or thick boundary-accurate method. Elsewhere the
@@ -270,17 +276,15 @@ impl GridMethod {
             m => Some(m),
         }
     }
-    /// What this method needs for a frame of `view` on a model within `bbox` with a grid of
-    /// `spec`: the method the frame runs ([`Self::specialised`]; `None`: the direct method) and
-    /// the mip levels it can select (0: no grid at all; the hierarchy only the levels whose
-    /// voxel diagonal some pixel's frustum radius can exceed).
+    /// What this method needs for a frame whose samples have pixel-frustum radii within
+    /// `radius` ([`crate::model::GpuFaces::radius_bounds`]) with a grid of `spec`: the method the frame runs
+    /// ([`Self::specialised`]; `None`: the direct method) and the mip levels it can select (0: no
+    /// grid at all; the hierarchy only the levels whose voxel diagonal some radius can exceed).
     pub fn plan(
         self,
-        view: &View,
-        bbox: &isovox_core::Aabb,
+        radius: (f64, f64),
         spec: &isovox_core::voxel::GridSpec,
     ) -> (Option<Self>, u32) {
-        let radius = view.pixel_radius_bounds(bbox);
         let method = self.specialised(radius, spec.voxel_diagonal(0));
         let full = spec.full_mip_count();
         let levels = match method {
@@ -316,6 +320,20 @@ const CRITERION_MARGIN: f64 = 1e-4;
 /// Validity a grid sample needs: all eight voxels valid (trilinear weights sum to 1).
 pub const GRID_VALID: f32 = 1.0 - 1e-4;
 
+/// What a `march_pixels` pipeline is specialised for (its override constants): only the
+/// scene's method and effects are compiled in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct MarchVariant {
+    /// `METHOD`: 0 the direct method, else a [`GridMethod`].
+    method: u32,
+    /// `GRID_FILTERABLE` off even where the sampler filters.
+    manual_filtering: bool,
+    /// `CLIP_PLANES`.
+    clip_planes: u32,
+    /// `SHADING`.
+    shading: bool,
+}
+
 /// The ray-casting pipelines for one model (its faces are in the [`GpuModel`]).
 #[derive(Debug)]
 pub struct Raycaster {
@@ -330,10 +348,9 @@ pub struct Raycaster {
     /// Decide the criterion per frame where its bounds decide it ([`GridMethod::specialised`]);
     /// off: test it per sample always (tests compare the two).
     pub specialise: bool,
-    /// `march_pixels` per method (`METHOD`: 0 direct, else a [`GridMethod`]) and filtering,
-    /// specialised on first use.
+    /// `march_pixels` per [`MarchVariant`], specialised on first use.
     march_pipelines:
-        std::sync::Mutex<std::collections::HashMap<(u32, bool), wgpu::ComputePipeline>>,
+        std::sync::Mutex<std::collections::HashMap<MarchVariant, wgpu::ComputePipeline>>,
     /// The direct method's grid binding: one invalid voxel it never samples.
     placeholder_grid: wgpu::BindGroup,
 }
@@ -424,6 +441,7 @@ impl Raycaster {
         &self,
         ctx: &GpuContext,
         method: Option<GridMethod>,
+        set: &MarchSettings,
     ) -> Result<wgpu::ComputePipeline, GpuError> {
         let method = method.map_or(0, |m| m as u32);
         let mut map = self
@@ -433,7 +451,12 @@ impl Raycaster {
                 what: "ray-casting".into(),
                 message: e.to_string(),
             })?;
-        let key = (method, self.manual_filtering);
+        let key = MarchVariant {
+            method,
+            manual_filtering: self.manual_filtering,
+            clip_planes: set.clip.count,
+            shading: set.shading.is_some(),
+        };
         if let Some(p) = map.get(&key) {
             return Ok(p.clone());
         }
@@ -441,6 +464,8 @@ impl Raycaster {
         constants.push(("METHOD", method as f64));
         let filterable = ctx.features.float32_filterable && !self.manual_filtering;
         constants.push(("GRID_FILTERABLE", filterable as u32 as f64));
+        constants.push(("CLIP_PLANES", key.clip_planes as f64));
+        constants.push(("SHADING", key.shading as u32 as f64));
         let p = ctx.scoped("creating a march pipeline", || {
             ctx.device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -538,13 +563,13 @@ impl Raycaster {
         })?;
         let grid = match grid {
             Some((g, m)) if self.specialise => {
-                let radius = view.pixel_radius_bounds(&faces.model.bbox());
+                let radius = faces.radius_bounds(view);
                 m.specialised(radius, g.spec.voxel_diagonal(0))
                     .map(|m| (g, m))
             }
             other => other,
         };
-        let march_pipeline = self.march_pipeline(ctx, grid.map(|g| g.1))?;
+        let march_pipeline = self.march_pipeline(ctx, grid.map(|g| g.1), set)?;
         let grid_bind_group = match grid {
             Some((g, _)) => Some(self.grid_bind_group(ctx, model, g)?),
             None => None,
@@ -609,6 +634,11 @@ impl Raycaster {
                 let l = (o - view.eye).dot(view.forward);
                 v4(view.eye - o + l * view.forward, l as f32)
             },
+            clip: std::array::from_fn(|k| {
+                let [x, y, z, c] = set.clip.planes[k];
+                let n = glam::DVec3::new(x, y, z);
+                v4(n, (c - n.dot(o)) as f32)
+            }),
         };
         let (lo, hi) = tf.domain();
         let table = tf.bake(TF_ENTRIES);
@@ -661,6 +691,14 @@ impl Raycaster {
             ],
             tf: [lo as f32, hi as f32, TF_ENTRIES as f32, 0.0],
             chunk: [0, chunk_samples(ctx, set, model.spline_order()), 0, 0],
+            shade: set.shading.map_or([0.0; 4], |sh| {
+                [
+                    sh.ambient as f32,
+                    sh.diffuse as f32,
+                    sh.specular as f32,
+                    sh.shininess as f32,
+                ]
+            }),
         };
         let out = |label: &str, bytes: u64| {
             dev.create_buffer(&wgpu::BufferDescriptor {
