@@ -1,16 +1,23 @@
-// The ray-caster, direct method: the twin of crates/isovox-core/src/raycast.rs and
-// intersect.rs. Two passes, one invocation per pixel each (a third level of loops around Newton
-// miscompiles on lavapipe, so intersections and marching are separate kernels):
+// The ray-caster: the twin of crates/isovox-core/src/raycast.rs and intersect.rs (the direct
+// method line for line; the grid methods are held to it by image tests). Two passes, one
+// invocation per pixel each (a third level of loops around Newton miscompiles on lavapipe, so
+// intersections and marching are separate kernels):
 // 1. `intersect_pixels`: all ray/face intersections, refined by Newton on the exact face, sorted
 //    by depth, de-duplicated per block and paired into in/out segments per block (never by face
 //    orientation); written to `segments`, with the overflow and unpaired counts.
+// 2. `march_pixels`: the segments front to back, trimmed by the clipping planes; per sample
+//    Newton from the previous sample's parameter (cap, tolerance, pixel-frustum stop) or the
+//    grid, rho (and its gradient for shading), the transfer function, eq. 2.8 compositing over
+//    the real distance between approximated sample points, supersampling, early termination, the
+//    out point's scalar ends a segment; the background under the result. One kernel for every
+//    method, specialised by override constants (METHOD, CLIP_PLANES, SHADING).
 //
 // Why compute over sub-patch bounds rather than rasterising a tessellation into per-pixel
 // fragment lists: wgpu has no tessellation shaders, and a fixed tessellation misses pixels at
 // silhouettes (the exact face reaches past its polygon), which gives unpaired hits exactly where
 // accuracy matters; the conservative Bezier bounds of the sub-patches (intersect.rs) never miss a
 // face, every candidate is refined on the exact spline, and the same loop runs on the CPU in f64.
-// The cost is a loop over all sub-patches per pixel (a BVH or screen tiles are the optimisation).
+// Per screen tile only the sub-patches whose box projects into it are tested.
 //
 // The GPU runs intersect.rs's algorithm with the tangent seeds as a second pass, only for pixels
 // where the centre seeds left a block with an odd hit count: in f32 the extra seeds at a fold also
@@ -20,13 +27,9 @@
 //
 // Rows are rendered in bands (of whole tile rows) so long renders report progress and no dispatch
 // runs long enough to trip a driver watchdog. Each kernel runs one 16x16 workgroup per *active*
-// tile (`active_tiles`): a tile no patch box projects into has no segment to find or march, and
+// tile (`tile_pixel`): a tile no patch box projects into has no segment to find or march, and
 // lavapipe runs every instruction of a kernel for an invocation that returns early (a masked
 // return), so an early-out per pixel saved nothing there (case B: 12 of 192 tiles active).
-// 2. `march_pixels`: the segments front to back; per sample Newton from the previous sample's
-//    parameter (cap, tolerance, pixel-frustum stop), rho, the transfer function, eq. 2.8
-//    compositing over the real distance between approximated sample points, supersampling, early
-//    termination, the out point's scalar ends a segment; the background under the result.
 
 //#import faces
 

@@ -16,9 +16,10 @@
 mod common;
 
 use common::*;
+use isovox::core::Model;
 use isovox::core::raycast::{MarchSettings, View};
-use isovox::core::scene::{ClipPlane, Scene};
-use isovox::gpu::raycast::GridMethod;
+use isovox::core::scene::{ClipPlane, Scene, TransferFunction};
+use isovox::gpu::raycast::{Frame, GridMethod};
 use isovox_eval::delta_e_image;
 
 const SMALL: [u32; 2] = [96, 72];
@@ -47,6 +48,55 @@ fn with_clip(scene: &Scene, planes: &[ClipPlane]) -> Scene {
     s
 }
 
+/// The direct method of scene `s` on the GPU, held to the CPU f64 reference of the same scene
+/// (half the step, 40 supersampling steps, tight Newton) under the thesis gates (mean dE < 1,
+/// max dE < 5); no non-finite pixel, no truncated ray.
+fn gpu_direct_within_the_gates(
+    gpu: &Gpu,
+    model: &Model,
+    view: &View,
+    tf: &TransferFunction,
+    s: &Scene,
+    name: &str,
+) -> Frame {
+    let size = model.size();
+    let frame = gpu.render(
+        model,
+        view,
+        &MarchSettings::direct(&s.render, size),
+        tf,
+        s.background,
+    );
+    assert_eq!(frame.non_finite(), 0, "{name}: non-finite pixels");
+    assert_eq!(frame.truncated_pixels, 0, "{name}: truncated rays");
+    let reference = MarchSettings::reference(&s.render, size, 0.5 * s.render.step);
+    let cpu = cpu_render(model, view, &reference, tf, s.background);
+    let de = delta_e_image(&frame_image(&frame).to_srgb8(), &cpu.to_srgb8()).unwrap();
+    eprintln!(
+        "{name}: GPU direct vs CPU reference: mean dE {:.4}, max {:.3}",
+        de.mean, de.max
+    );
+    assert!(
+        de.mean < 1.0 && de.max < 5.0,
+        "{name}: mean dE {}, max {}",
+        de.mean,
+        de.max
+    );
+    frame
+}
+
+/// Asserts that the effect is visible: `a` and `b` differ by dE > 5 on more than 2% of the
+/// pixels.
+fn assert_visible(a: &Frame, b: &Frame, name: &str) {
+    let d = delta_e_image(&frame_image(a).to_srgb8(), &frame_image(b).to_srgb8()).unwrap();
+    let changed = d.values.iter().filter(|v| **v > 5.0).count();
+    eprintln!("{name}: {changed} pixels changed by dE > 5");
+    assert!(
+        changed > d.values.len() / 50,
+        "{name}: only {changed} pixels changed"
+    );
+}
+
 #[test]
 fn clipped_gpu_images_agree_with_the_cpu_reference() {
     let Some(gpu) = Gpu::new() else { return };
@@ -65,36 +115,13 @@ fn clipped_gpu_images_agree_with_the_cpu_reference() {
         ("top and side cuts", vec![top_cut(), side_cut()]),
     ] {
         let s = with_clip(&scene, &planes);
-        let set = MarchSettings::direct(&s.render, size);
-        assert_eq!(set.clip.count as usize, planes.len());
-        let frame = gpu.render(&model, &view, &set, &tf, s.background);
-        assert_eq!(frame.non_finite(), 0, "{name}: non-finite pixels");
-        assert_eq!(frame.truncated_pixels, 0, "{name}: truncated rays");
-        let reference = MarchSettings::reference(&s.render, size, 0.5 * s.render.step);
-        let cpu = cpu_render(&model, &view, &reference, &tf, s.background);
-        let de = delta_e_image(&frame_image(&frame).to_srgb8(), &cpu.to_srgb8()).unwrap();
-        eprintln!(
-            "{name}: GPU direct vs CPU reference: mean dE {:.4}, max {:.3}",
-            de.mean, de.max
+        assert_eq!(
+            MarchSettings::direct(&s.render, size).clip.count as usize,
+            planes.len()
         );
-        assert!(
-            de.mean < 1.0 && de.max < 5.0,
-            "{name}: mean dE {}, max {}",
-            de.mean,
-            de.max
-        );
-        // The cut is visible: the clipped image differs from the whole bar on many pixels.
-        let cut = delta_e_image(
-            &frame_image(&frame).to_srgb8(),
-            &frame_image(&plain).to_srgb8(),
-        )
-        .unwrap();
-        let changed = cut.values.iter().filter(|d| **d > 5.0).count();
-        eprintln!("{name}: {changed} pixels changed by dE > 5");
-        assert!(
-            changed > (SMALL[0] * SMALL[1] / 50) as usize,
-            "{name}: the cut changed only {changed} pixels"
-        );
+        let frame = gpu_direct_within_the_gates(&gpu, &model, &view, &tf, &s, name);
+        // The cut face shows the inside: the image differs from the whole bar.
+        assert_visible(&frame, &plain, name);
     }
 }
 
@@ -202,33 +229,8 @@ fn shaded_gpu_images_agree_with_the_cpu_reference() {
         ("shaded", shaded(&scene)),
         ("shaded, cut", shaded(&with_clip(&scene, &[top_cut()]))),
     ] {
-        let set = MarchSettings::direct(&s.render, size);
-        let frame = gpu.render(&model, &view, &set, &tf, s.background);
-        assert_eq!(frame.non_finite(), 0, "{name}: non-finite pixels");
-        let reference = MarchSettings::reference(&s.render, size, 0.5 * s.render.step);
-        let cpu = cpu_render(&model, &view, &reference, &tf, s.background);
-        let de = delta_e_image(&frame_image(&frame).to_srgb8(), &cpu.to_srgb8()).unwrap();
-        eprintln!(
-            "{name}: GPU direct vs CPU reference: mean dE {:.4}, max {:.3}",
-            de.mean, de.max
-        );
-        assert!(
-            de.mean < 1.0 && de.max < 5.0,
-            "{name}: mean dE {}, max {}",
-            de.mean,
-            de.max
-        );
-        let lit = delta_e_image(
-            &frame_image(&frame).to_srgb8(),
-            &frame_image(&plain).to_srgb8(),
-        )
-        .unwrap();
-        let changed = lit.values.iter().filter(|d| **d > 5.0).count();
-        eprintln!("{name}: {changed} pixels changed by dE > 5 against the unshaded image");
-        assert!(
-            changed > (SMALL[0] * SMALL[1] / 50) as usize,
-            "{name}: shading changed only {changed} pixels"
-        );
+        let frame = gpu_direct_within_the_gates(&gpu, &model, &view, &tf, &s, name);
+        assert_visible(&frame, &plain, name);
     }
 }
 

@@ -530,3 +530,42 @@ fn a_constant_field_renders_with_the_low_end_colour() {
     );
     assert!(ok && err.contains("the field is constant (3)"), "{err}");
 }
+
+#[test]
+fn bad_clipping_planes() {
+    let f = Files::new("clip");
+    let png = f.path("x.png");
+    let render = |extra: &[&str], parts: &[&str]| {
+        let mut a = vec![
+            "render",
+            "builtin:twisted_bar",
+            "--size",
+            "8x6",
+            "-o",
+            png.as_str(),
+        ];
+        a.extend_from_slice(extra);
+        fails(&a, parts)
+    };
+    render(
+        &["--clip", "1,2"],
+        &["'1,2' for '--clip <CLIP>': '1,2' is not OX,OY,OZ,NX,NY,NZ (six numbers"],
+    );
+    render(
+        &["--clip", "0,0,0,0,0,0"],
+        &["'0,0,0,0,0,0': the normal is zero"],
+    );
+    render(
+        &["--clip", "0,0,0,nan,0,1"],
+        &["'nan' is not a finite number"],
+    );
+    render(&["--clip", "-1,0,0,x,0,1"], &["'x' is not a finite number"]);
+    let mut seven = Vec::new();
+    for _ in 0..7 {
+        seven.extend_from_slice(&["--clip", "0,0,0,0,0,1"]);
+    }
+    render(
+        &seven,
+        &["--clip: 7 clipping planes (0 in the scene, 7 given); at most 6 are supported"],
+    );
+}

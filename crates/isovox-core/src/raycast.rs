@@ -158,12 +158,7 @@ impl View {
         let (px, py) = (2.0 / self.width as f64, 2.0 / self.height as f64);
         let mut lo = DVec3::INFINITY;
         let mut hi = DVec3::NEG_INFINITY;
-        for k in 0..8 {
-            let p = DVec3::new(
-                if k & 1 == 0 { aabb.min.x } else { aabb.max.x },
-                if k & 2 == 0 { aabb.min.y } else { aabb.max.y },
-                if k & 4 == 0 { aabb.min.z } else { aabb.max.z },
-            );
+        for p in aabb.corners() {
             let e = self.eye_space(p);
             lo = lo.min(e);
             hi = hi.max(e);
@@ -706,12 +701,7 @@ pub fn box_tiles(view: &View, aabb: &crate::volume::Aabb) -> Option<[u32; 4]> {
         f64::INFINITY,
         f64::NEG_INFINITY,
     );
-    for c in 0..8 {
-        let p = DVec3::new(
-            if c & 1 == 0 { aabb.min.x } else { aabb.max.x },
-            if c & 2 == 0 { aabb.min.y } else { aabb.max.y },
-            if c & 4 == 0 { aabb.min.z } else { aabb.max.z },
-        );
+    for p in aabb.corners() {
         let e = view.eye_space(p);
         if e.z >= -1e-12 * (1.0 + e.length()) {
             return Some([0, tiles_x - 1, 0, tiles_y - 1]);

@@ -72,6 +72,16 @@ impl Aabb {
     pub fn center(&self) -> DVec3 {
         0.5 * (self.min + self.max)
     }
+    /// The eight corners (bit 0 of the index picks x's max, bit 1 y's, bit 2 z's).
+    pub fn corners(&self) -> [DVec3; 8] {
+        std::array::from_fn(|c| {
+            DVec3::new(
+                if c & 1 == 0 { self.min.x } else { self.max.x },
+                if c & 2 == 0 { self.min.y } else { self.max.y },
+                if c & 4 == 0 { self.min.z } else { self.max.z },
+            )
+        })
+    }
     pub fn is_empty(&self) -> bool {
         !(self.min.x <= self.max.x && self.min.y <= self.max.y && self.min.z <= self.max.z)
     }

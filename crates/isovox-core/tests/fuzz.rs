@@ -4,6 +4,10 @@
 //! (`tests/malformed.rs` fuzzes the `.g2` and G+Smo readers.)
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::{data_dir, ifem_file};
+
 use isovox_core::LoadError;
 use isovox_core::formats::ifem::{list_fields, read_ifem};
 use isovox_core::scene::{CASES, Scene, TfDomain, TransferFunctionSpec};
@@ -425,46 +429,6 @@ fn a_scene_naming_a_missing_model_names_the_path() {
 }
 
 // ---- IFEM HDF5 ----
-
-/// The shared data folder, or `None` (skipped) where it is absent; with `CI` set, a failure.
-fn data_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"));
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "../shared/data not found at {} and CI is set",
-        dir.display()
-    );
-    println!("skipped: ../shared not found");
-    None
-}
-
-/// The trilinear unit cube as `.g2` text (as in `tests/malformed.rs`).
-const CUBE: &str = "700 1 0 0\n3 0\n2 2\n0 0 1 1\n2 2\n0 0 1 1\n2 2\n0 0 1 1\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n0 0 1\n1 0 1\n0 1 1\n1 1 1\n";
-
-/// A small IFEM-like file, as `ifem_file` in `tests/malformed.rs` builds it: basis B (the unit
-/// cube) at level 0 and scalar fields on it.
-fn ifem_file(fields: &[(&str, Vec<f64>)]) -> Vec<u8> {
-    let mut fb = hdf5_pure::FileBuilder::new();
-    let mut level = fb.create_group("0");
-    let mut basis = level.create_group("B");
-    let mut bg = basis.create_group("basis");
-    let text: Vec<i8> = CUBE.bytes().map(|b| b as i8).collect();
-    bg.create_dataset("1").with_i8_data(&text);
-    basis.add_group(bg.finish());
-    let mut fg = basis.create_group("fields");
-    for (name, values) in fields {
-        let mut g = fg.create_group(name);
-        g.create_dataset("1").with_f64_data(values);
-        fg.add_group(g.finish());
-    }
-    basis.add_group(fg.finish());
-    level.add_group(basis.finish());
-    fb.add_group(level.finish());
-    fb.finish().expect("hdf5 bytes")
-}
 
 fn small_file() -> Vec<u8> {
     ifem_file(&[

@@ -2,51 +2,18 @@
 //! and the problem, and never panics (a proptest feeds it mutated and random text).
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::{CUBE, data_dir, ifem_file};
+
 use isovox_core::formats::g2::{read_g2, read_g2_file};
 use isovox_core::formats::gismo::{read_gismo, write_gismo};
 use isovox_core::formats::ifem::{list_fields, read_ifem};
 use isovox_core::formats::{LoadOptions, load_model};
 use isovox_core::{KnotVector, SplineVolume};
 use proptest::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
-
-/// The shared data folder, or `None` (test skipped) where it is absent; with `CI` set, an absent
-/// folder fails the test.
-fn data_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"));
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    if std::env::var_os("CI").is_some() {
-        panic!(
-            "../shared/data not found at {} and CI is set",
-            dir.display()
-        );
-    }
-    println!("skipped: ../shared not found");
-    None
-}
-
-/// A trilinear unit cube; line numbers: 1 header, 2 `dim rational`, 3/5/7 `n order`,
-/// 4/6/8 knots, 9..=16 the control points.
-const CUBE: &str = "700 1 0 0
-3 0
-2 2
-0 0 1 1
-2 2
-0 0 1 1
-2 2
-0 0 1 1
-0 0 0
-1 0 0
-0 1 0
-1 1 0
-0 0 1
-1 0 1
-0 1 1
-1 1 1
-";
 
 /// The same cube, rational (homogeneous coefficients, weight last); points on lines 9..=16.
 const RCUBE: &str = "700 1 0 0
@@ -639,27 +606,6 @@ fn hdf5_field_not_present_lists_names() {
         .expect_err("no level 4")
         .to_string();
     check(&e, &["field 'p' not found at level 4"]);
-}
-
-/// Builds a small IFEM-like HDF5 file in memory: basis B (the unit cube) and fields.
-fn ifem_file(fields: &[(&str, Vec<f64>)]) -> Vec<u8> {
-    let mut fb = hdf5_pure::FileBuilder::new();
-    let mut level = fb.create_group("0");
-    let mut basis = level.create_group("B");
-    let mut bg = basis.create_group("basis");
-    let text: Vec<i8> = CUBE.bytes().map(|b| b as i8).collect();
-    bg.create_dataset("1").with_i8_data(&text);
-    basis.add_group(bg.finish());
-    let mut fg = basis.create_group("fields");
-    for (name, values) in fields {
-        let mut g = fg.create_group(name);
-        g.create_dataset("1").with_f64_data(values);
-        fg.add_group(g.finish());
-    }
-    basis.add_group(fg.finish());
-    level.add_group(basis.finish());
-    fb.add_group(level.finish());
-    fb.finish().expect("hdf5 bytes")
 }
 
 #[test]

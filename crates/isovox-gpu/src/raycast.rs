@@ -74,9 +74,9 @@ const CHUNK_LOOP_BUDGET: u32 = 32768;
 /// Samples per ray in one march chunk. Where the adapter ends an invocation's loops after a
 /// fixed number of iterations ([`GpuContext::loop_iteration_limit`]), the budget over a
 /// conservative count of loop iterations per sample: the supersampling sub-steps, and per Newton
-/// iteration (plus the initial evaluation, up to 4 halvings, the field, shading's gradient) a tensor-product
-/// evaluation of `order^3` terms with its `3 order^2` basis steps and span searches. Elsewhere
-/// one chunk holds the whole ray.
+/// iteration (plus the initial evaluation, up to 4 halvings, the field, shading's gradient) a
+/// tensor-product evaluation of `order^3` terms with its `3 order^2` basis steps and span
+/// searches. Elsewhere one chunk holds the whole ray.
 pub fn chunk_samples(ctx: &GpuContext, set: &MarchSettings, spline_order: u32) -> u32 {
     if ctx.loop_iteration_limit().is_none() {
         return set.max_samples.max(1);

@@ -197,6 +197,21 @@ impl Voxelizer {
         })
     }
 
+    /// [`Voxelizer::check`] for the levels and budget of `opts` (all mip levels and
+    /// [`default_memory_budget`] by default): the levels and bytes the grid will have.
+    pub fn check_request(
+        ctx: &GpuContext,
+        spec: &GridSpec,
+        opts: &VoxelizeOptions,
+    ) -> Result<(u32, u64), GpuError> {
+        let full = spec.full_mip_count();
+        let levels = opts.levels.unwrap_or(full).clamp(1, full);
+        let budget = opts
+            .memory_budget
+            .unwrap_or_else(|| default_memory_budget(ctx));
+        Ok((levels, Self::check(ctx, spec, levels, budget)?))
+    }
+
     /// Checks a grid request against the device limits and the memory budget, before allocating.
     pub fn check(
         ctx: &GpuContext,
@@ -329,14 +344,7 @@ impl Voxelizer {
     ) -> Result<VoxelGrid, GpuError> {
         let start = std::time::Instant::now();
         let spec = &cpu.spec;
-        let levels = opts
-            .levels
-            .unwrap_or(spec.full_mip_count())
-            .clamp(1, spec.full_mip_count());
-        let budget = opts
-            .memory_budget
-            .unwrap_or_else(|| default_memory_budget(ctx));
-        let bytes = Self::check(ctx, spec, levels, budget)?;
+        let (levels, bytes) = Self::check_request(ctx, spec, opts)?;
         if cpu.data.len() as u64 != spec.voxel_count() {
             return Err(GpuError::Internal {
                 what: "uploading a voxel grid".into(),
@@ -394,14 +402,7 @@ impl Voxelizer {
         progress: &mut dyn FnMut(f32),
     ) -> Result<VoxelGrid, GpuError> {
         let start = std::time::Instant::now();
-        let levels = opts
-            .levels
-            .unwrap_or(spec.full_mip_count())
-            .clamp(1, spec.full_mip_count());
-        let budget = opts
-            .memory_budget
-            .unwrap_or_else(|| default_memory_budget(ctx));
-        let bytes = Self::check(ctx, spec, levels, budget)?;
+        let (levels, bytes) = Self::check_request(ctx, spec, opts)?;
         let dev = &ctx.device;
         let texture = Self::allocate(ctx, spec, levels)?;
         let level_view = |l: u32| {
@@ -742,14 +743,7 @@ impl VoxelSource {
             Self::CpuTwin { model: m, threads } => {
                 // The limits before the CPU grid is allocated (`upload` checks them too late
                 // for a grid of 100000^3).
-                let levels = opts
-                    .levels
-                    .unwrap_or(spec.full_mip_count())
-                    .clamp(1, spec.full_mip_count());
-                let budget = opts
-                    .memory_budget
-                    .unwrap_or_else(|| default_memory_budget(ctx));
-                Voxelizer::check(ctx, spec, levels, budget)?;
+                Voxelizer::check_request(ctx, spec, opts)?;
                 let start = std::time::Instant::now();
                 progress(0.0);
                 let cpu = isovox_core::voxel::voxelize_cpu(m, spec, &opts.newton, *threads);
