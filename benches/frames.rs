@@ -83,6 +83,10 @@ fn frames(c: &mut Criterion) {
                 }
                 .expect("frame")
             };
+            // A pipeline's first frame includes the driver's shader compilation (lavapipe
+            // compiles at the first dispatch: case A's direct frame read 2.7 s, the next 0.25 s),
+            // so the frame printed is the second.
+            render();
             let f = render();
             assert_eq!(
                 f.non_finite(),

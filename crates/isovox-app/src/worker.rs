@@ -253,7 +253,16 @@ fn render_request(
             })
         }
     };
-    match GridMethod::of(request.settings.method) {
+    let spec = GridSpec::for_model(model, request.settings.voxel_resolution.dims());
+    // No grid where the criterion can never hold for this camera: such a hybrid (or hierarchy)
+    // is the direct method, image for image (`GridMethod::plan`), so it needs no voxelization.
+    let grid_method = GridMethod::of(request.settings.method).filter(|m| {
+        up.gpu_model
+            .faces
+            .as_ref()
+            .is_none_or(|f| m.plan(f.radius_bounds(&view), &spec).0.is_some())
+    });
+    match grid_method {
         None => {
             let frame = up.raycaster.render_with_progress(
                 ctx,
@@ -268,7 +277,6 @@ fn render_request(
             Ok((frame, None))
         }
         Some(method) => {
-            let spec = GridSpec::for_model(model, request.settings.voxel_resolution.dims());
             let full = spec.full_mip_count();
             let levels = match method {
                 GridMethod::LodHierarchy => request.lod_levels.unwrap_or(full).clamp(1, full),

@@ -345,3 +345,21 @@ fn clipping_plane_and_shading_through_the_widgets() {
             .is_empty()
     );
 }
+
+#[test]
+fn a_hybrid_whose_criterion_never_holds_builds_no_grid() {
+    if !have_gpu() {
+        return;
+    }
+    let mut h = harness();
+    let direct = h.state().shown.as_ref().unwrap().frame.clone();
+    // V_d of a 24x24x64 grid (about 0.03) is above every pixel radius of the default view.
+    h.state_mut().settings.voxel_resolution = VoxelResolution::PerAxis([24, 24, 64]);
+    h.state_mut().settings.method = Method::HybridDirectThin;
+    settle(&mut h);
+    let app = h.state();
+    let shown = app.shown.as_ref().unwrap();
+    assert_eq!(shown.request.settings.method, Method::HybridDirectThin);
+    assert!(app.grid_info.is_none(), "a grid was built");
+    assert_eq!(shown.frame.rgba, direct.rgba);
+}
