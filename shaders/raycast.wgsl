@@ -685,26 +685,6 @@ fn world_gradient(j: mat3x3<f32>, g: vec3<f32>) -> vec3<f32> {
     return inverse3(jt, det) * g;
 }
 
-// voxel.rs `shown_field_gradient`: the shown field and its parameter gradient (yzw).
-fn shown_field_grad(b: Block, uvw: vec3<f32>) -> vec4<f32> {
-    if b.field.n.w > 0u {
-        let e = spline_eval(b.field, uvw);
-        return vec4<f32>(e.value.x, e.du.x, e.dv.x, e.dw.x);
-    }
-    let lo = domain_lo(b.geometry, 2u);
-    let hi = domain_hi(b.geometry, 2u);
-    return vec4<f32>((uvw.z - lo) / (hi - lo), 0.0, 0.0, 1.0 / (hi - lo));
-}
-
-fn shown_field(b: Block, uvw: vec3<f32>) -> f32 {
-    if b.field.n.w > 0u {
-        return spline_eval(b.field, uvw).value.x;
-    }
-    let lo = domain_lo(b.geometry, 2u);
-    let hi = domain_hi(b.geometry, 2u);
-    return (uvw.z - lo) / (hi - lo);
-}
-
 // The state a chunk starts from: the last chunk's; the host clears the buffer at the start of
 // a frame, and a zero state is a ray before its first sample.
 fn resume_state(slot: u32) -> MarchState {

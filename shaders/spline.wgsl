@@ -285,3 +285,24 @@ fn invert_newton(s: SplineDesc, x: vec3<f32>, seed: vec3<f32>, max_iters: u32, t
     return out;
 }
 
+// voxel.rs `shown_field`: the field a block shows at uvw: its field, or the parameter w
+// normalised to its domain (the voxelizer and the ray-caster alike).
+fn shown_field(b: Block, uvw: vec3<f32>) -> f32 {
+    if b.field.n.w > 0u {
+        return spline_eval(b.field, uvw).value.x;
+    }
+    let lo = domain_lo(b.geometry, 2u);
+    let hi = domain_hi(b.geometry, 2u);
+    return (uvw.z - lo) / (hi - lo);
+}
+
+// voxel.rs `shown_field_gradient`: the shown field and its parameter gradient (yzw).
+fn shown_field_grad(b: Block, uvw: vec3<f32>) -> vec4<f32> {
+    if b.field.n.w > 0u {
+        let e = spline_eval(b.field, uvw);
+        return vec4<f32>(e.value.x, e.du.x, e.dv.x, e.dw.x);
+    }
+    let lo = domain_lo(b.geometry, 2u);
+    let hi = domain_hi(b.geometry, 2u);
+    return vec4<f32>((uvw.z - lo) / (hi - lo), 0.0, 0.0, 1.0 / (hi - lo));
+}

@@ -33,16 +33,6 @@ struct VoxelParams {
 // Coarse seeds: xyz = parameter, w = block (as f32; negative = none).
 @group(1) @binding(3) var<storage, read_write> seeds: array<vec4<f32>>;
 
-// voxel.rs `shown_field`: the field, or the parameter w normalised to its domain.
-fn shown_field(b: Block, uvw: vec3<f32>) -> f32 {
-    if b.field.n.w > 0u {
-        return spline_eval(b.field, uvw).value.x;
-    }
-    let lo = domain_lo(b.geometry, 2u);
-    let hi = domain_hi(b.geometry, 2u);
-    return (uvw.z - lo) / (hi - lo);
-}
-
 struct Located {
     uvw: vec3<f32>,
     block: u32,

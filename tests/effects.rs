@@ -48,6 +48,12 @@ fn with_clip(scene: &Scene, planes: &[ClipPlane]) -> Scene {
     s
 }
 
+/// The direct method of scene `s` on the GPU (its clipping planes and shading included).
+fn direct(gpu: &Gpu, model: &Model, view: &View, tf: &TransferFunction, s: &Scene) -> Frame {
+    let set = MarchSettings::direct(&s.render, model.size());
+    gpu.render(model, view, &set, tf, s.background)
+}
+
 /// The direct method of scene `s` on the GPU, held to the CPU f64 reference of the same scene
 /// (half the step, 40 supersampling steps, tight Newton) under the thesis gates (mean dE < 1,
 /// max dE < 5); no non-finite pixel, no truncated ray.
@@ -60,13 +66,7 @@ fn gpu_direct_within_the_gates(
     name: &str,
 ) -> Frame {
     let size = model.size();
-    let frame = gpu.render(
-        model,
-        view,
-        &MarchSettings::direct(&s.render, size),
-        tf,
-        s.background,
-    );
+    let frame = direct(gpu, model, view, tf, s);
     assert_eq!(frame.non_finite(), 0, "{name}: non-finite pixels");
     assert_eq!(frame.truncated_pixels, 0, "{name}: truncated rays");
     let reference = MarchSettings::reference(&s.render, size, 0.5 * s.render.step);
@@ -103,13 +103,7 @@ fn clipped_gpu_images_agree_with_the_cpu_reference() {
     let (scene, model, tf) = scene("twisted_bar.toml");
     let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
     let size = model.size();
-    let plain = gpu.render(
-        &model,
-        &view,
-        &MarchSettings::direct(&scene.render, size),
-        &tf,
-        scene.background,
-    );
+    let plain = direct(&gpu, &model, &view, &tf, &scene);
     for (name, planes) in [
         ("top cut", vec![top_cut()]),
         ("top and side cuts", vec![top_cut(), side_cut()]),
@@ -130,14 +124,7 @@ fn planes_keeping_everything_or_nothing() {
     let Some(gpu) = Gpu::new() else { return };
     let (scene, model, tf) = scene("twisted_bar.toml");
     let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
-    let size = model.size();
-    let plain = gpu.render(
-        &model,
-        &view,
-        &MarchSettings::direct(&scene.render, size),
-        &tf,
-        scene.background,
-    );
+    let plain = direct(&gpu, &model, &view, &tf, &scene);
     // The whole bar lies on the kept side (z <= 3): the same image, bit for bit.
     let keep = with_clip(
         &scene,
@@ -146,13 +133,7 @@ fn planes_keeping_everything_or_nothing() {
             normal: [0.0, 0.0, 1.0],
         }],
     );
-    let kept = gpu.render(
-        &model,
-        &view,
-        &MarchSettings::direct(&keep.render, size),
-        &tf,
-        keep.background,
-    );
+    let kept = direct(&gpu, &model, &view, &tf, &keep);
     assert!(kept.rgba == plain.rgba && kept.stats == plain.stats);
     // Everything removed (z >= -3 is cut away): the background exactly, no samples.
     let none = with_clip(
@@ -162,13 +143,7 @@ fn planes_keeping_everything_or_nothing() {
             normal: [0.0, 0.0, 1.0],
         }],
     );
-    let empty = gpu.render(
-        &model,
-        &view,
-        &MarchSettings::direct(&none.render, size),
-        &tf,
-        none.background,
-    );
+    let empty = direct(&gpu, &model, &view, &tf, &none);
     assert!(empty.rgba.iter().all(|c| *c == none.background));
     assert_eq!(empty.stats.iter().map(|s| s[0]).sum::<u32>(), 0);
 }
@@ -217,14 +192,7 @@ fn shaded_gpu_images_agree_with_the_cpu_reference() {
     let Some(gpu) = Gpu::new() else { return };
     let (scene, model, tf) = scene("twisted_bar.toml");
     let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
-    let size = model.size();
-    let plain = gpu.render(
-        &model,
-        &view,
-        &MarchSettings::direct(&scene.render, size),
-        &tf,
-        scene.background,
-    );
+    let plain = direct(&gpu, &model, &view, &tf, &scene);
     for (name, s) in [
         ("shaded", shaded(&scene)),
         ("shaded, cut", shaded(&with_clip(&scene, &[top_cut()]))),

@@ -2,29 +2,16 @@
 //! round-trip. See `../shared/data/SOURCES.md` for where the files come from and what they hold.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::data_dir;
+
 use isovox_core::formats::g2::{read_g2, read_g2_file, write_g2, write_volumes};
 use isovox_core::formats::gismo::{read_gismo, write_gismo};
 use isovox_core::formats::ifem::{list_fields, read_ifem, read_ifem_with_warnings};
 use isovox_core::formats::{LoadOptions, load_model};
 use isovox_core::{Model, SplineVolume};
 use std::path::{Path, PathBuf};
-
-/// The shared data folder, or `None` (test skipped) where it is absent; with `CI` set, an absent
-/// folder fails the test.
-fn data_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"));
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    if std::env::var_os("CI").is_some() {
-        panic!(
-            "../shared/data not found at {} and CI is set",
-            dir.display()
-        );
-    }
-    println!("skipped: ../shared not found");
-    None
-}
 
 /// A small deterministic generator (xorshift64*), so "random" points are reproducible.
 struct Rng(u64);

@@ -119,33 +119,8 @@ impl Raycaster {
                 grid.spec.res[2] as f32,
             ],
         };
-        let sampler = crate::voxelize::VoxelGrid::sampler(ctx);
         ctx.scoped("binding the voxel grid", || {
-            let ub = ctx
-                .device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("grid params"),
-                    contents: bytemuck::bytes_of(&params),
-                    usage: wgpu::BufferUsages::UNIFORM,
-                });
-            ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("grid"),
-                layout: &self.grid_layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: wgpu::BindingResource::TextureView(&grid.view),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::Sampler(&sampler),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: ub.as_entire_binding(),
-                    },
-                ],
-            })
+            grid_group(ctx, &self.grid_layout, &grid.view, &params, "grid")
         })
     }
 }
@@ -1033,19 +1008,37 @@ fn placeholder_grid(ctx: &GpuContext, layout: &wgpu::BindGroupLayout) -> wgpu::B
         view_formats: &[],
     });
     let view = texture.create_view(&Default::default());
+    grid_group(
+        ctx,
+        layout,
+        &view,
+        &GridParams::default(),
+        "placeholder grid",
+    )
+}
+
+/// The ray-caster's group 3: a grid texture, the grid sampler and the grid's parameters.
+fn grid_group(
+    ctx: &GpuContext,
+    layout: &wgpu::BindGroupLayout,
+    view: &wgpu::TextureView,
+    params: &GridParams,
+    label: &str,
+) -> wgpu::BindGroup {
+    let dev = &ctx.device;
     let params = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("placeholder grid params"),
-        contents: bytemuck::bytes_of(&GridParams::default()),
+        label: Some(label),
+        contents: bytemuck::bytes_of(params),
         usage: wgpu::BufferUsages::UNIFORM,
     });
     let sampler = crate::voxelize::VoxelGrid::sampler(ctx);
     dev.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("placeholder grid"),
+        label: Some(label),
         layout,
         entries: &[
             wgpu::BindGroupEntry {
                 binding: 0,
-                resource: wgpu::BindingResource::TextureView(&view),
+                resource: wgpu::BindingResource::TextureView(view),
             },
             wgpu::BindGroupEntry {
                 binding: 1,
