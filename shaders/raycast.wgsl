@@ -630,26 +630,48 @@ struct Accum {
     alpha: f32,
 }
 
-// raycast.rs `Accum::add` (eq. 2.8).
+// raycast.rs `Accum::add` (eq. 2.8), with early termination at mp.f.y: the sample that
+// carries the opacity there takes all the transparency left.
 fn composite(acc: Accum, c: vec4<f32>, ds: f32) -> Accum {
     let a_src = clamp(c.a, 0.0, 1.0);
     let t = pow(max(1.0 - a_src, 0.0), ds / mp.f.z);
-    let w = (1.0 - acc.alpha) * (1.0 - t);
+    var w = (1.0 - acc.alpha) * (1.0 - t);
     var out: Accum;
+    if acc.alpha + w >= mp.f.y {
+        w = 1.0 - acc.alpha;
+        out.alpha = 1.0;
+    } else {
+        out.alpha = acc.alpha + w;
+    }
     out.rgb = acc.rgb + w * c.rgb;
-    out.alpha = acc.alpha + w;
     return out;
 }
 
-// raycast.rs `Accum::add_interval`: n + 1 linearly interpolated sub-steps.
-// With SHADING the lighting (`light_of`) is interpolated the same way and applies to the colour.
-fn composite_interval(acc_in: Accum, s0: f32, s1: f32, l0: vec2<f32>, l1: vec2<f32>, ds: f32) -> Accum {
+// The scalar between two samples (raycast.rs `ScalarInterpolation`): linear unless the scene
+// asks for cubic Hermite, which needs the field's derivative along the ray at every sample.
+override HERMITE: bool = false;
+
+// raycast.rs `cubic_hermite`: at f in [0, 1], end derivatives d0, d1 scaled by the length.
+fn cubic_hermite(s0: f32, s1: f32, d0: f32, d1: f32, f: f32) -> f32 {
+    let f2 = f * f;
+    let f3 = f2 * f;
+    return (2.0 * f3 - 3.0 * f2 + 1.0) * s0 + (f3 - 2.0 * f2 + f) * d0 + (3.0 * f2 - 2.0 * f3) * s1
+        + (f3 - f2) * d1;
+}
+
+// raycast.rs `Accum::add_interval`: n + 1 sub-steps, the scalar interpolated linearly or (HERMITE)
+// from the end slopes m0, m1 (derivatives along the ray). With SHADING the lighting (`light_of`)
+// is interpolated linearly and applies to the colour.
+fn composite_interval(acc_in: Accum, s0: f32, s1: f32, m0: f32, m1: f32, l0: vec2<f32>, l1: vec2<f32>, ds: f32) -> Accum {
     var acc = acc_in;
     let k = mp.u.x + 1u;
     let sub = ds / f32(k);
     for (var j = 1u; j <= k; j++) {
         let f = f32(j) / f32(k);
-        let s = s0 + (s1 - s0) * f;
+        var s = s0 + (s1 - s0) * f;
+        if HERMITE {
+            s = cubic_hermite(s0, s1, m0 * ds, m1 * ds, f);
+        }
         var c = transfer(s);
         if SHADING {
             let lt = l0 + (l1 - l0) * f;
@@ -877,6 +899,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     var x_prev = st.x_prev.xyz;
     var s_prev = st.p.w;
     var light_prev = st.light.xy;
+    var slope_prev = st.light.z;
     var have_prev = st.x_prev.w != 0.0;
     var b = 0u;
     var span = vec2<f32>(0.0);
@@ -970,6 +993,8 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         var x = g;
         var s = 0.0;
         var light = vec2<f32>(1.0, 0.0);
+        // The field's derivative along the ray (HERMITE).
+        var slope = 0.0;
         var valid = true;
         var spline = boundary || use_level == 0u;
         // Thick: a spline sample where the grid has no data.
@@ -986,8 +1011,12 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             }
             if gs.y > 0.0 {
                 s = gs.x;
-                if SHADING {
-                    light = light_of(grid_gradient(g, gs.x, use_level - 1u), d);
+                if SHADING || HERMITE {
+                    let grad = grid_gradient(g, gs.x, use_level - 1u);
+                    if SHADING {
+                        light = light_of(grad, d);
+                    }
+                    slope = dot(grad, d);
                 }
                 grid_samples += 1u;
                 after_grid = true;
@@ -1021,24 +1050,33 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             let inv = invert_newton(blocks[b].geometry, g, seed, iters, max(mp.f.w, frustum), 4u);
             p = inv.uvw;
             x = inv.point;
-            if SHADING {
+            if SHADING || HERMITE {
                 let fg = shown_field_grad(blocks[b], p);
                 s = fg.x;
-                light = light_of(world_gradient(inv.jac, fg.yzw), d);
+                let grad = world_gradient(inv.jac, fg.yzw);
+                if SHADING {
+                    light = light_of(grad, d);
+                }
+                slope = dot(grad, d);
             } else {
                 s = shown_field(blocks[b], p);
             }
             spline_samples += 1u;
             after_grid = false;
         }
+        if HERMITE && !(abs(slope) < 3.4e38) {
+            // A singular Jacobian's overflow: no slope rather than a non-finite scalar.
+            slope = 0.0;
+        }
         samples += 1u;
         if valid {
             if have_prev {
-                acc = composite_interval(acc, s_prev, s, light_prev, light, length_of(x - x_prev));
+                acc = composite_interval(acc, s_prev, s, slope_prev, slope, light_prev, light, length_of(x - x_prev));
             }
             x_prev = x;
             s_prev = s;
             light_prev = light;
+            slope_prev = slope;
             have_prev = true;
         }
         if last {
@@ -1055,7 +1093,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         vec4<f32>(x_prev, select(0.0, 1.0, have_prev)),
         vec4<u32>(seg, i, samples, flags),
         vec4<u32>(spline_samples, grid_samples, level, max_level),
-        vec4<f32>(light_prev, 0.0, 0.0),
+        vec4<f32>(light_prev, slope_prev, 0.0),
     );
     if paused {
         atomicAdd(&active_rays, 1u);

@@ -902,6 +902,24 @@ impl IsovoxApp {
                     .range(0..=isovox_core::scene::MAX_SUPERSAMPLING),
             );
         });
+        {
+            use isovox_core::scene::ScalarInterpolation;
+            let mut hermite = self.settings.interpolation == ScalarInterpolation::CubicHermite;
+            if ui
+                .checkbox(&mut hermite, "cubic Hermite scalar (field derivative)")
+                .on_hover_text(
+                    "The scalar between two samples from their values and the field's \
+                     derivatives along the ray: the same accuracy at a larger step",
+                )
+                .changed()
+            {
+                self.settings.interpolation = if hermite {
+                    ScalarInterpolation::CubicHermite
+                } else {
+                    ScalarInterpolation::Linear
+                };
+            }
+        }
         ui.horizontal(|ui| {
             labelled(
                 ui,

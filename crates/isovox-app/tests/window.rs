@@ -328,10 +328,27 @@ fn clipping_plane_and_shading_through_the_widgets() {
     let shown = app.shown.as_ref().unwrap();
     assert!(shown.request.settings.shading.is_some());
     assert_ne!(shown.frame.rgba, clipped.rgba);
-    // Both are part of the saved scene.
+    let shaded = shown.frame.clone();
+    // Hermite interpolation of the scalar: a new frame, with the same shading and plane.
+    h.get_by_label("cubic Hermite scalar (field derivative)")
+        .click();
+    settle(&mut h);
+    let app = h.state();
+    let shown = app.shown.as_ref().unwrap();
+    assert_eq!(
+        shown.request.settings.interpolation,
+        isovox_core::scene::ScalarInterpolation::CubicHermite
+    );
+    assert_ne!(shown.frame.rgba, shaded.rgba);
+    assert_eq!(shown.frame.non_finite(), 0);
+    // All three are part of the saved scene.
     let scene = app.current_scene();
     assert_eq!(scene.render.clip_planes.len(), 1);
     assert!(scene.render.shading.is_some());
+    assert_eq!(
+        scene.render.interpolation,
+        isovox_core::scene::ScalarInterpolation::CubicHermite
+    );
     h.get_by_label("Remove").click();
     settle(&mut h);
     assert!(

@@ -105,6 +105,11 @@ enum Command {
         /// shininess 24).
         #[arg(long)]
         shading: bool,
+        /// The scalar between two samples: `linear` (the thesis') or `cubic_hermite` (from the
+        /// field's derivative along the ray; the same accuracy at a larger step) (default: the
+        /// scene's).
+        #[arg(long, value_parser = parse_interpolation)]
+        interpolation: Option<isovox_core::scene::ScalarInterpolation>,
         /// Sampling distance ds in model units (default: the scene's).
         #[arg(long, allow_hyphen_values = true)]
         step: Option<f64>,
@@ -149,6 +154,16 @@ fn parse_method(s: &str) -> Result<isovox_core::scene::Method, String> {
             .map(|m| m.name())
             .collect();
         format!("unknown method '{s}' (one of: {})", names.join(", "))
+    })
+}
+
+pub(crate) fn parse_interpolation(
+    s: &str,
+) -> Result<isovox_core::scene::ScalarInterpolation, String> {
+    use isovox_core::scene::ScalarInterpolation;
+    ScalarInterpolation::parse(s).ok_or_else(|| {
+        let names: Vec<&str> = ScalarInterpolation::ALL.iter().map(|m| m.name()).collect();
+        format!("unknown interpolation '{s}' (one of: {})", names.join(", "))
     })
 }
 
@@ -256,6 +271,7 @@ fn run(cli: Cli) -> Result<()> {
             samples,
             clip,
             shading,
+            interpolation,
             step,
             size,
             output,
@@ -274,6 +290,7 @@ fn run(cli: Cli) -> Result<()> {
                 samples,
                 clip,
                 shading,
+                interpolation,
             },
             step,
             size,
@@ -585,6 +602,8 @@ struct RenderOptions {
     clip: Vec<isovox_core::scene::ClipPlane>,
     /// Shading on (the scene's, or the default).
     shading: bool,
+    /// The scalar interpolation, replacing the scene's.
+    interpolation: Option<isovox_core::scene::ScalarInterpolation>,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -627,6 +646,9 @@ fn render(
     }
     if lod.shading && scene.render.shading.is_none() {
         scene.render.shading = Some(Default::default());
+    }
+    if let Some(i) = lod.interpolation {
+        scene.render.interpolation = i;
     }
     if let Some(s) = step
         && !(s.is_finite() && s > 0.0)

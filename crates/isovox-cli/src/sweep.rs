@@ -56,6 +56,10 @@ pub struct SweepArgs {
     pub grid: Option<crate::Resolution>,
     #[arg(long, value_enum, default_value_t = VoxelizerChoice::Auto)]
     pub voxelizer: VoxelizerChoice,
+    /// The scalar between two samples for every case, replacing the scenes' (`linear`,
+    /// `cubic_hermite`); the reference stays linear at its fine step.
+    #[arg(long, value_parser = crate::parse_interpolation)]
+    pub interpolation: Option<isovox_core::scene::ScalarInterpolation>,
     /// A smoke run for CI: 64x48, 2 rows (2x and 1x the scene's step), 1 frame, a 48-voxel grid
     /// (size, rows and grid unless given).
     #[arg(long)]
@@ -117,10 +121,15 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
     } else {
         args.cases.clone()
     };
-    let cases: Vec<Case> = names
+    let mut cases: Vec<Case> = names
         .iter()
         .map(|n| resolve_case(n))
         .collect::<Result<_>>()?;
+    if let Some(i) = args.interpolation {
+        for c in &mut cases {
+            c.scene.render.interpolation = i;
+        }
+    }
     let out = &args.out;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let methods: Vec<Method> = args.methods.clone().unwrap_or_else(|| {
@@ -280,10 +289,11 @@ fn sweep_case(
             fmt_step(rset.step)
         ),
         format!(
-            "rows: step {} ... {} (halving), {} supersampling steps, Newton at most {} iterations, early termination at alpha {}",
+            "rows: step {} ... {} (halving), {} supersampling steps ({} scalar), Newton at most {} iterations, early termination at alpha {}",
             fmt_step(steps[0]),
             fmt_step(smallest),
             scene.render.supersampling,
+            scene.render.interpolation.name(),
             scene.render.newton_max_iters,
             scene.render.early_termination_alpha
         ),

@@ -568,4 +568,8 @@ fn bad_clipping_planes() {
         &seven,
         &["--clip: 7 clipping planes (0 in the scene, 7 given); at most 6 are supported"],
     );
+    render(
+        &["--interpolation", "cubic"],
+        &["unknown interpolation 'cubic' (one of: linear, cubic_hermite)"],
+    );
 }

@@ -12,8 +12,14 @@
 //!    transfer function;
 //! 4. front-to-back compositing of non-associated colours with the standard length `l` (eq. 2.8),
 //!    using the real distance between the approximated sample points `|phi(p_i) - phi(p_{i-1})|`,
-//!    with `n` extra linearly interpolated scalar steps between two samples (supersampling); the
-//!    scalar at the out intersection ends the segment; early ray termination at `early_alpha`;
+//!    with `n` extra interpolated scalar steps between two samples (supersampling: linear, or
+//!    cubic Hermite from the field's derivative along the ray); the scalar at the out
+//!    intersection ends the segment; early ray termination once the opacity reaches
+//!    `early_alpha`: the sub-step that reaches it takes all the transparency left (it stands in
+//!    for what lies behind), so that a stopped ray shows no background. Letting the background
+//!    through the last `1 - alpha` instead makes the image depend on how far the last step
+//!    overshoots `early_alpha`: at a coarse step by up to one step's opacity, which in dark
+//!    opaque regions is several dE (case C's direct method met the gates only at step 0.001);
 //! 5. the background composited under the result.
 
 use crate::intersect::{
@@ -22,7 +28,7 @@ use crate::intersect::{
 };
 use crate::inversion::InversionOptions;
 use crate::model::Model;
-use crate::scene::{Camera, MAX_CLIP_PLANES, TransferFunction};
+use crate::scene::{Camera, MAX_CLIP_PLANES, ScalarInterpolation, TransferFunction};
 use crate::voxel::shown_field;
 use glam::DVec3;
 
@@ -216,6 +222,8 @@ pub struct MarchSettings {
     pub clip: Clip,
     /// The scene's local illumination, if any.
     pub shading: Option<crate::scene::Shading>,
+    /// The scalar between two samples.
+    pub interpolation: ScalarInterpolation,
 }
 
 /// A sample's lighting `[factor on the colour, specular term]` for the world-space field
@@ -245,23 +253,57 @@ pub fn world_gradient(j: glam::DMat3, g: DVec3) -> DVec3 {
     j.transpose().inverse() * g
 }
 
-/// The lighting of the spline sample at parameter `p` of `block` (`[1, 0]`, unlit, without
-/// shading) and its field value.
-fn lit_sample(
+/// What a sample gives the compositing: the field value, its lighting (`[1, 0]`, unlit, without
+/// shading) and the field's derivative along the ray (0 unless the interpolation is Hermite).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct FieldSample {
+    s: f64,
+    light: [f64; 2],
+    slope: f64,
+}
+
+/// The spline sample at parameter `p` of `block`: the gradient only where shading or Hermite
+/// interpolation needs it.
+fn field_sample(
     model: &Model,
     block: usize,
     p: [f64; 3],
     dir: DVec3,
-    shading: Option<&crate::scene::Shading>,
-) -> (f64, [f64; 2]) {
-    match shading {
-        None => (shown_field(model, block, p), [1.0, 0.0]),
-        Some(sh) => {
-            let (s, g) = crate::voxel::shown_field_gradient(model, block, p);
-            let (_, j) = model.blocks[block].geometry.point_jacobian(p);
-            (s, light(sh, world_gradient(j, g), dir))
-        }
+    set: &MarchSettings,
+) -> FieldSample {
+    let hermite = set.interpolation == ScalarInterpolation::CubicHermite;
+    if set.shading.is_none() && !hermite {
+        return FieldSample {
+            s: shown_field(model, block, p),
+            light: [1.0, 0.0],
+            slope: 0.0,
+        };
     }
+    let (s, g) = crate::voxel::shown_field_gradient(model, block, p);
+    let (_, j) = model.blocks[block].geometry.point_jacobian(p);
+    let grad = world_gradient(j, g);
+    FieldSample {
+        s,
+        light: set.shading.map_or([1.0, 0.0], |sh| light(&sh, grad, dir)),
+        // A singular Jacobian's overflow: no slope rather than a non-finite scalar.
+        slope: if hermite && grad.dot(dir).is_finite() {
+            grad.dot(dir)
+        } else {
+            0.0
+        },
+    }
+}
+
+/// The cubic Hermite interpolant at `f` in [0, 1] of an interval from `s0` to `s1` whose end
+/// derivatives, scaled by its length, are `d0` and `d1`. Twin of `cubic_hermite` in
+/// raycast.wgsl.
+pub fn cubic_hermite(s0: f64, s1: f64, d0: f64, d1: f64, f: f64) -> f64 {
+    let f2 = f * f;
+    let f3 = f2 * f;
+    (2.0 * f3 - 3.0 * f2 + 1.0) * s0
+        + (f3 - 2.0 * f2 + f) * d0
+        + (3.0 * f2 - 2.0 * f3) * s1
+        + (f3 - f2) * d1
 }
 
 /// Clipping planes as unit normal and offset, `(n, c)` in `planes[k] = [n.x, n.y, n.z, c]`: a
@@ -325,6 +367,7 @@ impl MarchSettings {
             max_samples: DEFAULT_MAX_SAMPLES,
             clip: Clip::new(&r.clip_planes),
             shading: r.shading,
+            interpolation: r.interpolation,
         }
     }
 
@@ -342,32 +385,55 @@ impl MarchSettings {
             max_samples: DEFAULT_MAX_SAMPLES * 8,
             clip: Clip::new(&r.clip_planes),
             shading: r.shading,
+            // Converged at the reference's step: the interpolation is the thesis'.
+            interpolation: ScalarInterpolation::Linear,
         }
     }
 }
 
 /// Revision of the CPU reference's output: bumped whenever a change alters its images (cached
 /// references are keyed by it). 2: camera-inside start hits, tangent touches, residual floor.
-pub const REFERENCE_REVISION: u32 = 2;
+/// 3: the sample that ends a ray takes all the transparency left.
+pub const REFERENCE_REVISION: u32 = 3;
 /// Supersampling steps of the reference (thesis 5.3).
 pub const REFERENCE_SUPERSAMPLING: u32 = 40;
 /// Default cap on samples per ray.
 pub const DEFAULT_MAX_SAMPLES: u32 = 1 << 14;
 
 /// Front-to-back accumulation of one ray (eq. 2.8, non-associated colours).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Accum {
     pub rgb: [f64; 3],
     pub alpha: f64,
+    /// The opacity at which the ray stops (`early_alpha`; 1: only at an opaque sample).
+    pub limit: f64,
 }
 
 impl Accum {
+    /// An empty ray that stops at opacity `limit`.
+    pub fn new(limit: f64) -> Self {
+        Self {
+            rgb: [0.0; 3],
+            alpha: 0.0,
+            limit,
+        }
+    }
+
     /// Composites a sample of colour `c` over a distance `ds` with standard length `l`, lit by
-    /// `light` (see [`light`]; `None`: unlit).
+    /// `light` (see [`light`]; `None`: unlit). A sample that carries the opacity to `limit` or
+    /// past it ends the ray: it takes all the transparency left (opacity 1), standing in for
+    /// what lies behind it, so no background shows through a stopped ray.
     pub fn add(&mut self, c: [f32; 4], light: Option<[f64; 2]>, ds: f64, l: f64) {
         let a_src = (c[3] as f64).clamp(0.0, 1.0);
         let t = (1.0 - a_src).powf(ds / l);
-        let w = (1.0 - self.alpha) * (1.0 - t);
+        let mut w = (1.0 - self.alpha) * (1.0 - t);
+        let alpha = if self.alpha + w >= self.limit {
+            // The sample where the ray stops takes all the transparency left.
+            w = 1.0 - self.alpha;
+            1.0
+        } else {
+            self.alpha + w
+        };
         for k in 0..3 {
             let ck = match light {
                 None => c[k] as f64,
@@ -375,18 +441,20 @@ impl Accum {
             };
             self.rgb[k] += w * ck;
         }
-        self.alpha += w;
+        self.alpha = alpha;
     }
 
     /// Composites the interval between two scalars (`s0` at the start, `s1` at the end, `ds`
-    /// long) as `n + 1` linearly interpolated sub-steps, the lighting interpolated the same way
-    /// (`light = [l0, l1]`, [`light`]; `None`: unlit).
+    /// long) as `n + 1` sub-steps: the scalar linearly interpolated, or cubic Hermite where
+    /// `slopes` gives its derivatives along the ray at the two ends; the lighting linearly
+    /// interpolated (`light = [l0, l1]`, [`light`]; `None`: unlit).
     #[allow(clippy::too_many_arguments)]
     pub fn add_interval(
         &mut self,
         tf: &TransferFunction,
         s0: f64,
         s1: f64,
+        slopes: Option<[f64; 2]>,
         light: Option<[[f64; 2]; 2]>,
         ds: f64,
         n: u32,
@@ -396,7 +464,10 @@ impl Accum {
         let sub = ds / k as f64;
         for j in 1..=k {
             let f = j as f64 / k as f64;
-            let s = s0 + (s1 - s0) * f;
+            let s = match slopes {
+                None => s0 + (s1 - s0) * f,
+                Some([m0, m1]) => cubic_hermite(s0, s1, m0 * ds, m1 * ds, f),
+            };
             let lt = light.map(|[a, b]| [a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f]);
             self.add(tf.eval(s), lt, sub, l);
         }
@@ -484,8 +555,9 @@ pub fn march_segment(
     } else {
         geo.point(p)
     };
-    let shading = set.shading.as_ref();
-    let (mut s_prev, mut light_prev) = lit_sample(model, b, p, dir, shading);
+    let shading = set.shading.is_some();
+    let hermite = set.interpolation == ScalarInterpolation::CubicHermite;
+    let mut prev = field_sample(model, b, p, dir, set);
     stats.samples += 1;
     stats.spline_samples += 1;
     let mut i = 1u32;
@@ -495,10 +567,10 @@ pub fn march_segment(
         }
         let along = i as f64 * set.step;
         let last = along >= length;
-        let (x, (s, light)) = if last && !cut_out {
+        let (x, cur) = if last && !cut_out {
             (
                 geo.point(seg.uvw_out),
-                lit_sample(model, b, seg.uvw_out, dir, shading),
+                field_sample(model, b, seg.uvw_out, dir, set),
             )
         } else {
             let g = g_in + along.min(length) * dir;
@@ -509,16 +581,17 @@ pub fn march_segment(
             };
             let (pn, xn) = sample_newton(model, b, g, p, set.newton_iters, set.newton_tol, frustum);
             p = pn;
-            (xn, lit_sample(model, b, pn, dir, shading))
+            (xn, field_sample(model, b, pn, dir, set))
         };
         stats.samples += 1;
         stats.spline_samples += 1;
         let ds = (x - x_prev).length();
         acc.add_interval(
             tf,
-            s_prev,
-            s,
-            shading.map(|_| [light_prev, light]),
+            prev.s,
+            cur.s,
+            hermite.then_some([prev.slope, cur.slope]),
+            shading.then_some([prev.light, cur.light]),
             ds,
             set.supersampling,
             set.standard_length,
@@ -531,8 +604,7 @@ pub fn march_segment(
             return;
         }
         x_prev = x;
-        s_prev = s;
-        light_prev = light;
+        prev = cur;
         i += 1;
     }
 }
@@ -561,7 +633,7 @@ pub fn render_pixel(
         unpaired: pair.unpaired,
         ..Default::default()
     };
-    let mut acc = Accum::default();
+    let mut acc = Accum::new(set.early_alpha);
     for seg in segs.iter() {
         if acc.alpha >= set.early_alpha || stats.capped {
             break;

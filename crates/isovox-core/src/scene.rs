@@ -21,6 +21,7 @@
 //! [render]
 //! method = "hybrid_direct_thin"
 //! step = 0.008
+//! interpolation = "cubic_hermite"        # default "linear" (the scalar between two samples)
 //! ```
 //!
 //! Reading is strict and every error names the file and the key path:
@@ -864,7 +865,9 @@ pub struct RenderSettings {
     pub step: f64,
     /// Extra linearly interpolated samples between two samples (thesis 2.4, default 20).
     pub supersampling: u32,
-    /// Accumulated opacity at which a ray stops (default 0.99), in (0, 1].
+    /// Accumulated opacity at which a ray stops (default 0.99), in (0, 1]: the sample that
+    /// reaches it takes all the transparency left, so no background shows through a stopped ray
+    /// at any sampling distance.
     pub early_termination_alpha: f64,
     /// Newton iteration cap per sample (default 8, thesis 5.2.1), 1..=256.
     pub newton_max_iters: u32,
@@ -884,6 +887,39 @@ pub struct RenderSettings {
     /// then no shading code runs).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shading: Option<Shading>,
+    /// How the scalar runs between two samples, for the supersampling steps (default `linear`,
+    /// the thesis'; `cubic_hermite` also uses the field's derivative along the ray).
+    pub interpolation: ScalarInterpolation,
+}
+
+/// The scalar between two samples, where the supersampling steps classify it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ScalarInterpolation {
+    /// Linear between the two samples' values (thesis 2.4).
+    #[default]
+    Linear,
+    /// Cubic Hermite from the two values and the field's derivatives along the ray, `grad rho .
+    /// d`: exact from the spline (`J^-T grad_u rho`) where the spline is sampled, from the grid
+    /// (central differences) where the grid is. Its error is O(ds^4) against linear's O(ds^2),
+    /// so a scene's gates hold at a larger step; it costs the field's gradient at each sample.
+    CubicHermite,
+}
+
+impl ScalarInterpolation {
+    pub const ALL: [Self; 2] = [Self::Linear, Self::CubicHermite];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Linear => "linear",
+            Self::CubicHermite => "cubic_hermite",
+        }
+    }
+
+    /// The interpolation of a name (`linear`, `cubic_hermite`).
+    pub fn parse(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.name() == name)
+    }
 }
 
 /// Local illumination of each sample from the field's gradient (a headlight at the eye,
@@ -924,6 +960,7 @@ impl Default for RenderSettings {
             standard_length: 0.008,
             clip_planes: Vec::new(),
             shading: None,
+            interpolation: ScalarInterpolation::Linear,
         }
     }
 }

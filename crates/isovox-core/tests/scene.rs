@@ -1034,3 +1034,27 @@ fn clip_planes_and_shading_parse_round_trip_and_fail_by_key() {
         "unknown field `glossy`",
     );
 }
+
+/// The scalar interpolation (`render.interpolation`): linear unless asked, round-tripped, and a
+/// wrong name named by its key.
+#[test]
+fn scalar_interpolation_parses_and_fails_by_key() {
+    use isovox_core::scene::ScalarInterpolation;
+    let base = parse(BASE).unwrap();
+    assert_eq!(base.render.interpolation, ScalarInterpolation::Linear);
+    let text = variant(
+        "standard_length = 0.008\n",
+        "standard_length = 0.008\ninterpolation = \"cubic_hermite\"\n",
+    );
+    let s = parse(&text).expect("parses");
+    assert_eq!(s.render.interpolation, ScalarInterpolation::CubicHermite);
+    assert_eq!(parse(&s.to_toml()).expect("round trip"), s);
+    expect_error(
+        &variant(
+            "standard_length = 0.008\n",
+            "standard_length = 0.008\ninterpolation = \"cubic\"\n",
+        ),
+        "render.interpolation",
+        "unknown variant `cubic`, expected `linear` or `cubic_hermite`",
+    );
+}

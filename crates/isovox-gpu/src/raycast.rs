@@ -10,7 +10,7 @@ use crate::model::{GpuModel, storage_entry, uniform_entry};
 use bytemuck::{Pod, Zeroable};
 use isovox_core::intersect::IntersectOptions;
 use isovox_core::raycast::{MarchSettings, View};
-use isovox_core::scene::TransferFunction;
+use isovox_core::scene::{ScalarInterpolation, TransferFunction};
 use wgpu::util::DeviceExt;
 
 /// Entries of the baked transfer-function table.
@@ -307,6 +307,8 @@ struct MarchVariant {
     clip_planes: u32,
     /// `SHADING`.
     shading: bool,
+    /// `HERMITE`.
+    hermite: bool,
 }
 
 /// The ray-casting pipelines for one model (its faces are in the [`GpuModel`]).
@@ -431,6 +433,7 @@ impl Raycaster {
             manual_filtering: self.manual_filtering,
             clip_planes: set.clip.count,
             shading: set.shading.is_some(),
+            hermite: set.interpolation == ScalarInterpolation::CubicHermite,
         };
         if let Some(p) = map.get(&key) {
             return Ok(p.clone());
@@ -441,6 +444,7 @@ impl Raycaster {
         constants.push(("GRID_FILTERABLE", filterable as u32 as f64));
         constants.push(("CLIP_PLANES", key.clip_planes as f64));
         constants.push(("SHADING", key.shading as u32 as f64));
+        constants.push(("HERMITE", key.hermite as u32 as f64));
         let p = ctx.scoped("creating a march pipeline", || {
             ctx.device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {

@@ -1,0 +1,170 @@
+//! What lets a scene meet the thesis gates with fewer samples per ray, on the adapter
+//! `GpuContext` finds (lavapipe in CI), small images, against the CPU f64 reference:
+//!
+//! - Early ray termination that lets no background through (the sample that reaches
+//!   `early_alpha` takes all the transparency left): in case C (opaque and black) the image no
+//!   longer depends on how far a coarse step overshoots, and the direct method meets the gates
+//!   at step 0.002 (before: only at 0.001).
+//! - Cubic Hermite scalar interpolation (`render.interpolation = "cubic_hermite"`): the GPU
+//!   agrees with its CPU twin, a grid method's slopes (central differences) stay within the
+//!   gates of the spline's, and at twice the scene's step it is closer to the reference than
+//!   linear interpolation in case A.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use common::*;
+use isovox::core::Model;
+use isovox::core::raycast::{MarchSettings, View};
+use isovox::core::scene::{ScalarInterpolation, Scene, TransferFunction};
+use isovox::gpu::raycast::GridMethod;
+use isovox_eval::{DeltaE, RgbaImage, delta_e_image};
+
+const SMALL: [u32; 2] = [128, 96];
+
+/// The CPU f64 reference of scene `s` (step 0.0005, as the sweep's, 40 supersampling steps,
+/// tight Newton, linear).
+fn reference(model: &Model, view: &View, tf: &TransferFunction, s: &Scene) -> RgbaImage {
+    let set = MarchSettings::reference(&s.render, model.size(), 0.0005);
+    cpu_render(model, view, &set, tf, s.background)
+}
+
+fn with(scene: &Scene, step: f64, interpolation: ScalarInterpolation) -> Scene {
+    let mut s = scene.clone();
+    s.render.step = step;
+    s.render.interpolation = interpolation;
+    s.validate().unwrap();
+    s
+}
+
+/// The GPU direct method of `s` against `reference` (8-bit sRGB, CIEDE2000 over all pixels).
+fn gpu_direct_de(
+    gpu: &Gpu,
+    model: &Model,
+    view: &View,
+    tf: &TransferFunction,
+    s: &Scene,
+    reference: &RgbaImage,
+) -> DeltaE {
+    let set = MarchSettings::direct(&s.render, model.size());
+    let frame = gpu.render(model, view, &set, tf, s.background);
+    assert_eq!(frame.non_finite(), 0);
+    assert_eq!(frame.truncated_pixels, 0);
+    delta_e_image(&frame_image(&frame).to_srgb8(), &reference.to_srgb8()).unwrap()
+}
+
+#[test]
+fn early_termination_without_background_meets_the_gates_at_twice_the_step_in_case_c() {
+    let Some(gpu) = Gpu::new() else { return };
+    let (scene, model, tf) = scene("case_c_artifacts.toml");
+    let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
+    let reference = reference(&model, &view, &tf, &scene);
+    let s = with(&scene, 0.002, ScalarInterpolation::Linear);
+    let de = gpu_direct_de(&gpu, &model, &view, &tf, &s, &reference);
+    eprintln!(
+        "case C, direct at step 0.002: mean dE {:.4}, max {:.3}",
+        de.mean, de.max
+    );
+    // The thesis gates. When a stopped ray let the background through its last 1 - alpha,
+    // this row had max dE 6.4 and 55 pixels above 5 at 256x192: at step 0.002 a stopped ray
+    // showed 0.3% to 1% of the white background, the reference about 1% (sRGB is steep near
+    // black).
+    assert!(
+        de.mean < 1.0 && de.max < 5.0,
+        "mean dE {}, max {}",
+        de.mean,
+        de.max
+    );
+}
+
+#[test]
+fn hermite_interpolation_on_the_gpu_agrees_with_its_cpu_twin() {
+    let Some(gpu) = Gpu::new() else { return };
+    let (scene, model, tf) = scene("twisted_bar.toml");
+    let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
+    let s = with(
+        &scene,
+        2.0 * scene.render.step,
+        ScalarInterpolation::CubicHermite,
+    );
+    // The same settings on both: the f64 twin of the direct method with Hermite.
+    let set = MarchSettings::direct(&s.render, model.size());
+    let cpu = cpu_render(&model, &view, &set, &tf, s.background);
+    let de = gpu_direct_de(&gpu, &model, &view, &tf, &s, &cpu);
+    eprintln!(
+        "Hermite, GPU vs CPU twin: mean dE {:.4}, max {:.3}",
+        de.mean, de.max
+    );
+    // Bounded by f32 against f64 (Newton's frustum stop lands on slightly different points)
+    // and the 4096-entry transfer-function table against the exact one.
+    assert!(
+        de.mean < 0.1 && de.max < 5.0,
+        "mean dE {}, max {}",
+        de.mean,
+        de.max
+    );
+    // Hermite changes the image at this step (it is not linear under another name).
+    let linear = with(&scene, 2.0 * scene.render.step, ScalarInterpolation::Linear);
+    let lin = gpu_direct_de(&gpu, &model, &view, &tf, &linear, &cpu);
+    assert!(
+        lin.mean > 2.0 * de.mean,
+        "linear vs the Hermite twin: mean dE {} (Hermite's GPU: {})",
+        lin.mean,
+        de.mean
+    );
+
+    // A grid method takes its slopes from the grid (central differences): within the gates of
+    // the direct method's spline slopes.
+    let mut setup = Setup::new(&gpu.ctx, model);
+    let direct = setup.direct(&s, &view, &tf);
+    let thick = setup.grid(
+        &s,
+        &view,
+        &tf,
+        GridMethod::ThickBoundaryAccurate,
+        [48, 48, 160],
+    );
+    assert_eq!(thick.non_finite(), 0);
+    let de = delta_e_image(
+        &frame_image(&thick).to_srgb8(),
+        &frame_image(&direct).to_srgb8(),
+    )
+    .unwrap();
+    eprintln!(
+        "Hermite, thick (grid slopes) vs direct (spline slopes): mean dE {:.4}, max {:.3}",
+        de.mean, de.max
+    );
+    assert!(
+        de.mean < 1.0 && de.max < 5.0,
+        "mean dE {}, max {}",
+        de.mean,
+        de.max
+    );
+}
+
+#[test]
+fn hermite_at_twice_the_step_is_closer_to_the_reference_than_linear() {
+    let Some(gpu) = Gpu::new() else { return };
+    let (scene, model, tf) = scene("case_a_switchover.toml");
+    let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
+    let reference = reference(&model, &view, &tf, &scene);
+    for step in [2.0 * scene.render.step, 4.0 * scene.render.step] {
+        let [lin, her] = [
+            ScalarInterpolation::Linear,
+            ScalarInterpolation::CubicHermite,
+        ]
+        .map(|i| gpu_direct_de(&gpu, &model, &view, &tf, &with(&scene, step, i), &reference));
+        eprintln!(
+            "case A at step {step}: linear mean dE {:.4} max {:.3}; Hermite mean {:.4} max {:.3}",
+            lin.mean, lin.max, her.mean, her.max
+        );
+        assert!(
+            her.mean < lin.mean && her.max < lin.max,
+            "step {step}: linear mean dE {} max {}, Hermite mean {} max {}",
+            lin.mean,
+            lin.max,
+            her.mean,
+            her.max
+        );
+    }
+}
