@@ -14,6 +14,11 @@ struct Patch {
     info: vec4<u32>,
     // xyz = unit normal at the centre, w = sin(cone + margin) (2: always nearly tangent)
     normal: vec4<f32>,
+    // The oriented box (intersect.rs `OrientedBox`; axis 2 = normal.xyz, axis 1 = axis 2 x
+    // axis 0): centre and lo along axis 0; axis 0 and hi along it; (lo, hi) along axes 1 and 2.
+    obb_centre: vec4<f32>,
+    obb_axis: vec4<f32>,
+    obb_extent: vec4<f32>,
 }
 
 @group(2) @binding(0) var<storage, read> patches: array<Patch>;

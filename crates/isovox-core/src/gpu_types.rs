@@ -193,8 +193,15 @@ pub struct GpuPatch {
     /// xyz = unit normal at the centre; w = sin(cone + margin) of `near_tangent`, or 2 when the
     /// cone is so wide that every ray counts as nearly tangent.
     pub normal: [f32; 4],
+    /// The oriented box ([`crate::intersect::OrientedBox`]; its axis 2 is `normal.xyz`, axis 1
+    /// their cross product): xyz = centre (model-local), w = lo along axis 0.
+    pub obb_centre: [f32; 4],
+    /// xyz = axis 0, w = hi along axis 0.
+    pub obb_axis: [f32; 4],
+    /// lo and hi along axis 1, lo and hi along axis 2.
+    pub obb_extent: [f32; 4],
 }
-const _: () = assert!(size_of::<GpuPatch>() == 80);
+const _: () = assert!(size_of::<GpuPatch>() == 128);
 
 /// The boundary faces and their sub-patches, packed for upload (model-local coordinates). Their
 /// knots live in the model's knot buffer ([`PackedModel::knots`]), so the WGSL face code is the
@@ -243,6 +250,15 @@ impl PackedFaces {
                 });
             }
         }
+        // The oriented-box test works on differences of model-sized vectors (the ray's anchor
+        // point and the box centre): its f32 rounding is relative to the model, not to the
+        // sub-patch, so the boxes grow by that.
+        let mut all = crate::volume::Aabb::EMPTY;
+        for patch in &set.patches {
+            all.include(patch.bbox.min - origin);
+            all.include(patch.bbox.max - origin);
+        }
+        let model_scale = all.min.abs().max(all.max.abs()).max_element() + all.diagonal();
         for patch in &set.patches {
             let f = patch.face as usize;
             let si = index[patch.block as usize][f];
@@ -264,7 +280,21 @@ impl PackedFaces {
             let (lo, hi) = (patch.bbox.min - origin, patch.bbox.max - origin);
             let m = 4e-7 * (lo.abs().max(hi.abs()).max_element() + patch.bbox.diagonal());
             let (lo, hi) = (lo - DVec3::splat(m), hi + DVec3::splat(m));
+            // The oriented box, grown the same way (unbounded: +-f32::MAX extents).
+            let ob = &patch.obb;
+            let oc = ob.centre - origin;
+            let om = 1e-6 * model_scale;
+            let ext = |k: usize| {
+                let f = |v: f64| v.clamp(-f32::MAX as f64, f32::MAX as f64) as f32;
+                (f(ob.lo[k] - om), f(ob.hi[k] + om))
+            };
+            let (e0, e1, e2) = (ext(0), ext(1), ext(2));
+            // The GPU takes axis 2 from `normal` and axis 1 as their cross product.
+            let axis0 = ob.axes[0];
             p.patches.push(GpuPatch {
+                obb_centre: [oc.x as f32, oc.y as f32, oc.z as f32, e0.0],
+                obb_axis: [axis0.x as f32, axis0.y as f32, axis0.z as f32, e0.1],
+                obb_extent: [e1.0, e1.1, e2.0, e2.1],
                 bbox_min: [lo.x as f32, lo.y as f32, lo.z as f32, 0.0],
                 bbox_max: [hi.x as f32, hi.y as f32, hi.z as f32, 0.0],
                 st: [

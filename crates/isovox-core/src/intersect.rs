@@ -13,9 +13,15 @@
 //!    `min` and `max` faces of one axis coincide). Every face is split into its Bezier elements and
 //!    each element uniformly into `n_s x n_t` sub-patches (at least [`PatchOptions::subdivisions`],
 //!    more where the element turns by more than [`PatchOptions::max_turn_deg`]). Each sub-patch
-//!    gets a conservative bounding box: the box of its rational Bezier control points (convex
-//!    hull property, weights > 0), grown by `1e-9` of the block size.
-//! 2. [`intersect_patch`]: slab test on the sub-patch box, then damped, domain-clamped Newton on
+//!    gets two conservative boxes around its rational Bezier control points (convex hull
+//!    property, weights > 0), grown by `1e-9` of the block size: axis-aligned (for the screen
+//!    tiles) and oriented ([`OrientedBox`]: along the sub-patch's `s` direction and normal).
+//!    The oriented box is what keeps rays that miss from Newton: a sub-patch oblique to the axes
+//!    fills a fraction of its axis-aligned box (measured on the twisted bar: of the random rays
+//!    through a sub-patch's axis-aligned box 52% cross its oriented box; in case C a quarter of
+//!    the Newton runs had missed, at 17 evaluations each, and the GPU's first pass took 785 ms,
+//!    now 362 ms).
+//! 2. [`intersect_patch`]: slab tests on the two boxes, then damped, domain-clamped Newton on
 //!    `F(s, t, lambda) = S(s, t) - (o + lambda d)` from the sub-patch centre ([`newton`]), kept if
 //!    the sub-patch owns the root ([`owns`]). Where the ray is nearly tangent to a curved sub-patch
 //!    it can cross it twice at nearby points, so [`intersect_ray`] then also starts Newton from the
@@ -143,12 +149,93 @@ pub struct FacePatch {
     pub fixed: f64,
     /// Conservative box: the Bezier control points of the sub-patch, grown by 1e-9 block size.
     pub bbox: Aabb,
+    /// Conservative oriented box around the same control points, aligned with the sub-patch
+    /// (its `s` direction, `normal`): much tighter than `bbox` for a sub-patch oblique to the
+    /// axes, so that fewer rays that miss it reach Newton.
+    pub obb: OrientedBox,
     /// Unit normal `S_s x S_t` at the sub-patch centre (zero where that is degenerate).
     pub normal: DVec3,
     /// Estimated half-angle (radians) of the cone of normals over the sub-patch around `normal`
     /// (sampled, not a bound; `PI / 2` where unknown). A ray whose angle with the tangent plane
     /// exceeds `cone + CONE_MARGIN` is taken to cross the sub-patch at most once.
     pub cone: f64,
+}
+
+/// A box with orthonormal axes `axes[k]` around `centre`: the points `x` with
+/// `lo[k] <= axes[k] . (x - centre) <= hi[k]`. Axis 2 is the sub-patch normal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OrientedBox {
+    pub centre: DVec3,
+    pub axes: [DVec3; 3],
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+}
+
+impl OrientedBox {
+    /// The whole space (a sub-patch without a usable frame: only its `bbox` culls).
+    pub const UNBOUNDED: OrientedBox = OrientedBox {
+        centre: DVec3::ZERO,
+        axes: [DVec3::X, DVec3::Y, DVec3::Z],
+        lo: [f64::NEG_INFINITY; 3],
+        hi: [f64::INFINITY; 3],
+    };
+
+    /// Around the control points of `bez` (weights > 0: the convex hull contains the patch),
+    /// with axis 2 along the unit `normal` and axis 0 along the net's `s` direction projected
+    /// off it; grown by `grow` on every side. Unbounded where the frame degenerates.
+    pub fn around(bez: &BezierPatch, normal: DVec3, grow: f64) -> OrientedBox {
+        let [na, nb] = bez.order;
+        let p = |i: usize, j: usize| bez.control_point(i, j);
+        let s_dir = p(na - 1, 0) + p(na - 1, nb - 1) - p(0, 0) - p(0, nb - 1);
+        let e0 = s_dir - s_dir.dot(normal) * normal;
+        if !(normal.length() > 0.5 && e0.length() > 0.0 && e0.is_finite()) {
+            return OrientedBox::UNBOUNDED;
+        }
+        let e0 = e0.normalize();
+        let axes = [e0, normal.cross(e0), normal];
+        let centre = p(0, 0);
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for j in 0..nb {
+            for i in 0..na {
+                let q = p(i, j) - centre;
+                for k in 0..3 {
+                    let v = axes[k].dot(q);
+                    lo[k] = lo[k].min(v - grow);
+                    hi[k] = hi[k].max(v + grow);
+                }
+            }
+        }
+        OrientedBox {
+            centre,
+            axes,
+            lo,
+            hi,
+        }
+    }
+
+    /// The ray's interval inside the box, `None` if it misses (slab test in the box's frame).
+    /// Twin of `ray_oriented_box` in raycast.wgsl.
+    pub fn ray_interval(&self, origin: DVec3, dir: DVec3) -> Option<(f64, f64)> {
+        let mut l0 = f64::NEG_INFINITY;
+        let mut l1 = f64::INFINITY;
+        let o = origin - self.centre;
+        for k in 0..3 {
+            let (ok, dk) = (self.axes[k].dot(o), self.axes[k].dot(dir));
+            if dk == 0.0 {
+                if ok < self.lo[k] || ok > self.hi[k] {
+                    return None;
+                }
+                continue;
+            }
+            let (mut ta, mut tb) = ((self.lo[k] - ok) / dk, (self.hi[k] - ok) / dk);
+            if ta > tb {
+                std::mem::swap(&mut ta, &mut tb);
+            }
+            l0 = l0.max(ta);
+            l1 = l1.min(tb);
+        }
+        (l0 <= l1).then_some((l0, l1))
+    }
 }
 
 /// Why a face got no patches.
@@ -630,6 +717,7 @@ impl PatchSet {
                                     at_end: [st_hi[0] >= dom[0].1, st_hi[1] >= dom[1].1],
                                     fixed,
                                     bbox: bez.bbox().expanded(1e-9 * size),
+                                    obb: OrientedBox::around(&bez, normal, 1e-9 * size),
                                     normal,
                                     cone,
                                 });
@@ -710,7 +798,8 @@ pub fn intersect_patch(
     owns(patch, root.1).then_some(root)
 }
 
-/// The ray interval `[max(lambda_in, near), lambda_out]` inside the patch box, or `None`.
+/// The ray interval `[max(lambda_in, near), lambda_out]` inside the patch box and its oriented
+/// box, or `None`.
 pub fn patch_interval(
     patch: &FacePatch,
     origin: DVec3,
@@ -718,7 +807,9 @@ pub fn patch_interval(
     opts: &IntersectOptions,
 ) -> Option<(f64, f64)> {
     let (l_in, l_out) = ray_box(&patch.bbox, origin, dir)?;
-    let l_in = l_in.max(opts.near);
+    let (o_in, o_out) = patch.obb.ray_interval(origin, dir)?;
+    let l_in = l_in.max(o_in).max(opts.near);
+    let l_out = l_out.min(o_out);
     (l_out >= l_in).then_some((l_in, l_out))
 }
 

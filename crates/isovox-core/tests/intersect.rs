@@ -7,7 +7,7 @@
 use glam::DVec3;
 use isovox_core::intersect::{
     Hit, IntersectOptions, IntersectStats, PatchOptions, PatchSet, Segment, SkipReason,
-    TANGENT_COS, intersect_ray, pair_segments, patch_point, sub_patch_bezier,
+    TANGENT_COS, intersect_ray, pair_segments, patch_point, ray_box, sub_patch_bezier,
 };
 use isovox_core::knots::KnotVector;
 use isovox_core::model::{Block, Model};
@@ -654,12 +654,17 @@ fn sub_patch_boxes_contain_the_surface_and_bezier_extraction_is_exact() {
                         "{name} {:?} {ab:?}: {x} not in box",
                         p.face
                     );
+                    assert!(
+                        in_oriented_box(&p.obb, x),
+                        "{name} {:?} {ab:?}: {x} not in the oriented box",
+                        p.face
+                    );
                     worst = worst.max(bez.point(ab).distance(x));
                 }
             }
             let ab = [rng.f64(), rng.f64()];
             let x = surf.eval(patch_point(p, ab)).point;
-            assert!(p.bbox.contains(x));
+            assert!(p.bbox.contains(x) && in_oriented_box(&p.obb, x));
             assert!(p.bbox.min.is_finite() && p.bbox.max.is_finite());
         }
         assert!(
@@ -670,6 +675,53 @@ fn sub_patch_boxes_contain_the_surface_and_bezier_extraction_is_exact() {
             "{name}: {} patches, Bezier extraction error {worst:.1e}, skipped {:?}",
             s.set.patches.len(),
             s.set.skipped
+        );
+    }
+}
+
+fn in_oriented_box(b: &isovox_core::intersect::OrientedBox, x: DVec3) -> bool {
+    (0..3).all(|k| {
+        let v = b.axes[k].dot(x - b.centre);
+        v >= b.lo[k] && v <= b.hi[k]
+    })
+}
+
+/// The oriented boxes cull: of random rays through the model's box that cross a sub-patch's
+/// axis-aligned box, fewer also cross its oriented box (most where the faces are oblique to the
+/// axes), and every sub-patch of these models has a bounded one.
+#[test]
+fn oriented_boxes_are_bounded_and_cull_rays_the_axis_aligned_boxes_let_through() {
+    let mut rng = Rng(5);
+    for name in ["twisted_bar", "multi_block_part", "rational_annulus"] {
+        let s = setup(name);
+        let bb = s.model.bbox();
+        let unbounded = s
+            .set
+            .patches
+            .iter()
+            .filter(|p| !p.obb.lo[0].is_finite())
+            .count();
+        assert_eq!(unbounded, 0, "{name}: sub-patches without an oriented box");
+        let (mut aabb, mut both) = (0usize, 0usize);
+        for _ in 0..2000 {
+            let mut pick =
+                || DVec3::new(rng.f64(), rng.f64(), rng.f64()) * (bb.max - bb.min) + bb.min;
+            let (a, b) = (pick(), pick());
+            let (o, d) = (a - 2.0 * (b - a), b - a);
+            for p in &s.set.patches {
+                if ray_box(&p.bbox, o, d).is_some() {
+                    aabb += 1;
+                    both += p.obb.ray_interval(o, d).is_some() as usize;
+                }
+            }
+        }
+        eprintln!("{name}: {aabb} ray/box crossings, {both} also through the oriented box");
+        // The bar's faces are twisted against the axes (measured: 52%); the part's blocks are
+        // nearly axis-aligned, where the boxes were tight already (71%).
+        let most = if name == "twisted_bar" { 0.6 } else { 0.8 };
+        assert!(
+            (both as f64) < most * aabb as f64,
+            "{name}: {both} of {aabb}"
         );
     }
 }
