@@ -665,6 +665,23 @@ fn composite(acc: Accum, c: vec4<f32>, ds: f32) -> Accum {
 // asks for cubic Hermite, which needs the field's derivative along the ray at every sample.
 override HERMITE: bool = false;
 
+// raycast.rs `sub_steps`: mp.u.x + 1, or with adaptive supersampling (mp.tf.w = the transfer
+// function's feature size, else 0) more where that keeps the scalar's change per sub-step
+// within it.
+const ADAPTIVE_MAX_STEPS: f32 = 256.0;
+
+fn sub_steps(s0: f32, s1: f32, d0: f32, d1: f32) -> u32 {
+    if !(mp.tf.w > 0.0) {
+        return mp.u.x + 1u;
+    }
+    let change = max(max(abs(s1 - s0), abs(d0)), abs(d1));
+    let k = ceil(change / mp.tf.w);
+    if k > f32(mp.u.x + 1u) {
+        return u32(min(k, ADAPTIVE_MAX_STEPS));
+    }
+    return mp.u.x + 1u;
+}
+
 // raycast.rs `cubic_hermite`: at f in [0, 1], end derivatives d0, d1 scaled by the length.
 fn cubic_hermite(s0: f32, s1: f32, d0: f32, d1: f32, f: f32) -> f32 {
     let f2 = f * f;
@@ -678,13 +695,19 @@ fn cubic_hermite(s0: f32, s1: f32, d0: f32, d1: f32, f: f32) -> f32 {
 // is interpolated linearly and applies to the colour.
 fn composite_interval(acc_in: Accum, s0: f32, s1: f32, m0: f32, m1: f32, l0: vec2<f32>, l1: vec2<f32>, ds: f32) -> Accum {
     var acc = acc_in;
-    let k = mp.u.x + 1u;
+    var d0 = 0.0;
+    var d1 = 0.0;
+    if HERMITE {
+        d0 = m0 * ds;
+        d1 = m1 * ds;
+    }
+    let k = sub_steps(s0, s1, d0, d1);
     let sub = ds / f32(k);
     for (var j = 1u; j <= k; j++) {
         let f = f32(j) / f32(k);
         var s = s0 + (s1 - s0) * f;
         if HERMITE {
-            s = cubic_hermite(s0, s1, m0 * ds, m1 * ds, f);
+            s = cubic_hermite(s0, s1, d0, d1, f);
         }
         var c = transfer(s);
         if SHADING {

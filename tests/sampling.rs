@@ -9,6 +9,8 @@
 //!   agrees with its CPU twin, a grid method's slopes (central differences) stay within the
 //!   gates of the spline's, and at twice the scene's step it is closer to the reference than
 //!   linear interpolation in case A.
+//! - Adaptive supersampling (more sub-steps where the scalar crosses the transfer function's
+//!   narrow pieces): case C meets the gates at step 0.004, and the GPU agrees with its CPU twin.
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -71,6 +73,46 @@ fn early_termination_without_background_meets_the_gates_at_twice_the_step_in_cas
     // black).
     assert!(
         de.mean < 1.0 && de.max < 5.0,
+        "mean dE {}, max {}",
+        de.mean,
+        de.max
+    );
+}
+
+#[test]
+fn adaptive_supersampling_meets_the_gates_at_four_times_the_step_in_case_c() {
+    let Some(gpu) = Gpu::new() else { return };
+    let (scene, model, tf) = scene("case_c_artifacts.toml");
+    let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
+    let reference = reference(&model, &view, &tf, &scene);
+    let mut s = with(&scene, 0.004, ScalarInterpolation::Linear);
+    let fixed = gpu_direct_de(&gpu, &model, &view, &tf, &s, &reference);
+    s.render.adaptive_supersampling = true;
+    let adaptive = gpu_direct_de(&gpu, &model, &view, &tf, &s, &reference);
+    eprintln!(
+        "case C at step 0.004: 20 sub-steps mean dE {:.4} max {:.3}; adaptive mean {:.4} max {:.3}",
+        fixed.mean, fixed.max, adaptive.mean, adaptive.max
+    );
+    // The narrow peaks (0.02 of the field range) need more than 20 sub-steps where the scalar
+    // crosses them within one sampling interval.
+    assert!(
+        adaptive.mean < 1.0 && adaptive.max < 5.0,
+        "adaptive: mean dE {}, max {}",
+        adaptive.mean,
+        adaptive.max
+    );
+    assert!(adaptive.mean < fixed.mean && adaptive.max < fixed.max);
+    // The GPU agrees with the CPU twin under adaptive sub-steps and Hermite together.
+    s.render.interpolation = ScalarInterpolation::CubicHermite;
+    let set = MarchSettings::direct(&s.render, model.size());
+    let cpu = cpu_render(&model, &view, &set, &tf, s.background);
+    let de = gpu_direct_de(&gpu, &model, &view, &tf, &s, &cpu);
+    eprintln!(
+        "adaptive and Hermite, GPU vs CPU twin: mean dE {:.4}, max {:.3}",
+        de.mean, de.max
+    );
+    assert!(
+        de.mean < 0.1 && de.max < 5.0,
         "mean dE {}, max {}",
         de.mean,
         de.max

@@ -901,6 +901,11 @@ impl IsovoxApp {
                 egui::DragValue::new(&mut self.settings.supersampling)
                     .range(0..=isovox_core::scene::MAX_SUPERSAMPLING),
             );
+            ui.checkbox(&mut self.settings.adaptive_supersampling, "adaptive")
+                .on_hover_text(
+                    "More sub-steps where the scalar crosses the transfer function's narrow \
+                     pieces between two samples (never fewer than the number set)",
+                );
         });
         {
             use isovox_core::scene::ScalarInterpolation;

@@ -341,8 +341,15 @@ fn clipping_plane_and_shading_through_the_widgets() {
     );
     assert_ne!(shown.frame.rgba, shaded.rgba);
     assert_eq!(shown.frame.non_finite(), 0);
-    // All three are part of the saved scene.
+    h.get_by_label("adaptive").click();
+    settle(&mut h);
+    let app = h.state();
+    let shown = app.shown.as_ref().unwrap();
+    assert!(shown.request.settings.adaptive_supersampling);
+    assert_eq!(shown.frame.non_finite(), 0);
+    // All four are part of the saved scene.
     let scene = app.current_scene();
+    assert!(scene.render.adaptive_supersampling);
     assert_eq!(scene.render.clip_planes.len(), 1);
     assert!(scene.render.shading.is_some());
     assert_eq!(

@@ -110,6 +110,10 @@ enum Command {
         /// scene's).
         #[arg(long, value_parser = parse_interpolation)]
         interpolation: Option<isovox_core::scene::ScalarInterpolation>,
+        /// Supersampling only where the transfer function changes between two samples (sub-steps
+        /// of half its smallest point spacing in the scalar, at most 256).
+        #[arg(long)]
+        adaptive_supersampling: bool,
         /// Sampling distance ds in model units (default: the scene's).
         #[arg(long, allow_hyphen_values = true)]
         step: Option<f64>,
@@ -272,6 +276,7 @@ fn run(cli: Cli) -> Result<()> {
             clip,
             shading,
             interpolation,
+            adaptive_supersampling,
             step,
             size,
             output,
@@ -291,6 +296,7 @@ fn run(cli: Cli) -> Result<()> {
                 clip,
                 shading,
                 interpolation,
+                adaptive_supersampling,
             },
             step,
             size,
@@ -604,6 +610,8 @@ struct RenderOptions {
     shading: bool,
     /// The scalar interpolation, replacing the scene's.
     interpolation: Option<isovox_core::scene::ScalarInterpolation>,
+    /// Adaptive supersampling on.
+    adaptive_supersampling: bool,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -650,6 +658,7 @@ fn render(
     if let Some(i) = lod.interpolation {
         scene.render.interpolation = i;
     }
+    scene.render.adaptive_supersampling |= lod.adaptive_supersampling;
     if let Some(s) = step
         && !(s.is_finite() && s > 0.0)
     {

@@ -60,6 +60,9 @@ pub struct SweepArgs {
     /// `cubic_hermite`); the reference stays linear at its fine step.
     #[arg(long, value_parser = crate::parse_interpolation)]
     pub interpolation: Option<isovox_core::scene::ScalarInterpolation>,
+    /// Adaptive supersampling for every case (the reference keeps its fixed 40 steps).
+    #[arg(long)]
+    pub adaptive_supersampling: bool,
     /// A smoke run for CI: 64x48, 2 rows (2x and 1x the scene's step), 1 frame, a 48-voxel grid
     /// (size, rows and grid unless given).
     #[arg(long)]
@@ -125,10 +128,11 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         .iter()
         .map(|n| resolve_case(n))
         .collect::<Result<_>>()?;
-    if let Some(i) = args.interpolation {
-        for c in &mut cases {
+    for c in &mut cases {
+        if let Some(i) = args.interpolation {
             c.scene.render.interpolation = i;
         }
+        c.scene.render.adaptive_supersampling |= args.adaptive_supersampling;
     }
     let out = &args.out;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -292,7 +296,11 @@ fn sweep_case(
             "rows: step {} ... {} (halving), {} supersampling steps ({} scalar), Newton at most {} iterations, early termination at alpha {}",
             fmt_step(steps[0]),
             fmt_step(smallest),
-            scene.render.supersampling,
+            if scene.render.adaptive_supersampling {
+                "adaptive".to_string()
+            } else {
+                scene.render.supersampling.to_string()
+            },
             scene.render.interpolation.name(),
             scene.render.newton_max_iters,
             scene.render.early_termination_alpha

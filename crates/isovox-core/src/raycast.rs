@@ -206,6 +206,8 @@ pub struct MarchSettings {
     pub step: f64,
     /// Extra linearly interpolated scalar steps between two samples.
     pub supersampling: u32,
+    /// Sub-steps by the transfer function's feature size instead ([`sub_steps`]).
+    pub adaptive_supersampling: bool,
     /// Accumulated opacity at which a ray stops.
     pub early_alpha: f64,
     /// Standard length l of eq. 2.8.
@@ -294,6 +296,28 @@ fn field_sample(
     }
 }
 
+/// Most sub-steps of adaptive supersampling per interval.
+pub const ADAPTIVE_MAX_STEPS: u32 = 256;
+
+/// Sub-steps of the interval from `s0` to `s1` (end slopes scaled by its length `d0`, `d1`; 0
+/// for linear): `fixed + 1`, or with a sub-step `delta > 0` (adaptive supersampling, the
+/// transfer function's [`TransferFunction::feature_size`]) more where that keeps the scalar's
+/// change per sub-step within `delta`, up to [`ADAPTIVE_MAX_STEPS`]. Never fewer: measured on
+/// case C, one sub-step where the scalar barely moves biases the right-endpoint sum (mean dE
+/// 0.085 at every step against 0.041). Twin of `sub_steps` in raycast.wgsl.
+pub fn sub_steps(s0: f64, s1: f64, d0: f64, d1: f64, fixed: u32, delta: f64) -> u32 {
+    if delta.is_nan() || delta <= 0.0 {
+        return fixed + 1;
+    }
+    let change = (s1 - s0).abs().max(d0.abs()).max(d1.abs());
+    let k = (change / delta).ceil();
+    if k > (fixed + 1) as f64 {
+        k.min(ADAPTIVE_MAX_STEPS as f64) as u32
+    } else {
+        fixed + 1
+    }
+}
+
 /// The cubic Hermite interpolant at `f` in [0, 1] of an interval from `s0` to `s1` whose end
 /// derivatives, scaled by its length, are `d0` and `d1`. Twin of `cubic_hermite` in
 /// raycast.wgsl.
@@ -359,6 +383,7 @@ impl MarchSettings {
         Self {
             step: r.step,
             supersampling: r.supersampling,
+            adaptive_supersampling: r.adaptive_supersampling,
             early_alpha: r.early_termination_alpha,
             standard_length: r.standard_length,
             newton_iters: r.newton_max_iters,
@@ -377,6 +402,7 @@ impl MarchSettings {
         Self {
             step,
             supersampling: REFERENCE_SUPERSAMPLING,
+            adaptive_supersampling: false,
             early_alpha: r.early_termination_alpha,
             standard_length: r.standard_length,
             newton_iters: 50,
@@ -445,7 +471,8 @@ impl Accum {
     }
 
     /// Composites the interval between two scalars (`s0` at the start, `s1` at the end, `ds`
-    /// long) as `n + 1` sub-steps: the scalar linearly interpolated, or cubic Hermite where
+    /// long) as `n + 1` sub-steps ([`sub_steps`] with `adaptive`): the scalar linearly
+    /// interpolated, or cubic Hermite where
     /// `slopes` gives its derivatives along the ray at the two ends; the lighting linearly
     /// interpolated (`light = [l0, l1]`, [`light`]; `None`: unlit).
     #[allow(clippy::too_many_arguments)]
@@ -458,9 +485,12 @@ impl Accum {
         light: Option<[[f64; 2]; 2]>,
         ds: f64,
         n: u32,
+        adaptive: bool,
         l: f64,
     ) {
-        let k = n + 1;
+        let [d0, d1] = slopes.map_or([0.0; 2], |[m0, m1]| [m0 * ds, m1 * ds]);
+        let delta = if adaptive { tf.feature_size() } else { 0.0 };
+        let k = sub_steps(s0, s1, d0, d1, n, delta);
         let sub = ds / k as f64;
         for j in 1..=k {
             let f = j as f64 / k as f64;
@@ -594,6 +624,7 @@ pub fn march_segment(
             shading.then_some([prev.light, cur.light]),
             ds,
             set.supersampling,
+            set.adaptive_supersampling,
             set.standard_length,
         );
         if last {

@@ -22,6 +22,7 @@
 //! method = "hybrid_direct_thin"
 //! step = 0.008
 //! interpolation = "cubic_hermite"        # default "linear" (the scalar between two samples)
+//! adaptive_supersampling = true          # default false (more sub-steps where the TF changes fast)
 //! ```
 //!
 //! Reading is strict and every error names the file and the key path:
@@ -670,6 +671,9 @@ pub struct TfPoint {
     pub rgba: [f32; 4],
 }
 
+/// Sub-steps of adaptive supersampling across the transfer function's narrowest linear piece.
+pub const FEATURE_SUB_STEPS: f64 = 16.0;
+
 /// A piecewise-linear RGBA transfer function over field values, constant beyond its end points.
 /// Equal consecutive values make a step (right-continuous).
 #[derive(Clone, Debug, PartialEq)]
@@ -708,6 +712,22 @@ impl TransferFunction {
 
     pub fn points(&self) -> &[TfPoint] {
         &self.points
+    }
+
+    /// The smallest gap between two points with different values over [`FEATURE_SUB_STEPS`]:
+    /// a scalar that moves by at most this between two sub-steps resolves every linear piece
+    /// of the function (adaptive supersampling's sub-step; the right-endpoint sum of the
+    /// compositing is then as accurate across the narrowest piece as the thesis' 20 steps
+    /// across one sampling interval). Steps (equal values) have no width to resolve.
+    pub fn feature_size(&self) -> f64 {
+        let gap = self
+            .points
+            .windows(2)
+            .map(|w| w[1].value - w[0].value)
+            .filter(|g| *g > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        let (lo, hi) = self.domain();
+        gap.min(hi - lo) / FEATURE_SUB_STEPS
     }
 
     /// The value interval the points span (first, last).
@@ -865,6 +885,10 @@ pub struct RenderSettings {
     pub step: f64,
     /// Extra linearly interpolated samples between two samples (thesis 2.4, default 20).
     pub supersampling: u32,
+    /// More supersampling where the scalar crosses the transfer function fast between two
+    /// samples: as many sub-steps as keep its change per sub-step within 1/16 of the function's
+    /// smallest point spacing (at most 256), `supersampling` where that is fewer (default off).
+    pub adaptive_supersampling: bool,
     /// Accumulated opacity at which a ray stops (default 0.99), in (0, 1]: the sample that
     /// reaches it takes all the transparency left, so no background shows through a stopped ray
     /// at any sampling distance.
@@ -953,6 +977,7 @@ impl Default for RenderSettings {
             method: Method::Direct,
             step: 0.008,
             supersampling: 20,
+            adaptive_supersampling: false,
             early_termination_alpha: 0.99,
             newton_max_iters: 8,
             newton_tolerance: 1e-5,

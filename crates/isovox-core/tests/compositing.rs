@@ -67,10 +67,10 @@ fn the_interval_after_the_stop_adds_nothing() {
     ])
     .unwrap();
     let mut acc = Accum::new(0.99);
-    acc.add_interval(&tf, 0.0, 0.5, None, None, 0.1, 20, 0.008);
+    acc.add_interval(&tf, 0.0, 0.5, None, None, 0.1, 20, false, 0.008);
     assert_eq!(acc.alpha, 1.0);
     let stopped = acc;
-    acc.add_interval(&tf, 0.5, 1.0, Some([3.0, -2.0]), None, 0.1, 20, 0.008);
+    acc.add_interval(&tf, 0.5, 1.0, Some([3.0, -2.0]), None, 0.1, 20, true, 0.008);
     assert_eq!(acc, stopped);
 }
 
@@ -91,4 +91,37 @@ fn cubic_hermite_is_exact_for_cubics_and_linear_for_lines() {
     // The ends are the samples' values.
     assert_eq!(cubic_hermite(0.2, 0.9, 10.0, -7.0, 0.0), 0.2);
     assert_eq!(cubic_hermite(0.2, 0.9, 10.0, -7.0, 1.0), 0.9);
+}
+
+#[test]
+fn adaptive_sub_steps_add_where_the_scalar_moves_fast_and_never_remove() {
+    use isovox_core::raycast::{ADAPTIVE_MAX_STEPS, sub_steps};
+    // Fixed: n + 1 whatever the scalar does.
+    assert_eq!(sub_steps(0.0, 5.0, 0.0, 0.0, 20, 0.0), 21);
+    // Adaptive with a sub-step of 0.01: never fewer than the fixed count...
+    assert_eq!(sub_steps(0.3, 0.3, 0.0, 0.0, 20, 0.01), 21);
+    assert_eq!(sub_steps(0.3, 0.35, 0.0, 0.0, 20, 0.01), 21);
+    // ... more where the scalar (or a Hermite end slope) moves by more than 21 sub-steps.
+    assert_eq!(sub_steps(0.0, 0.5, 0.0, 0.0, 20, 0.01), 50);
+    assert_eq!(sub_steps(0.0, 0.1, 0.0, -0.9, 20, 0.01), 90);
+    assert_eq!(sub_steps(0.0, 1e9, 0.0, 0.0, 20, 0.01), ADAPTIVE_MAX_STEPS);
+    // A non-finite scalar falls back to the fixed count.
+    assert_eq!(sub_steps(0.0, f64::NAN, 0.0, 0.0, 20, 0.01), 21);
+    assert_eq!(
+        sub_steps(0.0, f64::INFINITY, 0.0, 0.0, 20, 0.01),
+        ADAPTIVE_MAX_STEPS
+    );
+}
+
+#[test]
+fn the_feature_size_is_the_narrowest_piece_over_sixteen() {
+    let p = |value: f64| TfPoint {
+        value,
+        rgba: [0.0, 0.0, 0.0, 0.5],
+    };
+    // Pieces 0.3, 0.05, 0 (a step: no width), 0.65.
+    let tf = TransferFunction::new(vec![p(0.0), p(0.3), p(0.35), p(0.35), p(1.0)]).unwrap();
+    assert!((tf.feature_size() - 0.05 / 16.0).abs() < 1e-15);
+    let two = TransferFunction::new(vec![p(2.0), p(6.0)]).unwrap();
+    assert_eq!(two.feature_size(), 4.0 / 16.0);
 }

@@ -85,7 +85,12 @@ pub fn chunk_samples(ctx: &GpuContext, set: &MarchSettings, spline_order: u32) -
     let eval = o * o * o + 3 * o * o + 16;
     // Shading evaluates the field with its derivatives once more (or six grid samples).
     let shading = set.shading.is_some() as u32;
-    let per_sample = (set.supersampling + 1) + (set.newton_iters + 6 + shading) * eval;
+    let sub_steps = if set.adaptive_supersampling {
+        isovox_core::raycast::ADAPTIVE_MAX_STEPS
+    } else {
+        set.supersampling + 1
+    };
+    let per_sample = sub_steps + (set.newton_iters + 6 + shading) * eval;
     (CHUNK_LOOP_BUDGET / per_sample.max(1)).clamp(1, set.max_samples.max(1))
 }
 
@@ -668,7 +673,16 @@ impl Raycaster {
                 0,
                 iopts.tangent_seeds as u32,
             ],
-            tf: [lo as f32, hi as f32, TF_ENTRIES as f32, 0.0],
+            tf: [
+                lo as f32,
+                hi as f32,
+                TF_ENTRIES as f32,
+                if set.adaptive_supersampling {
+                    tf.feature_size() as f32
+                } else {
+                    0.0
+                },
+            ],
             chunk: [0, chunk_samples(ctx, set, model.spline_order()), 0, 0],
             shade: set.shading.map_or([0.0; 4], |sh| {
                 [
