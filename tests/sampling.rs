@@ -55,68 +55,50 @@ fn gpu_direct_de(
     delta_e_image(&frame_image(&frame).to_srgb8(), &reference.to_srgb8()).unwrap()
 }
 
-#[test]
-fn early_termination_without_background_meets_the_gates_at_twice_the_step_in_case_c() {
-    let Some(gpu) = Gpu::new() else { return };
-    let (scene, model, tf) = scene("case_c_artifacts.toml");
-    let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
-    let reference = reference(&model, &view, &tf, &scene);
-    let s = with(&scene, 0.002, ScalarInterpolation::Linear);
-    let de = gpu_direct_de(&gpu, &model, &view, &tf, &s, &reference);
-    eprintln!(
-        "case C, direct at step 0.002: mean dE {:.4}, max {:.3}",
-        de.mean, de.max
-    );
-    // The thesis gates. When a stopped ray let the background through its last 1 - alpha,
-    // this row had max dE 6.4 and 55 pixels above 5 at 256x192: at step 0.002 a stopped ray
-    // showed 0.3% to 1% of the white background, the reference about 1% (sRGB is steep near
-    // black).
+/// Prints `de` and asserts mean dE < `mean` and max dE < `max` (the callers say what bounds
+/// them).
+fn assert_within(de: &DeltaE, mean: f64, max: f64, what: &str) {
+    eprintln!("{what}: mean dE {:.4}, max {:.3}", de.mean, de.max);
     assert!(
-        de.mean < 1.0 && de.max < 5.0,
-        "mean dE {}, max {}",
+        de.mean < mean && de.max < max,
+        "{what}: mean dE {}, max {}",
         de.mean,
         de.max
     );
 }
 
 #[test]
-fn adaptive_supersampling_meets_the_gates_at_four_times_the_step_in_case_c() {
+fn case_c_meets_the_gates_at_twice_the_step_and_with_adaptive_supersampling_at_four_times() {
     let Some(gpu) = Gpu::new() else { return };
     let (scene, model, tf) = scene("case_c_artifacts.toml");
     let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
     let reference = reference(&model, &view, &tf, &scene);
+    // The thesis gates at 0.002. When a stopped ray let the background through its last
+    // 1 - alpha, this row had max dE 6.4 and 55 pixels above 5 at 256x192: at step 0.002 a
+    // stopped ray showed 0.3% to 1% of the white background, the reference about 1% (sRGB is
+    // steep near black).
+    let s = with(&scene, 0.002, ScalarInterpolation::Linear);
+    let de = gpu_direct_de(&gpu, &model, &view, &tf, &s, &reference);
+    assert_within(&de, 1.0, 5.0, "case C, direct at step 0.002");
+    // At 0.004 the narrow peaks (0.02 of the field range) need more than 20 sub-steps where
+    // the scalar crosses them within one sampling interval.
     let mut s = with(&scene, 0.004, ScalarInterpolation::Linear);
     let fixed = gpu_direct_de(&gpu, &model, &view, &tf, &s, &reference);
+    eprintln!(
+        "case C at step 0.004, 20 sub-steps: mean dE {:.4}, max {:.3}",
+        fixed.mean, fixed.max
+    );
     s.render.adaptive_supersampling = true;
     let adaptive = gpu_direct_de(&gpu, &model, &view, &tf, &s, &reference);
-    eprintln!(
-        "case C at step 0.004: 20 sub-steps mean dE {:.4} max {:.3}; adaptive mean {:.4} max {:.3}",
-        fixed.mean, fixed.max, adaptive.mean, adaptive.max
-    );
-    // The narrow peaks (0.02 of the field range) need more than 20 sub-steps where the scalar
-    // crosses them within one sampling interval.
-    assert!(
-        adaptive.mean < 1.0 && adaptive.max < 5.0,
-        "adaptive: mean dE {}, max {}",
-        adaptive.mean,
-        adaptive.max
-    );
+    assert_within(&adaptive, 1.0, 5.0, "case C at step 0.004, adaptive");
     assert!(adaptive.mean < fixed.mean && adaptive.max < fixed.max);
-    // The GPU agrees with the CPU twin under adaptive sub-steps and Hermite together.
+    // The GPU agrees with its CPU twin under adaptive sub-steps and Hermite together (f32
+    // against f64 and the 4096-entry table against the exact function bound the difference).
     s.render.interpolation = ScalarInterpolation::CubicHermite;
     let set = MarchSettings::direct(&s.render, model.size());
     let cpu = cpu_render(&model, &view, &set, &tf, s.background);
     let de = gpu_direct_de(&gpu, &model, &view, &tf, &s, &cpu);
-    eprintln!(
-        "adaptive and Hermite, GPU vs CPU twin: mean dE {:.4}, max {:.3}",
-        de.mean, de.max
-    );
-    assert!(
-        de.mean < 0.1 && de.max < 5.0,
-        "mean dE {}, max {}",
-        de.mean,
-        de.max
-    );
+    assert_within(&de, 0.1, 5.0, "adaptive and Hermite, GPU vs CPU twin");
 }
 
 #[test]
@@ -133,18 +115,9 @@ fn hermite_interpolation_on_the_gpu_agrees_with_its_cpu_twin() {
     let set = MarchSettings::direct(&s.render, model.size());
     let cpu = cpu_render(&model, &view, &set, &tf, s.background);
     let de = gpu_direct_de(&gpu, &model, &view, &tf, &s, &cpu);
-    eprintln!(
-        "Hermite, GPU vs CPU twin: mean dE {:.4}, max {:.3}",
-        de.mean, de.max
-    );
     // Bounded by f32 against f64 (Newton's frustum stop lands on slightly different points)
     // and the 4096-entry transfer-function table against the exact one.
-    assert!(
-        de.mean < 0.1 && de.max < 5.0,
-        "mean dE {}, max {}",
-        de.mean,
-        de.max
-    );
+    assert_within(&de, 0.1, 5.0, "Hermite, GPU vs CPU twin");
     // Hermite changes the image at this step (it is not linear under another name).
     let linear = with(&scene, 2.0 * scene.render.step, ScalarInterpolation::Linear);
     let lin = gpu_direct_de(&gpu, &model, &view, &tf, &linear, &cpu);
@@ -172,15 +145,11 @@ fn hermite_interpolation_on_the_gpu_agrees_with_its_cpu_twin() {
         &frame_image(&direct).to_srgb8(),
     )
     .unwrap();
-    eprintln!(
-        "Hermite, thick (grid slopes) vs direct (spline slopes): mean dE {:.4}, max {:.3}",
-        de.mean, de.max
-    );
-    assert!(
-        de.mean < 1.0 && de.max < 5.0,
-        "mean dE {}, max {}",
-        de.mean,
-        de.max
+    assert_within(
+        &de,
+        1.0,
+        5.0,
+        "Hermite, thick (grid slopes) vs direct (spline slopes)",
     );
 }
 
