@@ -218,25 +218,28 @@ const BORDER_EPS: f32 = 1e-6;
 // lambda out, 1) or z = 0 for no hit. `o` is any point of the ray (lambda measured from it),
 // `near` relative to it.
 fn patch_interval(pa: Patch, o: vec3<f32>, d: vec3<f32>, near: f32) -> vec3<f32> {
-    let inv = 1.0 / select(d, vec3<f32>(1e-30), d == vec3<f32>(0.0));
-    let t0 = (pa.bbox_min.xyz - o) * inv;
-    let t1 = (pa.bbox_max.xyz - o) * inv;
+    let b = slab_interval(pa.bbox_min.xyz, pa.bbox_max.xyz, o, d);
     // The oriented box, in its frame.
     let e2 = pa.normal.xyz;
     let e0 = pa.obb_axis.xyz;
     let frame = transpose(mat3x3<f32>(e0, cross(e2, e0), e2));
-    let oo = frame * (o - pa.obb_centre.xyz);
-    let od = frame * d;
-    let oinv = 1.0 / select(od, vec3<f32>(1e-30), od == vec3<f32>(0.0));
-    let u0 = (vec3<f32>(pa.obb_centre.w, pa.obb_extent.x, pa.obb_extent.z) - oo) * oinv;
-    let u1 = (vec3<f32>(pa.obb_axis.w, pa.obb_extent.y, pa.obb_extent.w) - oo) * oinv;
-    let b_in = max(max(min(t0.x, t1.x), min(t0.y, t1.y)), min(t0.z, t1.z));
-    let b_out = min(min(max(t0.x, t1.x), max(t0.y, t1.y)), max(t0.z, t1.z));
-    let o_in = max(max(min(u0.x, u1.x), min(u0.y, u1.y)), min(u0.z, u1.z));
-    let o_out = min(min(max(u0.x, u1.x), max(u0.y, u1.y)), max(u0.z, u1.z));
-    let l_in = max(max(b_in, o_in), near);
-    let l_out = min(b_out, o_out);
+    let lo = vec3<f32>(pa.obb_centre.w, pa.obb_extent.x, pa.obb_extent.z);
+    let hi = vec3<f32>(pa.obb_axis.w, pa.obb_extent.y, pa.obb_extent.w);
+    let ob = slab_interval(lo, hi, frame * (o - pa.obb_centre.xyz), frame * d);
+    let l_in = max(max(b.x, ob.x), near);
+    let l_out = min(b.y, ob.y);
     return vec3<f32>(l_in, l_out, select(0.0, 1.0, l_out >= l_in));
+}
+
+// intersect.rs `ray_box`: the ray's (lambda in, lambda out) in the box [lo, hi] (in > out: none).
+fn slab_interval(lo: vec3<f32>, hi: vec3<f32>, o: vec3<f32>, d: vec3<f32>) -> vec2<f32> {
+    let inv = 1.0 / select(d, vec3<f32>(1e-30), d == vec3<f32>(0.0));
+    let t0 = (lo - o) * inv;
+    let t1 = (hi - o) * inv;
+    return vec2<f32>(
+        max(max(min(t0.x, t1.x), min(t0.y, t1.y)), min(t0.z, t1.z)),
+        min(min(max(t0.x, t1.x), max(t0.y, t1.y)), max(t0.z, t1.z)),
+    );
 }
 
 // intersect.rs `owns`: closed below, open above except at the face's upper end, widened by

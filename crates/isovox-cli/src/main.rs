@@ -110,8 +110,9 @@ enum Command {
         /// scene's).
         #[arg(long, value_parser = parse_interpolation)]
         interpolation: Option<isovox_core::scene::ScalarInterpolation>,
-        /// Supersampling only where the transfer function changes between two samples (sub-steps
-        /// of half its smallest point spacing in the scalar, at most 256).
+        /// More supersampling where the scalar crosses the transfer function fast between two
+        /// samples (sub-steps of 1/16 of its smallest point spacing, at most 256; never fewer
+        /// than the scene's `supersampling`).
         #[arg(long)]
         adaptive_supersampling: bool,
         /// Sampling distance ds in model units (default: the scene's).

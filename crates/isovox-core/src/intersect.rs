@@ -213,28 +213,25 @@ impl OrientedBox {
         }
     }
 
-    /// The ray's interval inside the box, `None` if it misses (slab test in the box's frame).
-    /// Twin of `ray_oriented_box` in raycast.wgsl.
+    /// The ray's interval inside the box, `None` if it misses: [`ray_box`] in the box's frame
+    /// (the whole ray for [`OrientedBox::UNBOUNDED`]). Twin of the oriented half of
+    /// `patch_interval` in raycast.wgsl.
     pub fn ray_interval(&self, origin: DVec3, dir: DVec3) -> Option<(f64, f64)> {
-        let mut l0 = f64::NEG_INFINITY;
-        let mut l1 = f64::INFINITY;
-        let o = origin - self.centre;
-        for k in 0..3 {
-            let (ok, dk) = (self.axes[k].dot(o), self.axes[k].dot(dir));
-            if dk == 0.0 {
-                if ok < self.lo[k] || ok > self.hi[k] {
-                    return None;
-                }
-                continue;
-            }
-            let (mut ta, mut tb) = ((self.lo[k] - ok) / dk, (self.hi[k] - ok) / dk);
-            if ta > tb {
-                std::mem::swap(&mut ta, &mut tb);
-            }
-            l0 = l0.max(ta);
-            l1 = l1.min(tb);
+        if !self.lo[0].is_finite() {
+            return Some((f64::NEG_INFINITY, f64::INFINITY));
         }
-        (l0 <= l1).then_some((l0, l1))
+        let local = |v: DVec3| {
+            DVec3::new(
+                self.axes[0].dot(v),
+                self.axes[1].dot(v),
+                self.axes[2].dot(v),
+            )
+        };
+        let frame_box = Aabb {
+            min: DVec3::from_array(self.lo),
+            max: DVec3::from_array(self.hi),
+        };
+        ray_box(&frame_box, local(origin - self.centre), local(dir))
     }
 }
 

@@ -284,12 +284,13 @@ fn field_sample(
     let (s, g) = crate::voxel::shown_field_gradient(model, block, p);
     let (_, j) = model.blocks[block].geometry.point_jacobian(p);
     let grad = world_gradient(j, g);
+    let slope = grad.dot(dir);
     FieldSample {
         s,
         light: set.shading.map_or([1.0, 0.0], |sh| light(&sh, grad, dir)),
         // A singular Jacobian's overflow: no slope rather than a non-finite scalar.
-        slope: if hermite && grad.dot(dir).is_finite() {
-            grad.dot(dir)
+        slope: if hermite && slope.is_finite() {
+            slope
         } else {
             0.0
         },
@@ -471,7 +472,8 @@ impl Accum {
     }
 
     /// Composites the interval between two scalars (`s0` at the start, `s1` at the end, `ds`
-    /// long) as `n + 1` sub-steps ([`sub_steps`] with `adaptive`): the scalar linearly
+    /// long) as `n + 1` sub-steps, or [`sub_steps`] with the adaptive sub-step `delta` (the
+    /// transfer function's [`TransferFunction::feature_size`]; 0: fixed): the scalar linearly
     /// interpolated, or cubic Hermite where
     /// `slopes` gives its derivatives along the ray at the two ends; the lighting linearly
     /// interpolated (`light = [l0, l1]`, [`light`]; `None`: unlit).
@@ -485,18 +487,17 @@ impl Accum {
         light: Option<[[f64; 2]; 2]>,
         ds: f64,
         n: u32,
-        adaptive: bool,
+        delta: f64,
         l: f64,
     ) {
         let [d0, d1] = slopes.map_or([0.0; 2], |[m0, m1]| [m0 * ds, m1 * ds]);
-        let delta = if adaptive { tf.feature_size() } else { 0.0 };
         let k = sub_steps(s0, s1, d0, d1, n, delta);
         let sub = ds / k as f64;
         for j in 1..=k {
             let f = j as f64 / k as f64;
             let s = match slopes {
                 None => s0 + (s1 - s0) * f,
-                Some([m0, m1]) => cubic_hermite(s0, s1, m0 * ds, m1 * ds, f),
+                Some(_) => cubic_hermite(s0, s1, d0, d1, f),
             };
             let lt = light.map(|[a, b]| [a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f]);
             self.add(tf.eval(s), lt, sub, l);
@@ -587,6 +588,12 @@ pub fn march_segment(
     };
     let shading = set.shading.is_some();
     let hermite = set.interpolation == ScalarInterpolation::CubicHermite;
+    // Adaptive supersampling's sub-step, once per segment (0: the fixed count).
+    let delta = if set.adaptive_supersampling {
+        tf.feature_size()
+    } else {
+        0.0
+    };
     let mut prev = field_sample(model, b, p, dir, set);
     stats.samples += 1;
     stats.spline_samples += 1;
@@ -624,7 +631,7 @@ pub fn march_segment(
             shading.then_some([prev.light, cur.light]),
             ds,
             set.supersampling,
-            set.adaptive_supersampling,
+            delta,
             set.standard_length,
         );
         if last {

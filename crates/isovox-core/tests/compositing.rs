@@ -67,10 +67,20 @@ fn the_interval_after_the_stop_adds_nothing() {
     ])
     .unwrap();
     let mut acc = Accum::new(0.99);
-    acc.add_interval(&tf, 0.0, 0.5, None, None, 0.1, 20, false, 0.008);
+    acc.add_interval(&tf, 0.0, 0.5, None, None, 0.1, 20, 0.0, 0.008);
     assert_eq!(acc.alpha, 1.0);
     let stopped = acc;
-    acc.add_interval(&tf, 0.5, 1.0, Some([3.0, -2.0]), None, 0.1, 20, true, 0.008);
+    acc.add_interval(
+        &tf,
+        0.5,
+        1.0,
+        Some([3.0, -2.0]),
+        None,
+        0.1,
+        20,
+        tf.feature_size(),
+        0.008,
+    );
     assert_eq!(acc, stopped);
 }
 
