@@ -100,7 +100,8 @@ struct MarchParams {
     u: vec4<u32>,
     // intersection tolerance, merge tolerance, near distance, unused
     isect: vec4<f32>,
-    // intersection Newton iterations, tiles per row, unused, 1 = tangent seeds
+    // intersection Newton iterations, tiles per row, the blocks' criteria in `tile_patches`
+    // (`CRITERION_*`), 1 = tangent seeds
     isect_u: vec4<u32>,
     // transfer-function table: lo, hi, entries, unused
     tf: vec4<f32>,
@@ -129,6 +130,10 @@ struct MarchState {
     // xy = the previous sample's lighting (SHADING)
     light: vec4<f32>,
 }
+
+// raycast.rs `BlockCriterion`: how a hybrid decides the criterion for a block's samples.
+const CRITERION_PER_SAMPLE: u32 = 0u;
+const CRITERION_GRID: u32 = 1u;
 
 const MS_CAPPED: u32 = 1u;
 const MS_DONE: u32 = 2u;
@@ -1015,8 +1020,12 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         if first {
             use_level = 0u;
         } else if METHOD == M_HYBRID_THIN || METHOD == M_HYBRID_THICK || METHOD == M_HYBRID_VOXELIZED {
-            if level == 0u && pixel_radius(g) > voxel_diagonal(0u) {
-                level = 1u;
+            if level == 0u {
+                // Per block where its bounds decide it, else per sample.
+                let decided = tile_patches[mp.isect_u.z + b];
+                if decided == CRITERION_GRID || (decided == CRITERION_PER_SAMPLE && pixel_radius(g) > voxel_diagonal(0u)) {
+                    level = 1u;
+                }
             }
             use_level = level;
         } else if METHOD == M_LOD {

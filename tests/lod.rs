@@ -299,6 +299,60 @@ fn per_frame_criterion_decisions_match_the_per_sample_test() {
 }
 
 #[test]
+fn per_block_criterion_decisions_match_the_per_sample_test() {
+    // Case D's 22-block part at 48x36 with a 112x56x80 grid (V_d 0.034): the nearest blocks never
+    // meet the criterion, the farthest always do, the rest straddle it. A hybrid takes the
+    // spline or the grid for a whole block where its bounds decide it and tests per sample only
+    // in the straddling blocks: the same image, bit for bit, as testing every sample.
+    use isovox::gpu::raycast::BlockCriterion;
+    use isovox::gpu::voxelize::{GridCache, VoxelSource};
+    let (scene, model, tf) = scene("case_d_multiblock.toml");
+    let Some(gpu) = Gpu::new() else { return };
+    let mut s = Setup::new(&gpu.ctx, model.clone());
+    s.cache = GridCache::with_source(VoxelSource::auto(&gpu.ctx, std::sync::Arc::new(model)));
+    let view = View::with_size(&scene.camera, 48, 36);
+    let res = [112, 56, 80];
+    let spec = isovox::core::voxel::GridSpec::for_model(&s.model, res);
+    let faces = s.gm.faces.as_ref().unwrap();
+    let m = GridMethod::HybridDirectThin;
+    // Mixed for the frame, so the frame is no specialised method.
+    assert_eq!(m.plan(faces.radius_bounds(&view), &spec).0, Some(m));
+    let decided = m.block_criteria(&faces.block_radius_bounds(&view), spec.voxel_diagonal(0));
+    let count = |k| decided.iter().filter(|&&c| c == k).count() as u32;
+    let expect = [
+        count(BlockCriterion::PerSample),
+        count(BlockCriterion::Grid),
+        count(BlockCriterion::Spline),
+    ];
+    assert!(
+        expect.iter().all(|&c| c > 0),
+        "per sample, grid, spline blocks: {expect:?}"
+    );
+    for m in [GridMethod::HybridDirectThin, GridMethod::HybridDirectThick] {
+        s.rc.specialise = true;
+        let per_block = s.grid(&scene, &view, &tf, m, res);
+        s.rc.specialise = false;
+        let per_sample = s.grid(&scene, &view, &tf, m, res);
+        s.rc.specialise = true;
+        eprintln!(
+            "{m:?}: blocks per sample/grid/spline {:?}; {} grid samples of {}",
+            per_block.block_criteria,
+            per_block.stats.iter().map(|s| s[2]).sum::<u32>(),
+            per_block.stats.iter().map(|s| s[0]).sum::<u32>()
+        );
+        assert_eq!(per_block.block_criteria, expect, "{m:?}");
+        assert_eq!(per_sample.block_criteria, [22, 0, 0], "{m:?}");
+        assert!(
+            per_block.rgba == per_sample.rgba && per_block.stats == per_sample.stats,
+            "{m:?}: deciding per block changed the image"
+        );
+        // Both sources are used, so the test sees the decision at work.
+        assert!(per_block.stats.iter().any(|s| s[2] > 0));
+        assert_eq!(per_block.truncated_pixels + per_block.unpaired, 0);
+    }
+}
+
+#[test]
 fn trilinear_by_hand_matches_the_sampler() {
     // The fallback for adapters without FLOAT32_FILTERABLE: eight texel loads with the same
     // weights as the sampler's trilinear filter (and the border as invalid).

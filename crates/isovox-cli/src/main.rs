@@ -827,6 +827,13 @@ fn render(
                 times[times.len() / 2]
             );
         }
+        if let [per_sample, grid, spline] = frame.block_criteria
+            && grid + spline > 0
+        {
+            grid_note.push_str(&format!(
+                "; criterion per block: {grid} grid, {spline} spline, {per_sample} per sample"
+            ));
+        }
         if frame.truncated_pixels > 0 {
             eprintln!(
                 "warning: {} pixels were cut short by the driver's loop limit ({}); their colour is wrong",

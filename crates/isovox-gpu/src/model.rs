@@ -82,6 +82,22 @@ impl GpuFaces {
     pub fn radius_bounds(&self, view: &isovox_core::raycast::View) -> (f64, f64) {
         view.pixel_radius_bounds_over(self.patch_boxes.iter().copied())
     }
+
+    /// [`Self::radius_bounds`] per block (over the block's own sub-patch boxes: its samples lie
+    /// between two hits on its boundary), in block order; `(0, 0)` for a block without faces.
+    pub fn block_radius_bounds(&self, view: &isovox_core::raycast::View) -> Vec<(f64, f64)> {
+        let mut bounds = vec![(f64::INFINITY, 0.0f64); self.model.blocks.len()];
+        for (patch, aabb) in self.packed.patches.iter().zip(&self.patch_boxes) {
+            if let Some(b) = bounds.get_mut(patch.info[1] as usize) {
+                let (lo, hi) = view.pixel_radius_bounds(aabb);
+                *b = (b.0.min(lo), b.1.max(hi));
+            }
+        }
+        bounds
+            .into_iter()
+            .map(|(lo, hi)| (if lo.is_finite() { lo } else { 0.0 }, hi))
+            .collect()
+    }
 }
 
 impl GpuModel {

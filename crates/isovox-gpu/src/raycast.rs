@@ -71,13 +71,33 @@ const MARCH_STATE_BYTES: u64 = 96;
 /// lavapipe's 65535, for the estimate's error and the kernel's own loops).
 const CHUNK_LOOP_BUDGET: u32 = 32768;
 
+/// Loop iterations of one march sample besides its sub-steps and spline evaluations (the loop's
+/// own iteration, the hierarchy's level search and fallback, the grid gradient's axes).
+const SAMPLE_FIXED_LOOPS: u32 = 40;
+
+/// Newton's iteration cap at a cut face (raycast.wgsl `CUT_NEWTON_ITERS`; keep in sync).
+const MARCH_FIXED_NEWTON_ITERS: u32 = 16;
+
 /// Samples per ray in one march chunk. Where the adapter ends an invocation's loops after a
-/// fixed number of iterations ([`GpuContext::loop_iteration_limit`]), the budget over a
-/// conservative count of loop iterations per sample: the supersampling sub-steps, and per Newton
-/// iteration (plus the initial evaluation, up to 4 halvings, the field, shading's gradient) a
-/// tensor-product evaluation of `order^3` terms with its `3 order^2` basis steps and span
-/// searches. Elsewhere one chunk holds the whole ray.
-pub fn chunk_samples(ctx: &GpuContext, set: &MarchSettings, spline_order: u32) -> u32 {
+/// fixed number of iterations ([`GpuContext::loop_iteration_limit`]: lavapipe counts them per
+/// SIMD group, over all loops), the budget over a conservative count of loop iterations per
+/// sample of `method` (`None`: the direct method): the supersampling sub-steps, and per Newton
+/// iteration of the scene's cap (plus the initial evaluation, up to 4 halvings, the field,
+/// shading's gradient) a tensor-product evaluation of `order^3` terms with its `3 order^2` basis
+/// steps and span searches. A method whose samples cannot run Newton counts none: the voxelized
+/// method's samples are grid samples only, the thin method's spline samples are its in and out
+/// points (no iteration; Newton only onto a cut face), so at the cases' settings their chunks
+/// hold 537 and 39 samples where the other methods' hold 17 (18 before). The count is an estimate, not a
+/// proof (it exceeds what lavapipe counted for case A at step 0.0004 about 10 times, where one
+/// unchunked ray ended after 404 samples); a ray it gets wrong is reported, never drawn wrong
+/// silently ([`Frame::truncated_pixels`]). Elsewhere one chunk holds the whole ray.
+pub fn chunk_samples(
+    ctx: &GpuContext,
+    set: &MarchSettings,
+    spline_order: u32,
+    method: Option<GridMethod>,
+    clip_planes: u32,
+) -> u32 {
     if ctx.loop_iteration_limit().is_none() {
         return set.max_samples.max(1);
     }
@@ -90,7 +110,18 @@ pub fn chunk_samples(ctx: &GpuContext, set: &MarchSettings, spline_order: u32) -
     } else {
         set.supersampling + 1
     };
-    let per_sample = sub_steps + (set.newton_iters + 6 + shading) * eval;
+    let cut = if clip_planes > 0 {
+        MARCH_FIXED_NEWTON_ITERS
+    } else {
+        0
+    };
+    let newton = match method {
+        Some(GridMethod::Voxelized) => None,
+        Some(GridMethod::ThinBoundaryAccurate) => Some(cut),
+        _ => Some(set.newton_iters),
+    };
+    let evals = newton.map_or(0, |iters| iters + 6 + shading);
+    let per_sample = SAMPLE_FIXED_LOOPS + sub_steps + evals * eval;
     (CHUNK_LOOP_BUDGET / per_sample.max(1)).clamp(1, set.max_samples.max(1))
 }
 
@@ -175,6 +206,9 @@ pub struct Frame {
     /// Seconds the passes took on the device, summed over the bands (GPU timestamps), where the
     /// adapter has `TIMESTAMP_QUERY`.
     pub gpu_seconds: Option<f64>,
+    /// Blocks whose criterion the frame decided per sample, for the grid, for the spline
+    /// ([`BlockCriterion`]; all per sample unless the method is a hybrid in a mixed frame).
+    pub block_criteria: [u32; 3],
 }
 
 impl Frame {
@@ -256,6 +290,30 @@ impl GridMethod {
             m => Some(m),
         }
     }
+    /// The criterion decided per block for a frame ([`BlockCriterion`]) from the block's
+    /// pixel-frustum radius bounds ([`crate::model::GpuFaces::block_radius_bounds`]) against
+    /// level 0's voxel diagonal `vd0`, for a hybrid that still tests per sample after
+    /// [`Self::specialised`] (a mixed frame); every other method `PerSample` (which it ignores).
+    pub fn block_criteria(self, bounds: &[(f64, f64)], vd0: f64) -> Vec<BlockCriterion> {
+        let hybrid = matches!(
+            self,
+            Self::HybridDirectThin | Self::HybridDirectThick | Self::HybridDirectVoxelized
+        );
+        bounds
+            .iter()
+            .map(|&(lo, hi)| {
+                if !hybrid {
+                    BlockCriterion::PerSample
+                } else if hi * (1.0 + CRITERION_MARGIN) < vd0 {
+                    BlockCriterion::Spline
+                } else if lo * (1.0 - CRITERION_MARGIN) > vd0 {
+                    BlockCriterion::Grid
+                } else {
+                    BlockCriterion::PerSample
+                }
+            })
+            .collect()
+    }
     /// What this method needs for a frame whose samples have pixel-frustum radii within
     /// `radius` ([`crate::model::GpuFaces::radius_bounds`]) with a grid of `spec`: the method the frame runs
     /// ([`Self::specialised`]; `None`: the direct method) and the mip levels it can select (0: no
@@ -292,6 +350,18 @@ struct GridParams {
     misc: [f32; 4],
 }
 const _: () = assert!(size_of::<GridParams>() == 112);
+
+/// The geometric criterion for one block's samples in a frame: where the block's radius bounds
+/// decide it, a hybrid takes the grid (met at the block's nearest point) or the spline (not met
+/// at its farthest) for the whole block without testing a sample; in between it tests each
+/// sample. Keep in sync with `CRITERION_*` in raycast.wgsl.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum BlockCriterion {
+    PerSample = 0,
+    Grid = 1,
+    Spline = 2,
+}
 
 /// Relative margin of a per-frame criterion decision ([`GridMethod::specialised`]), far beyond
 /// f32's rounding of the per-sample test (~1e-7 relative).
@@ -553,6 +623,13 @@ impl Raycaster {
             }
             other => other,
         };
+        // A hybrid still testing per sample: per block where the bounds decide it.
+        let criteria: Vec<BlockCriterion> = match grid {
+            Some((g, m)) if self.specialise => {
+                m.block_criteria(&faces.block_radius_bounds(view), g.spec.voxel_diagonal(0))
+            }
+            _ => vec![BlockCriterion::PerSample; faces.model.blocks.len()],
+        };
         let march_pipeline = self.march_pipeline(ctx, grid.map(|g| g.1), set)?;
         let grid_bind_group = match grid {
             Some((g, _)) => Some(self.grid_bind_group(ctx, model, g)?),
@@ -670,7 +747,7 @@ impl Raycaster {
             isect_u: [
                 iopts.max_iters,
                 tiles.tiles_x,
-                0,
+                (tiles.patches.len() + active_tiles.len()) as u32,
                 iopts.tangent_seeds as u32,
             ],
             tf: [
@@ -683,7 +760,18 @@ impl Raycaster {
                     0.0
                 },
             ],
-            chunk: [0, chunk_samples(ctx, set, model.spline_order()), 0, 0],
+            chunk: [
+                0,
+                chunk_samples(
+                    ctx,
+                    set,
+                    model.spline_order(),
+                    grid.map(|g| g.1),
+                    set.clip.count,
+                ),
+                0,
+                0,
+            ],
             shade: set.shading.map_or([0.0; 4], |sh| {
                 [
                     sh.ambient as f32,
@@ -736,13 +824,14 @@ impl Raycaster {
                 contents: bytemuck::cast_slice(&tiles.ranges),
                 usage: wgpu::BufferUsages::STORAGE,
             });
-            // The per-tile patch lists, then the active tiles (one binding: lavapipe has 16
-            // storage buffers per stage).
+            // The per-tile patch lists, the active tiles, then the blocks' criteria (one binding:
+            // lavapipe has 16 storage buffers per stage).
             let tile_list: Vec<u32> = tiles
                 .patches
                 .iter()
                 .chain(&active_tiles)
                 .copied()
+                .chain(criteria.iter().map(|&c| c as u32))
                 .chain(std::iter::once(0))
                 .collect();
             let tile_patches = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -1003,6 +1092,12 @@ impl Raycaster {
             truncated_pixels,
             seconds: start.elapsed().as_secs_f64(),
             gpu_seconds,
+            block_criteria: [
+                BlockCriterion::PerSample,
+                BlockCriterion::Grid,
+                BlockCriterion::Spline,
+            ]
+            .map(|k| criteria.iter().filter(|&&c| c == k).count() as u32),
         })
     }
 }
