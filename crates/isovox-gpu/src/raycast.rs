@@ -75,9 +75,6 @@ const CHUNK_LOOP_BUDGET: u32 = 32768;
 /// own iteration, the hierarchy's level search and fallback, the grid gradient's axes).
 const SAMPLE_FIXED_LOOPS: u32 = 40;
 
-/// Newton's iteration cap at a cut face (raycast.wgsl `CUT_NEWTON_ITERS`; keep in sync).
-const MARCH_FIXED_NEWTON_ITERS: u32 = 16;
-
 /// Samples per ray in one march chunk. Where the adapter ends an invocation's loops after a
 /// fixed number of iterations ([`GpuContext::loop_iteration_limit`]: lavapipe counts them per
 /// SIMD group, over all loops), the budget over a conservative count of loop iterations per
@@ -87,10 +84,11 @@ const MARCH_FIXED_NEWTON_ITERS: u32 = 16;
 /// steps and span searches. A method whose samples cannot run Newton counts none: the voxelized
 /// method's samples are grid samples only, the thin method's spline samples are its in and out
 /// points (no iteration; Newton only onto a cut face), so at the cases' settings their chunks
-/// hold 537 and 39 samples where the other methods' hold 17 (18 before). The count is an estimate, not a
-/// proof (it exceeds what lavapipe counted for case A at step 0.0004 about 10 times, where one
-/// unchunked ray ended after 404 samples); a ray it gets wrong is reported, never drawn wrong
-/// silently ([`Frame::truncated_pixels`]). Elsewhere one chunk holds the whole ray.
+/// hold 537 and 39 samples where the other methods' hold 17 (18 before). The count is an
+/// estimate, not a proof (it exceeds what lavapipe counted for case A at step 0.0004 about 10
+/// times, where one unchunked ray ended after 404 samples); a ray it gets wrong is reported,
+/// never drawn wrong silently ([`Frame::truncated_pixels`]). Elsewhere one chunk holds the whole
+/// ray.
 pub fn chunk_samples(
     ctx: &GpuContext,
     set: &MarchSettings,
@@ -111,7 +109,7 @@ pub fn chunk_samples(
         set.supersampling + 1
     };
     let cut = if clip_planes > 0 {
-        MARCH_FIXED_NEWTON_ITERS
+        isovox_core::raycast::CUT_NEWTON_ITERS
     } else {
         0
     };
@@ -274,8 +272,9 @@ impl GridMethod {
     /// together); the specialised kernel has no per-sample test and, as the direct method, no
     /// grid code.
     pub fn specialised(self, radius: (f64, f64), vd0: f64) -> Option<Self> {
-        let never = radius.1 * (1.0 + CRITERION_MARGIN) < vd0;
-        let always = radius.0 * (1.0 - CRITERION_MARGIN) > vd0;
+        let decided = criterion_decided(radius, vd0);
+        let never = decided == BlockCriterion::Spline;
+        let always = decided == BlockCriterion::Grid;
         match self {
             Self::HybridDirectThin
             | Self::HybridDirectThick
@@ -301,13 +300,9 @@ impl GridMethod {
         );
         bounds
             .iter()
-            .map(|&(lo, hi)| {
-                if !hybrid {
-                    BlockCriterion::PerSample
-                } else if hi * (1.0 + CRITERION_MARGIN) < vd0 {
-                    BlockCriterion::Spline
-                } else if lo * (1.0 - CRITERION_MARGIN) > vd0 {
-                    BlockCriterion::Grid
+            .map(|&radius| {
+                if hybrid {
+                    criterion_decided(radius, vd0)
                 } else {
                     BlockCriterion::PerSample
                 }
@@ -363,9 +358,21 @@ pub enum BlockCriterion {
     Spline = 2,
 }
 
-/// Relative margin of a per-frame criterion decision ([`GridMethod::specialised`]), far beyond
-/// f32's rounding of the per-sample test (~1e-7 relative).
+/// Relative margin of a per-frame or per-block criterion decision ([`criterion_decided`]), far
+/// beyond f32's rounding of the per-sample test (~1e-7 relative).
 const CRITERION_MARGIN: f64 = 1e-4;
+
+/// What pixel-frustum radius bounds `radius` (min, max) decide against the voxel diagonal
+/// `vd0`: the spline (never met), the grid (always met), or nothing (`PerSample`).
+fn criterion_decided(radius: (f64, f64), vd0: f64) -> BlockCriterion {
+    if radius.1 * (1.0 + CRITERION_MARGIN) < vd0 {
+        BlockCriterion::Spline
+    } else if radius.0 * (1.0 - CRITERION_MARGIN) > vd0 {
+        BlockCriterion::Grid
+    } else {
+        BlockCriterion::PerSample
+    }
+}
 
 /// Validity a grid sample needs: all eight voxels valid (trilinear weights sum to 1).
 pub const GRID_VALID: f32 = 1.0 - 1e-4;
@@ -623,7 +630,7 @@ impl Raycaster {
             }
             other => other,
         };
-        // A hybrid still testing per sample: per block where the bounds decide it.
+        // A hybrid still testing per sample: per block where the block's bounds decide it.
         let criteria: Vec<BlockCriterion> = match grid {
             Some((g, m)) if self.specialise => {
                 m.block_criteria(&faces.block_radius_bounds(view), g.spec.voxel_diagonal(0))
