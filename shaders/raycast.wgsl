@@ -110,6 +110,10 @@ struct MarchParams {
     chunk: vec4<u32>,
     // shading: ambient, diffuse, specular, shininess (SHADING)
     shade: vec4<f32>,
+    // empty-space bricks (SKIP_EMPTY): model-local min corner, brick size
+    skip: vec4<f32>,
+    // bricks per axis, the first brick flag in `tile_patches`
+    skip_n: vec4<u32>,
 }
 
 // A ray's marching state between chunks. The march kernels run in chunks of `mp.chunk.y` samples
@@ -762,6 +766,45 @@ fn length_of(v: vec3<f32>) -> f32 {
     return length(v);
 }
 
+// ---- Empty-space skipping (empty_space.rs) ----
+//
+// Off unless the scene's transfer function is transparent over some bricks' whole field
+// interval (and the interpolation is linear): then a sample in such a brick jumps to the last
+// lattice point before the brick's exit, and the interval between the two composites with alpha
+// 0, as every interval it replaces would have. The brick flags follow the criteria in
+// `tile_patches` (from mp.skip_n.w).
+override SKIP_EMPTY: bool = false;
+// empty_space.rs `EMPTY_MARGIN_CELLS`: keep in sync.
+const EMPTY_MARGIN_CELLS: f32 = 0.5;
+
+// empty_space.rs `FLAG_NO_MATERIAL`: keep in sync.
+const EMPTY_NO_MATERIAL: u32 = 2u;
+
+// empty_space.rs `EmptyBricks::skip_target`: the lattice index to go on from after sample i at
+// g of a span (lambda from the eye), or i; `bound` is how far the sample's point may lie from g;
+// the pixel-frustum radius at the brick's exit joins it where Newton stops at the frustum;
+// `valid`: the sample has a value (grid methods: the grid has data there).
+fn skip_target(g: vec3<f32>, d: vec3<f32>, span: vec2<f32>, i: u32, bound: f32, valid: bool) -> u32 {
+    // Branch-free (one return, non-short-circuit `&`): lavapipe runs every branch under masks,
+    // and early returns in the march loop's body cost more than the whole test.
+    let cell = mp.skip.w;
+    let c = floor((g - mp.skip.xyz) / cell);
+    let n = vec3<f32>(mp.skip_n.xyz);
+    let inside = all(c >= vec3<f32>(0.0)) & all(c < n);
+    let ci = vec3<u32>(clamp(c, vec3<f32>(0.0), n - 1.0));
+    let flag = tile_patches[mp.skip_n.w + ci.x + mp.skip_n.x * (ci.y + mp.skip_n.y * ci.z)];
+    let lo = mp.skip.xyz + c * cell;
+    let exit = slab_interval(lo, lo + vec3<f32>(cell), view.eye.xyz, d).y;
+    let reach = select(0.0, pixel_radius(view.eye.xyz + exit * d), mp.u.z != 0u);
+    let step = mp.f.x;
+    let k = min(floor((exit - span.x) / step), ceil((span.y - span.x) / step) - 1.0);
+    // A sample with grid data jumps in a transparent brick, one without only where no material
+    // is near (a jump over samples with data would change the interval the next one closes).
+    let brick_ok = select(flag == EMPTY_NO_MATERIAL, flag != 0u, valid);
+    let jump = inside & brick_ok & (max(bound, reach) <= EMPTY_MARGIN_CELLS * cell) & (k > f32(i));
+    return select(i, u32(max(k, 0.0)), jump);
+}
+
 // ---- Level of detail: the grid methods (thesis 3.5-3.7, 5.2) ----
 //
 // `march_pixels` marches every method, specialised by the override METHOD (only the chosen
@@ -1132,7 +1175,20 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             seg += 1u;
             i = 0u;
         } else {
-            i += 1u;
+            var next = i + 1u;
+            if SKIP_EMPTY {
+                // How far the sample's point may lie from g: Newton's tolerance (the frustum
+                // radius is added at the brick's exit), or the voxel diagonal of a grid sample
+                // from level 0 (coarser levels do not jump: their diagonal is at least twice
+                // as large, and a dynamic index into the level table costs lavapipe about
+                // 1.5 us a sample, more than the jump saves).
+                var bound = mp.f.w;
+                if !spline {
+                    bound = select(3.4e38, gp.diag[0].x, use_level == 1u);
+                }
+                next = max(next, skip_target(g, d, span, i, bound, valid));
+            }
+            i = next;
         }
     }
     let flags = capped | select(MS_DONE, 0u, paused) | select(0u, MS_AFTER_GRID, after_grid);

@@ -906,6 +906,13 @@ impl IsovoxApp {
                     "More sub-steps where the scalar crosses the transfer function's narrow \
                      pieces between two samples (never fewer than the number set)",
                 );
+            // On the same row: the panel must fit the tests' 800x600 window.
+            ui.checkbox(&mut self.settings.empty_space_skipping, "skip empty")
+                .on_hover_text(
+                    "Rays jump over bricks where the transfer function is transparent over \
+                     every value the field can take (the same image, fewer samples; linear \
+                     scalar only)",
+                );
         });
         {
             use isovox_core::scene::ScalarInterpolation;
@@ -925,6 +932,7 @@ impl IsovoxApp {
                 };
             }
         }
+
         ui.horizontal(|ui| {
             labelled(
                 ui,
@@ -1226,6 +1234,11 @@ impl IsovoxApp {
                 f.max_samples(),
                 100.0 * grid as f64 / (spline + grid).max(1) as f64
             ));
+            if let Some([transparent, occupied]) = f.empty_bricks {
+                ui.weak(format!(
+                    "empty-space skipping: {transparent} of {occupied} bricks transparent"
+                ));
+            }
         }
         // Frame time: text and plot (varies run to run; tests mask this rect).
         let top = ui.cursor().min;

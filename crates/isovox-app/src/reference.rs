@@ -128,6 +128,7 @@ pub fn render_reference(
                             iopts,
                             key.background,
                             starts,
+                            None,
                             &mut scratch,
                         )
                         .0;

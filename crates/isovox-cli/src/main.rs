@@ -115,6 +115,10 @@ enum Command {
         /// than the scene's `supersampling`).
         #[arg(long)]
         adaptive_supersampling: bool,
+        /// Take every sample: no empty-space skipping even where the transfer function makes
+        /// bricks of the field transparent (the scene's `render.empty_space_skipping = false`).
+        #[arg(long)]
+        no_empty_space_skipping: bool,
         /// Sampling distance ds in model units (default: the scene's).
         #[arg(long, allow_hyphen_values = true)]
         step: Option<f64>,
@@ -278,6 +282,7 @@ fn run(cli: Cli) -> Result<()> {
             shading,
             interpolation,
             adaptive_supersampling,
+            no_empty_space_skipping,
             step,
             size,
             output,
@@ -298,6 +303,7 @@ fn run(cli: Cli) -> Result<()> {
                 shading,
                 interpolation,
                 adaptive_supersampling,
+                no_empty_space_skipping,
             },
             step,
             size,
@@ -613,6 +619,8 @@ struct RenderOptions {
     interpolation: Option<isovox_core::scene::ScalarInterpolation>,
     /// Adaptive supersampling on.
     adaptive_supersampling: bool,
+    /// Empty-space skipping off.
+    no_empty_space_skipping: bool,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -660,6 +668,7 @@ fn render(
         scene.render.interpolation = i;
     }
     scene.render.adaptive_supersampling |= lod.adaptive_supersampling;
+    scene.render.empty_space_skipping &= !lod.no_empty_space_skipping;
     if let Some(s) = step
         && !(s.is_finite() && s > 0.0)
     {
@@ -832,6 +841,11 @@ fn render(
         {
             grid_note.push_str(&format!(
                 "; criterion per block: {grid} grid, {spline} spline, {per_sample} per sample"
+            ));
+        }
+        if let Some([transparent, occupied]) = frame.empty_bricks {
+            grid_note.push_str(&format!(
+                "; empty-space skipping: {transparent} of {occupied} bricks transparent"
             ));
         }
         if frame.truncated_pixels > 0 {

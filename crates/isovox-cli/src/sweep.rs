@@ -63,6 +63,9 @@ pub struct SweepArgs {
     /// Adaptive supersampling for every case (the reference keeps its fixed 40 steps).
     #[arg(long)]
     pub adaptive_supersampling: bool,
+    /// Every case takes every sample: no empty-space skipping (the "before" of a skipping case).
+    #[arg(long)]
+    pub no_empty_space_skipping: bool,
     /// A smoke run for CI: 64x48, 2 rows (2x and 1x the scene's step), 1 frame, a 48-voxel grid
     /// (size, rows and grid unless given).
     #[arg(long)]
@@ -133,6 +136,7 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
             c.scene.render.interpolation = i;
         }
         c.scene.render.adaptive_supersampling |= args.adaptive_supersampling;
+        c.scene.render.empty_space_skipping &= !args.no_empty_space_skipping;
     }
     let out = &args.out;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -246,9 +250,12 @@ fn sweep_case(
     // The reference, cached by a hash of the scene, the size and the reference settings.
     let iopts = IntersectOptions::reference(size_m);
     let rset = MarchSettings::reference(&scene.render, size_m, 0.5 * smallest);
+    // Skipping does not change the reference (it takes every sample): one key for both.
+    let mut keyed = scene.clone();
+    keyed.render.empty_space_skipping = true;
     let key = format!(
         "{}|{w}x{h}|{:?}|{:?}|{}|{}",
-        scene.to_toml(),
+        keyed.to_toml(),
         rset,
         iopts,
         env!("CARGO_PKG_VERSION"),

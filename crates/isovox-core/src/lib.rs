@@ -8,9 +8,12 @@
 //! - [`model`]: multi-block models (geometry + scalar field per block) and point location.
 //! - [`formats`]: GoTools `.g2` (read/write), G+Smo XML, IFEM HDF5 results.
 //! - [`scene`]: TOML scene files (model, camera, transfer function, method).
+//! - [`empty_space`]: bounds of the field per brick, for skipping what the transfer function
+//!   makes transparent.
 //! - [`builtin`]: the deterministic built-in models (twisted bar, multi-block part, hard cases).
 
 pub mod builtin;
+pub mod empty_space;
 pub mod error;
 pub mod formats;
 pub mod gpu_types;

@@ -22,6 +22,7 @@
 //!    opaque regions is several dE (case C's direct method met the gates only at step 0.001);
 //! 5. the background composited under the result.
 
+use crate::empty_space::EmptyBricks;
 use crate::intersect::{
     Hit, IntersectOptions, PatchSet, Segment, StartPoint, intersect_ray, pair_segments,
     start_points,
@@ -226,6 +227,9 @@ pub struct MarchSettings {
     pub shading: Option<crate::scene::Shading>,
     /// The scalar between two samples.
     pub interpolation: ScalarInterpolation,
+    /// Jump over bricks the transfer function makes transparent where a
+    /// [`crate::empty_space::EmptyBricks`] is given (linear interpolation only).
+    pub empty_space_skipping: bool,
 }
 
 /// A sample's lighting `[factor on the colour, specular term]` for the world-space field
@@ -394,6 +398,7 @@ impl MarchSettings {
             clip: Clip::new(&r.clip_planes),
             shading: r.shading,
             interpolation: r.interpolation,
+            empty_space_skipping: r.empty_space_skipping,
         }
     }
 
@@ -414,6 +419,8 @@ impl MarchSettings {
             shading: r.shading,
             // Converged at the reference's step: the interpolation is the thesis'.
             interpolation: ScalarInterpolation::Linear,
+            // The reference takes every sample.
+            empty_space_skipping: false,
         }
     }
 }
@@ -563,6 +570,7 @@ pub fn march_segment(
     dir: DVec3,
     seg: &Segment,
     set: &MarchSettings,
+    skip: Option<&EmptyBricks>,
     acc: &mut Accum,
     stats: &mut RayStats,
 ) {
@@ -597,20 +605,46 @@ pub fn march_segment(
     let mut prev = field_sample(model, b, p, dir, set);
     stats.samples += 1;
     stats.spline_samples += 1;
-    let mut i = 1u32;
+    // Empty-space skipping: the next lattice index after sample i at g (raycast.wgsl: the same
+    // rule, `skip_target`).
+    let skip = skip.filter(|_| set.empty_space_skipping && !hermite);
+    let radius = |x: DVec3| view.pixel_radius(x);
+    let frustum: Option<&dyn Fn(DVec3) -> f64> = if set.frustum_stop {
+        Some(&radius)
+    } else {
+        None
+    };
+    let next = |i: u32, g: DVec3| match skip {
+        Some(eb) => eb
+            .skip_target(
+                g,
+                view.eye,
+                dir,
+                l_in,
+                length,
+                set.step,
+                i,
+                set.newton_tol,
+                true,
+                frustum,
+            )
+            .max(i + 1),
+        None => i + 1,
+    };
+    let mut i = next(0, g_in);
     loop {
         if acc.alpha >= set.early_alpha {
             return;
         }
         let along = i as f64 * set.step;
         let last = along >= length;
+        let g = g_in + along.min(length) * dir;
         let (x, cur) = if last && !cut_out {
             (
                 geo.point(seg.uvw_out),
                 field_sample(model, b, seg.uvw_out, dir, set),
             )
         } else {
-            let g = g_in + along.min(length) * dir;
             let frustum = if set.frustum_stop {
                 view.pixel_radius(g)
             } else {
@@ -643,7 +677,7 @@ pub fn march_segment(
         }
         x_prev = x;
         prev = cur;
-        i += 1;
+        i = next(i, g);
     }
 }
 
@@ -659,6 +693,7 @@ pub fn render_pixel(
     iopts: &IntersectOptions,
     background: [f32; 4],
     starts: &[StartPoint],
+    skip: Option<&EmptyBricks>,
     scratch: &mut (Vec<Hit>, Vec<Segment>),
 ) -> ([f32; 4], RayStats) {
     let (origin, dir) = view.ray(px, py);
@@ -676,7 +711,7 @@ pub fn render_pixel(
         if acc.alpha >= set.early_alpha || stats.capped {
             break;
         }
-        march_segment(model, tf, view, dir, seg, set, &mut acc, &mut stats);
+        march_segment(model, tf, view, dir, seg, set, skip, &mut acc, &mut stats);
     }
     (acc.over(background), stats)
 }
@@ -703,6 +738,14 @@ pub fn render_cpu(
 ) -> CpuImage {
     let patches = PatchSet::new(model, &Default::default());
     let starts = start_points(model, view.eye);
+    // The bricks to skip where the scene asks and the transfer function has any (CPU: the exact
+    // function, and the GPU's table resolution).
+    let bricks = if set.empty_space_skipping && set.interpolation == ScalarInterpolation::Linear {
+        crate::empty_space::empty_bricks(model, tf, crate::scene::TF_TABLE_ENTRIES)
+    } else {
+        None
+    };
+    let skip = bricks.as_ref();
     let (w, h) = (view.width, view.height);
     let mut rgba = vec![[0.0f32; 4]; (w * h) as usize];
     let mut stats = vec![RayStats::default(); (w * h) as usize];
@@ -735,6 +778,7 @@ pub fn render_cpu(
                             iopts,
                             background,
                             starts,
+                            skip,
                             &mut scratch,
                         );
                         row[px as usize] = c;

@@ -23,6 +23,7 @@
 //! step = 0.008
 //! interpolation = "cubic_hermite"        # default "linear" (the scalar between two samples)
 //! adaptive_supersampling = true          # default false (more sub-steps where the TF changes fast)
+//! empty_space_skipping = false           # default true (jump over bricks the TF makes transparent)
 //! ```
 //!
 //! Reading is strict and every error names the file and the key path:
@@ -681,6 +682,9 @@ pub struct TransferFunction {
     points: Vec<TfPoint>,
 }
 
+/// Entries of the transfer-function table the GPU interpolates ([`TransferFunction::bake`]).
+pub const TF_TABLE_ENTRIES: usize = 4096;
+
 impl TransferFunction {
     /// At least 2 points, finite, sorted by value (non-decreasing) with last > first, and every
     /// channel in [0, 1].
@@ -914,6 +918,12 @@ pub struct RenderSettings {
     /// How the scalar runs between two samples, for the supersampling steps (default `linear`,
     /// the thesis'; `cubic_hermite` also uses the field's derivative along the ray).
     pub interpolation: ScalarInterpolation,
+    /// Empty-space skipping (default on): rays jump over the bricks of a coarse grid where the
+    /// transfer function is transparent over every value the spline can take
+    /// ([`crate::empty_space`]). It takes effect only where the transfer function is transparent
+    /// over a range of values the field has, and only with `linear` interpolation (a cubic can
+    /// leave the range its two ends bound); elsewhere no skipping code runs.
+    pub empty_space_skipping: bool,
 }
 
 /// The scalar between two samples, where the supersampling steps classify it.
@@ -986,6 +996,7 @@ impl Default for RenderSettings {
             clip_planes: Vec::new(),
             shading: None,
             interpolation: ScalarInterpolation::Linear,
+            empty_space_skipping: true,
         }
     }
 }

@@ -518,6 +518,77 @@ impl SplineVolume {
             },
         }
     }
+
+    /// The same volume with knot `t` inserted once along `axis` (Boehm's algorithm, on the
+    /// homogeneous coefficients of a rational volume): one more control point there, and a
+    /// control net closer to the volume. Knot insertion is how element bounds get tight: the
+    /// `order^3` control points of an element bound it (convex hull, positive weights), and
+    /// refining shrinks that hull onto the element. `t` must lie strictly inside the domain.
+    pub fn with_knot(&self, axis: usize, t: f64) -> Result<SplineVolume, SplineError> {
+        let kv = &self.knots[axis];
+        let (lo, hi) = kv.domain();
+        if !(t > lo && t < hi) {
+            return Err(SplineError::Other(format!(
+                "knot {t} to insert is not inside the domain ({lo}, {hi}) of axis {axis}"
+            )));
+        }
+        let p = kv.degree();
+        let k = kv.find_span(t);
+        let u = kv.knots();
+        let n = self.n_ctrl();
+        let mut m = n;
+        m[axis] += 1;
+        // Homogeneous values: `dim` coordinates times the weight, then the weight.
+        let stride = self.dim + 1;
+        let hom_at = |idx: usize| {
+            let (h, w) = self.homogeneous(idx);
+            let mut out = [0.0; MAX_DIM + 1];
+            out[..self.dim].copy_from_slice(&h[..self.dim]);
+            out[self.dim] = w;
+            out
+        };
+        let total = m[0] * m[1] * m[2];
+        let mut hom = vec![0.0; total * stride];
+        for c in 0..m[2] {
+            for b in 0..m[1] {
+                for a in 0..m[0] {
+                    let mut ijk = [a, b, c];
+                    let i = ijk[axis];
+                    // Q_i = P_i (i <= k - p), a_i P_i + (1 - a_i) P_{i-1} (k - p < i <= k),
+                    // P_{i-1} (i > k).
+                    let (i_hi, i_lo, alpha) = if i + p <= k {
+                        (i, i, 1.0)
+                    } else if i <= k {
+                        let a_i = (t - u[i]) / (u[i + p] - u[i]);
+                        (i, i - 1, a_i)
+                    } else {
+                        (i - 1, i - 1, 1.0)
+                    };
+                    ijk[axis] = i_hi;
+                    let ph = hom_at(self.index(ijk[0], ijk[1], ijk[2]));
+                    ijk[axis] = i_lo;
+                    let pl = hom_at(self.index(ijk[0], ijk[1], ijk[2]));
+                    let dst = (a + m[0] * (b + m[1] * c)) * stride;
+                    for d in 0..stride {
+                        hom[dst + d] = alpha * ph[d] + (1.0 - alpha) * pl[d];
+                    }
+                }
+            }
+        }
+        let mut knots = u.to_vec();
+        knots.insert(k + 1, t);
+        let mut kvs = self.knots.clone();
+        kvs[axis] = KnotVector::new(knots, kv.order())?;
+        if self.is_rational() {
+            SplineVolume::from_homogeneous(kvs, self.dim, &hom)
+        } else {
+            let coefs = hom
+                .chunks_exact(stride)
+                .flat_map(|c| c[..self.dim].to_vec())
+                .collect();
+            SplineVolume::new(kvs, self.dim, coefs, None)
+        }
+    }
 }
 
 /// Checks that the product of control-point counts is within [`MAX_CONTROL_POINTS`].

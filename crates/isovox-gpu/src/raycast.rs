@@ -14,7 +14,7 @@ use isovox_core::scene::{ScalarInterpolation, TransferFunction};
 use wgpu::util::DeviceExt;
 
 /// Entries of the baked transfer-function table.
-pub const TF_ENTRIES: usize = 4096;
+pub const TF_ENTRIES: usize = isovox_core::scene::TF_TABLE_ENTRIES;
 /// Rows per dispatch band (whole tile rows).
 pub const BAND_ROWS: u32 = 32;
 const _: () = assert!(BAND_ROWS.is_multiple_of(isovox_core::raycast::TILE));
@@ -55,8 +55,10 @@ struct MarchParams {
     tf: [f32; 4],
     chunk: [u32; 4],
     shade: [f32; 4],
+    skip: [f32; 4],
+    skip_n: [u32; 4],
 }
-const _: () = assert!(size_of::<MarchParams>() == 112);
+const _: () = assert!(size_of::<MarchParams>() == 144);
 
 /// March dispatches per submission after a band's first (which marches one chunk), while rays
 /// remain; each submission then reads back the paused count. One chunk first: an empty dispatch
@@ -207,6 +209,9 @@ pub struct Frame {
     /// Blocks whose criterion the frame decided per sample, for the grid, for the spline
     /// ([`BlockCriterion`]; all per sample unless the method is a hybrid in a mixed frame).
     pub block_criteria: [u32; 3],
+    /// Empty-space skipping: the transparent bricks and the bricks with material, where the
+    /// frame skipped (`None`: it did not, [`isovox_core::empty_space`]).
+    pub empty_bricks: Option<[u32; 2]>,
 }
 
 impl Frame {
@@ -391,6 +396,8 @@ struct MarchVariant {
     shading: bool,
     /// `HERMITE`.
     hermite: bool,
+    /// `SKIP_EMPTY`.
+    skip_empty: bool,
 }
 
 /// The ray-casting pipelines for one model (its faces are in the [`GpuModel`]).
@@ -412,6 +419,10 @@ pub struct Raycaster {
         std::sync::Mutex<std::collections::HashMap<MarchVariant, wgpu::ComputePipeline>>,
     /// The direct method's grid binding: one invalid voxel it never samples.
     placeholder_grid: wgpu::BindGroup,
+    /// The field's bounds per brick for empty-space skipping, built on the first frame whose
+    /// transfer function is transparent over some of the field's values (`None` inside: they
+    /// could not be built, and frames do not skip).
+    field_ranges: std::sync::OnceLock<Option<isovox_core::empty_space::FieldRanges>>,
 }
 
 impl Raycaster {
@@ -492,6 +503,7 @@ impl Raycaster {
                 specialise: true,
                 frame_layout,
                 placeholder_grid,
+                field_ranges: Default::default(),
             }
         })
     }
@@ -501,6 +513,7 @@ impl Raycaster {
         ctx: &GpuContext,
         method: Option<GridMethod>,
         set: &MarchSettings,
+        skip_empty: bool,
     ) -> Result<wgpu::ComputePipeline, GpuError> {
         let method = method.map_or(0, |m| m as u32);
         let mut map = self
@@ -516,6 +529,7 @@ impl Raycaster {
             clip_planes: set.clip.count,
             shading: set.shading.is_some(),
             hermite: set.interpolation == ScalarInterpolation::CubicHermite,
+            skip_empty,
         };
         if let Some(p) = map.get(&key) {
             return Ok(p.clone());
@@ -527,6 +541,7 @@ impl Raycaster {
         constants.push(("CLIP_PLANES", key.clip_planes as f64));
         constants.push(("SHADING", key.shading as u32 as f64));
         constants.push(("HERMITE", key.hermite as u32 as f64));
+        constants.push(("SKIP_EMPTY", key.skip_empty as u32 as f64));
         let p = ctx.scoped("creating a march pipeline", || {
             ctx.device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -637,7 +652,10 @@ impl Raycaster {
             }
             _ => vec![BlockCriterion::PerSample; faces.model.blocks.len()],
         };
-        let march_pipeline = self.march_pipeline(ctx, grid.map(|g| g.1), set)?;
+        // Empty-space skipping where the scene asks for it and the transfer function makes any
+        // brick transparent (the bounds are built once, the flags per frame).
+        let bricks = self.empty_bricks(&faces.model, set, tf);
+        let march_pipeline = self.march_pipeline(ctx, grid.map(|g| g.1), set, bricks.is_some())?;
         let grid_bind_group = match grid {
             Some((g, _)) => Some(self.grid_bind_group(ctx, model, g)?),
             None => None,
@@ -787,6 +805,18 @@ impl Raycaster {
                     sh.shininess as f32,
                 ]
             }),
+            skip: bricks
+                .as_ref()
+                .map_or([0.0; 4], |b| v4(b.lo - o, b.cell as f32)),
+            skip_n: bricks.as_ref().map_or([0; 4], |b| {
+                let [x, y, z] = b.dims;
+                [
+                    x,
+                    y,
+                    z,
+                    (tiles.patches.len() + active_tiles.len() + criteria.len()) as u32,
+                ]
+            }),
         };
         let out = |label: &str, bytes: u64| {
             dev.create_buffer(&wgpu::BufferDescriptor {
@@ -831,14 +861,15 @@ impl Raycaster {
                 contents: bytemuck::cast_slice(&tiles.ranges),
                 usage: wgpu::BufferUsages::STORAGE,
             });
-            // The per-tile patch lists, the active tiles, then the blocks' criteria (one binding:
-            // lavapipe has 16 storage buffers per stage).
+            // The per-tile patch lists, the active tiles, the blocks' criteria, then the empty
+            // bricks (one binding: lavapipe has 16 storage buffers per stage).
             let tile_list: Vec<u32> = tiles
                 .patches
                 .iter()
                 .chain(&active_tiles)
                 .copied()
                 .chain(criteria.iter().map(|&c| c as u32))
+                .chain(bricks.iter().flat_map(|b| b.flags.iter().copied()))
                 .chain(std::iter::once(0))
                 .collect();
             let tile_patches = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -1105,7 +1136,33 @@ impl Raycaster {
                 BlockCriterion::Spline,
             ]
             .map(|k| criteria.iter().filter(|&&c| c == k).count() as u32),
+            empty_bricks: bricks.map(|b| [b.transparent as u32, b.occupied as u32]),
         })
+    }
+
+    /// The bricks this frame skips: where the settings ask for skipping with linear
+    /// interpolation and `tf` is transparent over an interval of the field's values, the flags
+    /// of the model's bounds (built on first need); `None` where nothing would be skipped.
+    fn empty_bricks(
+        &self,
+        model: &isovox_core::Model,
+        set: &MarchSettings,
+        tf: &TransferFunction,
+    ) -> Option<isovox_core::empty_space::EmptyBricks> {
+        use isovox_core::empty_space::{FieldRanges, transparent_within};
+        if !set.empty_space_skipping || set.interpolation != ScalarInterpolation::Linear {
+            return None;
+        }
+        let (lo, hi) = model.field_range().unwrap_or((0.0, 1.0));
+        if !transparent_within(tf, lo, hi) {
+            return None;
+        }
+        let ranges = self
+            .field_ranges
+            .get_or_init(|| FieldRanges::build(model).ok())
+            .as_ref()?;
+        let bricks = ranges.transparent_bricks(tf, &tf.bake(TF_ENTRIES));
+        bricks.any().then_some(bricks)
     }
 }
 
