@@ -8,7 +8,8 @@
 //! - The GPU's skipping direct method agrees with the CPU twin's (the same rule in f64) under the
 //!   thesis gates, with mean samples per ray within 5% of the CPU's.
 //! - No skipping code runs where nothing can be skipped: a transfer function transparent over no
-//!   interval of the field (case D's rainbow), cubic Hermite interpolation, or the option off.
+//!   interval of the field (case D's rainbow), cubic Hermite interpolation, a step over half a
+//!   brick, or the option off.
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -33,10 +34,21 @@ fn without_skipping(scene: &Scene) -> Scene {
 
 /// Asserts the same 8-bit image and at most `max_ratio` of the samples; returns the ratio.
 fn assert_same_with_fewer_samples(on: &Frame, off: &Frame, name: &str) -> f64 {
-    assert_eq!(on.non_finite() + off.non_finite(), 0, "{name}: non-finite pixels");
-    assert_eq!(on.truncated_pixels + off.truncated_pixels, 0, "{name}: truncated rays");
+    assert_eq!(
+        on.non_finite() + off.non_finite(),
+        0,
+        "{name}: non-finite pixels"
+    );
+    assert_eq!(
+        on.truncated_pixels + off.truncated_pixels,
+        0,
+        "{name}: truncated rays"
+    );
     let [transparent, occupied] = on.empty_bricks.expect("the hot-spot scene skips");
-    assert!(off.empty_bricks.is_none(), "{name}: skipping off still skipped");
+    assert!(
+        off.empty_bricks.is_none(),
+        "{name}: skipping off still skipped"
+    );
     let de = delta_e_image(&frame_image(on).to_srgb8(), &frame_image(off).to_srgb8()).unwrap();
     let ratio = on.mean_samples() / off.mean_samples();
     eprintln!(
@@ -96,17 +108,25 @@ fn gpu_skipping_agrees_with_the_cpu_twin() {
         data: cpu.rgba.clone(),
     };
     let de = delta_e_image(&frame_image(&frame).to_srgb8(), &cpu_image.to_srgb8()).unwrap();
-    let cpu_mean =
-        cpu.stats.iter().map(|s| s.samples as f64).sum::<f64>() / cpu.stats.len() as f64;
+    let cpu_mean = cpu.stats.iter().map(|s| s.samples as f64).sum::<f64>() / cpu.stats.len() as f64;
     eprintln!(
         "GPU vs CPU, both skipping: mean dE {:.4}, max {:.3}; samples per ray GPU {:.3}, CPU {cpu_mean:.3}",
         de.mean,
         de.max,
         frame.mean_samples()
     );
-    assert!(de.mean < 1.0 && de.max < 5.0, "mean dE {}, max {}", de.mean, de.max);
+    assert!(
+        de.mean < 1.0 && de.max < 5.0,
+        "mean dE {}, max {}",
+        de.mean,
+        de.max
+    );
     let rel = (frame.mean_samples() - cpu_mean).abs() / cpu_mean;
-    assert!(rel < 0.05, "GPU and CPU samples differ by {:.1}%", 100.0 * rel);
+    assert!(
+        rel < 0.05,
+        "GPU and CPU samples differ by {:.1}%",
+        100.0 * rel
+    );
 }
 
 #[test]
@@ -129,4 +149,14 @@ fn no_skipping_where_nothing_can_be_skipped() {
     let set = MarchSettings::direct(&without_skipping(&scene).render, model.size());
     let f = gpu.render(&model, &view, &set, &tf, scene.background);
     assert_eq!(f.empty_bricks, None, "off");
+    // A step over half a brick (0.069 here) leaves nothing to jump over.
+    let mut coarse = scene.clone();
+    coarse.render.step = 0.064;
+    let set = MarchSettings::direct(&coarse.render, model.size());
+    let f = gpu.render(&model, &view, &set, &tf, scene.background);
+    assert_eq!(f.empty_bricks, None, "step 0.064");
+    coarse.render.step = 0.032;
+    let set = MarchSettings::direct(&coarse.render, model.size());
+    let f = gpu.render(&model, &view, &set, &tf, scene.background);
+    assert!(f.empty_bricks.is_some(), "step 0.032");
 }

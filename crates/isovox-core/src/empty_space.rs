@@ -35,6 +35,9 @@ pub const BRICKS_ALONG_LONGEST: u32 = 32;
 /// (case D's hot-spot function: 3690 of 4413 bricks transparent, 3265 of 3840 at a quarter).
 /// Keep in sync with raycast.wgsl.
 pub const EMPTY_MARGIN_CELLS: f64 = 0.5;
+/// Most refined elements per block (the bounds' build time and memory: the bar refines to 106k
+/// elements, 0.3 s).
+const MAX_REFINED_ELEMENTS: usize = 1 << 18;
 /// Brick flags: the transfer function is transparent over the brick's interval, or the brick
 /// holds no material (no element's box within the margin). Keep in sync with raycast.wgsl.
 pub const FLAG_TRANSPARENT: u32 = 1;
@@ -82,7 +85,7 @@ impl FieldRanges {
                 "the model box {bbox:?} has no extent for empty-space bricks"
             )));
         }
-        let cell = longest / BRICKS_ALONG_LONGEST as f64;
+        let cell = brick_size(model);
         let margin = EMPTY_MARGIN_CELLS * cell;
         let lo = bbox.min - DVec3::splat(margin);
         let dims = [0, 1, 2].map(|a| (((size[a] + 2.0 * margin) / cell).ceil() as u32).max(1));
@@ -149,14 +152,28 @@ pub fn empty_bricks(
     model: &Model,
     tf: &TransferFunction,
     table_entries: usize,
+    step: f64,
 ) -> Option<EmptyBricks> {
     let (lo, hi) = model.field_range().unwrap_or((0.0, 1.0));
-    if !transparent_within(tf, lo, hi) {
+    if !transparent_within(tf, lo, hi) || !jumps_pay(brick_size(model), step) {
         return None;
     }
     let ranges = FieldRanges::build(model).ok()?;
     let bricks = ranges.transparent_bricks(tf, &tf.bake(table_entries));
     bricks.any().then_some(bricks)
+}
+
+/// The brick edge length of `model`'s bounds ([`FieldRanges::cell`]).
+pub fn brick_size(model: &Model) -> f64 {
+    model.bbox().size().max_element() / BRICKS_ALONG_LONGEST as f64
+}
+
+/// Whether a jump can save samples at `step`: a brick must hold more lattice points than the
+/// jump's two ends, so that the step is at most half a brick. At coarser steps the jump test
+/// would cost every sample and save none (case D's hot spots at 0.064, brick 0.069: samples
+/// unchanged, the test measured 7-19% of the frame).
+pub fn jumps_pay(cell: f64, step: f64) -> bool {
+    step <= 0.5 * cell
 }
 
 /// Whether `tf` is transparent (alpha 0) over an interval of positive length within [lo, hi]:
@@ -194,13 +211,17 @@ fn element_bounds(
     field: Option<&SplineVolume>,
     cell: f64,
 ) -> Result<Vec<(Aabb, [f64; 2])>, SplineError> {
-    // Subdivide every knot span so that an element's box is about a brick.
-    let widest = geometry
-        .elements()
+    // Subdivide every knot span so that an element's box is about half a brick, within
+    // MAX_REFINED_ELEMENTS per block (a block of many elements has small ones already).
+    let elements = geometry.elements();
+    let widest = elements
         .iter()
         .map(|e| e.bbox.diagonal())
         .fold(0.0, f64::max);
-    let m = ((2.0 * widest / cell).ceil() as usize).clamp(1, MAX_SUBDIVISION);
+    let budget = (MAX_REFINED_ELEMENTS as f64 / elements.len().max(1) as f64).cbrt();
+    let m = ((2.0 * widest / cell).ceil() as usize)
+        .min(budget.floor() as usize)
+        .clamp(1, MAX_SUBDIVISION);
     let mut geo = geometry.clone();
     let mut fld = field.cloned();
     for axis in 0..3 {

@@ -741,7 +741,7 @@ pub fn render_cpu(
     // The bricks to skip where the scene asks and the transfer function has any (CPU: the exact
     // function, and the GPU's table resolution).
     let bricks = if set.empty_space_skipping && set.interpolation == ScalarInterpolation::Linear {
-        crate::empty_space::empty_bricks(model, tf, crate::scene::TF_TABLE_ENTRIES)
+        crate::empty_space::empty_bricks(model, tf, crate::scene::TF_TABLE_ENTRIES, set.step)
     } else {
         None
     };

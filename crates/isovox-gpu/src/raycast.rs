@@ -1141,7 +1141,8 @@ impl Raycaster {
     }
 
     /// The bricks this frame skips: where the settings ask for skipping with linear
-    /// interpolation and `tf` is transparent over an interval of the field's values, the flags
+    /// interpolation, the step is at most half a brick and `tf` is transparent over an interval
+    /// of the field's values, the flags
     /// of the model's bounds (built on first need); `None` where nothing would be skipped.
     fn empty_bricks(
         &self,
@@ -1149,12 +1150,12 @@ impl Raycaster {
         set: &MarchSettings,
         tf: &TransferFunction,
     ) -> Option<isovox_core::empty_space::EmptyBricks> {
-        use isovox_core::empty_space::{FieldRanges, transparent_within};
+        use isovox_core::empty_space::{FieldRanges, brick_size, jumps_pay, transparent_within};
         if !set.empty_space_skipping || set.interpolation != ScalarInterpolation::Linear {
             return None;
         }
         let (lo, hi) = model.field_range().unwrap_or((0.0, 1.0));
-        if !transparent_within(tf, lo, hi) {
+        if !transparent_within(tf, lo, hi) || !jumps_pay(brick_size(model), set.step) {
             return None;
         }
         let ranges = self
