@@ -4,11 +4,11 @@
 //!
 //! - The direct, voxelized and thin boundary-accurate methods give the same 8-bit image with and
 //!   without skipping, with at most 60% of the samples (measured at 256x192: direct and thin
-//!   0.51, voxelized 0.44).
+//!   0.53, voxelized 0.45), also with a clipping plane.
 //! - The GPU's skipping direct method agrees with the CPU twin's (the same rule in f64) under the
 //!   thesis gates, with mean samples per ray within 5% of the CPU's.
 //! - No skipping code runs where nothing can be skipped: a transfer function transparent over no
-//!   interval of the field (case D's rainbow), cubic Hermite interpolation, a step over half a
+//!   interval of the field (case D's rainbow), cubic Hermite interpolation, a step over a quarter
 //!   brick, or the option off.
 #![allow(clippy::unwrap_used)]
 
@@ -83,6 +83,20 @@ fn skipping_keeps_the_image_with_fewer_samples() {
         let off = s.grid(&off_scene, &view, &tf, m, GRID);
         assert_same_with_fewer_samples(&on, &off, &format!("{m:?}"));
     }
+    // A clipping plane moves where segments start (the lattice starts on the cut face, with a
+    // Newton sample there): still the same image.
+    let cut = |sc: &Scene| {
+        let mut c = sc.clone();
+        c.render.clip_planes = vec![isovox::core::scene::ClipPlane {
+            origin: [0.3, 0.0, 0.0],
+            normal: [1.0, 0.3, 0.2],
+        }];
+        c.validate().unwrap();
+        c
+    };
+    let on = s.direct(&cut(&scene), &view, &tf);
+    let off = s.direct(&cut(&off_scene), &view, &tf);
+    assert_same_with_fewer_samples(&on, &off, "direct, clipped");
 }
 
 #[test]
@@ -149,14 +163,14 @@ fn no_skipping_where_nothing_can_be_skipped() {
     let set = MarchSettings::direct(&without_skipping(&scene).render, model.size());
     let f = gpu.render(&model, &view, &set, &tf, scene.background);
     assert_eq!(f.empty_bricks, None, "off");
-    // A step over half a brick (0.069 here) leaves nothing to jump over.
+    // A step over a quarter brick (0.069 here) leaves too little to jump over.
     let mut coarse = scene.clone();
-    coarse.render.step = 0.064;
-    let set = MarchSettings::direct(&coarse.render, model.size());
-    let f = gpu.render(&model, &view, &set, &tf, scene.background);
-    assert_eq!(f.empty_bricks, None, "step 0.064");
     coarse.render.step = 0.032;
     let set = MarchSettings::direct(&coarse.render, model.size());
     let f = gpu.render(&model, &view, &set, &tf, scene.background);
-    assert!(f.empty_bricks.is_some(), "step 0.032");
+    assert_eq!(f.empty_bricks, None, "step 0.032");
+    coarse.render.step = 0.016;
+    let set = MarchSettings::direct(&coarse.render, model.size());
+    let f = gpu.render(&model, &view, &set, &tf, scene.background);
+    assert!(f.empty_bricks.is_some(), "step 0.016");
 }

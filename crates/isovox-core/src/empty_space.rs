@@ -168,12 +168,13 @@ pub fn brick_size(model: &Model) -> f64 {
     model.bbox().size().max_element() / BRICKS_ALONG_LONGEST as f64
 }
 
-/// Whether a jump can save samples at `step`: a brick must hold more lattice points than the
-/// jump's two ends, so that the step is at most half a brick. At coarser steps the jump test
-/// would cost every sample and save none (case D's hot spots at 0.064, brick 0.069: samples
-/// unchanged, the test measured 7-19% of the frame).
+/// Whether jumps save more than their test costs at `step`: a brick must hold several lattice
+/// points besides a jump's two ends, so the step is at most a quarter brick. Measured on case
+/// D's hot spots (brick 0.069, all eight methods): at step 0.064 no sample is saved, at 0.032
+/// 5% (frame times 0.71-1.14x, the test's cost within this machine's noise), at 0.016 25% and
+/// at 0.008 47%.
 pub fn jumps_pay(cell: f64, step: f64) -> bool {
-    step <= 0.5 * cell
+    step <= 0.25 * cell
 }
 
 /// Whether `tf` is transparent (alpha 0) over an interval of positive length within [lo, hi]:
