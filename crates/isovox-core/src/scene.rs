@@ -922,8 +922,14 @@ pub struct RenderSettings {
     /// transfer function is transparent over every value the spline can take
     /// ([`crate::empty_space`]). It takes effect only where the transfer function is transparent
     /// over a range of values the field has, and only with `linear` interpolation (a cubic can
-    /// leave the range its two ends bound); elsewhere no skipping code runs.
+    /// leave the range its two ends bound); elsewhere no skipping code runs. Written to a scene
+    /// file only when off (so files and the sweep's reference keys stay as they were).
+    #[serde(skip_serializing_if = "is_true")]
     pub empty_space_skipping: bool,
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 /// The scalar between two samples, where the supersampling steps classify it.
