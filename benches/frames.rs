@@ -1,5 +1,6 @@
 //! Frame time of every method on each of the thesis' four cases at the scene's sampling distance
-//! (0.008, the row of figures 5.5 and 5.7), on the adapter `GpuContext` picks. Criterion times
+//! (0.008, the row of figures 5.5 and 5.7), and of three methods on case D's hot spots with and
+//! without empty-space skipping, on the adapter `GpuContext` picks. Criterion times
 //! the whole frame (set-up, both passes, readback); the GPU time by timestamps of one frame is
 //! printed beside it, with the samples per ray and the grid share.
 //!
@@ -35,8 +36,27 @@ fn frames(c: &mut Criterion) {
         .sample_size(10)
         .warm_up_time(Duration::from_millis(1))
         .measurement_time(Duration::from_secs(2));
-    for (short, _, _, _) in CASES {
-        let (stem, _, scene) = isovox::core::scene::case(short).expect("embedded case");
+    // The thesis' cases, then case D's hot spots with and without empty-space skipping (the
+    // only scene here with anything to skip).
+    let mut scenes: Vec<(String, isovox::core::scene::Scene, Vec<Method>)> = CASES
+        .iter()
+        .map(|(short, ..)| {
+            let (stem, _, scene) = isovox::core::scene::case(short).expect("embedded case");
+            let all = Method::ALL.into_iter().filter(|m| *m != Method::Reference);
+            (stem.to_string(), scene, all.collect())
+        })
+        .collect();
+    let hot = isovox::core::scene::Scene::from_str(
+        include_str!("../assets/scenes/case_d_hot_spots.toml"),
+        "assets/scenes/case_d_hot_spots.toml",
+    )
+    .expect("the hot-spot scene");
+    let methods = vec![Method::Direct, Method::Voxelized, Method::ThinBoundaryAccurate];
+    let mut every_sample = hot.clone();
+    every_sample.render.empty_space_skipping = false;
+    scenes.push(("case_d_hot_spots".into(), hot, methods.clone()));
+    scenes.push(("case_d_hot_spots_no_skipping".into(), every_sample, methods));
+    for (stem, scene, methods) in scenes {
         let model = Arc::new(scene.load_model().expect("built-in model").model);
         let tf = scene
             .transfer_function(model.field_range())
@@ -64,7 +84,7 @@ fn frames(c: &mut Criterion) {
             .expect("grid");
         let set = MarchSettings::direct(&scene.render, size);
         let (set, iopts) = f32_settings(&set, &IntersectOptions::reference(size), size);
-        for method in Method::ALL.into_iter().filter(|m| *m != Method::Reference) {
+        for method in methods {
             let render = || {
                 match GridMethod::of(method) {
                     Some(m) => rc.render_grid(
@@ -97,14 +117,17 @@ fn frames(c: &mut Criterion) {
             let spline: u64 = f.stats.iter().map(|s| s[1] as u64).sum();
             let gridn: u64 = f.stats.iter().map(|s| s[2] as u64).sum();
             eprintln!(
-                "{stem}/{} {w}x{h} step {}: GPU {} ms, max #S {}, mean #S {:.1}, grid share {:.0}%",
+                "{stem}/{} {w}x{h} step {}: GPU {} ms, max #S {}, mean #S {:.1}, grid share {:.0}%{}",
                 method.name(),
                 set.step,
                 f.gpu_seconds
                     .map_or("-".to_string(), |g| format!("{:.1}", 1e3 * g)),
                 f.max_samples(),
                 f.mean_samples(),
-                100.0 * gridn as f64 / (spline + gridn).max(1) as f64
+                100.0 * gridn as f64 / (spline + gridn).max(1) as f64,
+                f.empty_bricks.map_or(String::new(), |[t, o]| format!(
+                    ", skipping {t} of {o} bricks"
+                ))
             );
             group.bench_function(format!("{stem}/{}", method.name()), |b| b.iter(render));
         }
