@@ -51,7 +51,11 @@ fn frames(c: &mut Criterion) {
         "assets/scenes/case_d_hot_spots.toml",
     )
     .expect("the hot-spot scene");
-    let methods = vec![Method::Direct, Method::Voxelized, Method::ThinBoundaryAccurate];
+    let methods = vec![
+        Method::Direct,
+        Method::Voxelized,
+        Method::ThinBoundaryAccurate,
+    ];
     let mut every_sample = hot.clone();
     every_sample.render.empty_space_skipping = false;
     scenes.push(("case_d_hot_spots".into(), hot, methods.clone()));

@@ -3,8 +3,8 @@
 //! below 45% of the field range (`assets/scenes/case_d_hot_spots.toml`):
 //!
 //! - The direct, voxelized and thin boundary-accurate methods give the same 8-bit image with and
-//!   without skipping, with at most 60% of the samples (measured at 256x192: direct and thin
-//!   0.53, voxelized 0.45), also with a clipping plane.
+//!   without skipping, with at most 45% of the samples (measured here at 96x72: direct and thin
+//!   0.28, voxelized 0.18, direct with a clipping plane 0.37).
 //! - The GPU's skipping direct method agrees with the CPU twin's (the same rule in f64) under the
 //!   thesis gates, with mean samples per ray within 5% of the CPU's.
 //! - No skipping code runs where nothing can be skipped: a transfer function transparent over no
@@ -32,7 +32,7 @@ fn without_skipping(scene: &Scene) -> Scene {
     s
 }
 
-/// Asserts the same 8-bit image and at most `max_ratio` of the samples; returns the ratio.
+/// Asserts the same 8-bit image and at most 45% of the samples; returns the ratio.
 fn assert_same_with_fewer_samples(on: &Frame, off: &Frame, name: &str) -> f64 {
     assert_eq!(
         on.non_finite() + off.non_finite(),
@@ -63,7 +63,7 @@ fn assert_same_with_fewer_samples(on: &Frame, off: &Frame, name: &str) -> f64 {
     // images are equal; Newton's warm start after a jump may move a spline sample within its
     // tolerance, far below one 8-bit step.
     assert_eq!(de.max, 0.0, "{name}: skipping changed the image");
-    assert!(ratio <= 0.6, "{name}: {ratio:.2} of the samples");
+    assert!(ratio <= 0.45, "{name}: {ratio:.2} of the samples");
     ratio
 }
 

@@ -40,8 +40,14 @@ pub const EMPTY_MARGIN_CELLS: f64 = 0.5;
 const MAX_REFINED_ELEMENTS: usize = 1 << 18;
 /// Brick flags: the transfer function is transparent over the brick's interval, or the brick
 /// holds no material (no element's box within the margin). Keep in sync with raycast.wgsl.
-pub const FLAG_TRANSPARENT: u32 = 1;
-pub const FLAG_NO_MATERIAL: u32 = 2;
+pub const FLAG_NO_MATERIAL: u32 = 1;
+/// Transparent bricks carry this plus the number of the table's transparent run their interval
+/// lies in (the opaque table entries below it): a jump may cross bricks of one run, whose
+/// intervals all lie in one transparent interval of the function.
+pub const FLAG_TRANSPARENT: u32 = 2;
+/// Most bricks one jump crosses (a loop in the march loop: lavapipe runs it to the longest
+/// lane's count). Keep in sync with raycast.wgsl.
+pub const MAX_RUN_BRICKS: u32 = 8;
 /// Most knot-span subdivisions per element and axis when refining towards elements of half a
 /// brick (the part's median brick interval: 0.16 of the field range with 8, 0.15 with 16).
 const MAX_SUBDIVISION: usize = 16;
@@ -65,7 +71,8 @@ pub struct EmptyBricks {
     pub lo: DVec3,
     pub cell: f64,
     pub dims: [u32; 3],
-    /// [`FLAG_TRANSPARENT`], [`FLAG_NO_MATERIAL`] or 0 (samples there may show).
+    /// [`FLAG_TRANSPARENT`] plus the transparent run, [`FLAG_NO_MATERIAL`], or 0 (samples there
+    /// may show).
     pub flags: Vec<u32>,
     /// Bricks with material that are transparent.
     pub transparent: usize,
@@ -129,9 +136,9 @@ impl FieldRanges {
                     return FLAG_NO_MATERIAL;
                 }
                 occupied += 1;
-                let t = test.transparent(a, b);
-                transparent += t as usize;
-                if t { FLAG_TRANSPARENT } else { 0 }
+                let run = test.transparent_run(a, b);
+                transparent += run.is_some() as usize;
+                run.map_or(0, |r| FLAG_TRANSPARENT + r)
             })
             .collect();
         EmptyBricks {
@@ -319,6 +326,23 @@ impl<'a> TransparencyTest<'a> {
         Self { tf, opaque, lo, hi }
     }
 
+    /// The table's transparent run that [a, b] lies in (the count of opaque entries below it),
+    /// where the function is transparent over [a, b].
+    fn transparent_run(&self, a: f64, b: f64) -> Option<u32> {
+        if !self.transparent(a, b) {
+            return None;
+        }
+        let n = self.opaque.len() - 1;
+        Some(self.opaque[self.index(a).min(n)])
+    }
+
+    /// The table position's entry at or below `v` (`transfer`'s first entry in raycast.wgsl).
+    fn index(&self, v: f64) -> usize {
+        let n = self.opaque.len() - 1;
+        (((v - self.lo) / (self.hi - self.lo)).clamp(0.0, 1.0) * (n.max(2) - 1) as f64).floor()
+            as usize
+    }
+
     fn transparent(&self, a: f64, b: f64) -> bool {
         let alpha_zero = |v: f64| self.tf.eval(v)[3] == 0.0;
         let exact = alpha_zero(a)
@@ -369,35 +393,48 @@ impl EmptyBricks {
         valid: bool,
         frustum: Option<&dyn Fn(DVec3) -> f64>,
     ) -> u32 {
-        let c = ((g - self.lo) / self.cell).floor();
         let n = DVec3::new(
             self.dims[0] as f64,
             self.dims[1] as f64,
             self.dims[2] as f64,
         );
-        if c.cmplt(DVec3::ZERO).any() || c.cmpge(n).any() {
+        let flag_at = |c: DVec3| {
+            let inside = c.cmpge(DVec3::ZERO).all() && c.cmplt(n).all();
+            inside.then(|| self.flags[(c.x + n.x * (c.y + n.y * c.z)) as usize])
+        };
+        let mut c = ((g - self.lo) / self.cell).floor();
+        let Some(flag) = flag_at(c) else {
             return i;
-        }
-        let flag = self.flags[(c.x + n.x * (c.y + n.y * c.z)) as usize];
+        };
         // A sample with a value jumps in a transparent brick, one without (a grid sample without
         // data) only where no material is near: a jump over samples with values would change
         // the interval the next one closes.
         let brick_ok = if valid {
-            flag != 0
+            flag >= FLAG_TRANSPARENT
         } else {
             flag == FLAG_NO_MATERIAL
         };
         if !brick_ok {
             return i;
         }
-        let b_lo = self.lo + c * self.cell;
-        let exit = slab_exit(b_lo, b_lo + DVec3::splat(self.cell), eye, dir);
+        // On through the next bricks of the same run (or without material, for a sample
+        // without a value), at most MAX_RUN_BRICKS in all.
+        let (mut exit, mut axis) = brick_exit(self.lo + c * self.cell, self.cell, eye, dir);
+        for _ in 1..MAX_RUN_BRICKS {
+            let mut next = c;
+            next[axis] += dir[axis].signum();
+            if flag_at(next) != Some(flag) {
+                break;
+            }
+            c = next;
+            (exit, axis) = brick_exit(self.lo + c * self.cell, self.cell, eye, dir);
+        }
         let reach = frustum.map_or(0.0, |r| r(eye + exit * dir));
         let accurate = bound.max(reach) <= EMPTY_MARGIN_CELLS * self.cell;
         if !accurate {
             return i;
         }
-        // The last lattice point in the brick, and before the segment's out point.
+        // The last lattice point in the run, and before the segment's out point.
         let k = ((exit - lambda_in) / step)
             .floor()
             .min((length / step).ceil() - 1.0);
@@ -405,13 +442,17 @@ impl EmptyBricks {
     }
 }
 
-/// The ray's exit from the box [lo, hi] (the slab test's far end).
-fn slab_exit(lo: DVec3, hi: DVec3, o: DVec3, d: DVec3) -> f64 {
-    let mut out = f64::INFINITY;
+/// The ray's exit from the brick at `lo` (edge `cell`): its lambda and the axis of the face it
+/// leaves through (the smallest far-face lambda; ties: the lower axis).
+fn brick_exit(lo: DVec3, cell: f64, o: DVec3, d: DVec3) -> (f64, usize) {
+    let mut out = (f64::INFINITY, 0);
     for a in 0..3 {
         if d[a] != 0.0 {
-            let (t0, t1) = ((lo[a] - o[a]) / d[a], (hi[a] - o[a]) / d[a]);
-            out = out.min(t0.max(t1));
+            let face = if d[a] > 0.0 { lo[a] + cell } else { lo[a] };
+            let t = (face - o[a]) / d[a];
+            if t < out.0 {
+                out = (t, a);
+            }
         }
     }
     out
@@ -561,14 +602,14 @@ mod tests {
         assert!(!transparent_within(&f, 0.52, 0.9));
     }
 
-    /// The jump lands on the last lattice point inside the brick, never on or past the out point.
+    /// The jump lands on the last lattice point of its run of bricks, never on or past the out point.
     #[test]
-    fn skip_target_stays_in_the_brick_and_before_the_out_point() {
+    fn skip_target_stays_in_the_run_and_before_the_out_point() {
         let eb = EmptyBricks {
             lo: DVec3::ZERO,
             cell: 1.0,
             dims: [4, 1, 1],
-            flags: vec![0, FLAG_TRANSPARENT, FLAG_TRANSPARENT, FLAG_NO_MATERIAL],
+            flags: vec![0, FLAG_TRANSPARENT, FLAG_TRANSPARENT + 1, FLAG_NO_MATERIAL],
             transparent: 2,
             occupied: 4,
         };
@@ -584,6 +625,13 @@ mod tests {
         // In brick 1 (x in [1, 2)) the jump goes to x = 2, the exit (within the margin).
         let k = eb.skip_target(at(12), eye, dir, 1.0, 4.0, 0.125, 12, 0.0, true, None);
         assert_eq!(k, 16);
+        // Bricks 1 and 2 of one transparent run: one jump crosses both, to x = 3.
+        let run = EmptyBricks {
+            flags: vec![0, FLAG_TRANSPARENT, FLAG_TRANSPARENT, FLAG_NO_MATERIAL],
+            ..eb.clone()
+        };
+        let k = run.skip_target(at(12), eye, dir, 1.0, 4.0, 0.125, 12, 0.0, true, None);
+        assert_eq!(k, 24);
         // The segment ends at x = 1.55: the jump stops one sample before its out point.
         let k = eb.skip_target(at(9), eye, dir, 1.0, 1.55, 0.125, 9, 0.0, true, None);
         assert_eq!(k, 12);

@@ -89,14 +89,16 @@ const SAMPLE_FIXED_LOOPS: u32 = 40;
 /// hold 537 and 39 samples where the other methods' hold 17 (18 before). The count is an
 /// estimate, not a proof (it exceeds what lavapipe counted for case A at step 0.0004 about 10
 /// times, where one unchunked ray ended after 404 samples); a ray it gets wrong is reported,
-/// never drawn wrong silently ([`Frame::truncated_pixels`]). Elsewhere one chunk holds the whole
-/// ray.
+/// never drawn wrong silently ([`Frame::truncated_pixels`]). A frame that skips empty space
+/// (`skipping`) adds the walk over a run of bricks per sample. Elsewhere one chunk holds the
+/// whole ray.
 pub fn chunk_samples(
     ctx: &GpuContext,
     set: &MarchSettings,
     spline_order: u32,
     method: Option<GridMethod>,
     clip_planes: u32,
+    skipping: bool,
 ) -> u32 {
     if ctx.loop_iteration_limit().is_none() {
         return set.max_samples.max(1);
@@ -121,7 +123,13 @@ pub fn chunk_samples(
         _ => Some(set.newton_iters),
     };
     let evals = newton.map_or(0, |iters| iters + 6 + shading);
-    let per_sample = SAMPLE_FIXED_LOOPS + sub_steps + evals * eval;
+    // Empty-space skipping's walk over a run of bricks (where the frame skips).
+    let skipping = if skipping {
+        isovox_core::empty_space::MAX_RUN_BRICKS
+    } else {
+        0
+    };
+    let per_sample = SAMPLE_FIXED_LOOPS + sub_steps + skipping + evals * eval;
     (CHUNK_LOOP_BUDGET / per_sample.max(1)).clamp(1, set.max_samples.max(1))
 }
 
@@ -793,6 +801,7 @@ impl Raycaster {
                     model.spline_order(),
                     grid.map(|g| g.1),
                     set.clip.count,
+                    bricks.is_some(),
                 ),
                 0,
                 0,
