@@ -8,8 +8,8 @@
 //! - The GPU's skipping direct method agrees with the CPU twin's (the same rule in f64) under the
 //!   thesis gates, with mean samples per ray within 5% of the CPU's.
 //! - No skipping code runs where nothing can be skipped: a transfer function transparent over no
-//!   interval of the field (case D's rainbow), cubic Hermite interpolation, a step over a quarter
-//!   brick, or the option off.
+//!   interval of the field (case D's rainbow), cubic Hermite interpolation, a step over two
+//!   bricks, or the option off.
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -163,14 +163,14 @@ fn no_skipping_where_nothing_can_be_skipped() {
     let set = MarchSettings::direct(&without_skipping(&scene).render, model.size());
     let f = gpu.render(&model, &view, &set, &tf, scene.background);
     assert_eq!(f.empty_bricks, None, "off");
-    // A step over a quarter brick (0.069 here) leaves too little to jump over.
+    // A step over two bricks (0.069 here) leaves too little to jump over.
     let mut coarse = scene.clone();
-    coarse.render.step = 0.032;
+    coarse.render.step = 0.25;
     let set = MarchSettings::direct(&coarse.render, model.size());
     let f = gpu.render(&model, &view, &set, &tf, scene.background);
-    assert_eq!(f.empty_bricks, None, "step 0.032");
-    coarse.render.step = 0.016;
+    assert_eq!(f.empty_bricks, None, "step 0.25");
+    coarse.render.step = 0.128;
     let set = MarchSettings::direct(&coarse.render, model.size());
     let f = gpu.render(&model, &view, &set, &tf, scene.background);
-    assert!(f.empty_bricks.is_some(), "step 0.016");
+    assert!(f.empty_bricks.is_some(), "step 0.128");
 }

@@ -35,8 +35,8 @@ pub const BRICKS_ALONG_LONGEST: u32 = 32;
 /// (case D's hot-spot function: 3690 of 4413 bricks transparent, 3265 of 3840 at a quarter).
 /// Keep in sync with raycast.wgsl.
 pub const EMPTY_MARGIN_CELLS: f64 = 0.5;
-/// Most refined elements per block (the bounds' build time and memory: the bar refines to 106k
-/// elements, 0.3 s).
+/// Most refined elements per block (bounds the build's time and memory for blocks of many
+/// elements; the debug test build bounds the bar in about 3 s and the 22-block part in 1 s).
 const MAX_REFINED_ELEMENTS: usize = 1 << 18;
 /// Brick flags: the transfer function is transparent over the brick's interval, or the brick
 /// holds no material (no element's box within the margin). Keep in sync with raycast.wgsl.
@@ -175,13 +175,13 @@ pub fn brick_size(model: &Model) -> f64 {
     model.bbox().size().max_element() / BRICKS_ALONG_LONGEST as f64
 }
 
-/// Whether jumps save more than their test costs at `step`: a brick must hold several lattice
-/// points besides a jump's two ends, so the step is at most a quarter brick. Measured on case
-/// D's hot spots (brick 0.069, all eight methods): at step 0.064 no sample is saved, at 0.032
-/// 5% (frame times 0.71-1.14x, the test's cost within this machine's noise), at 0.016 25% and
-/// at 0.008 47%.
+/// Whether jumps save more than their test costs at `step`: a run of bricks must hold lattice
+/// points besides a jump's two ends, so the step is at most two bricks. Measured on case D's
+/// hot spots (brick 0.069; runs of up to 8 bricks): at step 0.128 the direct method takes 0.93
+/// of the samples and the voxelized 0.76 (frame times 0.9-1.05x, noise-sized), at 0.064 0.75
+/// and 0.49 (1.0-1.5x), at 0.008 0.28 and 0.18.
 pub fn jumps_pay(cell: f64, step: f64) -> bool {
-    step <= 0.25 * cell
+    step <= 2.0 * cell
 }
 
 /// Whether `tf` is transparent (alpha 0) over an interval of positive length within [lo, hi]:

@@ -1150,7 +1150,7 @@ impl Raycaster {
     }
 
     /// The bricks this frame skips: where the settings ask for skipping with linear
-    /// interpolation, the step is at most a quarter brick and `tf` is transparent over an interval
+    /// interpolation, the step is at most two bricks and `tf` is transparent over an interval
     /// of the field's values, the flags
     /// of the model's bounds (built on first need); `None` where nothing would be skipped.
     fn empty_bricks(
