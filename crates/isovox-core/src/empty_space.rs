@@ -122,6 +122,13 @@ impl FieldRanges {
         })
     }
 
+    /// The bricks a frame with `tf` skips, `None` where none is transparent (the GPU's table:
+    /// [`crate::scene::TF_TABLE_ENTRIES`] entries).
+    pub fn empty_bricks(&self, tf: &TransferFunction) -> Option<EmptyBricks> {
+        let bricks = self.transparent_bricks(tf, &tf.bake(crate::scene::TF_TABLE_ENTRIES));
+        bricks.any().then_some(bricks)
+    }
+
     /// The bricks over which `tf` is transparent: its exact alpha and its baked `table` (the
     /// GPU's, [`TransferFunction::bake`]) are 0 over the whole interval.
     pub fn transparent_bricks(&self, tf: &TransferFunction, table: &[[f32; 4]]) -> EmptyBricks {
@@ -152,22 +159,19 @@ impl FieldRanges {
     }
 }
 
-/// The bricks `tf` makes transparent in `model` with a table of `table_entries`, or `None` where
-/// there is nothing to skip: the function is transparent over no interval of the field's values
-/// (then no bounds are built), no brick is transparent, or the bounds cannot be built.
-pub fn empty_bricks(
+/// Whether a frame of `model` with `set` and `tf` skips at all: the settings ask for it with
+/// linear interpolation, `tf` is transparent over an interval of the field's values (else no
+/// bounds are built), and jumps pay at the step. The one decision of the CPU twin and the GPU.
+pub fn skipping_wanted(
     model: &Model,
+    set: &crate::raycast::MarchSettings,
     tf: &TransferFunction,
-    table_entries: usize,
-    step: f64,
-) -> Option<EmptyBricks> {
+) -> bool {
     let (lo, hi) = model.field_range().unwrap_or((0.0, 1.0));
-    if !transparent_within(tf, lo, hi) || !jumps_pay(brick_size(model), step) {
-        return None;
-    }
-    let ranges = FieldRanges::build(model).ok()?;
-    let bricks = ranges.transparent_bricks(tf, &tf.bake(table_entries));
-    bricks.any().then_some(bricks)
+    set.empty_space_skipping
+        && set.interpolation == crate::scene::ScalarInterpolation::Linear
+        && transparent_within(tf, lo, hi)
+        && jumps_pay(brick_size(model), set.step)
 }
 
 /// The brick edge length of `model`'s bounds ([`FieldRanges::cell`]).

@@ -740,8 +740,10 @@ pub fn render_cpu(
     let starts = start_points(model, view.eye);
     // The bricks to skip where the scene asks and the transfer function has any (CPU: the exact
     // function, and the GPU's table resolution).
-    let bricks = if set.empty_space_skipping && set.interpolation == ScalarInterpolation::Linear {
-        crate::empty_space::empty_bricks(model, tf, crate::scene::TF_TABLE_ENTRIES, set.step)
+    let bricks = if crate::empty_space::skipping_wanted(model, set, tf) {
+        crate::empty_space::FieldRanges::build(model)
+            .ok()
+            .and_then(|r| r.empty_bricks(tf))
     } else {
         None
     };

@@ -1159,20 +1159,14 @@ impl Raycaster {
         set: &MarchSettings,
         tf: &TransferFunction,
     ) -> Option<isovox_core::empty_space::EmptyBricks> {
-        use isovox_core::empty_space::{FieldRanges, brick_size, jumps_pay, transparent_within};
-        if !set.empty_space_skipping || set.interpolation != ScalarInterpolation::Linear {
+        use isovox_core::empty_space::{FieldRanges, skipping_wanted};
+        if !skipping_wanted(model, set, tf) {
             return None;
         }
-        let (lo, hi) = model.field_range().unwrap_or((0.0, 1.0));
-        if !transparent_within(tf, lo, hi) || !jumps_pay(brick_size(model), set.step) {
-            return None;
-        }
-        let ranges = self
-            .field_ranges
+        self.field_ranges
             .get_or_init(|| FieldRanges::build(model).ok())
-            .as_ref()?;
-        let bricks = ranges.transparent_bricks(tf, &tf.bake(TF_ENTRIES));
-        bricks.any().then_some(bricks)
+            .as_ref()?
+            .empty_bricks(tf)
     }
 }
 
