@@ -1,6 +1,7 @@
 //! Frame time of every method on each of the thesis' four cases at the scene's sampling distance
-//! (0.008, the row of figures 5.5 and 5.7), and of three methods on case D's hot spots with and
-//! without empty-space skipping, on the adapter `GpuContext` picks. Criterion times
+//! (0.008, the row of figures 5.5 and 5.7), of three methods on case D's hot spots with and
+//! without empty-space skipping, and of two on case C at step 0.004 with adaptive supersampling
+//! and with pre-integration, on the adapter `GpuContext` picks. Criterion times
 //! the whole frame (set-up, both passes, readback); the GPU time by timestamps of one frame is
 //! printed beside it, with the samples per ray and the grid share.
 //!
@@ -60,6 +61,18 @@ fn frames(c: &mut Criterion) {
     every_sample.render.empty_space_skipping = false;
     scenes.push(("case_d_hot_spots".into(), hot, methods.clone()));
     scenes.push(("case_d_hot_spots_no_skipping".into(), every_sample, methods));
+    // Case C at step 0.004, the coarsest row where both meet the gates: adaptive supersampling
+    // against pre-integration (the table is built in the warm-up frame, outside the timing).
+    let (_, _, c) = isovox::core::scene::case("c").expect("embedded case C");
+    let mut adaptive = c.clone();
+    adaptive.render.step = 0.004;
+    adaptive.render.adaptive_supersampling = true;
+    let mut pre = adaptive.clone();
+    pre.render.adaptive_supersampling = false;
+    pre.render.pre_integration = true;
+    let methods = vec![Method::Direct, Method::ThickBoundaryAccurate];
+    scenes.push(("case_c_adaptive".into(), adaptive, methods.clone()));
+    scenes.push(("case_c_pre_integrated".into(), pre, methods));
     for (stem, scene, methods) in scenes {
         let model = Arc::new(scene.load_model().expect("built-in model").model);
         let tf = scene

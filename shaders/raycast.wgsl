@@ -103,7 +103,8 @@ struct MarchParams {
     // intersection Newton iterations, tiles per row, the blocks' criteria in `tile_patches`
     // (`CRITERION_*`), 1 = tangent seeds
     isect_u: vec4<u32>,
-    // transfer-function table: lo, hi, entries, unused
+    // transfer-function table: lo, hi, entries, adaptive supersampling's sub-step (adaptive or
+    // pre-integrated, else 0)
     tf: vec4<f32>,
     // y = samples per ray in one march chunk, z = the band's first active tile in `tile_patches`,
     // w = the band's first pixel (x unused)
@@ -114,6 +115,10 @@ struct MarchParams {
     skip: vec4<f32>,
     // bricks per axis, the first brick flag in `tile_patches`
     skip_n: vec4<u32>,
+    // pre-integrated table (PRE_INTEGRATED): entries per axis, the interval length it
+    // integrates, its axis pieces (after the 1D table's mp.tf.z entries in `tf_table`), the
+    // first entry of the table in `tf_table`
+    pre: vec4<f32>,
 }
 
 // A ray's marching state between chunks. The march kernels run in chunks of `mp.chunk.y` samples
@@ -731,6 +736,60 @@ fn composite_interval(acc_in: Accum, s0: f32, s1: f32, m0: f32, m1: f32, l0: vec
     return acc;
 }
 
+// Pre-integrated classification (preintegration.rs), off unless the scene asks: one lookup
+// per interval in the table that follows the 1D table in `tf_table`, in place of sub-steps.
+override PRE_INTEGRATED: bool = false;
+
+// preintegration.rs `MIN_ALPHA`; keep in sync.
+const PRE_MIN_ALPHA: f32 = 1e-6;
+
+// preintegration.rs `axis_coordinate`: the table coordinate of s in [0, n - 1], its axis piece
+// by binary search over the mp.pre.z pieces (vec4: start value, first index, cells per unit
+// value) that follow the 1D table.
+fn pre_coordinate(s: f32) -> f32 {
+    let first = u32(mp.tf.z);
+    var base = 0u;
+    var size = u32(mp.pre.z);
+    while size > 1u {
+        let half = size / 2u;
+        base = select(base, base + half, tf_table[first + base + half].x <= s);
+        size -= half;
+    }
+    let p = tf_table[first + base];
+    return clamp(p.y + (s - p.x) * p.z, 0.0, mp.pre.x - 1.0);
+}
+
+// preintegration.rs `PreIntegrated::lookup`: bilinear between the four nearest entries of the
+// interval from s0 (front) to s1 (back), `[front * n + back]` from mp.pre.w on.
+fn preintegrated(s0: f32, s1: f32) -> vec4<f32> {
+    let n = u32(mp.pre.x);
+    let x = vec2<f32>(pre_coordinate(s0), pre_coordinate(s1));
+    let ij = min(vec2<u32>(floor(x)), vec2<u32>(n - 2u));
+    let f = x - vec2<f32>(ij);
+    let base = u32(mp.pre.w) + ij.x * n + ij.y;
+    let near = mix(tf_table[base], tf_table[base + 1u], f.y);
+    let far = mix(tf_table[base + n], tf_table[base + n + 1u], f.y);
+    return mix(near, far, f.x);
+}
+
+// preintegration.rs `Accum::add_segment`: the accumulation after the table's interval
+// (premultiplied rgb, optical depth over mp.pre.y) over a length ds, lit by lt (SHADING). Where its
+// opacity reaches the limit mp.f.y the caller supersamples the interval instead.
+fn composite_segment(acc: Accum, e: vec4<f32>, lt: vec2<f32>, ds: f32) -> Accum {
+    let a = 1.0 - exp(-max(e.a, 0.0));
+    let ratio = ds / mp.pre.y;
+    let a_ds = 1.0 - exp(-max(e.a, 0.0) * ratio);
+    var c = e.rgb;
+    if SHADING {
+        c = clamp(e.rgb * lt.x + lt.y * a, vec3<f32>(0.0), vec3<f32>(a));
+    }
+    let weight = (1.0 - acc.alpha) * select(ratio, a_ds / max(a, 1e-30), a > PRE_MIN_ALPHA);
+    var out: Accum;
+    out.alpha = acc.alpha + (1.0 - acc.alpha) * a_ds;
+    out.rgb = acc.rgb + weight * c;
+    return out;
+}
+
 // Local illumination (raycast.rs `light`), off unless the scene has `[render.shading]`:
 // mp.shade = (ambient, diffuse, specular, shininess).
 override SHADING: bool = false;
@@ -1198,7 +1257,20 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         samples += 1u;
         if valid {
             if have_prev {
-                acc = composite_interval(acc, s_prev, s, slope_prev, slope, light_prev, light, length_of(x - x_prev));
+                let ds = length_of(x - x_prev);
+                if PRE_INTEGRATED {
+                    let lt = 0.5 * (light_prev + light);
+                    let next = composite_segment(acc, preintegrated(s_prev, s), lt, ds);
+                    if next.alpha < mp.f.y {
+                        acc = next;
+                    } else {
+                        // The interval where the ray stops: supersampled (mp.tf.w is the
+                        // feature size), so that the sub-step reaching the limit takes the rest.
+                        acc = composite_interval(acc, s_prev, s, slope_prev, slope, light_prev, light, ds);
+                    }
+                } else {
+                    acc = composite_interval(acc, s_prev, s, slope_prev, slope, light_prev, light, ds);
+                }
             }
             x_prev = x;
             s_prev = s;

@@ -11,6 +11,9 @@
 //!   linear interpolation in case A.
 //! - Adaptive supersampling (more sub-steps where the scalar crosses the transfer function's
 //!   narrow pieces): case C meets the gates at step 0.004, and the GPU agrees with its CPU twin.
+//! - Pre-integration (one table lookup per interval): in case C at step 0.004 closer to the
+//!   reference than 20 fixed sub-steps, the GPU agrees with its CPU twin (also shaded), and a
+//!   frame that does not ask for it builds no table.
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -178,4 +181,59 @@ fn hermite_at_twice_the_step_is_closer_to_the_reference_than_linear() {
             her.max
         );
     }
+}
+
+#[test]
+fn pre_integration_beats_fixed_sub_steps_in_case_c_and_agrees_with_its_cpu_twin() {
+    let Some(gpu) = Gpu::new() else { return };
+    let (scene, model, tf) = scene("case_c_artifacts.toml");
+    let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
+    let reference = reference(&model, &view, &tf, &scene);
+    let mut s = with(&scene, 0.004, ScalarInterpolation::Linear);
+    let set = MarchSettings::direct(&s.render, model.size());
+    let frame = gpu.render(&model, &view, &set, &tf, s.background);
+    assert_eq!(
+        frame.pre_integrated, None,
+        "a supersampled frame builds no table"
+    );
+    let fixed = delta_e_image(&frame_image(&frame).to_srgb8(), &reference.to_srgb8()).unwrap();
+    s.render.pre_integration = true;
+    s.validate().unwrap();
+    let set = MarchSettings::direct(&s.render, model.size());
+    assert!(set.pre_integration);
+    let frame = gpu.render(&model, &view, &set, &tf, s.background);
+    let (n, _) = frame
+        .pre_integrated
+        .expect("the frame looks its intervals up");
+    assert_eq!(
+        n,
+        isovox::core::preintegration::PreIntegrated::entries_for(&tf) as u32
+    );
+    let pre = gpu_direct_de(&gpu, &model, &view, &tf, &s, &reference);
+    // Measured here (128x96): 20 fixed sub-steps mean dE 0.154, max 5.28 (fails); pre-integrated
+    // mean 0.070, max 2.01. The table's axis crowds its cells in the peaks' pieces: with a
+    // uniform axis of 401 entries the same row had 7 pixels above 5 at 256x192.
+    eprintln!(
+        "case C at step 0.004: 20 sub-steps mean dE {:.4} max {:.3}; pre-integrated mean {:.4} max {:.3}",
+        fixed.mean, fixed.max, pre.mean, pre.max
+    );
+    assert!(
+        pre.mean < 0.75 * fixed.mean,
+        "{} vs {}",
+        pre.mean,
+        fixed.mean
+    );
+    assert_within(&pre, 1.0, 5.0, "case C at step 0.004, pre-integrated");
+
+    // The CPU twin reads the same table: f32 against f64 bounds the difference (measured mean
+    // dE 0.0003, max 0.87).
+    let cpu = cpu_render(&model, &view, &set, &tf, s.background);
+    let de = gpu_direct_de(&gpu, &model, &view, &tf, &s, &cpu);
+    assert_within(&de, 0.01, 2.0, "pre-integrated, GPU vs CPU twin");
+    // Shaded: the mean lighting of an interval's ends lights its table colour.
+    s.render.shading = Some(Default::default());
+    let set = MarchSettings::direct(&s.render, model.size());
+    let cpu = cpu_render(&model, &view, &set, &tf, s.background);
+    let de = gpu_direct_de(&gpu, &model, &view, &tf, &s, &cpu);
+    assert_within(&de, 0.01, 2.0, "pre-integrated and shaded, GPU vs CPU twin");
 }

@@ -914,11 +914,11 @@ impl IsovoxApp {
                      scalar only)",
                 );
         });
-        {
+        ui.horizontal(|ui| {
             use isovox_core::scene::ScalarInterpolation;
             let mut hermite = self.settings.interpolation == ScalarInterpolation::CubicHermite;
             if ui
-                .checkbox(&mut hermite, "cubic Hermite scalar (field derivative)")
+                .checkbox(&mut hermite, "cubic Hermite scalar")
                 .on_hover_text(
                     "The scalar between two samples from their values and the field's \
                      derivatives along the ray: the same accuracy at a larger step",
@@ -930,8 +930,22 @@ impl IsovoxApp {
                 } else {
                     ScalarInterpolation::Linear
                 };
+                // A cubic scalar is not a function of the two end values.
+                self.settings.pre_integration &= !hermite;
             }
-        }
+            if ui
+                .checkbox(&mut self.settings.pre_integration, "pre-integrated")
+                .on_hover_text(
+                    "One lookup per interval in a table of the transfer function integrated \
+                     over one step between every pair of values, in place of the sub-steps \
+                     (rebuilt when the function or the step changes; linear scalar only)",
+                )
+                .changed()
+                && self.settings.pre_integration
+            {
+                self.settings.interpolation = ScalarInterpolation::Linear;
+            }
+        });
 
         ui.horizontal(|ui| {
             labelled(
@@ -1238,6 +1252,9 @@ impl IsovoxApp {
                 ui.weak(format!(
                     "empty-space skipping: {transparent} of {occupied} bricks transparent"
                 ));
+            }
+            if let Some((n, _)) = f.pre_integrated {
+                ui.weak(format!("pre-integrated: {n}x{n} table"));
             }
         }
         // Frame time: text and plot (varies run to run; tests mask this rect).

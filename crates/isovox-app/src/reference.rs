@@ -129,6 +129,7 @@ pub fn render_reference(
                             key.background,
                             starts,
                             None,
+                            None,
                             &mut scratch,
                         )
                         .0;

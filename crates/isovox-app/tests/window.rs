@@ -330,8 +330,7 @@ fn clipping_plane_and_shading_through_the_widgets() {
     assert_ne!(shown.frame.rgba, clipped.rgba);
     let shaded = shown.frame.clone();
     // Hermite interpolation of the scalar: a new frame, with the same shading and plane.
-    h.get_by_label("cubic Hermite scalar (field derivative)")
-        .click();
+    h.get_by_label("cubic Hermite scalar").click();
     settle(&mut h);
     let app = h.state();
     let shown = app.shown.as_ref().unwrap();
@@ -347,14 +346,29 @@ fn clipping_plane_and_shading_through_the_widgets() {
     let shown = app.shown.as_ref().unwrap();
     assert!(shown.request.settings.adaptive_supersampling);
     assert_eq!(shown.frame.non_finite(), 0);
-    // All four are part of the saved scene.
+    let adaptive = shown.frame.clone();
+    // Pre-integration: a table lookup per interval; it needs a linear scalar, so Hermite goes.
+    h.get_by_label("pre-integrated").click();
+    settle(&mut h);
+    let app = h.state();
+    let shown = app.shown.as_ref().unwrap();
+    assert!(shown.request.settings.pre_integration);
+    assert_eq!(
+        shown.request.settings.interpolation,
+        isovox_core::scene::ScalarInterpolation::Linear
+    );
+    assert!(shown.frame.pre_integrated.is_some());
+    assert_ne!(shown.frame.rgba, adaptive.rgba);
+    assert_eq!(shown.frame.non_finite(), 0);
+    // All of them are part of the saved scene.
     let scene = app.current_scene();
     assert!(scene.render.adaptive_supersampling);
     assert_eq!(scene.render.clip_planes.len(), 1);
     assert!(scene.render.shading.is_some());
+    assert!(scene.render.pre_integration);
     assert_eq!(
         scene.render.interpolation,
-        isovox_core::scene::ScalarInterpolation::CubicHermite
+        isovox_core::scene::ScalarInterpolation::Linear
     );
     h.get_by_label("Remove").click();
     settle(&mut h);

@@ -119,6 +119,12 @@ enum Command {
         /// bricks of the field transparent (the scene's `render.empty_space_skipping = false`).
         #[arg(long)]
         no_empty_space_skipping: bool,
+        /// Pre-integrated transfer function: one lookup per interval in a table of the function
+        /// integrated over one step between every pair of values, in place of the
+        /// supersampling sub-steps (the scene's `render.pre_integration`; linear interpolation
+        /// only).
+        #[arg(long)]
+        pre_integration: bool,
         /// Sampling distance ds in model units (default: the scene's).
         #[arg(long, allow_hyphen_values = true)]
         step: Option<f64>,
@@ -283,6 +289,7 @@ fn run(cli: Cli) -> Result<()> {
             interpolation,
             adaptive_supersampling,
             no_empty_space_skipping,
+            pre_integration,
             step,
             size,
             output,
@@ -304,6 +311,7 @@ fn run(cli: Cli) -> Result<()> {
                 interpolation,
                 adaptive_supersampling,
                 no_empty_space_skipping,
+                pre_integration,
             },
             step,
             size,
@@ -621,6 +629,8 @@ struct RenderOptions {
     adaptive_supersampling: bool,
     /// Empty-space skipping off.
     no_empty_space_skipping: bool,
+    /// Pre-integration on.
+    pre_integration: bool,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -669,6 +679,14 @@ fn render(
     }
     scene.render.adaptive_supersampling |= lod.adaptive_supersampling;
     scene.render.empty_space_skipping &= !lod.no_empty_space_skipping;
+    scene.render.pre_integration |= lod.pre_integration;
+    if scene.render.pre_integration
+        && scene.render.interpolation != isovox_core::scene::ScalarInterpolation::Linear
+    {
+        bail!(
+            "pre-integration needs linear interpolation (a cubic Hermite scalar is not a function of the two end values); drop --pre-integration or use --interpolation linear"
+        );
+    }
     if let Some(s) = step
         && !(s.is_finite() && s > 0.0)
     {
@@ -818,6 +836,8 @@ fn render(
         };
         let mut frame = once(&mut |f| bar.set_position((f * 1000.0) as u64))?;
         bar.finish_and_clear();
+        // The first frame builds the pre-integrated table, later ones reuse it.
+        let pre_integrated = frame.pre_integrated;
         if frames > 1 {
             let mut times = Vec::new();
             let mut gpu_times = Vec::new();
@@ -846,6 +866,12 @@ fn render(
         if let Some([transparent, occupied]) = frame.empty_bricks {
             grid_note.push_str(&format!(
                 "; empty-space skipping: {transparent} of {occupied} bricks transparent"
+            ));
+        }
+        if let Some((n, seconds)) = pre_integrated {
+            grid_note.push_str(&format!(
+                "; pre-integrated: {n}x{n} table built in {:.0} ms",
+                seconds * 1e3
             ));
         }
         if frame.truncated_pixels > 0 {

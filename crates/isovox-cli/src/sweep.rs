@@ -66,6 +66,10 @@ pub struct SweepArgs {
     /// Every case takes every sample: no empty-space skipping (the "before" of a skipping case).
     #[arg(long)]
     pub no_empty_space_skipping: bool,
+    /// Pre-integrated transfer function for every case (linear interpolation; the reference
+    /// keeps its 40 sub-steps).
+    #[arg(long)]
+    pub pre_integration: bool,
     /// A smoke run for CI: 64x48, 2 rows (2x and 1x the scene's step), 1 frame, a 48-voxel grid
     /// (size, rows and grid unless given).
     #[arg(long)]
@@ -137,6 +141,15 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         }
         c.scene.render.adaptive_supersampling |= args.adaptive_supersampling;
         c.scene.render.empty_space_skipping &= !args.no_empty_space_skipping;
+        c.scene.render.pre_integration |= args.pre_integration;
+        if c.scene.render.pre_integration
+            && c.scene.render.interpolation != isovox_core::scene::ScalarInterpolation::Linear
+        {
+            bail!(
+                "{}: pre-integration needs linear interpolation (a cubic Hermite scalar is not a function of the two end values)",
+                c.stem
+            );
+        }
     }
     let out = &args.out;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -253,6 +266,8 @@ fn sweep_case(
     // Skipping does not change the reference (it takes every sample): one key for both.
     let mut keyed = scene.clone();
     keyed.render.empty_space_skipping = true;
+    // Nor does pre-integration (the reference supersamples).
+    keyed.render.pre_integration = false;
     let key = format!(
         "{}|{w}x{h}|{:?}|{:?}|{}|{}",
         keyed.to_toml(),
@@ -300,15 +315,26 @@ fn sweep_case(
             fmt_step(rset.step)
         ),
         format!(
-            "rows: step {} ... {} (halving), {} supersampling steps ({} scalar), Newton at most {} iterations, early termination at alpha {}",
+            "rows: step {} ... {} (halving), {}, Newton at most {} iterations, early termination at alpha {}",
             fmt_step(steps[0]),
             fmt_step(smallest),
-            if scene.render.adaptive_supersampling {
-                "adaptive".to_string()
+            if scene.render.pre_integration {
+                format!(
+                    "a pre-integrated {n}x{n} table per interval ({} scalar)",
+                    scene.render.interpolation.name(),
+                    n = isovox_core::preintegration::PreIntegrated::entries_for(&tf)
+                )
             } else {
-                scene.render.supersampling.to_string()
+                format!(
+                    "{} supersampling steps ({} scalar)",
+                    if scene.render.adaptive_supersampling {
+                        "adaptive".to_string()
+                    } else {
+                        scene.render.supersampling.to_string()
+                    },
+                    scene.render.interpolation.name()
+                )
             },
-            scene.render.interpolation.name(),
             scene.render.newton_max_iters,
             scene.render.early_termination_alpha
         ),

@@ -10,6 +10,7 @@
 //! - [`scene`]: TOML scene files (model, camera, transfer function, method).
 //! - [`empty_space`]: bounds of the field per brick, for skipping what the transfer function
 //!   makes transparent.
+//! - [`preintegration`]: the pre-integrated transfer function (one table lookup per interval).
 //! - [`builtin`]: the deterministic built-in models (twisted bar, multi-block part, hard cases).
 
 pub mod builtin;
@@ -21,6 +22,7 @@ pub mod intersect;
 pub mod inversion;
 pub mod knots;
 pub mod model;
+pub mod preintegration;
 pub mod raycast;
 pub mod scene;
 pub mod volume;

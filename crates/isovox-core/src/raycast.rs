@@ -14,7 +14,9 @@
 //!    using the real distance between the approximated sample points `|phi(p_i) - phi(p_{i-1})|`,
 //!    with `n` extra interpolated scalar steps between two samples (supersampling: linear, or
 //!    cubic Hermite from the field's derivative along the ray); the scalar at the out
-//!    intersection ends the segment; early ray termination once the opacity reaches
+//!    intersection ends the segment (or, pre-integrated, one lookup per interval in a table of
+//!    the transfer function integrated between every pair of end values,
+//!    [`crate::preintegration`]); early ray termination once the opacity reaches
 //!    `early_alpha`: the sub-step that reaches it takes all the transparency left (it stands in
 //!    for what lies behind), so that a stopped ray shows no background. Letting the background
 //!    through the last `1 - alpha` instead makes the image depend on how far the last step
@@ -29,6 +31,7 @@ use crate::intersect::{
 };
 use crate::inversion::InversionOptions;
 use crate::model::Model;
+use crate::preintegration::PreIntegrated;
 use crate::scene::{Camera, MAX_CLIP_PLANES, ScalarInterpolation, TransferFunction};
 use crate::voxel::shown_field;
 use glam::DVec3;
@@ -230,6 +233,9 @@ pub struct MarchSettings {
     /// Jump over bricks the transfer function makes transparent where a
     /// [`crate::empty_space::EmptyBricks`] is given (linear interpolation only).
     pub empty_space_skipping: bool,
+    /// Composite each interval by a lookup in the pre-integrated table
+    /// ([`crate::preintegration`]) instead of sub-steps (linear interpolation only).
+    pub pre_integration: bool,
 }
 
 /// A sample's lighting `[factor on the colour, specular term]` for the world-space field
@@ -399,6 +405,7 @@ impl MarchSettings {
             shading: r.shading,
             interpolation: r.interpolation,
             empty_space_skipping: r.empty_space_skipping,
+            pre_integration: r.pre_integration && r.interpolation == ScalarInterpolation::Linear,
         }
     }
 
@@ -421,6 +428,8 @@ impl MarchSettings {
             interpolation: ScalarInterpolation::Linear,
             // The reference takes every sample.
             empty_space_skipping: false,
+            // The reference supersamples (40 sub-steps at half the smallest step).
+            pre_integration: false,
         }
     }
 }
@@ -571,6 +580,7 @@ pub fn march_segment(
     seg: &Segment,
     set: &MarchSettings,
     skip: Option<&EmptyBricks>,
+    pre: Option<&PreIntegrated>,
     acc: &mut Accum,
     stats: &mut RayStats,
 ) {
@@ -608,6 +618,15 @@ pub fn march_segment(
     // Empty-space skipping: the next lattice index after sample i at g (raycast.wgsl: the same
     // rule, `skip_target`).
     let skip = skip.filter(|_| set.empty_space_skipping && !hermite);
+    // Pre-integration: one table lookup per interval (raycast.wgsl: `PRE_INTEGRATED`); the
+    // interval where the ray stops is supersampled (adaptive), so that the sub-step that
+    // reaches the limit takes the transparency left, as in every row.
+    let pre = pre.filter(|_| set.pre_integration && !hermite);
+    let delta = if pre.is_some() {
+        tf.feature_size()
+    } else {
+        delta
+    };
     let radius = |x: DVec3| view.pixel_radius(x);
     let frustum: Option<&dyn Fn(DVec3) -> f64> = if set.frustum_stop {
         Some(&radius)
@@ -657,17 +676,30 @@ pub fn march_segment(
         stats.samples += 1;
         stats.spline_samples += 1;
         let ds = (x - x_prev).length();
-        acc.add_interval(
-            tf,
-            prev.s,
-            cur.s,
-            hermite.then_some([prev.slope, cur.slope]),
-            shading.then_some([prev.light, cur.light]),
-            ds,
-            set.supersampling,
-            delta,
-            set.standard_length,
-        );
+        let looked_up = pre.is_some_and(|table| {
+            acc.add_segment(
+                table.lookup(prev.s, cur.s),
+                shading.then(|| {
+                    let [a, b] = [prev.light, cur.light];
+                    [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])]
+                }),
+                ds,
+                table.length,
+            )
+        });
+        if !looked_up {
+            acc.add_interval(
+                tf,
+                prev.s,
+                cur.s,
+                hermite.then_some([prev.slope, cur.slope]),
+                shading.then_some([prev.light, cur.light]),
+                ds,
+                set.supersampling,
+                delta,
+                set.standard_length,
+            );
+        }
         if last {
             return;
         }
@@ -694,6 +726,7 @@ pub fn render_pixel(
     background: [f32; 4],
     starts: &[StartPoint],
     skip: Option<&EmptyBricks>,
+    pre: Option<&PreIntegrated>,
     scratch: &mut (Vec<Hit>, Vec<Segment>),
 ) -> ([f32; 4], RayStats) {
     let (origin, dir) = view.ray(px, py);
@@ -711,7 +744,9 @@ pub fn render_pixel(
         if acc.alpha >= set.early_alpha || stats.capped {
             break;
         }
-        march_segment(model, tf, view, dir, seg, set, skip, &mut acc, &mut stats);
+        march_segment(
+            model, tf, view, dir, seg, set, skip, pre, &mut acc, &mut stats,
+        );
     }
     (acc.over(background), stats)
 }
@@ -748,6 +783,16 @@ pub fn render_cpu(
         None
     };
     let skip = bricks.as_ref();
+    let table = set.pre_integration.then(|| {
+        PreIntegrated::build(
+            tf,
+            set.step,
+            set.standard_length,
+            set.supersampling + 1,
+            threads,
+        )
+    });
+    let pre = table.as_ref();
     let (w, h) = (view.width, view.height);
     let mut rgba = vec![[0.0f32; 4]; (w * h) as usize];
     let mut stats = vec![RayStats::default(); (w * h) as usize];
@@ -781,6 +826,7 @@ pub fn render_cpu(
                             background,
                             starts,
                             skip,
+                            pre,
                             &mut scratch,
                         );
                         row[px as usize] = c;

@@ -24,6 +24,7 @@
 //! interpolation = "cubic_hermite"        # default "linear" (the scalar between two samples)
 //! adaptive_supersampling = true          # default false (more sub-steps where the TF changes fast)
 //! empty_space_skipping = false           # default true (jump over bricks the TF makes transparent)
+//! pre_integration = true                 # default false (one 2D table lookup per interval)
 //! ```
 //!
 //! Reading is strict and every error names the file and the key path:
@@ -926,6 +927,16 @@ pub struct RenderSettings {
     /// file only when off (so files and the sweep's reference keys stay as they were).
     #[serde(skip_serializing_if = "is_true")]
     pub empty_space_skipping: bool,
+    /// Pre-integrated classification (thesis 2.3, default off): each interval between two
+    /// samples is one lookup in a table of the transfer function integrated over one step for
+    /// every pair of end values ([`crate::preintegration`]), in place of the supersampling
+    /// sub-steps. Needs `linear` interpolation. Written to a scene file only when on.
+    #[serde(skip_serializing_if = "is_false")]
+    pub pre_integration: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 fn is_true(b: &bool) -> bool {
@@ -1003,6 +1014,7 @@ impl Default for RenderSettings {
             shading: None,
             interpolation: ScalarInterpolation::Linear,
             empty_space_skipping: true,
+            pre_integration: false,
         }
     }
 }
@@ -1390,6 +1402,17 @@ impl Scene {
                 format!("{n} voxels is outside 1..={MAX_VOXEL_RESOLUTION}")
             })?;
         }
+        check(
+            !r.pre_integration || r.interpolation == ScalarInterpolation::Linear,
+            "render.pre_integration",
+            || {
+                format!(
+                    "pre-integration needs interpolation = \"linear\" (a cubic Hermite scalar \
+                     is not a function of the two end values), not \"{}\"",
+                    r.interpolation.name()
+                )
+            },
+        )?;
         check(
             r.standard_length.is_finite() && r.standard_length > 0.0,
             "render.standard_length",

@@ -585,6 +585,12 @@ fn semantic_errors_name_their_path() {
             "render.standard_length",
             "finite and > 0",
         ),
+        (
+            "standard_length = 0.008",
+            "standard_length = 0.008\npre_integration = true\ninterpolation = \"cubic_hermite\"",
+            "render.pre_integration",
+            "needs interpolation = \"linear\"",
+        ),
     ];
     for (from, to, key, fragment) in cases {
         expect_error(&variant(from, to), key, fragment);

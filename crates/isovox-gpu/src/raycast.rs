@@ -9,6 +9,7 @@ use crate::device::{GpuContext, GpuError};
 use crate::model::{GpuModel, storage_entry, uniform_entry};
 use bytemuck::{Pod, Zeroable};
 use isovox_core::intersect::IntersectOptions;
+use isovox_core::preintegration::PreIntegrated;
 use isovox_core::raycast::{MarchSettings, View};
 use isovox_core::scene::{ScalarInterpolation, TransferFunction};
 use wgpu::util::DeviceExt;
@@ -57,8 +58,10 @@ struct MarchParams {
     shade: [f32; 4],
     skip: [f32; 4],
     skip_n: [u32; 4],
+    pre: [f32; 4],
 }
-const _: () = assert!(size_of::<MarchParams>() == 144);
+// Keep in sync with `MarchParams` in raycast.wgsl.
+const _: () = assert!(size_of::<MarchParams>() == 160);
 
 /// March dispatches per submission after a band's first (which marches one chunk), while rays
 /// remain; each submission then reads back the paused count. One chunk first: an empty dispatch
@@ -107,7 +110,11 @@ pub fn chunk_samples(
     let eval = o * o * o + 3 * o * o + 16;
     // Shading evaluates the field with its derivatives once more (or six grid samples).
     let shading = set.shading.is_some() as u32;
-    let sub_steps = if set.adaptive_supersampling {
+    let sub_steps = if set.pre_integration && set.interpolation == ScalarInterpolation::Linear {
+        // One table lookup per interval: two binary searches over the axis pieces (a transfer
+        // function of up to 2^16 points).
+        1 + 2 * 16
+    } else if set.adaptive_supersampling {
         isovox_core::raycast::ADAPTIVE_MAX_STEPS
     } else {
         set.supersampling + 1
@@ -130,7 +137,13 @@ pub fn chunk_samples(
         0
     };
     let per_sample = SAMPLE_FIXED_LOOPS + sub_steps + skipping + evals * eval;
-    (CHUNK_LOOP_BUDGET / per_sample.max(1)).clamp(1, set.max_samples.max(1))
+    // Pre-integrated: the interval where the ray stops is supersampled, once per ray.
+    let once = if set.pre_integration && set.interpolation == ScalarInterpolation::Linear {
+        isovox_core::raycast::ADAPTIVE_MAX_STEPS
+    } else {
+        0
+    };
+    ((CHUNK_LOOP_BUDGET - once) / per_sample.max(1)).clamp(1, set.max_samples.max(1))
 }
 
 impl Raycaster {
@@ -220,6 +233,9 @@ pub struct Frame {
     /// Empty-space skipping: the transparent bricks and the bricks with material, where the
     /// frame skipped (`None`: it did not, [`isovox_core::empty_space`]).
     pub empty_bricks: Option<[u32; 2]>,
+    /// Pre-integration: the table's entries per axis and the seconds this frame spent building
+    /// it (0 where the last frame's was reused; `None`: the frame supersampled).
+    pub pre_integrated: Option<(u32, f64)>,
 }
 
 impl Frame {
@@ -406,6 +422,8 @@ struct MarchVariant {
     hermite: bool,
     /// `SKIP_EMPTY`.
     skip_empty: bool,
+    /// `PRE_INTEGRATED`.
+    pre_integrated: bool,
 }
 
 /// The ray-casting pipelines for one model (its faces are in the [`GpuModel`]).
@@ -431,6 +449,9 @@ pub struct Raycaster {
     /// transfer function is transparent over some of the field's values (`None` inside: they
     /// could not be built, and frames do not skip).
     field_ranges: std::sync::OnceLock<Option<isovox_core::empty_space::FieldRanges>>,
+    /// The last pre-integrated table (rebuilt when the transfer function, the step, the
+    /// standard length or the supersampling changes).
+    pre_integrated: std::sync::Mutex<Option<std::sync::Arc<PreIntegrated>>>,
 }
 
 impl Raycaster {
@@ -512,6 +533,7 @@ impl Raycaster {
                 frame_layout,
                 placeholder_grid,
                 field_ranges: Default::default(),
+                pre_integrated: Default::default(),
             }
         })
     }
@@ -538,6 +560,7 @@ impl Raycaster {
             shading: set.shading.is_some(),
             hermite: set.interpolation == ScalarInterpolation::CubicHermite,
             skip_empty,
+            pre_integrated: set.pre_integration && set.interpolation == ScalarInterpolation::Linear,
         };
         if let Some(p) = map.get(&key) {
             return Ok(p.clone());
@@ -550,6 +573,7 @@ impl Raycaster {
         constants.push(("SHADING", key.shading as u32 as f64));
         constants.push(("HERMITE", key.hermite as u32 as f64));
         constants.push(("SKIP_EMPTY", key.skip_empty as u32 as f64));
+        constants.push(("PRE_INTEGRATED", key.pre_integrated as u32 as f64));
         let p = ctx.scoped("creating a march pipeline", || {
             ctx.device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -683,6 +707,15 @@ impl Raycaster {
                 seg_bytes,
             ),
             (format!("the colour buffer of a {w}x{h} image"), n * 16),
+            (
+                "the pre-integrated transfer function".to_string(),
+                if set.pre_integration {
+                    let (axis, e) = isovox_core::preintegration::axis_for(tf);
+                    (TF_ENTRIES as u64 + axis.len() as u64 + (e * e) as u64) * 16
+                } else {
+                    0
+                },
+            ),
         ] {
             if needed > limit {
                 return Err(GpuError::Limit {
@@ -735,7 +768,15 @@ impl Raycaster {
             }),
         };
         let (lo, hi) = tf.domain();
-        let table = tf.bake(TF_ENTRIES);
+        let mut table = tf.bake(TF_ENTRIES);
+        // The pre-integrated table follows the 1D table (`mp.pre`).
+        let pre_start = std::time::Instant::now();
+        let pre = self.pre_integrated_table(set, tf)?;
+        let pre_seconds = pre_start.elapsed().as_secs_f64();
+        if let Some(p) = &pre {
+            table.extend(p.gpu_axis());
+            table.extend_from_slice(&p.entries);
+        }
         let tiles = isovox_core::raycast::TileLists::new(view, faces.patch_boxes.iter().copied());
         // The tiles with anything to draw: where a patch box projects (pass 1 finds no segment
         // elsewhere), every tile if the eye is inside a block (each ray starts in it), the grid
@@ -787,7 +828,8 @@ impl Raycaster {
                 lo as f32,
                 hi as f32,
                 TF_ENTRIES as f32,
-                if set.adaptive_supersampling {
+                // Pre-integrated frames supersample the interval where a ray stops.
+                if set.adaptive_supersampling || pre.is_some() {
                     tf.feature_size() as f32
                 } else {
                     0.0
@@ -824,6 +866,14 @@ impl Raycaster {
                     y,
                     z,
                     (tiles.patches.len() + active_tiles.len() + criteria.len()) as u32,
+                ]
+            }),
+            pre: pre.as_ref().map_or([0.0; 4], |p| {
+                [
+                    p.n as f32,
+                    p.length as f32,
+                    p.axis.len() as f32,
+                    (TF_ENTRIES + p.axis.len()) as f32,
                 ]
             }),
         };
@@ -1146,7 +1196,40 @@ impl Raycaster {
             ]
             .map(|k| criteria.iter().filter(|&&c| c == k).count() as u32),
             empty_bricks: bricks.map(|b| [b.transparent as u32, b.occupied as u32]),
+            pre_integrated: pre.as_ref().map(|p| (p.n as u32, pre_seconds)),
         })
+    }
+
+    /// The pre-integrated table where the settings ask for it (linear interpolation), the last
+    /// one if it was built for the same inputs.
+    fn pre_integrated_table(
+        &self,
+        set: &MarchSettings,
+        tf: &TransferFunction,
+    ) -> Result<Option<std::sync::Arc<PreIntegrated>>, GpuError> {
+        if !(set.pre_integration && set.interpolation == ScalarInterpolation::Linear) {
+            return Ok(None);
+        }
+        let mut last = self.pre_integrated.lock().map_err(|e| GpuError::Internal {
+            what: "pre-integration".into(),
+            message: e.to_string(),
+        })?;
+        let min_sub_steps = set.supersampling + 1;
+        if let Some(p) = last.as_ref()
+            && p.matches(tf, set.step, set.standard_length, min_sub_steps)
+        {
+            return Ok(Some(p.clone()));
+        }
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let p = std::sync::Arc::new(PreIntegrated::build(
+            tf,
+            set.step,
+            set.standard_length,
+            min_sub_steps,
+            threads,
+        ));
+        *last = Some(p.clone());
+        Ok(Some(p))
     }
 
     /// The bricks this frame skips: where the settings ask for skipping with linear
