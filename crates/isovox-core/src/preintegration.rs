@@ -265,15 +265,16 @@ pub fn axis_for(tf: &TransferFunction) -> (Vec<AxisPiece>, usize) {
         .filter(|w| w[1].value > w[0].value)
         .map(|w| (w[0].value, w[1].value, change(&w[0], &w[1])))
         .collect();
-    if pieces.is_empty() {
-        // One value only: two entries.
+    if pieces.is_empty() || pieces.len() > TABLE_CELLS {
+        // More pieces than cells (a function of thousands of points): a uniform axis, so that
+        // the table stays TABLE_CELLS + 1 entries wide.
         return (
             vec![AxisPiece {
                 value: lo,
                 index: 0.0,
-                per_value: 0.0,
+                per_value: TABLE_CELLS as f64 / range,
             }],
-            2,
+            TABLE_CELLS + 1,
         );
     }
     let total_change: f64 = pieces.iter().map(|p| p.2).sum();
@@ -461,16 +462,9 @@ impl Accum {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::TfPoint;
 
     fn tf(points: &[(f64, [f32; 4])]) -> TransferFunction {
-        TransferFunction::new(
-            points
-                .iter()
-                .map(|&(value, rgba)| TfPoint { value, rgba })
-                .collect(),
-        )
-        .unwrap()
+        TransferFunction::from_pairs(points).unwrap()
     }
 
     /// A ramp with a narrow peak: pieces 0.02 wide over [0, 1].
@@ -510,6 +504,24 @@ mod tests {
             assert!(x >= last && (0.0..=(n - 1) as f64).contains(&x));
             last = x;
         }
+    }
+
+    #[test]
+    fn a_function_of_many_points_keeps_the_table_small() {
+        // 5000 pieces: more than cells; the axis turns uniform and the table stays 513 wide.
+        let points: Vec<(f64, [f32; 4])> = (0..=5000)
+            .map(|i| {
+                (
+                    i as f64,
+                    [(i % 2) as f32, 0.5, 0.5, 0.1 + 0.8 * (i % 3) as f32 / 2.0],
+                )
+            })
+            .collect();
+        let t = tf(&points);
+        let (axis, n) = axis_for(&t);
+        assert_eq!((axis.len(), n), (1, TABLE_CELLS + 1));
+        assert_eq!(axis_coordinate(&axis, 5000.0, n), TABLE_CELLS as f64);
+        assert_eq!(axis_values(&axis, n, 5000.0).len(), n);
     }
 
     #[test]

@@ -715,6 +715,16 @@ impl TransferFunction {
         Ok(Self { points })
     }
 
+    /// [`Self::new`] from `(value, rgba)` pairs.
+    pub fn from_pairs(points: &[(f64, [f32; 4])]) -> Result<Self, String> {
+        Self::new(
+            points
+                .iter()
+                .map(|&(value, rgba)| TfPoint { value, rgba })
+                .collect(),
+        )
+    }
+
     pub fn points(&self) -> &[TfPoint] {
         &self.points
     }

@@ -688,13 +688,7 @@ fn default_scene_is_the_committed_file_with_a_fitted_camera() {
 }
 
 fn tf(points: &[(f64, [f32; 4])]) -> TransferFunction {
-    TransferFunction::new(
-        points
-            .iter()
-            .map(|&(value, rgba)| TfPoint { value, rgba })
-            .collect(),
-    )
-    .expect("valid")
+    TransferFunction::from_pairs(points).expect("valid")
 }
 
 #[test]
