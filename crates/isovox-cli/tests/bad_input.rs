@@ -572,4 +572,8 @@ fn bad_clipping_planes() {
         &["--interpolation", "cubic"],
         &["unknown interpolation 'cubic' (one of: linear, cubic_hermite)"],
     );
+    render(
+        &["--pre-integration", "--interpolation", "cubic_hermite"],
+        &["pre-integration needs linear interpolation"],
+    );
 }
