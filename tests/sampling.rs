@@ -34,6 +34,14 @@ fn reference(model: &Model, view: &View, tf: &TransferFunction, s: &Scene) -> Rg
     cpu_render(model, view, &set, tf, s.background)
 }
 
+/// Case C at [`SMALL`] with its reference.
+fn case_c_small() -> (Scene, Model, TransferFunction, View, RgbaImage) {
+    let (scene, model, tf) = scene("case_c_artifacts.toml");
+    let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
+    let reference = reference(&model, &view, &tf, &scene);
+    (scene, model, tf, view, reference)
+}
+
 fn with(scene: &Scene, step: f64, interpolation: ScalarInterpolation) -> Scene {
     let mut s = scene.clone();
     s.render.step = step;
@@ -73,9 +81,7 @@ fn assert_within(de: &DeltaE, mean: f64, max: f64, what: &str) {
 #[test]
 fn case_c_meets_the_gates_at_twice_the_step_and_with_adaptive_supersampling_at_four_times() {
     let Some(gpu) = Gpu::new() else { return };
-    let (scene, model, tf) = scene("case_c_artifacts.toml");
-    let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
-    let reference = reference(&model, &view, &tf, &scene);
+    let (scene, model, tf, view, reference) = case_c_small();
     // The thesis gates at 0.002. When a stopped ray let the background through its last
     // 1 - alpha, this row had max dE 6.4 and 55 pixels above 5 at 256x192: at step 0.002 a
     // stopped ray showed 0.3% to 1% of the white background, the reference about 1% (sRGB is
@@ -186,9 +192,7 @@ fn hermite_at_twice_the_step_is_closer_to_the_reference_than_linear() {
 #[test]
 fn pre_integration_beats_fixed_sub_steps_in_case_c_and_agrees_with_its_cpu_twin() {
     let Some(gpu) = Gpu::new() else { return };
-    let (scene, model, tf) = scene("case_c_artifacts.toml");
-    let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
-    let reference = reference(&model, &view, &tf, &scene);
+    let (scene, model, tf, view, reference) = case_c_small();
     let mut s = with(&scene, 0.004, ScalarInterpolation::Linear);
     let set = MarchSettings::direct(&s.render, model.size());
     let frame = gpu.render(&model, &view, &set, &tf, s.background);

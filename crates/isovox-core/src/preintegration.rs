@@ -41,7 +41,7 @@
 //! values (the scene file rejects the combination). Twin of `preintegrated` and
 //! `composite_segment` in raycast.wgsl; both read the same table.
 
-use crate::raycast::Accum;
+use crate::raycast::{Accum, MarchSettings};
 use crate::scene::{FEATURE_SUB_STEPS, TransferFunction};
 
 /// Table cells per axis: half spread over the domain by width, half over the transfer
@@ -155,25 +155,16 @@ impl PreIntegrated {
                 tau.min(MAX_DEPTH) as f32,
             ]
         };
-        // Rows dealt round-robin to the threads (a row's cost grows with |s1 - s0|).
-        let threads = threads.clamp(1, n);
-        type Row<'a> = (usize, &'a mut [[f32; 4]]);
-        let mut buckets: Vec<Vec<Row>> = (0..threads).map(|_| Vec::new()).collect();
-        for (i, row) in entries.chunks_mut(n).enumerate() {
-            buckets[i % threads].push((i, row));
-        }
-        std::thread::scope(|s| {
-            for bucket in buckets {
-                let entry = &entry;
-                s.spawn(move || {
-                    for (i, row) in bucket {
-                        for (j, e) in row.iter_mut().enumerate() {
-                            *e = entry(value(i), value(j));
-                        }
-                    }
-                });
-            }
-        });
+        crate::raycast::round_robin(
+            entries.chunks_mut(n).enumerate(),
+            threads.min(n),
+            || (),
+            |_, (i, row)| {
+                for (j, e) in row.iter_mut().enumerate() {
+                    *e = entry(value(i), value(j));
+                }
+            },
+        );
         Self {
             n,
             axis,
@@ -185,6 +176,23 @@ impl PreIntegrated {
             entries,
             tf: tf.clone(),
         }
+    }
+
+    /// The table for march settings `set` ([`MarchSettings::pre_integrated`]): intervals of its
+    /// step, at least its `supersampling + 1` sub-steps per entry.
+    pub fn for_settings(tf: &TransferFunction, set: &MarchSettings, threads: usize) -> Self {
+        Self::build(
+            tf,
+            set.step,
+            set.standard_length,
+            set.supersampling + 1,
+            threads,
+        )
+    }
+
+    /// Whether this is the table [`Self::for_settings`] would make.
+    pub fn matches_settings(&self, tf: &TransferFunction, set: &MarchSettings) -> bool {
+        self.matches(tf, set.step, set.standard_length, set.supersampling + 1)
     }
 
     /// Whether this table is the one [`Self::build`] would make for these inputs.

@@ -389,6 +389,12 @@ impl Clip {
 pub const CUT_NEWTON_ITERS: u32 = 16;
 
 impl MarchSettings {
+    /// Whether intervals are looked up in the pre-integrated table: asked for, with a linear
+    /// scalar (the one test the CPU twin and the GPU's pipeline choice share).
+    pub fn pre_integrated(&self) -> bool {
+        self.pre_integration && self.interpolation == ScalarInterpolation::Linear
+    }
+
     /// The interactive direct method of a scene's settings for a model of `size`.
     pub fn direct(r: &crate::scene::RenderSettings, size: f64) -> Self {
         Self {
@@ -621,7 +627,7 @@ pub fn march_segment(
     // Pre-integration: one table lookup per interval (raycast.wgsl: `PRE_INTEGRATED`); the
     // interval where the ray stops is supersampled (adaptive), so that the sub-step that
     // reaches the limit takes the transparency left, as in every row.
-    let pre = pre.filter(|_| set.pre_integration && !hermite);
+    let pre = pre.filter(|_| set.pre_integrated());
     let delta = if pre.is_some() {
         tf.feature_size()
     } else {
@@ -783,65 +789,64 @@ pub fn render_cpu(
         None
     };
     let skip = bricks.as_ref();
-    let table = set.pre_integration.then(|| {
-        PreIntegrated::build(
-            tf,
-            set.step,
-            set.standard_length,
-            set.supersampling + 1,
-            threads,
-        )
-    });
+    let table = set
+        .pre_integrated()
+        .then(|| PreIntegrated::for_settings(tf, set, threads));
     let pre = table.as_ref();
     let (w, h) = (view.width, view.height);
     let mut rgba = vec![[0.0f32; 4]; (w * h) as usize];
     let mut stats = vec![RayStats::default(); (w * h) as usize];
-    let threads = threads.max(1);
-    // Rows are dealt round-robin to the threads (neighbouring rows cost about the same).
-    type Row<'a> = (usize, &'a mut [[f32; 4]], &'a mut [RayStats]);
-    let mut buckets: Vec<Vec<Row>> = (0..threads).map(|_| Vec::new()).collect();
-    for (i, (row, st)) in rgba
+    let rows = rgba
         .chunks_mut(w as usize)
         .zip(stats.chunks_mut(w as usize))
-        .enumerate()
-    {
-        buckets[i % threads].push((i, row, st));
-    }
-    std::thread::scope(|s| {
-        for bucket in buckets {
-            let (patches, starts) = (&patches, &starts);
-            s.spawn(move || {
-                let mut scratch = (Vec::new(), Vec::new());
-                for (py, row, st) in bucket {
-                    for px in 0..w {
-                        let (c, rs) = render_pixel(
-                            model,
-                            patches,
-                            tf,
-                            view,
-                            px,
-                            py as u32,
-                            set,
-                            iopts,
-                            background,
-                            starts,
-                            skip,
-                            pre,
-                            &mut scratch,
-                        );
-                        row[px as usize] = c;
-                        st[px as usize] = rs;
-                    }
-                }
-            });
-        }
-    });
+        .enumerate();
+    round_robin(
+        rows,
+        threads,
+        || (Vec::new(), Vec::new()),
+        |scratch, (py, (row, st))| {
+            for px in 0..w {
+                let (c, rs) = render_pixel(
+                    model, &patches, tf, view, px, py as u32, set, iopts, background, &starts,
+                    skip, pre, scratch,
+                );
+                row[px as usize] = c;
+                st[px as usize] = rs;
+            }
+        },
+    );
     CpuImage {
         width: w,
         height: h,
         rgba,
         stats,
     }
+}
+
+/// Deals `items` round-robin to `threads` scoped threads (neighbouring rows of an image or a
+/// table cost about the same), each thread with its own `state()` (scratch buffers).
+pub fn round_robin<T: Send, S>(
+    items: impl IntoIterator<Item = T>,
+    threads: usize,
+    state: impl Fn() -> S + Sync,
+    work: impl Fn(&mut S, T) + Sync,
+) {
+    let threads = threads.max(1);
+    let mut buckets: Vec<Vec<T>> = (0..threads).map(|_| Vec::new()).collect();
+    for (i, item) in items.into_iter().enumerate() {
+        buckets[i % threads].push(item);
+    }
+    std::thread::scope(|s| {
+        for bucket in buckets {
+            let (state, work) = (&state, &work);
+            s.spawn(move || {
+                let mut st = state();
+                for item in bucket {
+                    work(&mut st, item);
+                }
+            });
+        }
+    });
 }
 
 /// Tile size (pixels) of the per-tile patch lists. Keep in sync with `TILE` in raycast.wgsl.

@@ -110,7 +110,7 @@ pub fn chunk_samples(
     let eval = o * o * o + 3 * o * o + 16;
     // Shading evaluates the field with its derivatives once more (or six grid samples).
     let shading = set.shading.is_some() as u32;
-    let sub_steps = if set.pre_integration && set.interpolation == ScalarInterpolation::Linear {
+    let sub_steps = if set.pre_integrated() {
         // One table lookup per interval: two binary searches over the axis pieces (a transfer
         // function of up to 2^16 points).
         1 + 2 * 16
@@ -138,7 +138,7 @@ pub fn chunk_samples(
     };
     let per_sample = SAMPLE_FIXED_LOOPS + sub_steps + skipping + evals * eval;
     // Pre-integrated: the interval where the ray stops is supersampled, once per ray.
-    let once = if set.pre_integration && set.interpolation == ScalarInterpolation::Linear {
+    let once = if set.pre_integrated() {
         isovox_core::raycast::ADAPTIVE_MAX_STEPS
     } else {
         0
@@ -560,7 +560,7 @@ impl Raycaster {
             shading: set.shading.is_some(),
             hermite: set.interpolation == ScalarInterpolation::CubicHermite,
             skip_empty,
-            pre_integrated: set.pre_integration && set.interpolation == ScalarInterpolation::Linear,
+            pre_integrated: set.pre_integrated(),
         };
         if let Some(p) = map.get(&key) {
             return Ok(p.clone());
@@ -693,6 +693,10 @@ impl Raycaster {
             None => None,
         };
         let grid_bind_group = grid_bind_group.as_ref().unwrap_or(&self.placeholder_grid);
+        // The pre-integrated table (built on first need, kept while its inputs stay).
+        let pre_start = std::time::Instant::now();
+        let pre = self.pre_integrated_table(set, tf)?;
+        let pre_seconds = pre_start.elapsed().as_secs_f64();
         let dev = &ctx.device;
         let (w, h) = (view.width, view.height);
         let n = (w as u64) * (h as u64);
@@ -708,13 +712,8 @@ impl Raycaster {
             ),
             (format!("the colour buffer of a {w}x{h} image"), n * 16),
             (
-                "the pre-integrated transfer function".to_string(),
-                if set.pre_integration {
-                    let (axis, e) = isovox_core::preintegration::axis_for(tf);
-                    (TF_ENTRIES as u64 + axis.len() as u64 + (e * e) as u64) * 16
-                } else {
-                    0
-                },
+                "the transfer function and its pre-integrated table".to_string(),
+                TF_ENTRIES as u64 * 16 + pre.as_ref().map_or(0, |p| p.bytes()),
             ),
         ] {
             if needed > limit {
@@ -770,9 +769,6 @@ impl Raycaster {
         let (lo, hi) = tf.domain();
         let mut table = tf.bake(TF_ENTRIES);
         // The pre-integrated table follows the 1D table (`mp.pre`).
-        let pre_start = std::time::Instant::now();
-        let pre = self.pre_integrated_table(set, tf)?;
-        let pre_seconds = pre_start.elapsed().as_secs_f64();
         if let Some(p) = &pre {
             table.extend(p.gpu_axis());
             table.extend_from_slice(&p.entries);
@@ -1207,27 +1203,20 @@ impl Raycaster {
         set: &MarchSettings,
         tf: &TransferFunction,
     ) -> Result<Option<std::sync::Arc<PreIntegrated>>, GpuError> {
-        if !(set.pre_integration && set.interpolation == ScalarInterpolation::Linear) {
+        if !set.pre_integrated() {
             return Ok(None);
         }
         let mut last = self.pre_integrated.lock().map_err(|e| GpuError::Internal {
             what: "pre-integration".into(),
             message: e.to_string(),
         })?;
-        let min_sub_steps = set.supersampling + 1;
         if let Some(p) = last.as_ref()
-            && p.matches(tf, set.step, set.standard_length, min_sub_steps)
+            && p.matches_settings(tf, set)
         {
             return Ok(Some(p.clone()));
         }
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let p = std::sync::Arc::new(PreIntegrated::build(
-            tf,
-            set.step,
-            set.standard_length,
-            min_sub_steps,
-            threads,
-        ));
+        let p = std::sync::Arc::new(PreIntegrated::for_settings(tf, set, threads));
         *last = Some(p.clone());
         Ok(Some(p))
     }
