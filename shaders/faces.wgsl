@@ -1,12 +1,13 @@
-// Boundary faces of the blocks as exact spline surfaces, and their sub-patch bounds: the
-// ray-caster's first pass. Twin of crates/isovox-core/src/intersect.rs and volume.rs
-// (`SplineSurface::eval`). Keep in sync with `GpuSurface` / `GpuPatch` in gpu_types.rs.
+// Boundary faces of the blocks as their exact sub-patches (rational Bezier pieces of the face
+// splines) with their bounds: the ray-caster's first pass. Twin of
+// crates/isovox-core/src/intersect.rs (`BezierPatch::eval`, `bernstein`). Keep in sync with
+// `GpuPatch` / `PackedFaces` in gpu_types.rs.
 
 //#import spline
 
 // A sub-patch of a face: a conservative bound (from its Bezier control points) and its (s, t)
-// box. info = (surface index, block, face 0..5, 1 if the box is closed at the face's upper s/t
-// end: bit 0 for s, bit 1 for t).
+// box. info = (face id, block, face 0..5, 1 if the box is closed at the face's upper s/t
+// end: bit 0 for s, bit 1 for t). bbox_min.w, bbox_max.w: the face's (s, t) domain extent.
 struct Patch {
     bbox_min: vec4<f32>,
     bbox_max: vec4<f32>,
@@ -19,20 +20,17 @@ struct Patch {
     obb_centre: vec4<f32>,
     obb_axis: vec4<f32>,
     obb_extent: vec4<f32>,
+    // The element's (s lo, t lo, s hi, t hi): the patch's control points are the element's.
+    element: vec4<f32>,
 }
 
 @group(2) @binding(0) var<storage, read> patches: array<Patch>;
-@group(2) @binding(1) var<storage, read> surfaces: array<SurfaceDesc>;
-// Homogeneous (w x, w y, w z, w), model-local coordinates. The knots are in the model's `knots`.
-@group(2) @binding(2) var<storage, read> face_coefs: array<vec4<f32>>;
+// PATCH_ORDER^2 homogeneous control points (w x, w y, w z, w) per patch (its element's), model-local,
+// s fastest (gpu_types.rs `PackedFaces`: every patch elevated to one order).
+@group(2) @binding(1) var<storage, read> patch_coefs: array<vec4<f32>>;
 
-// One face surface: n = (ns, nt, _, _), order = (os, ot, rational, _),
-// offs = (knots s, knots t, first control point, _) into `knots` / `face_coefs`.
-struct SurfaceDesc {
-    n: vec4<u32>,
-    order: vec4<u32>,
-    offs: vec4<u32>,
-}
+// Control points per direction of every packed patch: set by the ray-caster from the model.
+override PATCH_ORDER: u32 = 4u;
 
 struct SurfacePoint {
     point: vec3<f32>,
@@ -40,51 +38,65 @@ struct SurfacePoint {
     dt: vec3<f32>,
 }
 
-// The surface as a `SplineDesc` (same layout: n, order, offs per axis), so that the volume's
-// `find_span`, `basis_d1` and domain functions serve the faces too.
-fn as_spline(f: SurfaceDesc) -> SplineDesc {
-    return SplineDesc(f.n, f.order, f.offs);
+struct Bernstein {
+    b: array<f32, 8>,
+    db: array<f32, 8>,
 }
 
-fn face_domain_lo(f: SurfaceDesc) -> vec2<f32> {
-    return vec2<f32>(domain_lo(as_spline(f), 0u), domain_lo(as_spline(f), 1u));
-}
-
-fn face_domain_hi(f: SurfaceDesc) -> vec2<f32> {
-    return vec2<f32>(domain_hi(as_spline(f), 0u), domain_hi(as_spline(f), 1u));
-}
-
-fn surface_eval(f: SurfaceDesc, st_in: vec2<f32>) -> SurfacePoint {
-    let lo = face_domain_lo(f);
-    let hi = face_domain_hi(f);
-    let st = select(clamp(st_in, lo, hi), lo, st_in != st_in);
-    let sd = as_spline(f);
-    let ss = find_span(sd, 0u, st.x);
-    let ts = find_span(sd, 1u, st.y);
-    let bs = basis_d1(sd, 0u, ss, st.x);
-    let bt = basis_d1(sd, 1u, ts, st.y);
-    let os = f.order.x;
-    let ot = f.order.y;
-    var a0 = vec4<f32>(0.0);
-    var as_ = vec4<f32>(0.0);
-    var at = vec4<f32>(0.0);
-    for (var bb = 0u; bb < SPLINE_ORDER; bb++) {
-        if bb < ot {
-            let row = f.offs.z + f.n.x * (ts + bb + 1u - ot) + ss + 1u - os;
-            for (var aa = 0u; aa < SPLINE_ORDER; aa++) {
-                if aa < os {
-                    let h = face_coefs[row + aa];
-                    a0 += (bs.n[aa] * bt.n[bb]) * h;
-                    as_ += (bs.dn[aa] * bt.n[bb]) * h;
-                    at += (bs.n[aa] * bt.dn[bb]) * h;
-                }
+// intersect.rs `bernstein`: the basis of one degree less by the triangle, then the last level and
+// its derivative. Every loop runs to the constant PATCH_ORDER, so the compiler unrolls it and the
+// arrays stay in registers.
+fn bernstein(u: f32) -> Bernstein {
+    let v = 1.0 - u;
+    var c: array<f32, 8>;
+    c[0] = 1.0;
+    for (var r = 1u; r + 1u < PATCH_ORDER; r++) {
+        var prev = 0.0;
+        for (var i = 0u; i < PATCH_ORDER; i++) {
+            if i <= r {
+                let cur = c[i];
+                c[i] = v * cur + u * prev;
+                prev = cur;
             }
         }
+    }
+    var out: Bernstein;
+    let p = f32(PATCH_ORDER - 1u);
+    for (var i = 0u; i < PATCH_ORDER; i++) {
+        let lo = select(0.0, c[max(i, 1u) - 1u], i > 0u);
+        let hi = select(0.0, c[i], i + 1u < PATCH_ORDER);
+        out.b[i] = v * hi + u * lo;
+        out.db[i] = p * (lo - hi);
+    }
+    return out;
+}
+
+// intersect.rs `BezierPatch::eval`: point and derivatives along the local (a, b) of patch k's
+// element.
+fn patch_eval(k: u32, ab_in: vec2<f32>) -> SurfacePoint {
+    let ab = clamp(ab_in, vec2<f32>(0.0), vec2<f32>(1.0));
+    let bs = bernstein(ab.x);
+    let bt = bernstein(ab.y);
+    let first = k * PATCH_ORDER * PATCH_ORDER;
+    var a0 = vec4<f32>(0.0);
+    var aa = vec4<f32>(0.0);
+    var ab_ = vec4<f32>(0.0);
+    for (var j = 0u; j < PATCH_ORDER; j++) {
+        var row = vec4<f32>(0.0);
+        var drow = vec4<f32>(0.0);
+        for (var i = 0u; i < PATCH_ORDER; i++) {
+            let h = patch_coefs[first + i + PATCH_ORDER * j];
+            row += bs.b[i] * h;
+            drow += bs.db[i] * h;
+        }
+        a0 += bt.b[j] * row;
+        aa += bt.b[j] * drow;
+        ab_ += bt.db[j] * row;
     }
     let inv_w = 1.0 / select(1.0, a0.w, a0.w != 0.0);
     var out: SurfacePoint;
     out.point = a0.xyz * inv_w;
-    out.ds = (as_.xyz - as_.w * out.point) * inv_w;
-    out.dt = (at.xyz - at.w * out.point) * inv_w;
+    out.ds = (aa.xyz - aa.w * out.point) * inv_w;
+    out.dt = (ab_.xyz - ab_.w * out.point) * inv_w;
     return out;
 }

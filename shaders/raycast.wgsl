@@ -224,6 +224,9 @@ const POLISH_ITERS: u32 = 2u;
 const MAX_HALVINGS: u32 = 6u;
 const RESIDUAL_FLOOR_ULPS: f32 = 8.0;
 const TANGENT_COS: f32 = 1e-4;
+// intersect.rs `DEGENERATE_NORMAL`, `NORMAL_NUDGE`.
+const DEGENERATE_NORMAL: f32 = 1e-6;
+const NORMAL_NUDGE: f32 = 1e-3;
 // f32::EPSILON (2^-23).
 const F32_EPSILON: f32 = 1.1920929e-7;
 const BORDER_EPS: f32 = 1e-6;
@@ -279,22 +282,30 @@ fn tangent_seed(j: u32) -> vec2<f32> {
     return seeds[j];
 }
 
-// intersect.rs `newton`: F(s, t, lambda) = S(s, t) - (o + lambda d), damped, (s, t) clamped to
-// the face domain with frozen coordinates, POLISH_ITERS more steps after convergence, one
-// evaluation site. Returns (lambda, s, t, 1), or w = 0 if it did not converge, and the surface
-// at (s, t) (the caller's normal; no second evaluation).
+// intersect.rs `newton`: F(a, b, lambda) = P(a, b) - (o + lambda d) on the Bezier form of patch
+// k's element in the element's coordinates (`seed` in the sub-patch's), damped, (a, b) clamped to
+// the element [0, 1]^2 with frozen coordinates,
+// POLISH_ITERS more steps after convergence, one evaluation site. Returns (lambda, s, t, 1) (face
+// parameters), or w = 0 if it did not converge, and the surface there (the caller's normal; no
+// second evaluation).
 // `o` is a point on the ray near the patch (the caller's origin moved to the patch box), so that
 // f32 keeps its precision for a camera far away; `near` is relative to it.
 struct RayRoot {
     root: vec4<f32>,
     at: SurfacePoint,
+    // The root in the element's coordinates.
+    ab: vec2<f32>,
 }
 
-fn ray_newton(f: SurfaceDesc, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32, near: f32) -> RayRoot {
-    let lo = face_domain_lo(f);
-    let hi = face_domain_hi(f);
+fn ray_newton(k: u32, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32, near: f32) -> RayRoot {
+    let lo = vec2<f32>(0.0);
+    let hi = vec2<f32>(1.0);
+    let pk = patches[k];
+    let ext = max(pk.element.zw - pk.element.xy, vec2<f32>(1e-30));
     var tol = mp.isect.x;
-    var x = vec3<f32>(clamp(seed, lo, hi), lambda0);
+    // The seed (sub-patch coordinates) in the element's coordinates.
+    let local = (mix(pk.st.xy, pk.st.zw, seed) - pk.element.xy) / ext;
+    var x = vec3<f32>(clamp(local, lo, hi), lambda0);
     var fr = 3.4e38;
     var step = vec3<f32>(0.0);
     var h = 0.0;
@@ -304,15 +315,17 @@ fn ray_newton(f: SurfaceDesc, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambd
     var best: SurfacePoint;
     loop {
         let cand = vec3<f32>(clamp(x.xy + h * step.xy, lo, hi), x.z + h * step.z);
-        let e = surface_eval(f, cand.xy);
+        let e = patch_eval(k, cand.xy);
         let r = o + cand.z * d - e.point;
         let fc = dot(r, r);
         if fc < fr {
             x = cand;
             fr = fc;
             best = e;
+            // In the face parameters st = mix(element lo, element hi, ab) (S_s = P_a / extent).
+            let st = mix(pk.element.xy, pk.element.zw, x.xy);
             let floor = RESIDUAL_FLOOR_ULPS * F32_EPSILON
-                * (length(e.ds) * max(abs(x.x), 1.0) + length(e.dt) * max(abs(x.y), 1.0) + length(e.point));
+                * (length(e.ds) / ext.x * max(abs(st.x), 1.0) + length(e.dt) / ext.y * max(abs(st.y), 1.0) + length(e.point));
             tol = max(mp.isect.x, floor);
             let converged = sqrt(fr) <= tol;
             if converged {
@@ -346,7 +359,7 @@ fn ray_newton(f: SurfaceDesc, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambd
         }
     }
     let ok = sqrt(fr) <= tol && x.z >= near;
-    return RayRoot(vec4<f32>(x.z, x.xy, select(0.0, 1.0, ok)), best);
+    return RayRoot(vec4<f32>(x.z, mix(pk.element.xy, pk.element.zw, x.xy), select(0.0, 1.0, ok)), best, x.xy);
 }
 
 // The volume parameter of a face point: the face's axis at its domain end, (s, t) on the others.
@@ -474,7 +487,8 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
             }
             continue;
         }
-        let pa = patches[tile_patches[range.x + cand_k[c]]];
+        let pk = tile_patches[range.x + cand_k[c]];
+        let pa = patches[pk];
         let l_mid = cand_l[c];
         let seed = select(vec2<f32>(0.5), tangent_seed(j), tangent_pass);
         let centre = !tangent_pass;
@@ -483,11 +497,10 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
             c += 1u;
             j = 0u;
         }
-        let f = surfaces[pa.info.x];
         // Newton from a ray origin moved to the patch (f32 precision for distant cameras).
         // l_mid is relative to o0: the patch box test, Newton and its near limit all work on
         // model-sized distances from o0.
-        let local = ray_newton(f, o0 + l_mid * d, d, mix(pa.st.xy, pa.st.zw, seed), 0.0, mp.isect.z - l0 - l_mid);
+        let local = ray_newton(pk, o0 + l_mid * d, d, seed, 0.0, mp.isect.z - l0 - l_mid);
         let root = vec4<f32>(l0 + l_mid + local.root.x, local.root.yzw);
         // intersect.rs: the centre seed's root only where the patch owns it, a tangent seed's
         // anywhere on the face.
@@ -498,13 +511,21 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
         let b = pa.info.y;
         let e = local.at;
         let point = e.point;
-        let n = cross(e.ds, e.dt);
+        // intersect.rs `hit_normal`: at a collapsed point (a cap's centre) the normal a little
+        // inside the sub-patch.
+        var n = cross(e.ds, e.dt);
+        let scale = length(e.ds) + length(e.dt);
+        if !(length(n) > DEGENERATE_NORMAL * scale * scale) {
+            let centre = (mix(pa.st.xy, pa.st.zw, vec2<f32>(0.5)) - pa.element.xy) / max(pa.element.zw - pa.element.xy, vec2<f32>(1e-30));
+            let inner = patch_eval(pk, local.ab + NORMAL_NUDGE * (centre - local.ab));
+            n = cross(inner.ds, inner.dt);
+        }
         let nl = length(n);
         let cos_theta = select(0.0, dot(n, d) / nl, nl > 0.0);
         // Duplicates: the same block within merge_tol, or the same face at (nearly) the same
         // (s, t) (f32: two runs that converge to one grazing root can lie further apart along the
         // ray than merge_tol, but not in (s, t)).
-        let st_merge = 1e-5 * (face_domain_hi(f) - face_domain_lo(f));
+        let st_merge = 1e-5 * vec2<f32>(pa.bbox_min.w, pa.bbox_max.w);
         let fid = pa.info.x;
         // intersect.rs: a duplicate keeps the least grazing |cos theta| of the two (a ray
         // through an edge of a face it runs along is transversal to the other face).

@@ -167,28 +167,17 @@ impl PackedModel {
     }
 }
 
-/// One face surface. WGSL `SurfaceDesc` (`shaders/faces.wgsl`).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct GpuSurface {
-    /// `[ns, nt, _, _]`.
-    pub n: [u32; 4],
-    /// `[order s, order t, rational, _]`.
-    pub order: [u32; 4],
-    /// `[knots s, knots t, first control point, _]` offsets.
-    pub offs: [u32; 4],
-}
-const _: () = assert!(size_of::<GpuSurface>() == 48);
-
 /// A face sub-patch. WGSL `Patch` (`shaders/faces.wgsl`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuPatch {
+    /// xyz = box lo; w = the face's parameter extent along s (the dedup scale).
     pub bbox_min: [f32; 4],
+    /// xyz = box hi; w = the face's parameter extent along t.
     pub bbox_max: [f32; 4],
     /// `[s lo, t lo, s hi, t hi]`.
     pub st: [f32; 4],
-    /// `[surface, block, face 0..5, bit 0: s box closed at the face's upper end, bit 1: t]`.
+    /// `[face id, block, face 0..5, bit 0: s box closed at the face's upper end, bit 1: t]`.
     pub info: [u32; 4],
     /// xyz = unit normal at the centre; w = sin(cone + margin) of `near_tangent`, or 2 when the
     /// cone is so wide that every ray counts as nearly tangent.
@@ -200,56 +189,46 @@ pub struct GpuPatch {
     pub obb_axis: [f32; 4],
     /// lo and hi along axis 1, lo and hi along axis 2.
     pub obb_extent: [f32; 4],
+    /// The element's `[s lo, t lo, s hi, t hi]` (the patch's control points are the element's).
+    pub element: [f32; 4],
 }
-const _: () = assert!(size_of::<GpuPatch>() == 128);
+const _: () = assert!(size_of::<GpuPatch>() == 144);
 
-/// The boundary faces and their sub-patches, packed for upload (model-local coordinates). Their
-/// knots live in the model's knot buffer ([`PackedModel::knots`]), so the WGSL face code is the
-/// volume code (`find_span`, `basis_d1` on a `SplineDesc` view of the surface).
+/// The boundary sub-patches, packed for upload (model-local coordinates): per patch its bounds
+/// and the rational Bezier control points of its element, elevated to one order (`order`, the WGSL override
+/// `PATCH_ORDER`) so that the GPU's Newton evaluates every patch with the same straight-line code.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PackedFaces {
-    pub surfaces: Vec<GpuSurface>,
     pub patches: Vec<GpuPatch>,
+    /// `order^2` homogeneous control points `(w x, w y, w z, w)` per patch, in patch order, `s`
+    /// fastest.
     pub coefs: Vec<[f32; 4]>,
+    /// Control points per direction of every packed patch (the largest face order, at least 2).
+    pub order: u32,
 }
 
 impl PackedFaces {
-    /// Packs `set` into `model` (knots appended to its knot list), rebasing coordinates by the
-    /// model's origin.
-    pub fn new(set: &crate::intersect::PatchSet, model: &mut PackedModel) -> Self {
-        let origin = model.origin;
+    /// Packs `set`, rebasing coordinates by the model's `origin`.
+    pub fn new(set: &crate::intersect::PatchSet, origin: DVec3) -> Self {
         let mut p = PackedFaces::default();
         let mut index = vec![[u32::MAX; 6]; set.faces.len()];
-        for (b, faces) in set.faces.iter().enumerate() {
-            for (f, surface) in faces.iter().enumerate() {
-                let Some(s) = surface else { continue };
-                index[b][f] = p.surfaces.len() as u32;
-                let mut offs = [0u32; 4];
-                for (d, kv) in s.knots().iter().enumerate() {
-                    offs[d] = model.knots.len() as u32;
-                    model.knots.extend(kv.knots().iter().map(|&k| k as f32));
+        let mut faces = 0u32;
+        for (b, fs) in set.faces.iter().enumerate() {
+            for (f, surface) in fs.iter().enumerate() {
+                if surface.is_some() {
+                    index[b][f] = faces;
+                    faces += 1;
                 }
-                offs[2] = p.coefs.len() as u32;
-                let n = s.n_ctrl();
-                for i in 0..n[0] * n[1] {
-                    let w = s.weights().map_or(1.0, |w| w[i]);
-                    let c = &s.coefs()[i * s.dim()..(i + 1) * s.dim()];
-                    p.coefs.push([
-                        ((c[0] - origin.x) * w) as f32,
-                        ((c[1] - origin.y) * w) as f32,
-                        ((c[2] - origin.z) * w) as f32,
-                        w as f32,
-                    ]);
-                }
-                let o = [s.knots()[0].order() as u32, s.knots()[1].order() as u32];
-                p.surfaces.push(GpuSurface {
-                    // n[2] = 1 keeps the `SplineDesc` view valid (dim slot).
-                    n: [n[0] as u32, n[1] as u32, 1, 3],
-                    order: [o[0], o[1], s.weights().is_some() as u32, 0],
-                    offs,
-                });
             }
         }
+        let order = set
+            .patches
+            .iter()
+            .flat_map(|q| q.bez.order)
+            .max()
+            .unwrap_or(2)
+            .max(2);
+        p.order = order as u32;
         // The oriented-box test works on differences of model-sized vectors (the ray's anchor
         // point and the box centre): its f32 rounding is relative to the model, not to the
         // sub-patch, so the boxes grow by that.
@@ -289,14 +268,29 @@ impl PackedFaces {
                 (f(ob.lo[k] - om), f(ob.hi[k] + om))
             };
             let (e0, e1, e2) = (ext(0), ext(1), ext(2));
+            let extent = set
+                .surface(patch)
+                .map_or([1.0; 2], |sf| sf.domain().map(|(lo, hi)| (hi - lo) as f32));
+            let bez = patch.bez.elevated(order);
+            for j in 0..order {
+                for i in 0..order {
+                    let h = bez.hom[i + crate::knots::MAX_ORDER * j];
+                    p.coefs.push([
+                        (h[0] - origin.x * h[3]) as f32,
+                        (h[1] - origin.y * h[3]) as f32,
+                        (h[2] - origin.z * h[3]) as f32,
+                        h[3] as f32,
+                    ]);
+                }
+            }
             // The GPU takes axis 2 from `normal` and axis 1 as their cross product.
             let axis0 = ob.axes[0];
             p.patches.push(GpuPatch {
                 obb_centre: [oc.x as f32, oc.y as f32, oc.z as f32, e0.0],
                 obb_axis: [axis0.x as f32, axis0.y as f32, axis0.z as f32, e0.1],
                 obb_extent: [e1.0, e1.1, e2.0, e2.1],
-                bbox_min: [lo.x as f32, lo.y as f32, lo.z as f32, 0.0],
-                bbox_max: [hi.x as f32, hi.y as f32, hi.z as f32, 0.0],
+                bbox_min: [lo.x as f32, lo.y as f32, lo.z as f32, extent[0]],
+                bbox_max: [hi.x as f32, hi.y as f32, hi.z as f32, extent[1]],
                 st: [
                     patch.st_lo[0] as f32,
                     patch.st_lo[1] as f32,
@@ -304,6 +298,12 @@ impl PackedFaces {
                     patch.st_hi[1] as f32,
                 ],
                 info: [si, patch.block, f as u32, upper],
+                element: [
+                    patch.element_lo[0] as f32,
+                    patch.element_lo[1] as f32,
+                    patch.element_hi[0] as f32,
+                    patch.element_hi[1] as f32,
+                ],
                 normal: [
                     patch.normal.x as f32,
                     patch.normal.y as f32,

@@ -21,8 +21,9 @@
 //!    through a sub-patch's axis-aligned box 52% cross its oriented box; in case C a quarter of
 //!    the Newton runs had missed, at 17 evaluations each, and the GPU's first pass took 785 ms,
 //!    now 362 ms).
-//! 2. [`intersect_patch`]: slab tests on the two boxes, then damped, domain-clamped Newton on
-//!    `F(s, t, lambda) = S(s, t) - (o + lambda d)` from the sub-patch centre ([`newton`]), kept if
+//! 2. [`intersect_patch`]: slab tests on the two boxes, then damped Newton on the Bezier form of
+//!    the sub-patch's element, clamped to the element, `F(a, b, lambda) = P(a, b) - (o + lambda
+//!    d)`, from the sub-patch centre ([`newton`]), kept if
 //!    the sub-patch owns the root ([`owns`]). Where the ray is nearly tangent to a curved sub-patch
 //!    it can cross it twice at nearby points, so [`intersect_ray`] then also starts Newton from the
 //!    sub-patch's corners and edge midpoints ([`TANGENT_SEEDS`]).
@@ -54,7 +55,7 @@
 use crate::inversion::newton_step;
 use crate::knots::{KnotVector, MAX_ORDER};
 use crate::model::Model;
-use crate::volume::{Aabb, Face, SplineSurface};
+use crate::volume::{Aabb, Face, SplineSurface, SurfaceDerivs};
 use glam::{DMat3, DVec3};
 
 /// Hard cap on sub-patches per element and direction (adaptive subdivision never exceeds it).
@@ -70,12 +71,13 @@ pub const POLISH_ITERS: u32 = 2;
 /// (dedup merges them) instead of, through rounding, by neither.
 pub const BORDER_EPS: f64 = 1e-9;
 /// Units of rounding in the residual floor of [`newton`]: `|F|` below
-/// `RESIDUAL_FLOOR_ULPS * eps * (|S_s| max(|s|, 1) + |S_t| max(|t|, 1) + |S|)` is as small as the
-/// face can be evaluated at representable parameters and coordinates, so it counts as converged
-/// even where `tol` is smaller: in f32 (the WGSL twin, `eps` = 2^-23) where a strongly
-/// non-uniform rational parametrisation (weights 0.05..20) makes `|S_s|` large, and in f64 for a
-/// model far from the origin (1e6 away, size 1: `tol` = 1e-10 is below the coordinates' rounding;
-/// the GPU rebases coordinates to the model's centre, the CPU reference does not).
+/// `RESIDUAL_FLOOR_ULPS * eps * (|S_s| max(|s|, 1) + |S_t| max(|t|, 1) + |S|)` (in the face
+/// parameters `s, t`, whatever coordinates Newton works in) is as small as the face can be
+/// evaluated at representable parameters and coordinates, so it counts as converged even where
+/// `tol` is smaller: in f32 (the WGSL twin, `eps` = 2^-23) where a strongly non-uniform rational
+/// parametrisation (weights 0.05..20) makes `|S_s|` large, and in f64 for a model far from the
+/// origin (1e6 away, size 1: `tol` = 1e-10 is below the coordinates' rounding; the GPU rebases
+/// coordinates to the model's centre, the CPU reference does not).
 pub const RESIDUAL_FLOOR_ULPS: f64 = 8.0;
 /// `|cos theta|` at or below which a hit counts as tangent (the ray runs along the face there):
 /// [`pair_segments`] drops tangent hits where the transversal ones pair up by themselves.
@@ -159,6 +161,13 @@ pub struct FacePatch {
     /// (sampled, not a bound; `PI / 2` where unknown). A ray whose angle with the tangent plane
     /// exceeds `cone + CONE_MARGIN` is taken to cross the sub-patch at most once.
     pub cone: f64,
+    /// The sub-patch's element (the face's polynomial piece it lies in) as a rational Bezier
+    /// patch on the element's local square: Newton evaluates this, not the face spline (no knot
+    /// search), and may move across the sub-patch's neighbours in the element.
+    pub bez: BezierPatch,
+    /// The element's parameter rectangle `[element_lo, element_hi]` on the face.
+    pub element_lo: [f64; 2],
+    pub element_hi: [f64; 2],
 }
 
 /// A box with orthonormal axes `axes[k]` around `centre`: the points `x` with
@@ -344,7 +353,7 @@ pub struct PairStats {
 
 /// A rational Bezier patch in homogeneous form: `hom[i + MAX_ORDER * j] = (w x, w y, w z, w)`,
 /// `i < order[0]`, `j < order[1]`, on the local parameter square `[0, 1]^2`.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BezierPatch {
     pub order: [usize; 2],
     pub hom: [[f64; 4]; MAX_ORDER * MAX_ORDER],
@@ -473,6 +482,103 @@ impl BezierPatch {
         let h = de_casteljau(&mut col, self.order[1], ab[1]);
         DVec3::new(h[0], h[1], h[2]) / h[3]
     }
+}
+
+impl BezierPatch {
+    /// Point and first derivatives in the local coordinates `ab` (clamped to `[0, 1]^2`): the
+    /// tensor-product Bernstein sum in homogeneous form, then projected. Twin of `patch_eval` in
+    /// `shaders/faces.wgsl` (which evaluates the patch [`BezierPatch::elevated`] to one order).
+    pub fn eval(&self, ab: [f64; 2]) -> SurfaceDerivs {
+        let ab = ab.map(|v| v.clamp(0.0, 1.0));
+        let (bs, dbs) = bernstein(self.order[0], ab[0]);
+        let (bt, dbt) = bernstein(self.order[1], ab[1]);
+        let mut acc = [[0.0f64; 4]; 3]; // value, d/da, d/db; xyz + w
+        for j in 0..self.order[1] {
+            for i in 0..self.order[0] {
+                let h = self.hom[i + MAX_ORDER * j];
+                let f = [bs[i] * bt[j], dbs[i] * bt[j], bs[i] * dbt[j]];
+                for q in 0..3 {
+                    for d in 0..4 {
+                        acc[q][d] += f[q] * h[d];
+                    }
+                }
+            }
+        }
+        let w = acc[0][3];
+        let p = DVec3::new(acc[0][0], acc[0][1], acc[0][2]) / w;
+        let der = |q: usize| (DVec3::new(acc[q][0], acc[q][1], acc[q][2]) - acc[q][3] * p) / w;
+        SurfaceDerivs {
+            point: p,
+            ds: der(1),
+            dt: der(2),
+        }
+    }
+
+    /// The same patch with `order` control points per direction (degree elevation, exact; at
+    /// least the patch's own orders): the GPU evaluates every sub-patch at one order.
+    pub fn elevated(&self, order: usize) -> BezierPatch {
+        let order = order.clamp(1, MAX_ORDER);
+        let mut out = *self;
+        for dir in 0..2 {
+            while out.order[dir] < order {
+                let n = out.order[dir]; // degree n - 1 -> n
+                let at = |i: usize, k: usize| {
+                    if dir == 0 {
+                        i + MAX_ORDER * k
+                    } else {
+                        k + MAX_ORDER * i
+                    }
+                };
+                let other = out.order[1 - dir];
+                for k in 0..other {
+                    let old: Vec<[f64; 4]> = (0..n).map(|i| out.hom[at(i, k)]).collect();
+                    for i in 0..=n {
+                        let a = i as f64 / n as f64;
+                        let prev = if i > 0 { old[i - 1] } else { [0.0; 4] };
+                        let cur = if i < n { old[i] } else { [0.0; 4] };
+                        let mut q = [0.0; 4];
+                        for c in 0..4 {
+                            q[c] = a * prev[c] + (1.0 - a) * cur[c];
+                        }
+                        out.hom[at(i, k)] = q;
+                    }
+                }
+                out.order[dir] = n + 1;
+            }
+        }
+        out
+    }
+}
+
+/// The Bernstein polynomials of `order` (degree `order - 1`) at `u` and their derivatives. Twin
+/// of `bernstein` in `shaders/faces.wgsl`: the basis of one degree less by the triangle
+/// `B_i = (1 - u) B_i + u B_{i-1}`, then the last level and its derivative from it.
+pub fn bernstein(order: usize, u: f64) -> ([f64; MAX_ORDER], [f64; MAX_ORDER]) {
+    let v = 1.0 - u;
+    let mut c = [0.0; MAX_ORDER];
+    c[0] = 1.0;
+    for r in 1..order.saturating_sub(1) {
+        let mut prev = 0.0;
+        for ci in c.iter_mut().take(r + 1) {
+            let cur = *ci;
+            *ci = v * cur + u * prev;
+            prev = cur;
+        }
+    }
+    let mut b = [0.0; MAX_ORDER];
+    let mut db = [0.0; MAX_ORDER];
+    if order <= 1 {
+        b[0] = 1.0;
+        return (b, db);
+    }
+    let p = (order - 1) as f64;
+    for i in 0..order {
+        let lo = if i > 0 { c[i - 1] } else { 0.0 };
+        let hi = if i + 1 < order { c[i] } else { 0.0 };
+        b[i] = v * hi + u * lo;
+        db[i] = p * (lo - hi);
+    }
+    (b, db)
 }
 
 fn de_casteljau(d: &mut [[f64; 4]; MAX_ORDER], order: usize, a: f64) -> [f64; 4] {
@@ -684,6 +790,7 @@ impl PatchSet {
                 for &(tspan, t0, t1) in &el[1] {
                     for &(sspan, s0, s1) in &el[0] {
                         let turn = element_turning(surface, (s0, s1), (t0, t1));
+                        let element = sub_patch_bezier(surface, [sspan, tspan], [s0, t0], [s1, t1]);
                         let n = turn.map(|a| {
                             let want = (a / max_turn).ceil();
                             if want.is_finite() {
@@ -717,6 +824,9 @@ impl PatchSet {
                                     obb: OrientedBox::around(&bez, normal, 1e-9 * size),
                                     normal,
                                     cone,
+                                    bez: element,
+                                    element_lo: [s0, t0],
+                                    element_hi: [s1, t1],
                                 });
                             }
                         }
@@ -777,21 +887,13 @@ pub fn ray_box(b: &Aabb, origin: DVec3, dir: DVec3) -> Option<(f64, f64)> {
 /// sub-patches belongs to one of them; both ends are widened by [`BORDER_EPS`] of the extent so
 /// that rounding cannot make both neighbours reject it (dedup merges a root reported twice).
 pub fn intersect_patch(
-    surface: &SplineSurface,
     patch: &FacePatch,
     origin: DVec3,
     dir: DVec3,
     opts: &IntersectOptions,
 ) -> Option<(f64, [f64; 2])> {
     let (l_in, l_out) = patch_interval(patch, origin, dir, opts)?;
-    let root = newton(
-        surface,
-        origin,
-        dir,
-        opts,
-        patch_point(patch, [0.5, 0.5]),
-        0.5 * (l_in + l_out),
-    )?;
+    let root = newton(patch, origin, dir, opts, [0.5, 0.5], 0.5 * (l_in + l_out))?;
     owns(patch, root.1).then_some(root)
 }
 
@@ -818,6 +920,14 @@ pub fn patch_point(patch: &FacePatch, ab: [f64; 2]) -> [f64; 2] {
     ]
 }
 
+/// The face parameter at local coordinates `ab` in `[0, 1]^2` of the sub-patch's element.
+pub fn element_point(patch: &FacePatch, ab: [f64; 2]) -> [f64; 2] {
+    [
+        patch.element_lo[0] + ab[0] * (patch.element_hi[0] - patch.element_lo[0]),
+        patch.element_lo[1] + ab[1] * (patch.element_hi[1] - patch.element_lo[1]),
+    ]
+}
+
 /// Whether the sub-patch owns the face parameter `st` (see [`intersect_patch`]).
 pub fn owns(patch: &FacePatch, st: [f64; 2]) -> bool {
     for d in 0..2 {
@@ -834,25 +944,35 @@ pub fn owns(patch: &FacePatch, st: [f64; 2]) -> bool {
     true
 }
 
-/// Newton on `F(s, t, lambda) = S(s, t) - (o + lambda d) = 0`, `J = [S_s | S_t | -d]`, from
-/// `(seed, lambda0)`: damped (a step is taken only if `|F|` decreases, else halved up to
-/// [`MAX_HALVINGS`] times, then the iteration stops), `(s, t)` clamped to the face DOMAIN with
-/// coordinates frozen at a bound the step points out of (as in [`crate::inversion::invert`]),
-/// singular J (grazing ray, collapsed edge) by the least-squares step of [`newton_step`] (never
-/// NaN), at most `max_iters` steps plus [`POLISH_ITERS`] after convergence. One loop with a
-/// single evaluation site, like `invert`. Returns `(lambda, st)` if `|F| <= tol` and
-/// `lambda >= near`.
+/// Newton on `F(a, b, lambda) = P(a, b) - (o + lambda d) = 0` over the Bezier form `P` of the
+/// sub-patch's element in the element's local coordinates (`J = [P_a | P_b | -d]`), from
+/// `(seed, lambda0)` (`seed` in the sub-patch's local coordinates): damped (a step is taken only if
+/// `|F|` decreases, else halved up to [`MAX_HALVINGS`] times, then the iteration stops), `(a, b)`
+/// clamped to the element `[0, 1]^2` with coordinates frozen at a bound the step points out of (as
+/// in [`crate::inversion::invert`]), singular J (grazing ray, collapsed edge) by the least-squares
+/// step of [`newton_step`] (never NaN), at most `max_iters` steps plus [`POLISH_ITERS`] after
+/// convergence. One loop with a single evaluation site, like `invert`. Returns `(lambda, st)`
+/// (face parameters) if `|F| <= tol` and `lambda >= near`.
+///
+/// Why the element and not the face spline: one polynomial piece needs no knot search, and the
+/// GPU twin evaluates it as straight-line code (on lavapipe the spline evaluation cost a third of
+/// the intersection pass). Why the element and not the sub-patch: a tangent seed must reach the
+/// second root of a near-tangent pair in a neighbouring sub-patch (clamped to the sub-patch, 4
+/// silhouette rays of the twisted bar 1e4 model sizes away lost it in f32). A root in another
+/// element is found from that element's sub-patches, as before.
 pub fn newton(
-    surface: &SplineSurface,
+    patch: &FacePatch,
     origin: DVec3,
     dir: DVec3,
     opts: &IntersectOptions,
     seed: [f64; 2],
     lambda0: f64,
 ) -> Option<(f64, [f64; 2])> {
-    let kv = surface.knots();
-    let dom = surface.domain();
-    let mut x = [kv[0].clamp(seed[0]), kv[1].clamp(seed[1]), lambda0];
+    let clamp01 = |v: f64| v.clamp(0.0, 1.0);
+    let ext = [0, 1].map(|d| (patch.element_hi[d] - patch.element_lo[d]).max(f64::MIN_POSITIVE));
+    let st0 = patch_point(patch, seed);
+    let local = [0, 1].map(|d| (st0[d] - patch.element_lo[d]) / ext[d]);
+    let mut x = [clamp01(local[0]), clamp01(local[1]), lambda0];
     let mut f = f64::INFINITY;
     let mut tol = opts.tol;
     let mut step = DVec3::ZERO;
@@ -862,20 +982,23 @@ pub fn newton(
     let mut polish = 0;
     loop {
         let cand = [
-            kv[0].clamp(x[0] + h * step.x),
-            kv[1].clamp(x[1] + h * step.y),
+            clamp01(x[0] + h * step.x),
+            clamp01(x[1] + h * step.y),
             x[2] + h * step.z,
         ];
-        let e = surface.eval([cand[0], cand[1]]);
+        let e = patch.bez.eval([cand[0], cand[1]]);
         let r = origin + cand[2] * dir - e.point; // -F
         let fc = r.length_squared();
         if fc < f {
             x = cand;
             f = fc;
+            // The rounding floor in the face parameters `st = element_lo + ab ext` (`S_s = P_a /
+            // ext`).
+            let st = element_point(patch, [x[0], x[1]]);
             let floor = RESIDUAL_FLOOR_ULPS
                 * f64::EPSILON
-                * (e.ds.length() * x[0].abs().max(1.0)
-                    + e.dt.length() * x[1].abs().max(1.0)
+                * (e.ds.length() / ext[0] * st[0].abs().max(1.0)
+                    + e.dt.length() / ext[1] * st[1].abs().max(1.0)
                     + e.point.length());
             tol = opts.tol.max(floor);
             let converged = f.sqrt() <= tol;
@@ -892,8 +1015,8 @@ pub fn newton(
             for _sweep in 0..2 {
                 let mut changed = false;
                 for d in 0..2 {
-                    let at_lo = x[d] <= dom[d].0 && step[d] < 0.0;
-                    let at_hi = x[d] >= dom[d].1 && step[d] > 0.0;
+                    let at_lo = x[d] <= 0.0 && step[d] < 0.0;
+                    let at_hi = x[d] >= 1.0 && step[d] > 0.0;
                     if free[d] && (at_lo || at_hi) {
                         free[d] = false;
                         changed = true;
@@ -915,7 +1038,7 @@ pub fn newton(
         }
     }
     let ok = f.sqrt() <= tol && x[2] >= opts.near && x[2].is_finite();
-    ok.then_some((x[2], [x[0], x[1]]))
+    ok.then_some((x[2], element_point(patch, [x[0], x[1]])))
 }
 
 /// Whether the ray may cross the sub-patch more than once (nearly tangent to it): its angle with
@@ -944,16 +1067,14 @@ pub const TANGENT_SEEDS: [[f64; 2]; 8] = [
     [1.0, 1.0],
 ];
 
-fn make_hit(
-    surface: &SplineSurface,
-    patch: &FacePatch,
-    lambda: f64,
-    st: [f64; 2],
-    dir: DVec3,
-) -> Hit {
+fn make_hit(patch: &FacePatch, lambda: f64, st: [f64; 2], dir: DVec3) -> Hit {
     let f = patch.face;
-    let e = surface.eval(st);
-    let n = e.ds.cross(e.dt);
+    let ab = [0, 1].map(|d| {
+        let ext = (patch.element_hi[d] - patch.element_lo[d]).max(f64::MIN_POSITIVE);
+        ((st[d] - patch.element_lo[d]) / ext).clamp(0.0, 1.0)
+    });
+    let e = patch.bez.eval(ab);
+    let n = hit_normal(patch, ab, &e);
     let nl = n.length() * dir.length();
     let cos_theta = if nl > 0.0 && nl.is_finite() {
         n.dot(dir) / nl
@@ -974,6 +1095,34 @@ fn make_hit(
         point: e.point,
         cos_theta,
     }
+}
+
+/// `|P_a x P_b|` at or below this fraction of `(|P_a| + |P_b|)^2` is a collapsed point of the
+/// parametrisation (a cylinder cap's centre): no normal there.
+pub const DEGENERATE_NORMAL: f64 = 1e-6;
+/// Where the normal is degenerate, it is taken this fraction of the way from the root towards
+/// the sub-patch's centre (the limit of the normals from inside).
+pub const NORMAL_NUDGE: f64 = 1e-3;
+
+/// The (unnormalised) normal `P_a x P_b` of a hit at element coordinates `ab` with the evaluation
+/// `e` there; at a collapsed point the normal a little inside the sub-patch, so that a ray through
+/// a cap's centre counts as transversal (its normal there is zero). Twin of the hit normal in
+/// `intersect_pixels` (raycast.wgsl).
+pub fn hit_normal(patch: &FacePatch, ab: [f64; 2], e: &SurfaceDerivs) -> DVec3 {
+    let n = e.ds.cross(e.dt);
+    let scale = e.ds.length() + e.dt.length();
+    if n.length() > DEGENERATE_NORMAL * scale * scale {
+        return n;
+    }
+    let centre = patch_point(patch, [0.5, 0.5]);
+    let c = [0, 1].map(|d| {
+        let ext = (patch.element_hi[d] - patch.element_lo[d]).max(f64::MIN_POSITIVE);
+        (centre[d] - patch.element_lo[d]) / ext
+    });
+    let inner = patch
+        .bez
+        .eval([0, 1].map(|d| ab[d] + NORMAL_NUDGE * (c[d] - ab[d])));
+    inner.ds.cross(inner.dt)
 }
 
 /// Total order of hits: depth, then block, then face, then face parameter.
@@ -1012,7 +1161,7 @@ pub struct IntersectStats {
 ///
 /// Per sub-patch: [`intersect_patch`] (box, Newton from the centre, ownership); where the ray is
 /// [`near_tangent`] to the sub-patch (and `opts.tangent_seeds`), also Newton from each of the
-/// [`TANGENT_SEEDS`], keeping any verified root on the face (the second root of a near-tangent
+/// [`TANGENT_SEEDS`], keeping any verified root on the element (the second root of a near-tangent
 /// pair may belong to a neighbour whose own seeds all lie on the other side of the fold).
 ///
 /// Brute force over every patch; a BVH over the patch boxes or per-tile patch lists are a later
@@ -1029,28 +1178,26 @@ pub fn intersect_ray(
     let mut stats = IntersectStats::default();
     out.extend(starts.iter().map(|s| start_hit(s, origin, dir, opts.near)));
     for patch in &set.patches {
-        let Some(surface) = set.surface(patch) else {
+        if set.surface(patch).is_none() {
             continue;
-        };
+        }
         let Some((l_in, l_out)) = patch_interval(patch, origin, dir, opts) else {
             continue;
         };
         stats.boxes += 1;
         stats.newton += 1;
         let l_mid = 0.5 * (l_in + l_out);
-        let centre = patch_point(patch, [0.5, 0.5]);
-        if let Some((lambda, st)) = newton(surface, origin, dir, opts, centre, l_mid)
+        if let Some((lambda, st)) = newton(patch, origin, dir, opts, [0.5, 0.5], l_mid)
             && owns(patch, st)
         {
-            out.push(make_hit(surface, patch, lambda, st, dir));
+            out.push(make_hit(patch, lambda, st, dir));
         }
         if opts.tangent_seeds && near_tangent(patch, dir) {
             stats.tangent += 1;
             for ab in TANGENT_SEEDS {
                 stats.newton += 1;
-                let seed = patch_point(patch, ab);
-                if let Some((lambda, st)) = newton(surface, origin, dir, opts, seed, l_mid) {
-                    out.push(make_hit(surface, patch, lambda, st, dir));
+                if let Some((lambda, st)) = newton(patch, origin, dir, opts, ab, l_mid) {
+                    out.push(make_hit(patch, lambda, st, dir));
                 }
             }
         }

@@ -7,7 +7,8 @@
 use glam::DVec3;
 use isovox_core::intersect::{
     Hit, IntersectOptions, IntersectStats, PatchOptions, PatchSet, Segment, SkipReason,
-    TANGENT_COS, intersect_ray, pair_segments, patch_point, ray_box, sub_patch_bezier,
+    TANGENT_COS, element_point, hit_normal, intersect_ray, pair_segments, patch_point, ray_box,
+    sub_patch_bezier,
 };
 use isovox_core::knots::KnotVector;
 use isovox_core::model::{Block, Model};
@@ -676,6 +677,102 @@ fn sub_patch_boxes_contain_the_surface_and_bezier_extraction_is_exact() {
             s.set.patches.len(),
             s.set.skipped
         );
+    }
+}
+
+/// Newton evaluates the Bezier form of each sub-patch's element (`FacePatch::bez`) in the
+/// element's coordinates, and the GPU the same patch elevated to one order: both are the face
+/// spline there, point and derivatives (d/da = (element_hi - element_lo) d/ds), to rounding.
+#[test]
+fn sub_patch_bezier_form_and_its_elevation_evaluate_the_face() {
+    let mut rng = Rng(29);
+    for name in MODELS {
+        let s = setup(name);
+        let size = s.model.size().max(1.0);
+        let order = s
+            .set
+            .patches
+            .iter()
+            .flat_map(|p| p.bez.order)
+            .max()
+            .unwrap_or(2)
+            .max(2);
+        let (mut worst_point, mut worst_deriv): (f64, f64) = (0.0, 0.0);
+        for p in &s.set.patches {
+            let surf = s.set.surface(p).unwrap();
+            let elevated = p.bez.elevated(order);
+            assert_eq!(elevated.order, [order; 2], "{name}");
+            let ext = [
+                p.element_hi[0] - p.element_lo[0],
+                p.element_hi[1] - p.element_lo[1],
+            ];
+            for k in 0..6 {
+                let ab = if k < 4 {
+                    [(k % 2) as f64, (k / 2) as f64]
+                } else {
+                    [rng.f64(), rng.f64()]
+                };
+                let exact = surf.eval(element_point(p, ab));
+                for e in [p.bez.eval(ab), elevated.eval(ab)] {
+                    worst_point = worst_point.max(e.point.distance(exact.point));
+                    let scale =
+                        (exact.ds.length() * ext[0] + exact.dt.length() * ext[1]).max(1e-300);
+                    let err =
+                        (e.ds - exact.ds * ext[0]).length() + (e.dt - exact.dt * ext[1]).length();
+                    worst_deriv = worst_deriv.max(err / scale);
+                }
+            }
+        }
+        assert!(
+            worst_point <= 1e-12 * size,
+            "{name}: point error {worst_point:e}"
+        );
+        assert!(
+            worst_deriv <= 1e-9,
+            "{name}: relative derivative error {worst_deriv:e}"
+        );
+        eprintln!(
+            "{name}: order {order}, point error {worst_point:.1e}, derivative {worst_deriv:.1e}"
+        );
+    }
+}
+
+/// The caps of the collapsed cylinder collapse to a point at their centre (`P_a = 0` there, no
+/// normal): `hit_normal` takes the normal a hair inside the sub-patch, the cap's axis, so that a
+/// ray through the centre counts as transversal; and rays along the axis pair into the one
+/// segment through the cylinder.
+#[test]
+fn the_normal_at_a_collapsed_point_of_a_cap_is_the_axis() {
+    let s = setup("collapsed_cylinder");
+    let mut collapsed = 0;
+    for p in &s.set.patches {
+        for ab in [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]] {
+            let e = p.bez.eval(ab);
+            if e.point.truncate().length() > 1e-12 {
+                continue;
+            }
+            // A corner of an element on the axis: the cap's centre.
+            let raw = e.ds.cross(e.dt);
+            let scale = e.ds.length() + e.dt.length();
+            assert!(raw.length() <= 1e-6 * scale * scale, "{:?}: {raw}", p.face);
+            let n = hit_normal(p, ab, &e);
+            assert!(n.normalize().z.abs() > 0.999, "{:?} {ab:?}: {n}", p.face);
+            collapsed += 1;
+        }
+    }
+    assert!(collapsed >= 4, "{collapsed} collapsed corners");
+    for (x, y) in [(0.0, 0.0), (1e-9, 0.0), (0.0, -1e-12)] {
+        let (hits, segs, unpaired, _) =
+            trace(&s, DVec3::new(x, y, 3.0), DVec3::new(0.0, 0.0, -1.0));
+        assert_eq!(unpaired, 0, "({x}, {y})");
+        assert_eq!(segs.len(), 1, "({x}, {y}): {hits:?}");
+        assert!(
+            (segs[0].lambda_out - segs[0].lambda_in - 1.0).abs() < 1e-9,
+            "({x}, {y}): {segs:?}"
+        );
+        for h in &hits {
+            assert!(h.cos_theta.abs() > 0.999, "({x}, {y}): {h:?}");
+        }
     }
 }
 

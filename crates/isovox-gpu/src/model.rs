@@ -125,15 +125,14 @@ impl GpuModel {
         Self::upload_packed(ctx, PackedModel::new(model), None)
     }
 
-    /// Like [`GpuModel::upload`], with the boundary faces of `patches` for the ray-caster (their
-    /// knots join the model's knot buffer).
+    /// Like [`GpuModel::upload`], with the boundary sub-patches of `patches` for the ray-caster.
     pub fn upload_with_faces(
         ctx: &GpuContext,
         model: &Model,
         patches: &PatchSet,
     ) -> Result<Self, GpuError> {
-        let mut packed = PackedModel::new(model);
-        let faces = PackedFaces::new(patches, &mut packed);
+        let packed = PackedModel::new(model);
+        let faces = PackedFaces::new(patches, packed.origin);
         let boxes = patches
             .patches
             .iter()
@@ -162,7 +161,9 @@ impl GpuModel {
             ("the element bounds", packed.elements.len() as u64 * 48),
             (
                 "the face patches",
-                faces.as_ref().map_or(0, |f| f.0.patches.len() as u64 * 80),
+                faces.as_ref().map_or(0, |f| {
+                    f.0.patches.len() as u64 * size_of::<isovox_core::gpu_types::GpuPatch>() as u64
+                }),
             ),
             (
                 "the face control points",
@@ -250,11 +251,7 @@ fn upload_faces(
     ctx.scoped("uploading the boundary faces", || {
         let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("faces"),
-            entries: &[
-                storage_entry(0, true),
-                storage_entry(1, true),
-                storage_entry(2, true),
-            ],
+            entries: &[storage_entry(0, true), storage_entry(1, true)],
         });
         let mk = |label: &str, data: Vec<u8>| {
             dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -265,8 +262,7 @@ fn upload_faces(
         };
         let buffers = vec![
             mk("patches", bytes_or_pad(&packed.patches)),
-            mk("surfaces", bytes_or_pad(&packed.surfaces)),
-            mk("face coefs", bytes_or_pad(&packed.coefs)),
+            mk("patch control points", bytes_or_pad(&packed.coefs)),
         ];
         let entries: Vec<wgpu::BindGroupEntry> = buffers
             .iter()

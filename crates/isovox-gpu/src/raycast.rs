@@ -463,7 +463,9 @@ impl Raycaster {
             message: "the model was uploaded without its boundary faces (use GpuModel::upload_with_faces)".into(),
         })?;
         let module = ctx.shader("raycast")?;
-        let constants = model.constants();
+        let mut constants = model.constants();
+        // `PATCH_ORDER` in shaders/faces.wgsl: every sub-patch is packed at this order.
+        constants.push(("PATCH_ORDER", faces.packed.order as f64));
         ctx.scoped("creating the ray-caster", || {
             let frame_layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("frame"),
