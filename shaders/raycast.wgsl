@@ -224,9 +224,8 @@ const POLISH_ITERS: u32 = 2u;
 const MAX_HALVINGS: u32 = 6u;
 const RESIDUAL_FLOOR_ULPS: f32 = 8.0;
 const TANGENT_COS: f32 = 1e-4;
-// intersect.rs `DEGENERATE_NORMAL`, `NORMAL_NUDGE`.
+// intersect.rs `DEGENERATE_NORMAL`.
 const DEGENERATE_NORMAL: f32 = 1e-6;
-const NORMAL_NUDGE: f32 = 1e-3;
 // f32::EPSILON (2^-23).
 const F32_EPSILON: f32 = 1.1920929e-7;
 const BORDER_EPS: f32 = 1e-6;
@@ -293,8 +292,6 @@ fn tangent_seed(j: u32) -> vec2<f32> {
 struct RayRoot {
     root: vec4<f32>,
     at: SurfacePoint,
-    // The root in the element's coordinates.
-    ab: vec2<f32>,
 }
 
 fn ray_newton(k: u32, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32, near: f32) -> RayRoot {
@@ -359,7 +356,7 @@ fn ray_newton(k: u32, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32,
         }
     }
     let ok = sqrt(fr) <= tol && x.z >= near;
-    return RayRoot(vec4<f32>(x.z, mix(pk.element.xy, pk.element.zw, x.xy), select(0.0, 1.0, ok)), best, x.xy);
+    return RayRoot(vec4<f32>(x.z, mix(pk.element.xy, pk.element.zw, x.xy), select(0.0, 1.0, ok)), best);
 }
 
 // The volume parameter of a face point: the face's axis at its domain end, (s, t) on the others.
@@ -511,15 +508,11 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
         let b = pa.info.y;
         let e = local.at;
         let point = e.point;
-        // intersect.rs `hit_normal`: at a collapsed point (a cap's centre) the normal a little
-        // inside the sub-patch.
-        var n = cross(e.ds, e.dt);
+        // intersect.rs `hit_normal`: at a collapsed point (a cap's centre) the sub-patch's normal
+        // at its centre.
+        let raw = cross(e.ds, e.dt);
         let scale = length(e.ds) + length(e.dt);
-        if !(length(n) > DEGENERATE_NORMAL * scale * scale) {
-            let centre = (mix(pa.st.xy, pa.st.zw, vec2<f32>(0.5)) - pa.element.xy) / max(pa.element.zw - pa.element.xy, vec2<f32>(1e-30));
-            let inner = patch_eval(pk, local.ab + NORMAL_NUDGE * (centre - local.ab));
-            n = cross(inner.ds, inner.dt);
-        }
+        let n = select(pa.normal.xyz, raw, length(raw) > DEGENERATE_NORMAL * scale * scale);
         let nl = length(n);
         let cos_theta = select(0.0, dot(n, d) / nl, nl > 0.0);
         // Duplicates: the same block within merge_tol, or the same face at (nearly) the same

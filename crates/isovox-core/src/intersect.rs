@@ -1074,7 +1074,7 @@ fn make_hit(patch: &FacePatch, lambda: f64, st: [f64; 2], dir: DVec3) -> Hit {
         ((st[d] - patch.element_lo[d]) / ext).clamp(0.0, 1.0)
     });
     let e = patch.bez.eval(ab);
-    let n = hit_normal(patch, ab, &e);
+    let n = hit_normal(patch, &e);
     let nl = n.length() * dir.length();
     let cos_theta = if nl > 0.0 && nl.is_finite() {
         n.dot(dir) / nl
@@ -1100,29 +1100,19 @@ fn make_hit(patch: &FacePatch, lambda: f64, st: [f64; 2], dir: DVec3) -> Hit {
 /// `|P_a x P_b|` at or below this fraction of `(|P_a| + |P_b|)^2` is a collapsed point of the
 /// parametrisation (a cylinder cap's centre): no normal there.
 pub const DEGENERATE_NORMAL: f64 = 1e-6;
-/// Where the normal is degenerate, it is taken this fraction of the way from the root towards
-/// the sub-patch's centre (the limit of the normals from inside).
-pub const NORMAL_NUDGE: f64 = 1e-3;
 
-/// The (unnormalised) normal `P_a x P_b` of a hit at element coordinates `ab` with the evaluation
-/// `e` there; at a collapsed point the normal a little inside the sub-patch, so that a ray through
-/// a cap's centre counts as transversal (its normal there is zero). Twin of the hit normal in
-/// `intersect_pixels` (raycast.wgsl).
-pub fn hit_normal(patch: &FacePatch, ab: [f64; 2], e: &SurfaceDerivs) -> DVec3 {
+/// The (unnormalised) normal `P_a x P_b` of a hit with the evaluation `e` there; at a collapsed
+/// point the sub-patch's normal at its centre, so that a ray through a cap's centre counts as
+/// transversal (its normal there is zero; a point sample of the parametrisation in f32 lands on
+/// it exactly). Twin of the hit normal in `intersect_pixels` (raycast.wgsl).
+pub fn hit_normal(patch: &FacePatch, e: &SurfaceDerivs) -> DVec3 {
     let n = e.ds.cross(e.dt);
     let scale = e.ds.length() + e.dt.length();
     if n.length() > DEGENERATE_NORMAL * scale * scale {
-        return n;
+        n
+    } else {
+        patch.normal
     }
-    let centre = patch_point(patch, [0.5, 0.5]);
-    let c = [0, 1].map(|d| {
-        let ext = (patch.element_hi[d] - patch.element_lo[d]).max(f64::MIN_POSITIVE);
-        (centre[d] - patch.element_lo[d]) / ext
-    });
-    let inner = patch
-        .bez
-        .eval([0, 1].map(|d| ab[d] + NORMAL_NUDGE * (c[d] - ab[d])));
-    inner.ds.cross(inner.dt)
 }
 
 /// Total order of hits: depth, then block, then face, then face parameter.

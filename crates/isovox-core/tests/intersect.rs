@@ -738,7 +738,7 @@ fn sub_patch_bezier_form_and_its_elevation_evaluate_the_face() {
 }
 
 /// The caps of the collapsed cylinder collapse to a point at their centre (`P_a = 0` there, no
-/// normal): `hit_normal` takes the normal a hair inside the sub-patch, the cap's axis, so that a
+/// normal): `hit_normal` takes the sub-patch's normal at its centre, the cap's axis, so that a
 /// ray through the centre counts as transversal; and rays along the axis pair into the one
 /// segment through the cylinder.
 #[test]
@@ -755,7 +755,7 @@ fn the_normal_at_a_collapsed_point_of_a_cap_is_the_axis() {
             let raw = e.ds.cross(e.dt);
             let scale = e.ds.length() + e.dt.length();
             assert!(raw.length() <= 1e-6 * scale * scale, "{:?}: {raw}", p.face);
-            let n = hit_normal(p, ab, &e);
+            let n = hit_normal(p, &e);
             assert!(n.normalize().z.abs() > 0.999, "{:?} {ab:?}: {n}", p.face);
             collapsed += 1;
         }
