@@ -497,21 +497,10 @@ impl BezierPatch {
             for i in 0..self.order[0] {
                 let h = self.hom[i + MAX_ORDER * j];
                 let f = [bs[i] * bt[j], dbs[i] * bt[j], bs[i] * dbt[j]];
-                for q in 0..3 {
-                    for d in 0..4 {
-                        acc[q][d] += f[q] * h[d];
-                    }
-                }
+                SurfaceDerivs::accumulate(&mut acc, f, h);
             }
         }
-        let w = acc[0][3];
-        let p = DVec3::new(acc[0][0], acc[0][1], acc[0][2]) / w;
-        let der = |q: usize| (DVec3::new(acc[q][0], acc[q][1], acc[q][2]) - acc[q][3] * p) / w;
-        SurfaceDerivs {
-            point: p,
-            ds: der(1),
-            dt: der(2),
-        }
+        SurfaceDerivs::from_homogeneous(&acc)
     }
 
     /// The same patch with `order` control points per direction (degree elevation, exact; at

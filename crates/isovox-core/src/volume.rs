@@ -635,6 +635,30 @@ pub struct SurfaceDerivs {
     pub dt: DVec3,
 }
 
+impl SurfaceDerivs {
+    /// Adds `f[q] * h` to the homogeneous sums `acc[q]` (value, d/ds, d/dt; each `w x, w y, w z,
+    /// w`) for one control value `h` with basis products `f`.
+    pub fn accumulate(acc: &mut [[f64; 4]; 3], f: [f64; 3], h: [f64; 4]) {
+        for q in 0..3 {
+            for d in 0..4 {
+                acc[q][d] += f[q] * h[d];
+            }
+        }
+    }
+
+    /// The point and its derivatives from the homogeneous sums (the quotient rule).
+    pub fn from_homogeneous(acc: &[[f64; 4]; 3]) -> Self {
+        let w = acc[0][3];
+        let p = DVec3::new(acc[0][0], acc[0][1], acc[0][2]) / w;
+        let der = |q: usize| (DVec3::new(acc[q][0], acc[q][1], acc[q][2]) - acc[q][3] * p) / w;
+        SurfaceDerivs {
+            point: p,
+            ds: der(1),
+            dt: der(2),
+        }
+    }
+}
+
 impl SplineSurface {
     pub fn knots(&self) -> &[KnotVector; 2] {
         &self.knots
@@ -684,20 +708,9 @@ impl SplineSurface {
                     b[0].vals[1][aa] * b[1].vals[0][bb],
                     b[0].vals[0][aa] * b[1].vals[1][bb],
                 ];
-                for q in 0..3 {
-                    for d in 0..4 {
-                        acc[q][d] += f[q] * h[d];
-                    }
-                }
+                SurfaceDerivs::accumulate(&mut acc, f, h);
             }
         }
-        let w = acc[0][3];
-        let p = DVec3::new(acc[0][0], acc[0][1], acc[0][2]) / w;
-        let der = |q: usize| (DVec3::new(acc[q][0], acc[q][1], acc[q][2]) - acc[q][3] * p) / w;
-        SurfaceDerivs {
-            point: p,
-            ds: der(1),
-            dt: der(2),
-        }
+        SurfaceDerivs::from_homogeneous(&acc)
     }
 }
