@@ -469,22 +469,11 @@ impl BezierPatch {
         }
         b
     }
-    /// Point at local parameter `(a, b)` in `[0, 1]^2` (de Casteljau, homogeneous).
+    /// Point at local parameter `(a, b)` in `[0, 1]^2`.
     pub fn point(&self, ab: [f64; 2]) -> DVec3 {
-        let mut col = [[0.0; 4]; MAX_ORDER];
-        for j in 0..self.order[1] {
-            let mut d = [[0.0; 4]; MAX_ORDER];
-            for i in 0..self.order[0] {
-                d[i] = self.hom[i + MAX_ORDER * j];
-            }
-            col[j] = de_casteljau(&mut d, self.order[0], ab[0]);
-        }
-        let h = de_casteljau(&mut col, self.order[1], ab[1]);
-        DVec3::new(h[0], h[1], h[2]) / h[3]
+        self.eval(ab).point
     }
-}
 
-impl BezierPatch {
     /// Point and first derivatives in the local coordinates `ab` (clamped to `[0, 1]^2`): the
     /// tensor-product Bernstein sum in homogeneous form, then projected. Twin of `patch_eval` in
     /// `shaders/faces.wgsl` (which evaluates the patch [`BezierPatch::elevated`] to one order).
@@ -520,7 +509,10 @@ impl BezierPatch {
                 };
                 let other = out.order[1 - dir];
                 for k in 0..other {
-                    let old: Vec<[f64; 4]> = (0..n).map(|i| out.hom[at(i, k)]).collect();
+                    let mut old = [[0.0; 4]; MAX_ORDER];
+                    for (i, o) in old.iter_mut().enumerate().take(n) {
+                        *o = out.hom[at(i, k)];
+                    }
                     for i in 0..=n {
                         let a = i as f64 / n as f64;
                         let prev = if i > 0 { old[i - 1] } else { [0.0; 4] };
@@ -568,17 +560,6 @@ pub fn bernstein(order: usize, u: f64) -> ([f64; MAX_ORDER], [f64; MAX_ORDER]) {
         db[i] = p * (lo - hi);
     }
     (b, db)
-}
-
-fn de_casteljau(d: &mut [[f64; 4]; MAX_ORDER], order: usize, a: f64) -> [f64; 4] {
-    for r in 1..order {
-        for i in 0..order - r {
-            for c in 0..4 {
-                d[i][c] = (1.0 - a) * d[i][c] + a * d[i + 1][c];
-            }
-        }
-    }
-    d[0]
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -917,6 +898,15 @@ pub fn element_point(patch: &FacePatch, ab: [f64; 2]) -> [f64; 2] {
     ]
 }
 
+/// The sub-patch's element coordinates of the face parameter `st` (the inverse of
+/// [`element_point`]).
+pub fn element_coords(patch: &FacePatch, st: [f64; 2]) -> [f64; 2] {
+    [0, 1].map(|d| {
+        let ext = (patch.element_hi[d] - patch.element_lo[d]).max(f64::MIN_POSITIVE);
+        (st[d] - patch.element_lo[d]) / ext
+    })
+}
+
 /// Whether the sub-patch owns the face parameter `st` (see [`intersect_patch`]).
 pub fn owns(patch: &FacePatch, st: [f64; 2]) -> bool {
     for d in 0..2 {
@@ -959,8 +949,7 @@ pub fn newton(
 ) -> Option<(f64, [f64; 2])> {
     let clamp01 = |v: f64| v.clamp(0.0, 1.0);
     let ext = [0, 1].map(|d| (patch.element_hi[d] - patch.element_lo[d]).max(f64::MIN_POSITIVE));
-    let st0 = patch_point(patch, seed);
-    let local = [0, 1].map(|d| (st0[d] - patch.element_lo[d]) / ext[d]);
+    let local = element_coords(patch, patch_point(patch, seed));
     let mut x = [clamp01(local[0]), clamp01(local[1]), lambda0];
     let mut f = f64::INFINITY;
     let mut tol = opts.tol;
@@ -1058,11 +1047,7 @@ pub const TANGENT_SEEDS: [[f64; 2]; 8] = [
 
 fn make_hit(patch: &FacePatch, lambda: f64, st: [f64; 2], dir: DVec3) -> Hit {
     let f = patch.face;
-    let ab = [0, 1].map(|d| {
-        let ext = (patch.element_hi[d] - patch.element_lo[d]).max(f64::MIN_POSITIVE);
-        ((st[d] - patch.element_lo[d]) / ext).clamp(0.0, 1.0)
-    });
-    let e = patch.bez.eval(ab);
+    let e = patch.bez.eval(element_coords(patch, st));
     let n = hit_normal(patch, &e);
     let nl = n.length() * dir.length();
     let cos_theta = if nl > 0.0 && nl.is_finite() {
