@@ -6,8 +6,10 @@
 //    by depth, de-duplicated per block and paired into in/out segments per block (never by face
 //    orientation); written to `segments`, with the overflow and unpaired counts.
 // 2. `march_pixels`: the segments front to back, trimmed by the clipping planes; per sample
-//    Newton from the previous sample's parameter (cap, tolerance, pixel-frustum stop) or the
-//    grid, rho (and its gradient for shading), the transfer function, eq. 2.8 compositing over
+//    Newton (cap, tolerance, pixel-frustum stop) from the seed the previous sample predicted by
+//    one more Newton step, which also moves the field's parameter onto the sample's point
+//    (inversion.rs `refine`), or the grid; rho (and its gradient for shading or Hermite), the
+//    transfer function, eq. 2.8 compositing over
 //    the real distance between approximated sample points, supersampling, early termination, the
 //    out point's scalar ends a segment; the background under the result. One kernel for every
 //    method, specialised by override constants (METHOD, CLIP_PLANES, SHADING).
@@ -938,6 +940,11 @@ const M_HYBRID_THICK: u32 = 5u;
 const M_HYBRID_VOXELIZED: u32 = 6u;
 const M_LOD: u32 = 7u;
 
+// The thin method without cut faces, shading or Hermite slopes takes the spline only at the in
+// and out points and needs only the field there: no evaluation of phi in its kernel (case B,
+// step 0.008, a 96^3 grid: the frame 64.6 -> 53.3 ms, pass 1 and the march).
+override BOUNDARY_POINTS_ONLY: bool = METHOD == M_THIN && CLIP_PLANES == 0u && !SHADING && !HERMITE;
+
 struct GridParams {
     // model-local min corner of the grid box
     grid_min: vec4<f32>,
@@ -1247,19 +1254,39 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 iters = 0u;
             }
             let seed = select(p, uvw_out, spline_out);
-            let inv = invert_newton(blocks[b].geometry, g, seed, iters, max(mp.f.w, frustum), 4u);
-            p = inv.uvw;
-            x = inv.point;
+            // The parameter whose field the sample shows, and the map's Jacobian there.
+            var field_p = seed;
+            var jac = mat3x3<f32>();
+            if BOUNDARY_POINTS_ONLY {
+                // Thin: a spline sample is an in or out point, whose parameter pass 1 found and
+                // whose point is the hit (x = g); without a gradient nothing needs phi there.
+                p = seed;
+            } else {
+                let inv = invert_newton(blocks[b].geometry, g, seed, iters, max(mp.f.w, frustum), 4u);
+                p = inv.uvw;
+                // An in or out point (no iteration) is its hit, as with BOUNDARY_POINTS_ONLY.
+                x = select(inv.point, g, boundary && !(first && cut_in));
+                jac = inv.jac;
+                field_p = p;
+                if frustum > 0.0 && !spline_out && inv.status == INV_INSIDE {
+                    // Stopped at the pixel frustum: the field one unchecked Newton step closer to
+                    // g (not at the in point: its parameter is the boundary's), the next sample
+                    // seeded one step ahead (raycast.rs `sample_newton`, `march_segment`).
+                    let r = refine_parameter(blocks[b].geometry, g, mp.f.x * d, inv);
+                    field_p = select(r.field, p, boundary);
+                    p = r.next_seed;
+                }
+            }
             if SHADING || HERMITE {
-                let fg = shown_field_grad(blocks[b], p);
+                let fg = shown_field_grad(blocks[b], field_p);
                 s = fg.x;
-                let grad = world_gradient(inv.jac, fg.yzw);
+                let grad = world_gradient(jac, fg.yzw);
                 if SHADING {
                     light = light_of(grad, d);
                 }
                 slope = dot(grad, d);
             } else {
-                s = shown_field(blocks[b], p);
+                s = shown_field(blocks[b], field_p);
             }
             spline_samples += 1u;
             after_grid = false;

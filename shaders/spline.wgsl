@@ -12,6 +12,24 @@ const MAX_ORDER: u32 = 8u;
 // counts are constants: the driver unrolls them and keeps the basis arrays in registers (with
 // dynamic bounds lavapipe keeps them in memory and runs about 10x slower).
 override SPLINE_ORDER: u32 = 8u;
+// The largest order per direction of the model's geometry maps and of its fields
+// (`GpuModel::constants`): the bounds of the loops of a geometry or a field evaluation. The twisted
+// bar's map has orders 3x3x4 and its field 4x4x4: bounded by SPLINE_ORDER alone, the map's sum
+// ran 64 masked iterations for its 36 terms.
+override GEOMETRY_ORDER_U: u32 = SPLINE_ORDER;
+override GEOMETRY_ORDER_V: u32 = SPLINE_ORDER;
+override GEOMETRY_ORDER_W: u32 = SPLINE_ORDER;
+override FIELD_ORDER_U: u32 = SPLINE_ORDER;
+override FIELD_ORDER_V: u32 = SPLINE_ORDER;
+override FIELD_ORDER_W: u32 = SPLINE_ORDER;
+
+fn geometry_bounds() -> vec3<u32> {
+    return vec3<u32>(GEOMETRY_ORDER_U, GEOMETRY_ORDER_V, GEOMETRY_ORDER_W);
+}
+
+fn field_bounds() -> vec3<u32> {
+    return vec3<u32>(FIELD_ORDER_U, FIELD_ORDER_V, FIELD_ORDER_W);
+}
 
 // Status codes of `Inversion.status`; keep in sync with `InversionStatus` (inversion.rs).
 const INV_INSIDE: u32 = 0u;
@@ -71,14 +89,15 @@ struct Basis {
 
 // Values and first derivatives of the non-zero basis functions (knots.rs `basis_d1`): the
 // in-place Cox-de Boor triangle, keeping the degree p-1 values for the derivative.
-fn basis_d1(s: SplineDesc, axis: u32, span: u32, t: f32) -> Basis {
+// `bound`: a constant at every call site (an override), at least the order.
+fn basis_d1(s: SplineDesc, axis: u32, span: u32, t: f32, bound: u32) -> Basis {
     let p = s.order[axis] - 1u;
     var b: Basis;
     var nm1: array<f32, 8>;
     var left: array<f32, 8>;
     var right: array<f32, 8>;
     b.n[0] = 1.0;
-    for (var j = 1u; j < SPLINE_ORDER; j++) {
+    for (var j = 1u; j < bound; j++) {
         if j <= p {
             if j == p {
                 nm1 = b.n;
@@ -95,7 +114,7 @@ fn basis_d1(s: SplineDesc, axis: u32, span: u32, t: f32) -> Basis {
         }
     }
     if p > 0u {
-        for (var r = 0u; r < SPLINE_ORDER; r++) {
+        for (var r = 0u; r < bound; r++) {
             if r <= p {
                 var d = 0.0;
                 if r >= 1u {
@@ -119,15 +138,17 @@ struct SplinePoint {
     dw: vec3<f32>,
 }
 
-// volume.rs `eval_derivs(uvw, 1)`: clamp, spans, basis, homogeneous sums, quotient rule.
-fn spline_eval(s: SplineDesc, uvw_in: vec3<f32>) -> SplinePoint {
+// volume.rs `eval_derivs(uvw, 1)`: clamp, spans, basis, homogeneous sums, quotient rule. `bounds`:
+// constants at every call site (`geometry_bounds`, `field_bounds`), at least the orders, so the
+// driver unrolls every loop.
+fn spline_eval(s: SplineDesc, uvw_in: vec3<f32>, bounds: vec3<u32>) -> SplinePoint {
     let uvw = clamp_param(s, uvw_in);
     let su = find_span(s, 0u, uvw.x);
     let sv = find_span(s, 1u, uvw.y);
     let sw = find_span(s, 2u, uvw.z);
-    let bu = basis_d1(s, 0u, su, uvw.x);
-    let bv = basis_d1(s, 1u, sv, uvw.y);
-    let bw = basis_d1(s, 2u, sw, uvw.z);
+    let bu = basis_d1(s, 0u, su, uvw.x, bounds.x);
+    let bv = basis_d1(s, 1u, sv, uvw.y, bounds.y);
+    let bw = basis_d1(s, 2u, sw, uvw.z, bounds.z);
     let ou = s.order.x;
     let ov = s.order.y;
     let ow = s.order.z;
@@ -135,17 +156,17 @@ fn spline_eval(s: SplineDesc, uvw_in: vec3<f32>) -> SplinePoint {
     var au = vec4<f32>(0.0);
     var av = vec4<f32>(0.0);
     var aw = vec4<f32>(0.0);
-    for (var c = 0u; c < SPLINE_ORDER; c++) {
+    for (var c = 0u; c < bounds.z; c++) {
         if c < ow {
             let k = sw + c + 1u - ow;
-            for (var bb = 0u; bb < SPLINE_ORDER; bb++) {
+            for (var bb = 0u; bb < bounds.y; bb++) {
                 if bb < ov {
                     let j = sv + bb + 1u - ov;
                     let nvw = bv.n[bb] * bw.n[c];
                     let dvw = bv.dn[bb] * bw.n[c];
                     let vdw = bv.n[bb] * bw.dn[c];
                     let row = s.offs.w + s.n.x * (j + s.n.y * k) + su + 1u - ou;
-                    for (var aa = 0u; aa < SPLINE_ORDER; aa++) {
+                    for (var aa = 0u; aa < bounds.x; aa++) {
                         if aa < ou {
                             let h = coefs[row + aa];
                             a0 += (bu.n[aa] * nvw) * h;
@@ -239,7 +260,7 @@ fn invert_newton(s: SplineDesc, x: vec3<f32>, seed: vec3<f32>, max_iters: u32, t
     var jac_u = mat3x3<f32>();
     loop {
         let cand = clamp_param(s, u + t * step);
-        let e = spline_eval(s, cand);
+        let e = spline_eval(s, cand, geometry_bounds());
         let rc = x - e.value;
         let fc = dot(rc, rc);
         if fc < f {
@@ -285,11 +306,26 @@ fn invert_newton(s: SplineDesc, x: vec3<f32>, seed: vec3<f32>, max_iters: u32, t
     return out;
 }
 
+// inversion.rs `refine`: one more Newton step from a converged inversion of x with the Jacobian
+// Newton already has (no evaluation of phi): the parameter of x, and of x + ahead (the next
+// sample's seed), both clamped to the domain.
+struct Refined {
+    field: vec3<f32>,
+    next_seed: vec3<f32>,
+}
+
+fn refine_parameter(s: SplineDesc, x: vec3<f32>, ahead: vec3<f32>, inv: Inversion) -> Refined {
+    let all_free = vec3<bool>(true);
+    let d = newton_step(inv.jac, x - inv.point, all_free);
+    let a = d + newton_step(inv.jac, ahead, all_free);
+    return Refined(clamp_param(s, inv.uvw + d), clamp_param(s, inv.uvw + a));
+}
+
 // voxel.rs `shown_field`: the field a block shows at uvw: its field, or the parameter w
 // normalised to its domain (the voxelizer and the ray-caster alike).
 fn shown_field(b: Block, uvw: vec3<f32>) -> f32 {
     if b.field.n.w > 0u {
-        return spline_eval(b.field, uvw).value.x;
+        return spline_eval(b.field, uvw, field_bounds()).value.x;
     }
     let lo = domain_lo(b.geometry, 2u);
     let hi = domain_hi(b.geometry, 2u);
@@ -299,7 +335,7 @@ fn shown_field(b: Block, uvw: vec3<f32>) -> f32 {
 // voxel.rs `shown_field_gradient`: the shown field and its parameter gradient (yzw).
 fn shown_field_grad(b: Block, uvw: vec3<f32>) -> vec4<f32> {
     if b.field.n.w > 0u {
-        let e = spline_eval(b.field, uvw);
+        let e = spline_eval(b.field, uvw, field_bounds());
         return vec4<f32>(e.value.x, e.du.x, e.dv.x, e.dw.x);
     }
     let lo = domain_lo(b.geometry, 2u);

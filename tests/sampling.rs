@@ -11,6 +11,9 @@
 //!   linear interpolation in case A.
 //! - Adaptive supersampling (more sub-steps where the scalar crosses the transfer function's
 //!   narrow pieces): case C meets the gates at step 0.004, and the GPU agrees with its CPU twin.
+//! - The refined frustum stop (one unchecked Newton step after Newton stops at the pixel
+//!   frustum) with Hermite and adaptive supersampling: case A meets the gates at four times
+//!   the scene's step.
 //! - Pre-integration (one table lookup per interval): in case C at step 0.004 closer to the
 //!   reference than 20 fixed sub-steps, the GPU agrees with its CPU twin (also shaded), and a
 //!   frame that does not ask for it builds no table.
@@ -187,6 +190,33 @@ fn hermite_at_twice_the_step_is_closer_to_the_reference_than_linear() {
             her.max
         );
     }
+}
+
+#[test]
+fn case_a_meets_the_gates_at_four_times_the_step_with_hermite_adaptive_and_the_refined_frustum_stop()
+ {
+    let Some(gpu) = Gpu::new() else { return };
+    let (scene, model, tf) = scene("case_a_switchover.toml");
+    let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
+    let reference = reference(&model, &view, &tf, &scene);
+    // At 4x the scene's step a sample's Newton starts 0.032 from its point and stops at the
+    // pixel frustum, up to its radius (about 0.0075 here) away: across case A's field (gradient
+    // ~700 per model unit) that read the scalar up to ~2 off, more than the transfer
+    // function's peaks are wide (0.3). Measured before the one refining Newton step: max dE
+    // 6.78, 2 pixels above 5; with it: max 0.81.
+    let mut s = with(
+        &scene,
+        4.0 * scene.render.step,
+        ScalarInterpolation::CubicHermite,
+    );
+    s.render.adaptive_supersampling = true;
+    let de = gpu_direct_de(&gpu, &model, &view, &tf, &s, &reference);
+    assert_within(&de, 1.0, 5.0, "case A at 4x the step, Hermite and adaptive");
+    // The GPU agrees with its CPU twin, which refines by the same rule.
+    let set = MarchSettings::direct(&s.render, model.size());
+    let cpu = cpu_render(&model, &view, &set, &tf, s.background);
+    let de = gpu_direct_de(&gpu, &model, &view, &tf, &s, &cpu);
+    assert_within(&de, 0.1, 5.0, "case A at 4x the step, GPU vs CPU twin");
 }
 
 #[test]

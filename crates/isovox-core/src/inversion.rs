@@ -60,6 +60,8 @@ pub struct Inversion {
     pub uvw: [f64; 3],
     /// phi(uvw).
     pub point: DVec3,
+    /// The Jacobian of phi at `uvw` (columns d/du, d/dv, d/dw).
+    pub jac: DMat3,
     /// `|x - phi(uvw)|`.
     pub distance: f64,
     pub iterations: u32,
@@ -131,6 +133,7 @@ pub fn invert(vol: &SplineVolume, x: DVec3, seed: [f64; 3], opts: &InversionOpti
     let mut iterations = 0;
     let mut stalled = false;
     let mut point = DVec3::ZERO;
+    let mut jac_u = DMat3::ZERO;
     loop {
         let cand = vol.clamp([u[0] + t * step.x, u[1] + t * step.y, u[2] + t * step.z]);
         let (p, jac) = vol.point_jacobian(cand);
@@ -139,6 +142,7 @@ pub fn invert(vol: &SplineVolume, x: DVec3, seed: [f64; 3], opts: &InversionOpti
         if fc < f {
             u = cand;
             point = p;
+            jac_u = jac;
             f = fc;
             if f.sqrt() <= opts.tol || iterations >= opts.max_iters {
                 break;
@@ -184,10 +188,35 @@ pub fn invert(vol: &SplineVolume, x: DVec3, seed: [f64; 3], opts: &InversionOpti
     Inversion {
         uvw: u,
         point,
+        jac: jac_u,
         distance,
         iterations,
         status,
     }
+}
+
+/// One more Newton step from a converged inversion of `x`, with the Jacobian Newton already has
+/// and no evaluation of phi: the parameter of `x`, `uvw + J^-1 (x - phi(uvw))`, and the same step
+/// taken on by `ahead`, `... + J^-1 ahead`, the seed for the point `x + ahead` (the next sample of
+/// a ray), both clamped to the domain. Why (measured with the direct method on the four case
+/// scenes at steps 0.008 and 0.032):
+/// - a sample Newton stopped at the pixel frustum lies up to the pixel's radius from `x`; in
+///   case A at step 0.064 one stopped 0.0024 from its point (radius 0.0038) read the field 1.6
+///   off, where the transfer function's peaks are 0.3 wide. Refined: less than 1e-6 off.
+/// - seeded with the previous sample's parameter (a step away), every sample took 2.0
+///   evaluations of phi (case C at 0.032: 2.68); seeded ahead, from the in point on, 1.00
+///   (case C at 0.032: 1.68): Newton accepts the predicted seed.
+///
+/// The checked point (`point`, its residual) stays the inversion's. Twin of `refine_parameter`
+/// in spline.wgsl.
+pub fn refine(vol: &SplineVolume, x: DVec3, ahead: DVec3, inv: &Inversion) -> ([f64; 3], [f64; 3]) {
+    let d = newton_step(inv.jac, x - inv.point, [true; 3]);
+    let a = d + newton_step(inv.jac, ahead, [true; 3]);
+    let u = inv.uvw;
+    (
+        vol.clamp([u[0] + d.x, u[1] + d.y, u[2] + d.z]),
+        vol.clamp([u[0] + a.x, u[1] + a.y, u[2] + a.z]),
+    )
 }
 
 /// Precomputed Newton seeds for one block: a coarse parameter grid (element breakpoints and

@@ -275,11 +275,13 @@ struct FieldSample {
 }
 
 /// The spline sample at parameter `p` of `block`: the gradient only where shading or Hermite
-/// interpolation needs it.
+/// interpolation needs it, through the map's Jacobian `jac` (Newton's, where a Newton run gave
+/// the sample; `None`: the Jacobian at `p`).
 fn field_sample(
     model: &Model,
     block: usize,
     p: [f64; 3],
+    jac: Option<glam::DMat3>,
     dir: DVec3,
     set: &MarchSettings,
 ) -> FieldSample {
@@ -292,7 +294,7 @@ fn field_sample(
         };
     }
     let (s, g) = crate::voxel::shown_field_gradient(model, block, p);
-    let (_, j) = model.blocks[block].geometry.point_jacobian(p);
+    let j = jac.unwrap_or_else(|| model.blocks[block].geometry.point_jacobian(p).1);
     let grad = world_gradient(j, g);
     let slope = grad.dot(dir);
     FieldSample {
@@ -553,10 +555,27 @@ pub struct RayStats {
     pub unpaired: u32,
 }
 
+/// What Newton gives one ray sample: the parameter whose field the sample shows, the checked
+/// point `phi` of Newton's last iterate (whose distance to the ideal point Newton verified), and
+/// the seed for the next sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NewtonSample {
+    pub field: [f64; 3],
+    pub point: DVec3,
+    /// The Jacobian at Newton's last iterate (the sample's world gradient uses it).
+    pub jac: glam::DMat3,
+    pub next_seed: [f64; 3],
+}
+
 /// Newton for one ray sample: from `seed`, towards `g`, with the direct method's three stops
 /// (cap, tolerance, and `phi(p)` inside the pixel frustum: within its radius `frustum` of the
 /// ideal point; 0 disables it). It is [`crate::inversion::invert`] (damped, clamped, 4 halvings)
-/// with the larger of the two distances as its tolerance. Returns the parameter and `phi` of it.
+/// with the larger of the two distances as its tolerance. Where the frustum stop is on
+/// (`frustum > 0`) and Newton converged, one unchecked step more, [`crate::inversion::refine`]:
+/// the field is read within O(radius^2) of `g` rather than anywhere in the pixel's cross-section,
+/// and the next sample, `ahead` further on, is seeded where the step predicts it (one 3x3 solve
+/// each; raycast.wgsl: the same rule). Otherwise both are Newton's parameter.
+#[allow(clippy::too_many_arguments)]
 pub fn sample_newton(
     model: &Model,
     block: usize,
@@ -565,7 +584,8 @@ pub fn sample_newton(
     iters: u32,
     tol: f64,
     frustum: f64,
-) -> ([f64; 3], DVec3) {
+    ahead: DVec3,
+) -> NewtonSample {
     let vol = &model.blocks[block].geometry;
     let stop = tol.max(frustum);
     let opts = InversionOptions {
@@ -574,7 +594,18 @@ pub fn sample_newton(
         max_halvings: 4,
     };
     let inv = crate::inversion::invert(vol, g, seed, &opts);
-    (inv.uvw, inv.point)
+    let (field, next_seed) =
+        if frustum > 0.0 && inv.status == crate::inversion::InversionStatus::Inside {
+            crate::inversion::refine(vol, g, ahead, &inv)
+        } else {
+            (inv.uvw, inv.uvw)
+        };
+    NewtonSample {
+        field,
+        point: inv.point,
+        jac: inv.jac,
+        next_seed,
+    }
 }
 
 /// Marches one segment of `block` and composites it into `acc`.
@@ -602,13 +633,37 @@ pub fn march_segment(
     let (cut_in, cut_out) = (l_in > seg.lambda_in, l_out < seg.lambda_out);
     let length = l_out - l_in;
     let g_in = view.eye + l_in * dir;
-    let mut p = seg.uvw_in;
-    let mut x_prev = if cut_in {
-        let (pn, xn) = sample_newton(model, b, g_in, p, CUT_NEWTON_ITERS, set.newton_tol, 0.0);
-        p = pn;
-        xn
+    // `p`: the in point's parameter (the field there); `seed`: the first Newton run's.
+    let (mut p, mut x_prev, seed) = if cut_in {
+        // A cut face: Newton from the boundary's parameter onto the plane.
+        let ns = sample_newton(
+            model,
+            b,
+            g_in,
+            seg.uvw_in,
+            CUT_NEWTON_ITERS,
+            set.newton_tol,
+            0.0,
+            DVec3::ZERO,
+        );
+        (ns.field, ns.point, ns.field)
+    } else if set.frustum_stop {
+        // The in point: no iteration (its parameter is the boundary's, its point the hit);
+        // Newton's step from it seeds the first sample inside (raycast.wgsl: the same run with
+        // 0 iterations).
+        let ns = sample_newton(
+            model,
+            b,
+            g_in,
+            seg.uvw_in,
+            0,
+            set.newton_tol,
+            view.pixel_radius(g_in),
+            set.step * dir,
+        );
+        (seg.uvw_in, g_in, ns.next_seed)
     } else {
-        geo.point(p)
+        (seg.uvw_in, geo.point(seg.uvw_in), seg.uvw_in)
     };
     let shading = set.shading.is_some();
     let hermite = set.interpolation == ScalarInterpolation::CubicHermite;
@@ -618,7 +673,8 @@ pub fn march_segment(
     } else {
         0.0
     };
-    let mut prev = field_sample(model, b, p, dir, set);
+    let mut prev = field_sample(model, b, p, None, dir, set);
+    p = seed;
     stats.samples += 1;
     stats.spline_samples += 1;
     // Empty-space skipping: the next lattice index after sample i at g (raycast.wgsl: the same
@@ -665,19 +721,34 @@ pub fn march_segment(
         let last = along >= length;
         let g = g_in + along.min(length) * dir;
         let (x, cur) = if last && !cut_out {
-            (
-                geo.point(seg.uvw_out),
-                field_sample(model, b, seg.uvw_out, dir, set),
-            )
+            // The out point: the hit (interactive; raycast.wgsl alike), or phi of its parameter.
+            let x = if set.frustum_stop {
+                g
+            } else {
+                geo.point(seg.uvw_out)
+            };
+            (x, field_sample(model, b, seg.uvw_out, None, dir, set))
         } else {
             let frustum = if set.frustum_stop {
                 view.pixel_radius(g)
             } else {
                 0.0
             };
-            let (pn, xn) = sample_newton(model, b, g, p, set.newton_iters, set.newton_tol, frustum);
-            p = pn;
-            (xn, field_sample(model, b, pn, dir, set))
+            let ns = sample_newton(
+                model,
+                b,
+                g,
+                p,
+                set.newton_iters,
+                set.newton_tol,
+                frustum,
+                set.step * dir,
+            );
+            p = ns.next_seed;
+            (
+                ns.point,
+                field_sample(model, b, ns.field, Some(ns.jac), dir, set),
+            )
         };
         stats.samples += 1;
         stats.spline_samples += 1;

@@ -1,10 +1,12 @@
 //! Properties of the spline core that do not need an oracle file: rational derivatives against
 //! central differences, faces against the volume, element and control-point bounds containing the
-//! volume, and an outside point on a rational block.
+//! volume, an outside point on a rational block, and the refined frustum stop.
 #![allow(clippy::unwrap_used)]
 
 use glam::DVec3;
-use isovox_core::inversion::{InversionOptions, InversionStatus, SeedGrid, invert_seeded};
+use isovox_core::inversion::{
+    InversionOptions, InversionStatus, SeedGrid, invert, invert_seeded, refine,
+};
 use isovox_core::volume::d2_index;
 use isovox_core::{Face, KnotVector, SplineVolume};
 
@@ -181,4 +183,71 @@ fn bad_volumes_are_rejected() {
     .unwrap_err();
     assert!(e.to_string().contains("weight of control point 2"), "{e}");
     assert!(SplineVolume::new([k(), k(), k()], 3, pts, Some(vec![-1.0; 8])).is_err());
+}
+
+/// A sample Newton stopped at a loose tolerance (the pixel frustum: up to its radius from the
+/// point) and then refined by one unchecked step with the Jacobian it has lands quadratically
+/// closer, and the seed it predicts for a point a step further on lies quadratically close to
+/// that point: on the twisted bar, the rational annulus and the collapsed cylinder, from seeds
+/// 3% of the domain away, every refined parameter maps to within 5% of the stopped distance of
+/// the point, every predicted seed within 10% of the step (Newton's quadratic convergence bounds
+/// both: the frustum radius is 1e-2 of the model size, the step about 2e-2; measured: refined at
+/// most 5.3e-5 of the size, predicted at most 2.6e-3 of the size).
+#[test]
+fn a_refined_frustum_stop_lands_quadratically_closer_and_predicts_the_next_seed() {
+    for name in ["twisted_bar", "rational_annulus", "collapsed_cylinder"] {
+        let model = isovox_core::builtin::by_name(name).unwrap();
+        let vol = &model.blocks[0].geometry;
+        let dom = vol.domain();
+        let radius = 1e-2 * model.size();
+        let opts = InversionOptions {
+            max_iters: 8,
+            tol: radius,
+            max_halvings: 4,
+        };
+        let (mut stopped_far, mut worst, mut worst_ahead) = (0, 0.0f64, 0.0f64);
+        for k in 0..400 {
+            // Quasi-random targets inside the domain, seeds 3% of the domain away.
+            let f = |m: f64| ((k as f64 + 0.5) * m).fract();
+            let at = |d: usize, t: f64| dom[d].0 + (dom[d].1 - dom[d].0) * (0.05 + 0.9 * t);
+            let u = [
+                at(0, f(0.618_034)),
+                at(1, f(0.414_214)),
+                at(2, f(0.732_051)),
+            ];
+            let off = |d: usize, t: f64| u[d] + t * (dom[d].1 - dom[d].0);
+            let seed = [0, 1, 2].map(|d| off(d, 0.03));
+            let x = vol.point(u);
+            // The next point: inside the domain, about 2% of the model size away.
+            let next = vol.point([off(0, -0.02), off(1, 0.015), off(2, -0.02)]);
+            let inv = invert(vol, x, seed, &opts);
+            assert_eq!(inv.status, InversionStatus::Inside, "{name}: target {u:?}");
+            let (r, predicted) = refine(vol, x, next - x, &inv);
+            let ahead = (vol.point(predicted) - next).length();
+            assert!(
+                ahead <= 0.1 * (next - x).length(),
+                "{name}: target {u:?}: the seed predicted {ahead:.3e} from a point {:.3e} away",
+                (next - x).length()
+            );
+            worst_ahead = worst_ahead.max(ahead / model.size());
+            if inv.distance < 0.1 * radius {
+                continue;
+            }
+            stopped_far += 1;
+            let refined = (vol.point(r) - x).length();
+            assert!(
+                refined <= 0.05 * inv.distance,
+                "{name}: target {u:?}: stopped {:.3e} from the point, refined {refined:.3e}",
+                inv.distance
+            );
+            worst = worst.max(refined / model.size());
+        }
+        eprintln!(
+            "{name}: {stopped_far} of 400 stopped beyond radius/10; worst refined {worst:.2e}, predicted {worst_ahead:.2e} of the size"
+        );
+        assert!(
+            stopped_far > 20,
+            "{name}: only {stopped_far} samples test the refinement"
+        );
+    }
 }

@@ -3,7 +3,7 @@
 
 use crate::device::{GpuContext, GpuError};
 use isovox_core::Model;
-use isovox_core::gpu_types::{PackedFaces, PackedModel};
+use isovox_core::gpu_types::{GpuBlock, GpuSpline, PackedFaces, PackedModel};
 use isovox_core::intersect::PatchSet;
 use wgpu::util::DeviceExt;
 
@@ -102,9 +102,33 @@ impl GpuFaces {
 
 impl GpuModel {
     /// Pipeline-overridable constants that specialise the spline kernels for this model
-    /// (`SPLINE_ORDER` in `shaders/spline.wgsl`: the largest order of any block or field).
+    /// (`shaders/spline.wgsl`): `SPLINE_ORDER`, the largest order of any block or field, and
+    /// per direction the largest order of the geometry maps (`GEOMETRY_ORDER_U/V/W`) and of the
+    /// fields (`FIELD_ORDER_U/V/W`), the loop bounds of the two evaluations.
     pub fn constants(&self) -> Vec<(&'static str, f64)> {
-        vec![("SPLINE_ORDER", self.spline_order() as f64)]
+        let [gu, gv, gw] = self.role_orders(|b| &b.geometry);
+        let [fu, fv, fw] = self.role_orders(|b| &b.field);
+        vec![
+            ("SPLINE_ORDER", self.spline_order() as f64),
+            ("GEOMETRY_ORDER_U", gu as f64),
+            ("GEOMETRY_ORDER_V", gv as f64),
+            ("GEOMETRY_ORDER_W", gw as f64),
+            ("FIELD_ORDER_U", fu as f64),
+            ("FIELD_ORDER_V", fv as f64),
+            ("FIELD_ORDER_W", fw as f64),
+        ]
+    }
+
+    /// The largest order per direction of one spline of every block (at least 1; a block
+    /// without a field has order 0 there).
+    fn role_orders(&self, spline: impl Fn(&GpuBlock) -> &GpuSpline) -> [u32; 3] {
+        let mut o = [1u32; 3];
+        for b in &self.packed.blocks {
+            for (d, od) in o.iter_mut().enumerate() {
+                *od = (*od).max(spline(b).order[d]);
+            }
+        }
+        o
     }
 
     /// The largest order of any block or field (at least 1).
