@@ -1273,7 +1273,13 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                     // g (not at the in point: its parameter is the boundary's), the next sample
                     // seeded one step ahead (raycast.rs `sample_newton`, `march_segment`).
                     let r = refine_parameter(blocks[b].geometry, g, mp.f.x * d, inv);
-                    field_p = select(r.field, p, boundary);
+                    if !boundary {
+                        // The refined sample is g's: its field and its interval's end (Newton's
+                        // point may lag up to the radius behind, a whole step where the seed is
+                        // a step away and the radius larger).
+                        field_p = r.field;
+                        x = g;
+                    }
                     p = r.next_seed;
                 }
             }

@@ -555,9 +555,9 @@ pub struct RayStats {
     pub unpaired: u32,
 }
 
-/// What Newton gives one ray sample: the parameter whose field the sample shows, the checked
-/// point `phi` of Newton's last iterate (whose distance to the ideal point Newton verified), and
-/// the seed for the next sample.
+/// What Newton gives one ray sample: the parameter whose field the sample shows, the sample's
+/// point (the ideal point `g` where the parameter was refined onto it, else `phi` of Newton's
+/// last iterate, whose distance to `g` Newton verified), and the seed for the next sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NewtonSample {
     pub field: [f64; 3],
@@ -594,15 +594,18 @@ pub fn sample_newton(
         max_halvings: 4,
     };
     let inv = crate::inversion::invert(vol, g, seed, &opts);
-    let (field, next_seed) =
+    // Refined, the sample is g's: its field and its interval's end (Newton's point may lag up
+    // to the radius behind: a whole step where the seed is a step away and the radius larger).
+    let (field, point, next_seed) =
         if frustum > 0.0 && inv.status == crate::inversion::InversionStatus::Inside {
-            crate::inversion::refine(vol, g, ahead, &inv)
+            let (field, next_seed) = crate::inversion::refine(vol, g, ahead, &inv);
+            (field, g, next_seed)
         } else {
-            (inv.uvw, inv.uvw)
+            (inv.uvw, inv.point, inv.uvw)
         };
     NewtonSample {
         field,
-        point: inv.point,
+        point,
         jac: inv.jac,
         next_seed,
     }
