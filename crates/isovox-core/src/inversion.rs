@@ -207,8 +207,8 @@ pub fn invert(vol: &SplineVolume, x: DVec3, seed: [f64; 3], opts: &InversionOpti
 ///   evaluations of phi (case C at 0.032: 2.68); seeded ahead, from the in point on, 1.00
 ///   (case C at 0.032: 1.68): Newton accepts the predicted seed.
 ///
-/// The checked point (`point`, its residual) stays the inversion's. Twin of `refine_parameter`
-/// in spline.wgsl.
+/// Nothing evaluates phi at the refined parameter: the check stays the inversion's residual
+/// (`point`, `distance`), which callers keep. Twin of `refine_parameter` in spline.wgsl.
 pub fn refine(vol: &SplineVolume, x: DVec3, ahead: DVec3, inv: &Inversion) -> ([f64; 3], [f64; 3]) {
     let d = newton_step(inv.jac, x - inv.point, [true; 3]);
     let a = d + newton_step(inv.jac, ahead, [true; 3]);

@@ -133,14 +133,11 @@ impl GpuModel {
 
     /// The largest order of any block or field (at least 1).
     pub fn spline_order(&self) -> u32 {
-        self.packed
-            .blocks
-            .iter()
-            .flat_map(|b| b.geometry.order[..3].iter().chain(&b.field.order[..3]))
-            .copied()
-            .max()
-            .unwrap_or(1)
-            .max(1)
+        let [g, f] = [
+            self.role_orders(|b| &b.geometry),
+            self.role_orders(|b| &b.field),
+        ];
+        g.into_iter().chain(f).max().unwrap_or(1)
     }
 
     /// Packs and uploads `model`; sizes past the device's storage-buffer limit are an error
