@@ -51,10 +51,10 @@ fn eval_points(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let q = eval_queries[i];
     let b = blocks[u32(q.uvw_block.w)];
-    let e = spline_eval(b.geometry, q.uvw_block.xyz, geometry_bounds());
+    let e = spline_eval(b.geometry, q.uvw_block.xyz, geometry_orders());
     var f = 0.0;
     if b.field.n.w > 0u {
-        f = spline_eval(b.field, q.uvw_block.xyz, field_bounds()).value.x;
+        f = spline_eval(b.field, q.uvw_block.xyz, field_orders()).value.x;
     }
     eval_results[i] = EvalResult(vec4<f32>(e.value, 0.0), vec4<f32>(e.du, 0.0), vec4<f32>(e.dv, 0.0), vec4<f32>(e.dw, f));
 }

@@ -1,7 +1,7 @@
 // Boundary faces of the blocks as their exact sub-patches (rational Bezier pieces of the face
 // splines) with their bounds: the ray-caster's first pass. Twin of
-// crates/isovox-core/src/intersect.rs (`BezierPatch::eval`, `bernstein`). Keep in sync with
-// `GpuPatch` / `PackedFaces` in gpu_types.rs.
+// crates/isovox-core/src/intersect.rs (`BezierPatch::eval`; the Bernstein basis is spline.wgsl's,
+// bezier.rs `bernstein`). Keep in sync with `GpuPatch` / `PackedFaces` in gpu_types.rs.
 
 //#import spline
 
@@ -38,45 +38,12 @@ struct SurfacePoint {
     dt: vec3<f32>,
 }
 
-struct Bernstein {
-    b: array<f32, 8>,
-    db: array<f32, 8>,
-}
-
-// intersect.rs `bernstein`: the basis of one degree less by the triangle, then the last level and
-// its derivative. Every loop runs to the constant PATCH_ORDER, so the compiler unrolls it and the
-// arrays stay in registers.
-fn bernstein(u: f32) -> Bernstein {
-    let v = 1.0 - u;
-    var c: array<f32, 8>;
-    c[0] = 1.0;
-    for (var r = 1u; r + 1u < PATCH_ORDER; r++) {
-        var prev = 0.0;
-        for (var i = 0u; i < PATCH_ORDER; i++) {
-            if i <= r {
-                let cur = c[i];
-                c[i] = v * cur + u * prev;
-                prev = cur;
-            }
-        }
-    }
-    var out: Bernstein;
-    let p = f32(PATCH_ORDER - 1u);
-    for (var i = 0u; i < PATCH_ORDER; i++) {
-        let lo = select(0.0, c[max(i, 1u) - 1u], i > 0u);
-        let hi = select(0.0, c[i], i + 1u < PATCH_ORDER);
-        out.b[i] = v * hi + u * lo;
-        out.db[i] = p * (lo - hi);
-    }
-    return out;
-}
-
 // intersect.rs `BezierPatch::eval`: point and derivatives along the local (a, b) of patch k's
 // element.
 fn patch_eval(k: u32, ab_in: vec2<f32>) -> SurfacePoint {
     let ab = clamp(ab_in, vec2<f32>(0.0), vec2<f32>(1.0));
-    let bs = bernstein(ab.x);
-    let bt = bernstein(ab.y);
+    let bs = bernstein(ab.x, PATCH_ORDER);
+    let bt = bernstein(ab.y, PATCH_ORDER);
     let first = k * PATCH_ORDER * PATCH_ORDER;
     var a0 = vec4<f32>(0.0);
     var aa = vec4<f32>(0.0);

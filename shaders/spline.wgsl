@@ -1,33 +1,30 @@
-// B-spline volume evaluation and Newton point inversion: the line-for-line twin of
-// crates/isovox-core/src/knots.rs (`find_span`, `basis_d1`), volume.rs (`eval_derivs` with one
-// derivative) and inversion.rs (`newton_step`, `invert`). Keep in sync; the GPU-vs-CPU tests in
-// crates/isovox-gpu/tests hold them together.
+// Spline volume evaluation (the Bezier form) and Newton point inversion: the line-for-line twin
+// of crates/isovox-core/src/bezier.rs (`bernstein`, `BezierVolume::find_element`,
+// `BezierVolume::eval_d1`) and inversion.rs (`newton_step`, `invert`). Keep in sync; the
+// GPU-vs-CPU tests in crates/isovox-gpu/tests hold them together, and
+// crates/isovox-core/tests/volume.rs holds the Bezier form to the B-spline.
 
 //#import model
 
 const MAX_ORDER: u32 = 8u;
 
-// The largest order in the model, specialised per pipeline (`GpuModel::constants`). Every loop
-// below is bounded by it and masked by the spline's own order, so after specialisation the trip
-// counts are constants: the driver unrolls them and keeps the basis arrays in registers (with
-// dynamic bounds lavapipe keeps them in memory and runs about 10x slower).
-override SPLINE_ORDER: u32 = 8u;
-// The largest order per direction of the model's geometry maps and of its fields
-// (`GpuModel::constants`): the bounds of the loops of a geometry or a field evaluation. The twisted
-// bar's map has orders 3x3x4 and its field 4x4x4: bounded by SPLINE_ORDER alone, the map's sum
-// ran 64 masked iterations for its 36 terms.
-override GEOMETRY_ORDER_U: u32 = SPLINE_ORDER;
-override GEOMETRY_ORDER_V: u32 = SPLINE_ORDER;
-override GEOMETRY_ORDER_W: u32 = SPLINE_ORDER;
-override FIELD_ORDER_U: u32 = SPLINE_ORDER;
-override FIELD_ORDER_V: u32 = SPLINE_ORDER;
-override FIELD_ORDER_W: u32 = SPLINE_ORDER;
+// The orders per direction that every geometry map and every field is elevated to in the packed
+// Bezier form (`PackedModel::geometry_order`, `field_order`, passed by `GpuModel::constants`):
+// the trip counts of the evaluation loops. As constants after specialisation they let the driver
+// unroll every loop and keep the bases in registers (with dynamic bounds lavapipe keeps them in
+// memory and runs about 10x slower), and no term is masked.
+override GEOMETRY_ORDER_U: u32 = 4u;
+override GEOMETRY_ORDER_V: u32 = 4u;
+override GEOMETRY_ORDER_W: u32 = 4u;
+override FIELD_ORDER_U: u32 = 4u;
+override FIELD_ORDER_V: u32 = 4u;
+override FIELD_ORDER_W: u32 = 4u;
 
-fn geometry_bounds() -> vec3<u32> {
+fn geometry_orders() -> vec3<u32> {
     return vec3<u32>(GEOMETRY_ORDER_U, GEOMETRY_ORDER_V, GEOMETRY_ORDER_W);
 }
 
-fn field_bounds() -> vec3<u32> {
+fn field_orders() -> vec3<u32> {
     return vec3<u32>(FIELD_ORDER_U, FIELD_ORDER_V, FIELD_ORDER_W);
 }
 
@@ -39,16 +36,17 @@ const INV_NOT_CONVERGED: u32 = 2u;
 // Hadamard ratio under which J counts as singular (inversion.rs SINGULAR_RATIO, scaled for f32).
 const SINGULAR_RATIO: f32 = 1e-6;
 
-fn knot(s: SplineDesc, axis: u32, i: u32) -> f32 {
+// Breakpoint i (0 ..= n) of a spline along an axis.
+fn breakpoint(s: SplineDesc, axis: u32, i: u32) -> f32 {
     return knots[s.offs[axis] + i];
 }
 
 fn domain_lo(s: SplineDesc, axis: u32) -> f32 {
-    return knot(s, axis, s.order[axis] - 1u);
+    return breakpoint(s, axis, 0u);
 }
 
 fn domain_hi(s: SplineDesc, axis: u32) -> f32 {
-    return knot(s, axis, s.n[axis]);
+    return breakpoint(s, axis, s.n[axis]);
 }
 
 fn clamp_param(s: SplineDesc, uvw: vec3<f32>) -> vec3<f32> {
@@ -58,22 +56,14 @@ fn clamp_param(s: SplineDesc, uvw: vec3<f32>) -> vec3<f32> {
     return select(clamp(uvw, lo, hi), lo, uvw != uvw);
 }
 
-// Right-continuous span; the upper end gives the last non-empty span. `t` is in the domain.
-fn find_span(s: SplineDesc, axis: u32, t: f32) -> u32 {
-    let p = s.order[axis] - 1u;
-    let n = s.n[axis];
-    if t >= knot(s, axis, n) {
-        var sp = n - 1u;
-        while sp > p && knot(s, axis, sp) >= knot(s, axis, sp + 1u) {
-            sp -= 1u;
-        }
-        return sp;
-    }
-    var lo = p;
-    var hi = n;
+// bezier.rs `BezierVolume::find_element`: the element of t (in the domain) along an axis,
+// right-continuous, the upper end in the last element.
+fn find_element(s: SplineDesc, axis: u32, t: f32) -> u32 {
+    var lo = 0u;
+    var hi = s.n[axis];
     while hi - lo > 1u {
         let mid = (lo + hi) / 2u;
-        if t < knot(s, axis, mid) {
+        if t < breakpoint(s, axis, mid) {
             hi = mid;
         } else {
             lo = mid;
@@ -82,52 +72,59 @@ fn find_span(s: SplineDesc, axis: u32, t: f32) -> u32 {
     return lo;
 }
 
-struct Basis {
-    n: array<f32, 8>,
-    dn: array<f32, 8>,
+struct Bernstein {
+    b: array<f32, 8>,
+    db: array<f32, 8>,
 }
 
-// Values and first derivatives of the non-zero basis functions (knots.rs `basis_d1`): the
-// in-place Cox-de Boor triangle, keeping the degree p-1 values for the derivative.
-// `bound`: a constant at every call site (an override), at least the order.
-fn basis_d1(s: SplineDesc, axis: u32, span: u32, t: f32, bound: u32) -> Basis {
-    let p = s.order[axis] - 1u;
-    var b: Basis;
-    var nm1: array<f32, 8>;
-    var left: array<f32, 8>;
-    var right: array<f32, 8>;
-    b.n[0] = 1.0;
-    for (var j = 1u; j < bound; j++) {
-        if j <= p {
-            if j == p {
-                nm1 = b.n;
-            }
-            left[j] = t - knot(s, axis, span + 1u - j);
-            right[j] = knot(s, axis, span + j) - t;
-            var saved = 0.0;
-            for (var r = 0u; r < j; r++) {
-                let temp = b.n[r] / (right[r + 1u] + left[j - r]);
-                b.n[r] = saved + right[r + 1u] * temp;
-                saved = left[j - r] * temp;
-            }
-            b.n[j] = saved;
-        }
-    }
-    if p > 0u {
-        for (var r = 0u; r < bound; r++) {
-            if r <= p {
-                var d = 0.0;
-                if r >= 1u {
-                    d += nm1[r - 1u] / (knot(s, axis, span + r) - knot(s, axis, span + r - p));
-                }
-                if r < p {
-                    d -= nm1[r] / (knot(s, axis, span + r + 1u) - knot(s, axis, span + r + 1u - p));
-                }
-                b.dn[r] = d * f32(p);
+// bezier.rs `bernstein`: the basis of one degree less by the triangle, then the last level and
+// its derivative. `order`: a constant at every call site (an override), so the compiler unrolls
+// every loop and the arrays stay in registers.
+fn bernstein(u: f32, order: u32) -> Bernstein {
+    let v = 1.0 - u;
+    var c: array<f32, 8>;
+    c[0] = 1.0;
+    for (var r = 1u; r + 1u < order; r++) {
+        var prev = 0.0;
+        for (var i = 0u; i < order; i++) {
+            if i <= r {
+                let cur = c[i];
+                c[i] = v * cur + u * prev;
+                prev = cur;
             }
         }
     }
-    return b;
+    var out: Bernstein;
+    if order <= 1u {
+        out.b[0] = 1.0;
+        return out;
+    }
+    let p = f32(order - 1u);
+    for (var i = 0u; i < order; i++) {
+        let lo = select(0.0, c[max(i, 1u) - 1u], i > 0u);
+        let hi = select(0.0, c[i], i + 1u < order);
+        out.b[i] = v * hi + u * lo;
+        out.db[i] = p * (lo - hi);
+    }
+    return out;
+}
+
+// One direction of an evaluation: the element of t and the Bernstein basis at its local
+// coordinate, derivatives scaled to the spline's parameter.
+struct AxisBasis {
+    element: u32,
+    basis: Bernstein,
+}
+
+fn axis_basis(s: SplineDesc, axis: u32, t: f32, order: u32) -> AxisBasis {
+    let e = find_element(s, axis, t);
+    let lo = breakpoint(s, axis, e);
+    let inv_len = 1.0 / (breakpoint(s, axis, e + 1u) - lo);
+    var out = AxisBasis(e, bernstein(clamp((t - lo) * inv_len, 0.0, 1.0), order));
+    for (var i = 0u; i < order; i++) {
+        out.basis.db[i] *= inv_len;
+    }
+    return out;
 }
 
 // Value and first partial derivatives of a spline (Euclidean, quotient rule for rational ones).
@@ -138,46 +135,44 @@ struct SplinePoint {
     dw: vec3<f32>,
 }
 
-// volume.rs `eval_derivs(uvw, 1)`: clamp, spans, basis, homogeneous sums, quotient rule. `bounds`:
-// constants at every call site (`geometry_bounds`, `field_bounds`), at least the orders, so the
-// driver unrolls every loop.
-fn spline_eval(s: SplineDesc, uvw_in: vec3<f32>, bounds: vec3<u32>) -> SplinePoint {
+// bezier.rs `BezierVolume::eval_d1`: clamp, elements, bases, the homogeneous sum row by row, the
+// quotient rule. `order`: the orders the spline's role is packed at (`geometry_orders`,
+// `field_orders`), constants at every call site.
+fn spline_eval(s: SplineDesc, uvw_in: vec3<f32>, order: vec3<u32>) -> SplinePoint {
     let uvw = clamp_param(s, uvw_in);
-    let su = find_span(s, 0u, uvw.x);
-    let sv = find_span(s, 1u, uvw.y);
-    let sw = find_span(s, 2u, uvw.z);
-    let bu = basis_d1(s, 0u, su, uvw.x, bounds.x);
-    let bv = basis_d1(s, 1u, sv, uvw.y, bounds.y);
-    let bw = basis_d1(s, 2u, sw, uvw.z, bounds.z);
-    let ou = s.order.x;
-    let ov = s.order.y;
-    let ow = s.order.z;
+    let eu = axis_basis(s, 0u, uvw.x, order.x);
+    let ev = axis_basis(s, 1u, uvw.y, order.y);
+    let ew = axis_basis(s, 2u, uvw.z, order.z);
+    let bu = eu.basis;
+    let bv = ev.basis;
+    let bw = ew.basis;
+    let first = s.offs.w
+        + (eu.element + s.n.x * (ev.element + s.n.y * ew.element)) * (order.x * order.y * order.z);
     var a0 = vec4<f32>(0.0);
     var au = vec4<f32>(0.0);
     var av = vec4<f32>(0.0);
     var aw = vec4<f32>(0.0);
-    for (var c = 0u; c < bounds.z; c++) {
-        if c < ow {
-            let k = sw + c + 1u - ow;
-            for (var bb = 0u; bb < bounds.y; bb++) {
-                if bb < ov {
-                    let j = sv + bb + 1u - ov;
-                    let nvw = bv.n[bb] * bw.n[c];
-                    let dvw = bv.dn[bb] * bw.n[c];
-                    let vdw = bv.n[bb] * bw.dn[c];
-                    let row = s.offs.w + s.n.x * (j + s.n.y * k) + su + 1u - ou;
-                    for (var aa = 0u; aa < bounds.x; aa++) {
-                        if aa < ou {
-                            let h = coefs[row + aa];
-                            a0 += (bu.n[aa] * nvw) * h;
-                            au += (bu.dn[aa] * nvw) * h;
-                            av += (bu.n[aa] * dvw) * h;
-                            aw += (bu.n[aa] * vdw) * h;
-                        }
-                    }
-                }
+    for (var c = 0u; c < order.z; c++) {
+        var p0 = vec4<f32>(0.0);
+        var pu = vec4<f32>(0.0);
+        var pv = vec4<f32>(0.0);
+        for (var b = 0u; b < order.y; b++) {
+            var r0 = vec4<f32>(0.0);
+            var ru = vec4<f32>(0.0);
+            let row = first + order.x * (b + order.y * c);
+            for (var a = 0u; a < order.x; a++) {
+                let h = coefs[row + a];
+                r0 += bu.b[a] * h;
+                ru += bu.db[a] * h;
             }
+            p0 += bv.b[b] * r0;
+            pu += bv.b[b] * ru;
+            pv += bv.db[b] * r0;
         }
+        a0 += bw.b[c] * p0;
+        au += bw.b[c] * pu;
+        av += bw.b[c] * pv;
+        aw += bw.db[c] * p0;
     }
     var out: SplinePoint;
     // w > 0 (weights are positive); the select only keeps a zero out of the division.
@@ -260,7 +255,7 @@ fn invert_newton(s: SplineDesc, x: vec3<f32>, seed: vec3<f32>, max_iters: u32, t
     var jac_u = mat3x3<f32>();
     loop {
         let cand = clamp_param(s, u + t * step);
-        let e = spline_eval(s, cand, geometry_bounds());
+        let e = spline_eval(s, cand, geometry_orders());
         let rc = x - e.value;
         let fc = dot(rc, rc);
         if fc < f {
@@ -325,7 +320,7 @@ fn refine_parameter(s: SplineDesc, x: vec3<f32>, ahead: vec3<f32>, inv: Inversio
 // normalised to its domain (the voxelizer and the ray-caster alike).
 fn shown_field(b: Block, uvw: vec3<f32>) -> f32 {
     if b.field.n.w > 0u {
-        return spline_eval(b.field, uvw, field_bounds()).value.x;
+        return spline_eval(b.field, uvw, field_orders()).value.x;
     }
     let lo = domain_lo(b.geometry, 2u);
     let hi = domain_hi(b.geometry, 2u);
@@ -335,7 +330,7 @@ fn shown_field(b: Block, uvw: vec3<f32>) -> f32 {
 // voxel.rs `shown_field_gradient`: the shown field and its parameter gradient (yzw).
 fn shown_field_grad(b: Block, uvw: vec3<f32>) -> vec4<f32> {
     if b.field.n.w > 0u {
-        let e = spline_eval(b.field, uvw, field_bounds());
+        let e = spline_eval(b.field, uvw, field_orders());
         return vec4<f32>(e.value.x, e.du.x, e.dv.x, e.dw.x);
     }
     let lo = domain_lo(b.geometry, 2u);

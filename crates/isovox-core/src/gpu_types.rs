@@ -8,20 +8,24 @@
 //! centre, so f32 keeps its precision for models far from the origin (real files sit at
 //! (41.7, -91.1, 4.5)) and at any scale.
 
+use crate::bezier::BezierVolume;
 use crate::model::Model;
 use crate::volume::SplineVolume;
 use bytemuck::{Pod, Zeroable};
 use glam::DVec3;
 
-/// One tensor-product spline. WGSL `SplineDesc`.
+/// One tensor-product spline in Bezier form ([`crate::bezier::BezierVolume`], elevated to its
+/// role's orders: [`PackedModel::geometry_order`], [`PackedModel::field_order`]). WGSL
+/// `SplineDesc`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuSpline {
-    /// Control points per direction; `[3]` = components (0 = absent).
+    /// Bezier elements per direction; `[3]` = components (0 = absent).
     pub n: [u32; 4],
-    /// Order per direction; `[3]` = 1 if rational.
+    /// The spline's own order per direction (before elevation); `[3]` = 1 if rational.
     pub order: [u32; 4],
-    /// Knot-vector offsets per direction in the knot buffer; `[3]` = first control value.
+    /// Offsets of the breakpoints per direction in the knot buffer (`n[d] + 1` each); `[3]` =
+    /// the element `(0, 0, 0)`'s first control value.
     pub offs: [u32; 4],
 }
 const _: () = assert!(size_of::<GpuSpline>() == 48);
@@ -65,9 +69,16 @@ const _: () = assert!(size_of::<GpuElement>() == 48);
 pub struct PackedModel {
     pub info: GpuModelInfo,
     pub blocks: Vec<GpuBlock>,
+    /// The breakpoints of every spline, per direction.
     pub knots: Vec<f32>,
-    /// Homogeneous control values: `(w x, w y, w z, w)` or `(w f, 0, 0, w)`.
+    /// Homogeneous Bezier control values of every element: `(w x, w y, w z, w)` or
+    /// `(w f, 0, 0, w)`, in [`crate::bezier::BezierVolume::hom`]'s order.
     pub coefs: Vec<[f32; 4]>,
+    /// The orders per direction every geometry map is elevated to: the largest of the blocks'
+    /// (the WGSL overrides `GEOMETRY_ORDER_U/V/W`).
+    pub geometry_order: [u32; 3],
+    /// The same for the fields (`FIELD_ORDER_U/V/W`; 1 where no block has a field).
+    pub field_order: [u32; 3],
     pub elements: Vec<GpuElement>,
     /// World position of the GPU's coordinate origin.
     pub origin: DVec3,
@@ -81,16 +92,27 @@ impl PackedModel {
         } else {
             bbox.center()
         };
+        let role_order = |of: &dyn Fn(&crate::model::Block) -> Option<&SplineVolume>| {
+            let mut o = [1u32; 3];
+            for v in model.blocks.iter().filter_map(of) {
+                for (od, vd) in o.iter_mut().zip(v.orders()) {
+                    *od = (*od).max(vd as u32);
+                }
+            }
+            o
+        };
         let mut p = PackedModel {
             origin,
+            geometry_order: role_order(&|b| Some(&b.geometry)),
+            field_order: role_order(&|b| b.field.as_ref()),
             ..Default::default()
         };
         for b in &model.blocks {
-            let geometry = p.push_spline(&b.geometry, origin);
+            let geometry = p.push_spline(&b.geometry, origin, p.geometry_order);
             let field = b
                 .field
                 .as_ref()
-                .map(|f| p.push_spline(f, DVec3::ZERO))
+                .map(|f| p.push_spline(f, DVec3::ZERO, p.field_order))
                 .unwrap_or_default();
             let bb = b.geometry.bbox();
             let (lo, hi) = (bb.min - origin, bb.max - origin);
@@ -125,28 +147,29 @@ impl PackedModel {
         p
     }
 
-    fn push_spline(&mut self, v: &SplineVolume, origin: DVec3) -> GpuSpline {
+    /// Appends `v` in Bezier form, elevated to `order`, rebased by `origin` (geometry maps).
+    fn push_spline(&mut self, v: &SplineVolume, origin: DVec3, order: [u32; 3]) -> GpuSpline {
+        let bez = BezierVolume::new(v).elevated(order.map(|o| o as usize));
         let mut offs = [0u32; 4];
-        for (d, kv) in v.knots().iter().enumerate() {
+        for (d, br) in bez.breaks.iter().enumerate() {
             offs[d] = self.knots.len() as u32;
-            self.knots.extend(kv.knots().iter().map(|&k| k as f32));
+            self.knots.extend(br.iter().map(|&k| k as f32));
         }
         offs[3] = self.coefs.len() as u32;
         let o = [origin.x, origin.y, origin.z];
-        for i in 0..v.num_ctrl() {
-            let w = v.weight(i);
-            let c = v.control_value(i);
-            let mut h = [0.0f32; 4];
-            for d in 0..v.dim().min(3) {
-                h[d] = ((c[d] - if v.dim() == 3 { o[d] } else { 0.0 }) * w) as f32;
+        let rebase = bez.dim == 3;
+        for h in &bez.hom {
+            let mut g = [0.0f32; 4];
+            for d in 0..bez.dim {
+                g[d] = (h[d] - if rebase { o[d] * h[3] } else { 0.0 }) as f32;
             }
-            h[3] = w as f32;
-            self.coefs.push(h);
+            g[3] = h[3] as f32;
+            self.coefs.push(g);
         }
-        let n = v.n_ctrl();
+        let n = bez.elements();
         let ord = v.orders();
         GpuSpline {
-            n: [n[0] as u32, n[1] as u32, n[2] as u32, v.dim() as u32],
+            n: [n[0] as u32, n[1] as u32, n[2] as u32, bez.dim as u32],
             order: [
                 ord[0] as u32,
                 ord[1] as u32,

@@ -52,8 +52,10 @@
 //! - Seams are detected only for identical parametrisations of the `min` and `max` faces of one
 //!   axis (a closed periodic direction); other coinciding faces are treated as boundaries.
 
+pub use crate::bezier::bernstein;
+use crate::bezier::{bezier_1d, elevate_once};
 use crate::inversion::newton_step;
-use crate::knots::{KnotVector, MAX_ORDER};
+use crate::knots::MAX_ORDER;
 use crate::model::Model;
 use crate::volume::{Aabb, Face, SplineSurface, SurfaceDerivs};
 use glam::{DMat3, DVec3};
@@ -359,48 +361,6 @@ pub struct BezierPatch {
     pub hom: [[f64; 4]; MAX_ORDER * MAX_ORDER],
 }
 
-/// The blossom of the polynomial piece on knot span `span` of `kv` (degree p) at the arguments
-/// `x[0..p]`, from the `p + 1` homogeneous control values `d` (overwritten): de Boor's algorithm
-/// with argument `x[r - 1]` at level `r`. With every argument in the span, all weights are convex.
-fn blossom(kv: &KnotVector, span: usize, d: &mut [[f64; 4]; MAX_ORDER], x: &[f64]) -> [f64; 4] {
-    let p = kv.degree();
-    let k = kv.knots();
-    for r in 1..=p {
-        for j in (r..=p).rev() {
-            let i = span + j - p;
-            let a = (x[r - 1] - k[i]) / (k[i + p + 1 - r] - k[i]);
-            for c in 0..4 {
-                d[j][c] = (1.0 - a) * d[j - 1][c] + a * d[j][c];
-            }
-        }
-    }
-    d[p]
-}
-
-/// The Bezier control values of the piece on span `span` restricted to `[lo, hi]` (inside the
-/// span): point `m` is the blossom at `(lo^(p-m), hi^m)`. For `[lo, hi]` = the span this is Boehm
-/// knot insertion of both span ends to multiplicity p (Bezier extraction); for a sub-interval it
-/// is that followed by de Casteljau subdivision (both are blossom evaluations).
-fn bezier_1d(
-    kv: &KnotVector,
-    span: usize,
-    ctrl: &[[f64; 4]; MAX_ORDER],
-    lo: f64,
-    hi: f64,
-) -> [[f64; 4]; MAX_ORDER] {
-    let p = kv.degree();
-    let mut out = [[0.0; 4]; MAX_ORDER];
-    let mut args = [0.0; MAX_ORDER];
-    for m in 0..=p {
-        for (r, a) in args.iter_mut().enumerate().take(p) {
-            *a = if r < p - m { lo } else { hi };
-        }
-        let mut d = *ctrl;
-        out[m] = blossom(kv, span, &mut d, &args[..p]);
-    }
-    out
-}
-
 /// Homogeneous control value of surface control point `idx`.
 fn surface_hom(surface: &SplineSurface, idx: usize) -> [f64; 4] {
     let dim = surface.dim();
@@ -513,15 +473,9 @@ impl BezierPatch {
                     for (i, o) in old.iter_mut().enumerate().take(n) {
                         *o = out.hom[at(i, k)];
                     }
-                    for i in 0..=n {
-                        let a = i as f64 / n as f64;
-                        let prev = if i > 0 { old[i - 1] } else { [0.0; 4] };
-                        let cur = if i < n { old[i] } else { [0.0; 4] };
-                        let mut q = [0.0; 4];
-                        for c in 0..4 {
-                            q[c] = a * prev[c] + (1.0 - a) * cur[c];
-                        }
-                        out.hom[at(i, k)] = q;
+                    let new = elevate_once(&old, n);
+                    for (i, q) in new.iter().enumerate().take(n + 1) {
+                        out.hom[at(i, k)] = *q;
                     }
                 }
                 out.order[dir] = n + 1;
@@ -529,37 +483,6 @@ impl BezierPatch {
         }
         out
     }
-}
-
-/// The Bernstein polynomials of `order` (degree `order - 1`) at `u` and their derivatives. Twin
-/// of `bernstein` in `shaders/faces.wgsl`: the basis of one degree less by the triangle
-/// `B_i = (1 - u) B_i + u B_{i-1}`, then the last level and its derivative from it.
-pub fn bernstein(order: usize, u: f64) -> ([f64; MAX_ORDER], [f64; MAX_ORDER]) {
-    let v = 1.0 - u;
-    let mut c = [0.0; MAX_ORDER];
-    c[0] = 1.0;
-    for r in 1..order.saturating_sub(1) {
-        let mut prev = 0.0;
-        for ci in c.iter_mut().take(r + 1) {
-            let cur = *ci;
-            *ci = v * cur + u * prev;
-            prev = cur;
-        }
-    }
-    let mut b = [0.0; MAX_ORDER];
-    let mut db = [0.0; MAX_ORDER];
-    if order <= 1 {
-        b[0] = 1.0;
-        return (b, db);
-    }
-    let p = (order - 1) as f64;
-    for i in 0..order {
-        let lo = if i > 0 { c[i - 1] } else { 0.0 };
-        let hi = if i + 1 < order { c[i] } else { 0.0 };
-        b[i] = v * hi + u * lo;
-        db[i] = p * (lo - hi);
-    }
-    (b, db)
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -4,6 +4,7 @@
 //! crate can be checked against it):
 //! - [`knots`], [`volume`]: f64 trivariate (rational) B-splines with derivatives, faces, element
 //!   bounds; the reference that the WGSL spline module mirrors function for function.
+//! - [`bezier`]: the Bezier form of the volumes (what the GPU evaluates) and of the faces.
 //! - [`inversion`]: damped, clamped, capped and verified Newton point inversion.
 //! - [`model`]: multi-block models (geometry + scalar field per block) and point location.
 //! - [`formats`]: GoTools `.g2` (read/write), G+Smo XML, IFEM HDF5 results.
@@ -13,6 +14,7 @@
 //! - [`preintegration`]: the pre-integrated transfer function (one table lookup per interval).
 //! - [`builtin`]: the deterministic built-in models (twisted bar, multi-block part, hard cases).
 
+pub mod bezier;
 pub mod builtin;
 pub mod empty_space;
 pub mod error;

@@ -1,6 +1,7 @@
 //! Properties of the spline core that do not need an oracle file: rational derivatives against
 //! central differences, faces against the volume, element and control-point bounds containing the
-//! volume, an outside point on a rational block, and the refined frustum stop.
+//! volume, an outside point on a rational block, the refined frustum stop, and the Bezier form
+//! the GPU evaluates against the B-spline.
 #![allow(clippy::unwrap_used)]
 
 use glam::DVec3;
@@ -248,6 +249,81 @@ fn a_refined_frustum_stop_lands_quadratically_closer_and_predicts_the_next_seed(
         assert!(
             stopped_far > 20,
             "{name}: only {stopped_far} samples test the refinement"
+        );
+    }
+}
+
+/// The Bezier form the GPU evaluates (`BezierVolume`, native and elevated by one and by two per
+/// direction) is every built-in model's geometry and field: value within 1e-12 of the size (of
+/// the field's range), first derivatives within 1e-9 relative, at quasi-random parameters, at the
+/// element boundaries (where the element lookup switches) and at the domain's corners.
+#[test]
+fn the_bezier_form_of_every_volume_evaluates_the_spline() {
+    use isovox_core::bezier::BezierVolume;
+    for &name in isovox_core::builtin::names() {
+        let model = isovox_core::builtin::by_name(name).unwrap();
+        let (mut worst_value, mut worst_deriv, mut points) = (0.0f64, 0.0f64, 0usize);
+        for block in &model.blocks {
+            for vol in std::iter::once(&block.geometry).chain(block.field.as_ref()) {
+                let native = BezierVolume::new(vol);
+                let o = vol.orders();
+                assert_eq!(
+                    native.elements(),
+                    [0, 1, 2].map(|d| vol.knots()[d].elements().len()),
+                    "{name}"
+                );
+                let scale = (0..vol.num_ctrl())
+                    .flat_map(|i| vol.control_value(i).to_vec())
+                    .fold(0.0f64, |m, c| m.max(c.abs()))
+                    .max(1e-300);
+                let dom = vol.domain();
+                let breaks = [0, 1, 2].map(|d| vol.knots()[d].breakpoints());
+                let mut params: Vec<[f64; 3]> = (0..40)
+                    .map(|k| {
+                        let f = |m: f64| ((k as f64 + 0.5) * m).fract();
+                        let t = [f(0.618_034), f(0.414_214), f(0.732_051)];
+                        [0, 1, 2].map(|d| dom[d].0 + (dom[d].1 - dom[d].0) * t[d])
+                    })
+                    .collect();
+                for k in 0..8 {
+                    params
+                        .push([0, 1, 2].map(|d| if k >> d & 1 == 1 { dom[d].1 } else { dom[d].0 }));
+                }
+                for (k, u) in params.clone().into_iter().enumerate() {
+                    let mut on = u;
+                    let d = k % 3;
+                    on[d] = breaks[d][k % breaks[d].len()];
+                    params.push(on);
+                }
+                for form in [
+                    native.clone(),
+                    native.elevated([o[0] + 1, o[1] + 1, o[2] + 1]),
+                    native.elevated([o[0] + 2, o[1], o[2] + 1]),
+                ] {
+                    for &u in &params {
+                        let exact = vol.eval_derivs(u, 1);
+                        let got = form.eval_d1(u);
+                        for c in 0..form.dim {
+                            worst_value =
+                                worst_value.max((got.value[c] - exact.value[c]).abs() / scale);
+                            for q in 0..3 {
+                                let s = exact.d1[q].iter().fold(scale, |m, x| m.max(x.abs()));
+                                worst_deriv =
+                                    worst_deriv.max((got.d1[q][c] - exact.d1[q][c]).abs() / s);
+                            }
+                        }
+                        points += 1;
+                    }
+                }
+            }
+        }
+        eprintln!(
+            "{name}: {points} evaluations, value error {worst_value:.1e}, derivative {worst_deriv:.1e}"
+        );
+        assert!(worst_value <= 1e-12, "{name}: value error {worst_value:e}");
+        assert!(
+            worst_deriv <= 1e-9,
+            "{name}: derivative error {worst_deriv:e}"
         );
     }
 }

@@ -3,7 +3,7 @@
 
 use crate::device::{GpuContext, GpuError};
 use isovox_core::Model;
-use isovox_core::gpu_types::{GpuBlock, GpuSpline, PackedFaces, PackedModel};
+use isovox_core::gpu_types::{PackedFaces, PackedModel};
 use isovox_core::intersect::PatchSet;
 use wgpu::util::DeviceExt;
 
@@ -102,14 +102,13 @@ impl GpuFaces {
 
 impl GpuModel {
     /// Pipeline-overridable constants that specialise the spline kernels for this model
-    /// (`shaders/spline.wgsl`): `SPLINE_ORDER`, the largest order of any block or field, and
-    /// per direction the largest order of the geometry maps (`GEOMETRY_ORDER_U/V/W`) and of the
-    /// fields (`FIELD_ORDER_U/V/W`), the loop bounds of the two evaluations.
+    /// (`shaders/spline.wgsl`): per direction the orders every geometry map
+    /// (`GEOMETRY_ORDER_U/V/W`) and every field (`FIELD_ORDER_U/V/W`) is elevated to in the
+    /// packed Bezier form, the trip counts of the two evaluations' loops.
     pub fn constants(&self) -> Vec<(&'static str, f64)> {
-        let [gu, gv, gw] = self.role_orders(|b| &b.geometry);
-        let [fu, fv, fw] = self.role_orders(|b| &b.field);
+        let [gu, gv, gw] = self.packed.geometry_order;
+        let [fu, fv, fw] = self.packed.field_order;
         vec![
-            ("SPLINE_ORDER", self.spline_order() as f64),
             ("GEOMETRY_ORDER_U", gu as f64),
             ("GEOMETRY_ORDER_V", gv as f64),
             ("GEOMETRY_ORDER_W", gw as f64),
@@ -119,25 +118,14 @@ impl GpuModel {
         ]
     }
 
-    /// The largest order per direction of one spline of every block (at least 1; a block
-    /// without a field has order 0 there).
-    fn role_orders(&self, spline: impl Fn(&GpuBlock) -> &GpuSpline) -> [u32; 3] {
-        let mut o = [1u32; 3];
-        for b in &self.packed.blocks {
-            for (d, od) in o.iter_mut().enumerate() {
-                *od = (*od).max(spline(b).order[d]);
-            }
-        }
-        o
-    }
-
-    /// The largest order of any block or field (at least 1).
+    /// The largest order any spline is evaluated at (at least 1).
     pub fn spline_order(&self) -> u32 {
-        let [g, f] = [
-            self.role_orders(|b| &b.geometry),
-            self.role_orders(|b| &b.field),
-        ];
-        g.into_iter().chain(f).max().unwrap_or(1)
+        let p = &self.packed;
+        p.geometry_order
+            .into_iter()
+            .chain(p.field_order)
+            .max()
+            .unwrap_or(1)
     }
 
     /// Packs and uploads `model`; sizes past the device's storage-buffer limit are an error
@@ -176,8 +164,8 @@ impl GpuModel {
     ) -> Result<Self, GpuError> {
         let limit = ctx.limits.max_storage_buffer_binding_size;
         for (what, bytes) in [
-            ("the control values", packed.coefs.len() as u64 * 16),
-            ("the knots", packed.knots.len() as u64 * 4),
+            ("the Bezier control values", packed.coefs.len() as u64 * 16),
+            ("the breakpoints", packed.knots.len() as u64 * 4),
             ("the block table", packed.blocks.len() as u64 * 128),
             ("the element bounds", packed.elements.len() as u64 * 48),
             (
