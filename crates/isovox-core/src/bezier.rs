@@ -272,7 +272,12 @@ impl BezierVolume {
         let mut basis = [([0.0; MAX_ORDER], [0.0; MAX_ORDER]); 3];
         for d in 0..3 {
             let b = &self.breaks[d];
-            let t = uvw[d].clamp(b[0], b[ne[d]]);
+            // NaN to the lower end, as `SplineVolume::clamp` and WGSL `clamp_param`.
+            let t = if uvw[d].is_nan() {
+                b[0]
+            } else {
+                uvw[d].clamp(b[0], b[ne[d]])
+            };
             let e = self.find_element(d, t);
             let inv_len = 1.0 / (b[e + 1] - b[e]);
             let (n, mut dn) = bernstein(self.order[d], ((t - b[e]) * inv_len).clamp(0.0, 1.0));

@@ -333,8 +333,10 @@ fn field_on(
     f: impl Fn([f64; 3], [f64; 3]) -> f64,
 ) -> SplineVolume {
     interpolate(knots, |uvw| {
-        let p = geometry.point(uvw);
-        [f([p.x, p.y, p.z], uvw)]
+        // The definition (B-spline), not the faster Bezier path: the generated assets are
+        // written to the last digit.
+        let p = geometry.eval_derivs(uvw, 0).value;
+        [f([p[0], p[1], p[2]], uvw)]
     })
 }
 

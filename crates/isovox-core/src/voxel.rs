@@ -178,7 +178,7 @@ pub fn shown_field_gradient(model: &Model, block: usize, uvw: [f64; 3]) -> (f64,
     let b = &model.blocks[block];
     match &b.field {
         Some(f) => {
-            let d = f.eval_derivs(uvw, 1);
+            let d = f.eval_d1(uvw);
             (d.value[0], DVec3::new(d.d1[0][0], d.d1[1][0], d.d1[2][0]))
         }
         None => {

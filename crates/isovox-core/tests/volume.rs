@@ -285,6 +285,7 @@ fn the_bezier_form_of_every_volume_evaluates_the_spline() {
                         [0, 1, 2].map(|d| dom[d].0 + (dom[d].1 - dom[d].0) * t[d])
                     })
                     .collect();
+                params.push([f64::NAN, dom[1].1, f64::NAN]);
                 for k in 0..8 {
                     params
                         .push([0, 1, 2].map(|d| if k >> d & 1 == 1 { dom[d].1 } else { dom[d].0 }));
