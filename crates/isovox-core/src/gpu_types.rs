@@ -92,19 +92,11 @@ impl PackedModel {
         } else {
             bbox.center()
         };
-        let role_order = |of: &dyn Fn(&crate::model::Block) -> Option<&SplineVolume>| {
-            let mut o = [1u32; 3];
-            for v in model.blocks.iter().filter_map(of) {
-                for (od, vd) in o.iter_mut().zip(v.orders()) {
-                    *od = (*od).max(vd as u32);
-                }
-            }
-            o
-        };
+        let (geometry_order, field_order) = Self::role_orders(model);
         let mut p = PackedModel {
             origin,
-            geometry_order: role_order(&|b| Some(&b.geometry)),
-            field_order: role_order(&|b| b.field.as_ref()),
+            geometry_order,
+            field_order,
             ..Default::default()
         };
         for b in &model.blocks {
@@ -145,6 +137,43 @@ impl PackedModel {
             scale: [model.size() as f32, range.0 as f32, range.1 as f32, 0.0],
         };
         p
+    }
+
+    /// The orders per direction the geometry maps and the fields are elevated to: the largest
+    /// of the blocks' (at least 1).
+    pub fn role_orders(model: &Model) -> ([u32; 3], [u32; 3]) {
+        let role = |of: &dyn Fn(&crate::model::Block) -> Option<&SplineVolume>| {
+            let mut o = [1u32; 3];
+            for v in model.blocks.iter().filter_map(of) {
+                for (od, vd) in o.iter_mut().zip(v.orders()) {
+                    *od = (*od).max(vd as u32);
+                }
+            }
+            o
+        };
+        (role(&|b| Some(&b.geometry)), role(&|b| b.field.as_ref()))
+    }
+
+    /// The number of Bezier control values [`PackedModel::new`] would pack for `model` (every
+    /// element of every spline at its role's orders), computed without packing: the check of
+    /// the device's buffer limit comes before the allocation.
+    pub fn bezier_values(model: &Model) -> u64 {
+        let (g, f) = Self::role_orders(model);
+        let per = |o: [u32; 3]| o.iter().map(|&x| x as u64).product::<u64>();
+        let elements = |v: &SplineVolume| {
+            v.knots()
+                .iter()
+                .map(|k| k.elements().len() as u64)
+                .product::<u64>()
+        };
+        model
+            .blocks
+            .iter()
+            .map(|b| {
+                elements(&b.geometry) * per(g)
+                    + b.field.as_ref().map_or(0, |v| elements(v) * per(f))
+            })
+            .sum()
     }
 
     /// Appends `v` in Bezier form, elevated to `order`, rebased by `origin` (geometry maps).

@@ -131,6 +131,7 @@ impl GpuModel {
     /// Packs and uploads `model`; sizes past the device's storage-buffer limit are an error
     /// before anything is allocated.
     pub fn upload(ctx: &GpuContext, model: &Model) -> Result<Self, GpuError> {
+        check_bezier_size(ctx, model)?;
         Self::upload_packed(ctx, PackedModel::new(model), None)
     }
 
@@ -140,6 +141,7 @@ impl GpuModel {
         model: &Model,
         patches: &PatchSet,
     ) -> Result<Self, GpuError> {
+        check_bezier_size(ctx, model)?;
         let packed = PackedModel::new(model);
         let faces = PackedFaces::new(patches, packed.origin);
         let boxes = patches
@@ -239,6 +241,37 @@ impl GpuModel {
             })
         })
     }
+}
+
+/// The Bezier form takes up to `order^3` control values per element (64 for a cubic, where the
+/// B-spline takes about one per element): past the device's storage-buffer limit that is an
+/// error naming the model's elements, before anything is packed or allocated.
+fn check_bezier_size(ctx: &GpuContext, model: &Model) -> Result<(), GpuError> {
+    let bytes = PackedModel::bezier_values(model) * 16;
+    let limit = ctx.limits.max_storage_buffer_binding_size;
+    if bytes > limit {
+        let elements: u64 = model
+            .blocks
+            .iter()
+            .map(|b| {
+                b.geometry
+                    .knots()
+                    .iter()
+                    .map(|k| k.elements().len() as u64)
+                    .product::<u64>()
+            })
+            .sum();
+        return Err(GpuError::Limit {
+            what: format!(
+                "uploading the Bezier control values of {} block(s) with {elements} elements",
+                model.blocks.len()
+            ),
+            needed: bytes,
+            limit,
+            limit_name: "max_storage_buffer_binding_size",
+        });
+    }
+    Ok(())
 }
 
 /// WebGPU forbids zero-sized bindings: empty arrays are padded with one zero element.

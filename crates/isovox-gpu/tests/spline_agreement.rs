@@ -172,3 +172,39 @@ fn gpu_inversion_matches_cpu() {
         );
     }
 }
+
+/// The Bezier form takes up to 64 control values per cubic element: a model whose form exceeds
+/// the device's storage-buffer limit is refused with an error that names the elements and the
+/// limit, before anything is packed (the model here: one cubic block with just enough elements).
+#[test]
+fn a_bezier_form_past_the_storage_buffer_limit_is_refused_before_packing() {
+    use isovox_core::{Block, KnotVector, Model, SplineVolume};
+    let Some(ctx) = test_context() else { return };
+    let limit = ctx.limits.max_storage_buffer_binding_size;
+    // 64 values of 16 bytes per element: the smallest cube of elements past the limit.
+    let per_axis = ((limit / (64 * 16)) as f64).cbrt().ceil() as usize + 1;
+    let n = per_axis + 3;
+    let kv = KnotVector::open_uniform(n, 4, 0.0, 1.0).unwrap();
+    let mut coefs = Vec::with_capacity(n * n * n * 3);
+    for k in 0..n {
+        for j in 0..n {
+            for i in 0..n {
+                coefs.extend([i, j, k].map(|x| x as f64 / (n - 1) as f64));
+            }
+        }
+    }
+    let geometry = SplineVolume::new([kv.clone(), kv.clone(), kv], 3, coefs, None).unwrap();
+    let model = Model {
+        blocks: vec![Block::new("big", geometry, None).unwrap()],
+        field_name: None,
+    };
+    let elements = per_axis.pow(3);
+    let err = GpuModel::upload(&ctx, &model).unwrap_err().to_string();
+    let want = format!("the Bezier control values of 1 block(s) with {elements} elements");
+    assert!(err.contains(&want), "{err}");
+    assert!(err.contains("(max_storage_buffer_binding_size)"), "{err}");
+    assert!(
+        err.contains(&format!("{} bytes", elements * 64 * 16)),
+        "{err}"
+    );
+}
