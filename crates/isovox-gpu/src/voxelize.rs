@@ -710,8 +710,9 @@ pub enum VoxelSource {
     /// The compute shader (the right place on a real GPU).
     #[default]
     Gpu,
-    /// The f64 CPU twin on `threads` threads, uploaded. On lavapipe it is about 40x faster than
-    /// the compute shader, whose work runs on the same CPU cores in f32 SIMD lanes.
+    /// The f64 CPU twin on `threads` threads, uploaded. On lavapipe it is about 4x faster than
+    /// the compute shader, whose work runs on the same CPU cores in f32 SIMD lanes (96^3 of the
+    /// twisted bar on 2 cores: 4.6 s against 18.2 s).
     CpuTwin {
         model: std::sync::Arc<isovox_core::Model>,
         threads: usize,
