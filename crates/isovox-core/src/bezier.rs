@@ -118,6 +118,42 @@ pub struct BezierVolume {
     pub hom: Vec<[f64; 4]>,
 }
 
+/// One element's control values (`order`, u fastest) with every line along `dir` replaced by
+/// `f` of it: a line of `order[dir]` values in, `order[dir] + grow` values out (the element's
+/// layout with the new order). Extraction (`grow` 0) and degree elevation (1) both work line by
+/// line.
+fn map_lines(
+    element: &[[f64; 4]],
+    order: [usize; 3],
+    dir: usize,
+    grow: usize,
+    mut f: impl FnMut(&[[f64; 4]; MAX_ORDER]) -> [[f64; 4]; MAX_ORDER],
+) -> Vec<[f64; 4]> {
+    let mut to = order;
+    to[dir] += grow;
+    let at = |o: [usize; 3], i: [usize; 3]| i[0] + o[0] * (i[1] + o[1] * i[2]);
+    let mut out = vec![[0.0; 4]; to.iter().product()];
+    let (d1, d2) = ((dir + 1) % 3, (dir + 2) % 3);
+    for k2 in 0..order[d2] {
+        for k1 in 0..order[d1] {
+            let mut idx = [0usize; 3];
+            idx[d1] = k1;
+            idx[d2] = k2;
+            let mut line = [[0.0; 4]; MAX_ORDER];
+            for (i, h) in line.iter_mut().enumerate().take(order[dir]) {
+                idx[dir] = i;
+                *h = element[at(order, idx)];
+            }
+            let mapped = f(&line);
+            for (i, h) in mapped.iter().enumerate().take(to[dir]) {
+                idx[dir] = i;
+                out[at(to, idx)] = *h;
+            }
+        }
+    }
+    out
+}
+
 impl BezierVolume {
     /// The Bezier form of `v` (components beyond the third are dropped): per element, Bezier
     /// extraction along u for each of its rows, then along v, then along w.
@@ -137,51 +173,31 @@ impl BezierVolume {
             }
             h
         };
-        let at = |a: usize, b: usize, c: usize| a + order[0] * (b + order[1] * c);
         for &(sw, w0, w1) in &elems[2] {
             for &(sv, v0, v1) in &elems[1] {
                 for &(su, u0, u1) in &elems[0] {
-                    let mut e = vec![[0.0; 4]; per];
+                    // The element's order^3 active B-spline control values, then Bezier
+                    // extraction along u, v and w in turn.
+                    let mut e = Vec::with_capacity(per);
                     for c in 0..order[2] {
                         for b in 0..order[1] {
-                            let mut ctrl = [[0.0; 4]; MAX_ORDER];
-                            for (a, h) in ctrl.iter_mut().enumerate().take(order[0]) {
+                            for a in 0..order[0] {
                                 let (i, j, k) = (
                                     su + a + 1 - order[0],
                                     sv + b + 1 - order[1],
                                     sw + c + 1 - order[2],
                                 );
-                                *h = hom_of(v.index(i, j, k));
-                            }
-                            let row = bezier_1d(&kv[0], su, &ctrl, u0, u1);
-                            for a in 0..order[0] {
-                                e[at(a, b, c)] = row[a];
+                                e.push(hom_of(v.index(i, j, k)));
                             }
                         }
                     }
-                    for c in 0..order[2] {
-                        for a in 0..order[0] {
-                            let mut ctrl = [[0.0; 4]; MAX_ORDER];
-                            for (b, h) in ctrl.iter_mut().enumerate().take(order[1]) {
-                                *h = e[at(a, b, c)];
-                            }
-                            let col = bezier_1d(&kv[1], sv, &ctrl, v0, v1);
-                            for b in 0..order[1] {
-                                e[at(a, b, c)] = col[b];
-                            }
-                        }
-                    }
-                    for b in 0..order[1] {
-                        for a in 0..order[0] {
-                            let mut ctrl = [[0.0; 4]; MAX_ORDER];
-                            for (c, h) in ctrl.iter_mut().enumerate().take(order[2]) {
-                                *h = e[at(a, b, c)];
-                            }
-                            let pillar = bezier_1d(&kv[2], sw, &ctrl, w0, w1);
-                            for c in 0..order[2] {
-                                e[at(a, b, c)] = pillar[c];
-                            }
-                        }
+                    for (dir, (span, lo, hi)) in [(su, u0, u1), (sv, v0, v1), (sw, w0, w1)]
+                        .into_iter()
+                        .enumerate()
+                    {
+                        e = map_lines(&e, order, dir, 0, |line| {
+                            bezier_1d(&kv[dir], span, line, lo, hi)
+                        });
                     }
                     hom.extend(e);
                 }
@@ -213,35 +229,13 @@ impl BezierVolume {
             let target = order[dir].clamp(cur.order[dir], MAX_ORDER);
             while cur.order[dir] < target {
                 let n = cur.order[dir];
-                let mut next_order = cur.order;
-                next_order[dir] = n + 1;
-                let (po, no) = (cur.per_element(), next_order.iter().product::<usize>());
-                let at = |o: [usize; 3], i: [usize; 3]| i[0] + o[0] * (i[1] + o[1] * i[2]);
-                let count = cur.hom.len() / po;
-                let mut hom = vec![[0.0; 4]; count * no];
-                // The two directions other than `dir`, each over its own order.
-                let (d1, d2) = ((dir + 1) % 3, (dir + 2) % 3);
-                for e in 0..count {
-                    for k2 in 0..cur.order[d2] {
-                        for k1 in 0..cur.order[d1] {
-                            let mut idx = [0usize; 3];
-                            idx[d1] = k1;
-                            idx[d2] = k2;
-                            let mut old = [[0.0; 4]; MAX_ORDER];
-                            for (i, o) in old.iter_mut().enumerate().take(n) {
-                                idx[dir] = i;
-                                *o = cur.hom[e * po + at(cur.order, idx)];
-                            }
-                            let new = elevate_once(&old, n);
-                            for (i, q) in new.iter().enumerate().take(n + 1) {
-                                idx[dir] = i;
-                                hom[e * no + at(next_order, idx)] = *q;
-                            }
-                        }
-                    }
-                }
-                cur.order = next_order;
-                cur.hom = hom;
+                let per = cur.per_element();
+                cur.hom = cur
+                    .hom
+                    .chunks_exact(per)
+                    .flat_map(|e| map_lines(e, cur.order, dir, 1, |line| elevate_once(line, n)))
+                    .collect();
+                cur.order[dir] = n + 1;
             }
         }
         cur
