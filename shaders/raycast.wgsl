@@ -100,7 +100,7 @@ struct MarchParams {
     f: vec4<f32>,
     // supersampling, Newton iterations, frustum stop (0/1), max samples per ray
     u: vec4<u32>,
-    // intersection tolerance, merge tolerance, near distance, unused
+    // intersection tolerance, merge tolerance, near distance, 1 = stop at stationary points
     isect: vec4<f32>,
     // intersection Newton iterations, tiles per row, the blocks' criteria in `tile_patches`
     // (`CRITERION_*`), 1 = tangent seeds
@@ -286,7 +286,8 @@ fn tangent_seed(j: u32) -> vec2<f32> {
 // intersect.rs `newton`: F(a, b, lambda) = P(a, b) - (o + lambda d) on the Bezier form of patch
 // k's element in the element's coordinates (`seed` in the sub-patch's), damped, (a, b) clamped to
 // the element [0, 1]^2 with frozen coordinates,
-// POLISH_ITERS more steps after convergence, one evaluation site. Returns (lambda, s, t, 1) (face
+// POLISH_ITERS more steps after convergence, ended at a stationary point that is no root
+// (mp.isect.w, intersect.rs `stop_at_stationary`), one evaluation site. Returns (lambda, s, t, 1) (face
 // parameters), or w = 0 if it did not converge, and the surface there (the caller's normal; no
 // second evaluation).
 // `o` is a point on the ray near the patch (the caller's origin moved to the patch box), so that
@@ -346,6 +347,12 @@ fn ray_newton(k: u32, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32,
                 }
                 free = vec3<bool>(free.xy & !freeze, true);
                 step = newton_step(jac, r, free);
+            }
+            // intersect.rs `stop_at_stationary` (mp.isect.w): a step that would move the residual
+            // by at most tol and at most STATIONARY_RATIO of it ends a run that has not
+            // converged (a miss).
+            if mp.isect.w > 0.0 && !converged && length(jac * step) <= min(tol, STATIONARY_RATIO * length(r)) {
+                break;
             }
             h = 1.0;
             halvings = 0u;

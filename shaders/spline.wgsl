@@ -33,6 +33,9 @@ const INV_INSIDE: u32 = 0u;
 const INV_OUTSIDE: u32 = 1u;
 const INV_NOT_CONVERGED: u32 = 2u;
 
+// inversion.rs `STATIONARY_RATIO`.
+const STATIONARY_RATIO: f32 = 1e-3;
+
 // Hadamard ratio under which J counts as singular (inversion.rs SINGULAR_RATIO, scaled for f32).
 const SINGULAR_RATIO: f32 = 1e-6;
 
@@ -279,6 +282,12 @@ fn invert_newton(s: SplineDesc, x: vec3<f32>, seed: vec3<f32>, max_iters: u32, t
                 }
                 free = free & !freeze;
                 step = newton_step(jac, rc, free);
+            }
+            // inversion.rs `stop_at_stationary`: a step that would move phi by at most tol and at
+            // most STATIONARY_RATIO of the residual ends a run that has not converged, as outside.
+            if length(jac * step) <= min(tol, STATIONARY_RATIO * length(rc)) {
+                stalled = true;
+                break;
             }
             t = 1.0;
             halvings = 0u;

@@ -123,6 +123,15 @@ pub struct IntersectOptions {
     pub near: f64,
     /// Also try the [`TANGENT_SEEDS`] where the ray is nearly tangent to a sub-patch (default).
     pub tangent_seeds: bool,
+    /// End a run that has not converged at a stationary point, where the step would move the
+    /// residual by at most the tolerance and by at most
+    /// [`crate::inversion::STATIONARY_RATIO`] of it (a step with a frozen coordinate or a
+    /// least-squares one), as [`crate::inversion::InversionOptions::stop_at_stationary`]
+    /// does: a miss, typically the ray's closest approach to the element with a coordinate frozen
+    /// at its border. Default on; off runs every miss to the cap. Measured on the four cases'
+    /// centre-seed runs (f32 tolerances): misses took 16 to 18 evaluations, now 3 to 5, and the
+    /// same runs converge to the same roots.
+    pub stop_at_stationary: bool,
 }
 
 impl IntersectOptions {
@@ -135,6 +144,7 @@ impl IntersectOptions {
             merge_tol: 1e-7 * size,
             near: 0.0,
             tangent_seeds: true,
+            stop_at_stationary: true,
         }
     }
 }
@@ -786,7 +796,15 @@ pub fn intersect_patch(
     opts: &IntersectOptions,
 ) -> Option<(f64, [f64; 2])> {
     let (l_in, l_out) = patch_interval(patch, origin, dir, opts)?;
-    let root = newton(patch, origin, dir, opts, [0.5, 0.5], 0.5 * (l_in + l_out))?;
+    let root = newton(
+        patch,
+        origin,
+        dir,
+        opts,
+        [0.5, 0.5],
+        0.5 * (l_in + l_out),
+        &mut 0,
+    )?;
     owns(patch, root.1).then_some(root)
 }
 
@@ -853,7 +871,9 @@ pub fn owns(patch: &FacePatch, st: [f64; 2]) -> bool {
 /// clamped to the element `[0, 1]^2` with coordinates frozen at a bound the step points out of (as
 /// in [`crate::inversion::invert`]), singular J (grazing ray, collapsed edge) by the least-squares
 /// step of [`newton_step`] (never NaN), at most `max_iters` steps plus [`POLISH_ITERS`] after
-/// convergence. One loop with a single evaluation site, like `invert`. Returns `(lambda, st)`
+/// convergence, ended early at a stationary point that is no root
+/// ([`IntersectOptions::stop_at_stationary`]). One loop
+/// with a single evaluation site, like `invert`, counted in `evaluations`. Returns `(lambda, st)`
 /// (face parameters) if `|F| <= tol` and `lambda >= near`.
 ///
 /// Why the element and not the face spline: one polynomial piece needs no knot search, and the
@@ -869,6 +889,7 @@ pub fn newton(
     opts: &IntersectOptions,
     seed: [f64; 2],
     lambda0: f64,
+    evaluations: &mut u32,
 ) -> Option<(f64, [f64; 2])> {
     let clamp01 = |v: f64| v.clamp(0.0, 1.0);
     let ext = [0, 1].map(|d| (patch.element_hi[d] - patch.element_lo[d]).max(f64::MIN_POSITIVE));
@@ -888,6 +909,7 @@ pub fn newton(
             x[2] + h * step.z,
         ];
         let e = patch.bez.eval([cand[0], cand[1]]);
+        *evaluations += 1;
         let r = origin + cand[2] * dir - e.point; // -F
         let fc = r.length_squared();
         if fc < f {
@@ -927,6 +949,11 @@ pub fn newton(
                     break;
                 }
                 step = newton_step(jac, r, free);
+            }
+            let moves = (jac * step).length();
+            let still = moves <= tol.min(crate::inversion::STATIONARY_RATIO * r.length());
+            if opts.stop_at_stationary && !converged && still {
+                break; // a stationary point that is no root: a miss (`stop_at_stationary`)
             }
             h = 1.0;
             halvings = 0;
@@ -1037,6 +1064,8 @@ pub struct IntersectStats {
     pub newton: u32,
     /// Hits before deduplication.
     pub raw_hits: u32,
+    /// Evaluations of the sub-patches in all Newton runs.
+    pub evaluations: u32,
 }
 
 /// All intersections of the ray `o + lambda d` (`lambda >= near`) with the boundary faces of
@@ -1074,8 +1103,15 @@ pub fn intersect_ray(
         stats.boxes += 1;
         stats.newton += 1;
         let l_mid = 0.5 * (l_in + l_out);
-        if let Some((lambda, st)) = newton(patch, origin, dir, opts, [0.5, 0.5], l_mid)
-            && owns(patch, st)
+        if let Some((lambda, st)) = newton(
+            patch,
+            origin,
+            dir,
+            opts,
+            [0.5, 0.5],
+            l_mid,
+            &mut stats.evaluations,
+        ) && owns(patch, st)
         {
             out.push(make_hit(patch, lambda, st, dir));
         }
@@ -1083,7 +1119,9 @@ pub fn intersect_ray(
             stats.tangent += 1;
             for ab in TANGENT_SEEDS {
                 stats.newton += 1;
-                if let Some((lambda, st)) = newton(patch, origin, dir, opts, ab, l_mid) {
+                if let Some((lambda, st)) =
+                    newton(patch, origin, dir, opts, ab, l_mid, &mut stats.evaluations)
+                {
                     out.push(make_hit(patch, lambda, st, dir));
                 }
             }

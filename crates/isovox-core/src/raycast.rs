@@ -592,6 +592,7 @@ pub fn sample_newton(
         max_iters: iters,
         tol: stop,
         max_halvings: 4,
+        stop_at_stationary: true,
     };
     let inv = crate::inversion::invert(vol, g, seed, &opts);
     // Refined, the sample is g's: its field and its interval's end (Newton's point may lag up

@@ -298,6 +298,7 @@ pub fn voxelize_cpu(
         max_iters: newton.max_iters,
         tol: newton.rel_tol * size,
         max_halvings: newton.max_halvings,
+        stop_at_stationary: true,
     };
     let cands = candidates(model);
     let coarse = spec.seed_grid();

@@ -205,6 +205,7 @@ fn a_refined_frustum_stop_lands_quadratically_closer_and_predicts_the_next_seed(
             max_iters: 8,
             tol: radius,
             max_halvings: 4,
+            stop_at_stationary: true,
         };
         let (mut stopped_far, mut worst, mut worst_ahead) = (0, 0.0f64, 0.0f64);
         for k in 0..400 {
@@ -327,4 +328,67 @@ fn the_bezier_form_of_every_volume_evaluates_the_spline() {
             "{name}: derivative error {worst_deriv:e}"
         );
     }
+}
+
+/// Stopping at stationary points (`InversionOptions::stop_at_stationary`) ends only runs that would not have converged:
+/// at points spread over the bounding box of every block of every built-in model (inside and
+/// outside it), from every element centre whose bound holds the point (the voxelizer's
+/// candidates), a run that ends inside ends there with the same parameter, bit for bit, as
+/// without the rule, none that ended inside is lost, no run takes more iterations, and over all
+/// models the rule saves at least a tenth of them (measured: 19%; the runs from seeds that end
+/// inside dominate).
+#[test]
+fn stopping_at_stationary_points_ends_outside_points_early_and_changes_no_inside_one() {
+    let (mut total, mut total_without, mut inside) = (0u64, 0u64, 0usize);
+    for &name in isovox_core::builtin::names() {
+        let model = isovox_core::builtin::by_name(name).unwrap();
+        let with = InversionOptions {
+            max_iters: 20,
+            tol: 1e-7 * model.size(),
+            max_halvings: 4,
+            stop_at_stationary: true,
+        };
+        let without = InversionOptions {
+            stop_at_stationary: false,
+            ..with
+        };
+        for block in &model.blocks {
+            let g = &block.geometry;
+            let b = g.bbox();
+            let elements = g.elements();
+            let n = 9;
+            for k in 0..n * n * n {
+                let f = |i: usize| (i as f64 + 0.5) / n as f64;
+                let x =
+                    b.min + (b.max - b.min) * DVec3::new(f(k % n), f(k / n % n), f(k / (n * n)));
+                for e in &elements {
+                    if !e.bbox.contains(x) {
+                        continue;
+                    }
+                    let seed = e.param.map(|(lo, hi)| 0.5 * (lo + hi));
+                    let a = invert(g, x, seed, &with);
+                    let c = invert(g, x, seed, &without);
+                    assert!(a.iterations <= c.iterations, "{name}: {x}");
+                    assert_eq!(
+                        a.status == InversionStatus::Inside,
+                        c.status == InversionStatus::Inside,
+                        "{name}: {x} from {seed:?}"
+                    );
+                    if a.status == InversionStatus::Inside {
+                        assert_eq!(a.uvw, c.uvw, "{name}: {x} from {seed:?}");
+                        inside += 1;
+                    }
+                    total += a.iterations as u64;
+                    total_without += c.iterations as u64;
+                }
+            }
+        }
+    }
+    let saved = 1.0 - total as f64 / total_without as f64;
+    eprintln!(
+        "{inside} runs inside; iterations {total_without} -> {total} ({:.0}% saved)",
+        100.0 * saved
+    );
+    assert!(inside > 1000, "{inside}");
+    assert!(saved >= 0.1, "only {:.1}% saved", 100.0 * saved);
 }

@@ -814,7 +814,7 @@ impl Raycaster {
                 iopts.tol as f32,
                 iopts.merge_tol as f32,
                 iopts.near as f32,
-                0.0,
+                f32::from(u8::from(iopts.stop_at_stationary)),
             ],
             isect_u: [
                 iopts.max_iters,
