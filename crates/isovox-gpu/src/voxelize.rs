@@ -712,7 +712,7 @@ pub enum VoxelSource {
     Gpu,
     /// The f64 CPU twin on `threads` threads, uploaded. On lavapipe it is about 4x faster than
     /// the compute shader, whose work runs on the same CPU cores in f32 SIMD lanes (96^3 of the
-    /// twisted bar on 2 cores: 4.6 s against 18.2 s).
+    /// twisted bar on 2 cores: 2.2 s against 10.3 s).
     CpuTwin {
         model: std::sync::Arc<isovox_core::Model>,
         threads: usize,
