@@ -872,9 +872,9 @@ pub fn owns(patch: &FacePatch, st: [f64; 2]) -> bool {
 /// in [`crate::inversion::invert`]), singular J (grazing ray, collapsed edge) by the least-squares
 /// step of [`newton_step`] (never NaN), at most `max_iters` steps plus [`POLISH_ITERS`] after
 /// convergence, ended early at a stationary point that is no root
-/// ([`IntersectOptions::stop_at_stationary`]). One loop
-/// with a single evaluation site, like `invert`, counted in `evaluations`. Returns `(lambda, st)`
-/// (face parameters) if `|F| <= tol` and `lambda >= near`.
+/// ([`IntersectOptions::stop_at_stationary`]). One loop with a single evaluation site, like
+/// `invert`, its evaluations added to `evaluations`. Returns `(lambda, st)` (face parameters) if
+/// `|F| <= tol` and `lambda >= near`.
 ///
 /// Why the element and not the face spline: one polynomial piece needs no knot search, and the
 /// GPU twin evaluates it as straight-line code (on lavapipe the spline evaluation cost a third of

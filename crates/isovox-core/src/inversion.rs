@@ -33,9 +33,8 @@ pub struct InversionOptions {
     /// point: where the step would move phi by at most `tol` and by at most [`STATIONARY_RATIO`]
     /// of the residual (`|J step| <= min(tol, 1e-3 |r|)` with `|r| > tol`: only a step with frozen
     /// coordinates or a least-squares one can). There the nearest point is found to within `tol`
-    /// and it is no root: typically the nearest point of the domain's
-    /// boundary to a point outside the block, where the damped iteration would crawl on until its
-    /// cap. A run that converges takes the same steps either way. Default on; off runs every such
+    /// and it is no root: typically the nearest point of the domain's boundary to a point outside
+    /// the block, where the damped iteration would crawl on until its cap. A run that converges takes the same steps either way. Default on; off runs every such
     /// point to the cap or the halvings. Measured on voxel centres of the twisted bar (40^3,
     /// element-centre seeds): 15.4 -> 6.8 evaluations per run, the same voxels found. The WGSL
     /// twin (`invert_newton`) always stops.
@@ -66,9 +65,8 @@ pub enum InversionStatus {
     /// `|x - phi(u)| <= tol` at a parameter in the domain.
     Inside,
     /// The residual stalled above `tol`: the nearest point found is on the domain boundary, or
-    /// no step decreases the residual (a local minimum), or the Newton step
-    /// would move phi by at most `tol` ([`InversionOptions::stop_at_stationary`]): x is not in
-    /// the block (from this seed).
+    /// no step decreases the residual (a local minimum), or the Newton step would stand still
+    /// ([`InversionOptions::stop_at_stationary`]): x is not in the block (from this seed).
     Outside,
     /// The iteration cap was reached while the residual was still decreasing.
     NotConverged,
@@ -142,9 +140,8 @@ pub fn newton_step(j: DMat3, r: DVec3, free: [bool; 3]) -> DVec3 {
 /// One loop with a single evaluation site: a trial point `u + t * step` is either accepted
 /// (residual decreased: the next Newton step is computed there, `t = 1`) or the step is halved;
 /// `max_halvings` failed halvings in a row end the iteration (stalled), and so does a step that
-/// would move phi by at most `tol` ([`InversionOptions::stop_at_stationary`]). The very first
-/// trial is
-/// the clamped seed itself. Mirrors `invert_newton` in `shaders/spline.wgsl` line for line.
+/// would stand still ([`InversionOptions::stop_at_stationary`]). The very first trial is the
+/// clamped seed itself. Mirrors `invert_newton` in `shaders/spline.wgsl` line for line.
 pub fn invert(vol: &SplineVolume, x: DVec3, seed: [f64; 3], opts: &InversionOptions) -> Inversion {
     let dom = vol.domain();
     let mut u = vol.clamp(seed);
