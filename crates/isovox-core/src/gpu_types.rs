@@ -160,12 +160,7 @@ impl PackedModel {
     pub fn bezier_values(model: &Model) -> u64 {
         let (g, f) = Self::role_orders(model);
         let per = |o: [u32; 3]| o.iter().map(|&x| x as u64).product::<u64>();
-        let elements = |v: &SplineVolume| {
-            v.knots()
-                .iter()
-                .map(|k| k.elements().len() as u64)
-                .product::<u64>()
-        };
+        let elements = |v: &SplineVolume| v.element_count() as u64;
         model
             .blocks
             .iter()
@@ -178,7 +173,13 @@ impl PackedModel {
 
     /// Appends `v` in Bezier form, elevated to `order`, rebased by `origin` (geometry maps).
     fn push_spline(&mut self, v: &SplineVolume, origin: DVec3, order: [u32; 3]) -> GpuSpline {
-        let bez = BezierVolume::new(v).elevated(order.map(|o| o as usize));
+        // The volume's own cached form where it has one (the CPU evaluates the same), extracted
+        // here only past the CPU's cache limit.
+        let order = order.map(|o| o as usize);
+        let bez = match v.bezier() {
+            Some(b) => b.elevated(order),
+            None => BezierVolume::new(v).elevated(order),
+        };
         let mut offs = [0u32; 4];
         for (d, br) in bez.breaks.iter().enumerate() {
             offs[d] = self.knots.len() as u32;

@@ -410,6 +410,11 @@ impl SplineVolume {
         out
     }
 
+    /// The number of Bezier elements (non-empty knot-span boxes).
+    pub fn element_count(&self) -> usize {
+        self.knots.iter().map(|k| k.elements().len()).product()
+    }
+
     /// The Bezier form ([`BezierVolume::new`]), extracted on first use; `None` past
     /// [`MAX_BEZIER_VALUES`] or for more than 3 components.
     pub fn bezier(&self) -> Option<&BezierVolume> {
@@ -417,8 +422,7 @@ impl SplineVolume {
             .0
             .get_or_init(|| {
                 let per: usize = self.orders().iter().product();
-                let elems: usize = self.knots.iter().map(|k| k.elements().len()).product();
-                (self.dim <= 3 && elems.saturating_mul(per) <= MAX_BEZIER_VALUES)
+                (self.dim <= 3 && self.element_count().saturating_mul(per) <= MAX_BEZIER_VALUES)
                     .then(|| BezierVolume::new(self))
             })
             .as_ref()

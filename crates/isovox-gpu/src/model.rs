@@ -253,13 +253,7 @@ fn check_bezier_size(ctx: &GpuContext, model: &Model) -> Result<(), GpuError> {
         let elements: u64 = model
             .blocks
             .iter()
-            .map(|b| {
-                b.geometry
-                    .knots()
-                    .iter()
-                    .map(|k| k.elements().len() as u64)
-                    .product::<u64>()
-            })
+            .map(|b| b.geometry.element_count() as u64)
             .sum();
         return Err(GpuError::Limit {
             what: format!(
