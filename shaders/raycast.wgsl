@@ -313,9 +313,11 @@ fn ray_newton(k: u32, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32,
     var iterations = 0u;
     var polish = 0u;
     var best: SurfacePoint;
+    var cp: PatchCoefs;
+    load_patch(k, &cp);
     loop {
         let cand = vec3<f32>(clamp(x.xy + h * step.xy, lo, hi), x.z + h * step.z);
-        let e = patch_eval(k, cand.xy);
+        let e = patch_eval(&cp, cand.xy);
         let r = o + cand.z * d - e.point;
         let fc = dot(r, r);
         if fc < fr {
@@ -595,6 +597,8 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
     // odd count drops the most grazing hit (smallest |cos theta|, ties: the later one) and
     // counts it.
     var used: array<bool, 32>;
+    // Per hit: 1 + the hit that closes the segment it opens (0, WGSL's initial value: none).
+    var closer: array<u32, 32>;
     var unpaired = 0u;
     for (var q = 0u; q < n_hits; q++) {
         if used[q] {
@@ -635,22 +639,22 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
             if open == MAX_HITS {
                 open = r;
             } else {
-                pair_store(slot, open, r, hit_l[open], hit_l[r], hit_b[r], hit_uvw[open], hit_uvw[r]);
+                closer[open] = r + 1u;
                 open = MAX_HITS;
             }
         }
     }
-    // Segments sorted by lambda in (insertion sort in place; few segments).
-    let n_segs = min(n_pairs, MAX_SEGMENTS);
-    for (var a = 1u; a < n_segs; a++) {
-        var c = a;
-        while c > 0u && segments[slot * MAX_SEGMENTS + c - 1u].span.x > segments[slot * MAX_SEGMENTS + c].span.x {
-            let tmp = segments[slot * MAX_SEGMENTS + c - 1u];
-            segments[slot * MAX_SEGMENTS + c - 1u] = segments[slot * MAX_SEGMENTS + c];
-            segments[slot * MAX_SEGMENTS + c] = tmp;
-            c -= 1u;
+    // The segments in the order of the hits that open them: the hits are sorted by (lambda,
+    // block), so this is intersect.rs's order (lambda in, ties by block) with no sort of the
+    // segments (a sort in the storage buffer cost a quarter of the pass on lavapipe), and past
+    // MAX_SEGMENTS the nearest ones are kept.
+    for (var r = 0u; r < n_hits; r++) {
+        if closer[r] != 0u {
+            let e = closer[r] - 1u;
+            pair_store(slot, hit_l[r], hit_l[e], hit_b[r], hit_uvw[r], hit_uvw[e]);
         }
     }
+    let n_segs = min(n_pairs, MAX_SEGMENTS);
     seg_info[pixel] = vec4<u32>(n_segs, overflow, unpaired, (n_pairs - n_segs) | cut);
     n_pairs = 0u;
 }
@@ -658,7 +662,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
 // Pairs written by `pair_store` for the current invocation (reset at the end of the pass).
 var<private> n_pairs: u32 = 0u;
 
-fn pair_store(slot: u32, a: u32, b: u32, l_in: f32, l_out: f32, block: u32, uvw_in: vec3<f32>, uvw_out: vec3<f32>) {
+fn pair_store(slot: u32, l_in: f32, l_out: f32, block: u32, uvw_in: vec3<f32>, uvw_out: vec3<f32>) {
     if n_pairs < MAX_SEGMENTS {
         segments[slot * MAX_SEGMENTS + n_pairs] = GpuSegment(
             vec4<f32>(l_in, l_out, f32(block), 0.0),
