@@ -41,22 +41,28 @@ struct SurfacePoint {
 // One patch's control points: PATCH_ORDER^2 of at most MAX_ORDER^2 (spline.wgsl).
 alias PatchCoefs = array<vec4<f32>, MAX_ORDER * MAX_ORDER>;
 
-// Patch k's control points, read once per Newton run: on lavapipe every storage read is a load
-// per lane, and reading them again at each iteration cost a sixth of the intersection pass
-// (case B at 640x480: 107 -> 89 ms).
+// Patch k's control points, read once per Newton run where PATCH_CACHE is on: the host sets it
+// on a CPU adapter (raycast.rs), where every storage read is a load per lane (lavapipe), and
+// reading them again at every iteration cost a sixth of the intersection pass (case B at
+// 640x480: 106 -> 88 ms, the same pixels). Off on GPUs (as spline.wgsl's element cache).
+override PATCH_CACHE: bool = false;
+
 fn load_patch(k: u32, cp: ptr<function, PatchCoefs>) {
-    let first = k * PATCH_ORDER * PATCH_ORDER;
-    for (var q = 0u; q < PATCH_ORDER * PATCH_ORDER; q++) {
-        (*cp)[q] = patch_coefs[first + q];
+    if PATCH_CACHE {
+        let first = k * PATCH_ORDER * PATCH_ORDER;
+        for (var q = 0u; q < PATCH_ORDER * PATCH_ORDER; q++) {
+            (*cp)[q] = patch_coefs[first + q];
+        }
     }
 }
 
-// intersect.rs `BezierPatch::eval`: point and derivatives along the local (a, b) of a patch's
-// element, from its control points (`load_patch`).
-fn patch_eval(cp: ptr<function, PatchCoefs>, ab_in: vec2<f32>) -> SurfacePoint {
+// intersect.rs `BezierPatch::eval`: point and derivatives along the local (a, b) of patch k's
+// element, its control points from `cp` (`load_patch`) or, without PATCH_CACHE, the buffer.
+fn patch_eval(k: u32, cp: ptr<function, PatchCoefs>, ab_in: vec2<f32>) -> SurfacePoint {
     let ab = clamp(ab_in, vec2<f32>(0.0), vec2<f32>(1.0));
     let bs = bernstein(ab.x, PATCH_ORDER);
     let bt = bernstein(ab.y, PATCH_ORDER);
+    let first = k * PATCH_ORDER * PATCH_ORDER;
     var a0 = vec4<f32>(0.0);
     var aa = vec4<f32>(0.0);
     var ab_ = vec4<f32>(0.0);
@@ -64,7 +70,12 @@ fn patch_eval(cp: ptr<function, PatchCoefs>, ab_in: vec2<f32>) -> SurfacePoint {
         var row = vec4<f32>(0.0);
         var drow = vec4<f32>(0.0);
         for (var i = 0u; i < PATCH_ORDER; i++) {
-            let h = (*cp)[i + PATCH_ORDER * j];
+            var h: vec4<f32>;
+            if PATCH_CACHE {
+                h = (*cp)[i + PATCH_ORDER * j];
+            } else {
+                h = patch_coefs[first + i + PATCH_ORDER * j];
+            }
             row += bs.b[i] * h;
             drow += bs.db[i] * h;
         }

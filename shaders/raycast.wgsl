@@ -317,7 +317,7 @@ fn ray_newton(k: u32, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32,
     load_patch(k, &cp);
     loop {
         let cand = vec3<f32>(clamp(x.xy + h * step.xy, lo, hi), x.z + h * step.z);
-        let e = patch_eval(&cp, cand.xy);
+        let e = patch_eval(k, &cp, cand.xy);
         let r = o + cand.z * d - e.point;
         let fc = dot(r, r);
         if fc < fr {
@@ -953,8 +953,9 @@ const M_LOD: u32 = 7u;
 
 // The thin method without cut faces, shading or Hermite slopes takes the spline only at the in
 // and out points and needs only the field there: no evaluation of phi in its kernel (case B,
-// step 0.008, a 96^3 grid: the frame 64.6 -> 53.3 ms, pass 1 and the march).
-override BOUNDARY_POINTS_ONLY: bool = METHOD == M_THIN && CLIP_PLANES == 0u && !SHADING && !HERMITE;
+// step 0.008, a 96^3 grid: the frame 64.6 -> 53.3 ms, pass 1 and the march). Set by the host
+// (raycast.rs `MarchVariant::boundary_points_only`), which also decides ELEMENT_CACHE from it.
+override BOUNDARY_POINTS_ONLY: bool = false;
 
 struct GridParams {
     // model-local min corner of the grid box
@@ -1100,6 +1101,9 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     if (st.cursor.w & MS_DONE) != 0u {
         return;
     }
+    // The last elements of the map and of the field this ray read (spline.wgsl `ElementCache`).
+    var map_cache = empty_cache();
+    var field_cache = empty_cache();
     var acc: Accum;
     acc.rgb = st.acc.xyz;
     acc.alpha = st.acc.w;
@@ -1273,7 +1277,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 // whose point is the hit (x = g); without a gradient nothing needs phi there.
                 p = seed;
             } else {
-                let inv = invert_newton(blocks[b].geometry, g, seed, iters, max(mp.f.w, frustum), 4u);
+                let inv = invert_newton(blocks[b].geometry, g, seed, iters, max(mp.f.w, frustum), 4u, &map_cache);
                 p = inv.uvw;
                 // An in or out point (no iteration) is its hit, as with BOUNDARY_POINTS_ONLY.
                 x = select(inv.point, g, boundary && !(first && cut_in));
@@ -1295,7 +1299,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 }
             }
             if SHADING || HERMITE {
-                let fg = shown_field_grad(blocks[b], field_p);
+                let fg = shown_field_grad(blocks[b], field_p, &field_cache);
                 s = fg.x;
                 let grad = world_gradient(jac, fg.yzw);
                 if SHADING {
@@ -1303,7 +1307,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 }
                 slope = dot(grad, d);
             } else {
-                s = shown_field(blocks[b], field_p);
+                s = shown_field(blocks[b], field_p, &field_cache);
             }
             spline_samples += 1u;
             after_grid = false;

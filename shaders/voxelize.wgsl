@@ -54,6 +54,8 @@ fn locate_voxel(x: vec3<f32>, have_seed: bool, seed_block: u32, seed_uvw: vec3<f
     out.block = 0u;
     out.uvw = vec3<f32>(0.0);
     let n_elements = model_info.counts.y;
+    // The map's last element, kept across the runs (spline.wgsl `ElementCache`).
+    var cache = empty_cache();
     for (var c = select(1u, 0u, have_seed); c <= n_elements; c++) {
         var b = seed_block;
         var seed = seed_uvw;
@@ -65,7 +67,7 @@ fn locate_voxel(x: vec3<f32>, have_seed: bool, seed_block: u32, seed_uvw: vec3<f
             b = bitcast<u32>(el.bbox_min.w);
             seed = el.centre.xyz;
         }
-        let inv = invert_newton(blocks[b].geometry, x, seed, vp.newton.x, tol, vp.newton.y);
+        let inv = invert_newton(blocks[b].geometry, x, seed, vp.newton.x, tol, vp.newton.y, &cache);
         out.iterations += inv.iterations;
         out.runs += 1u;
         out.capped = out.capped || inv.status == INV_NOT_CONVERGED;
@@ -116,7 +118,8 @@ fn voxelize_voxels(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
     let loc = locate_voxel(centre(v), s.w >= 0.0, u32(max(s.w, 0.0)), s.xyz);
     var value = vec4<f32>(0.0);
     if loc.found {
-        value = vec4<f32>(shown_field(blocks[loc.block], loc.uvw), 1.0, 0.0, 0.0);
+        var field_cache = empty_cache();
+        value = vec4<f32>(shown_field(blocks[loc.block], loc.uvw, &field_cache), 1.0, 0.0, 0.0);
         atomicAdd(&stats[2], 1u);
     } else if loc.capped {
         atomicAdd(&stats[3], 1u);

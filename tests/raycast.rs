@@ -164,3 +164,46 @@ fn sanity_background_opaque_and_resolution() {
         assert_eq!(f.non_finite(), 0);
     }
 }
+
+/// The caches of control values (`PATCH_CACHE` in faces.wgsl, `ELEMENT_CACHE` in spline.wgsl,
+/// on by default on a CPU adapter) change only where the control values are read from: with and
+/// without them pass 1 and the direct, hybrid and thick marches give the same pixels and the
+/// same sample counts, bit for bit. Case A switches from the spline to the grid inside the bar;
+/// case D's rays cross many blocks (the cache must not carry one block's element into another).
+#[test]
+fn the_caches_of_control_values_change_no_pixel() {
+    use isovox::gpu::raycast::{GridMethod, Raycaster};
+    let Some(gpu) = Gpu::new() else { return };
+    for name in ["case_a_switchover.toml", "case_d_multiblock.toml"] {
+        let (scene, model, tf) = scene(name);
+        let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
+        let mut setup = Setup::new(&gpu.ctx, model);
+        let mut other = Raycaster::with_element_cache(&gpu.ctx, &setup.gm, false).unwrap();
+        setup.rc = Raycaster::with_element_cache(&gpu.ctx, &setup.gm, true).unwrap();
+        for method in [
+            None,
+            Some(GridMethod::HybridDirectThin),
+            Some(GridMethod::ThickBoundaryAccurate),
+        ] {
+            let mut frames = Vec::new();
+            for _ in 0..2 {
+                frames.push(match method {
+                    None => setup.direct(&scene, &view, &tf),
+                    Some(m) => setup.grid(&scene, &view, &tf, m, [32, 32, 96]),
+                });
+                std::mem::swap(&mut setup.rc, &mut other);
+            }
+            let (cached, uncached) = (&frames[0], &frames[1]);
+            let spline_samples: u64 = cached.stats.iter().map(|s| s[1] as u64).sum();
+            assert!(spline_samples > 0, "{name} {method:?}: no spline sample");
+            assert_eq!(
+                cached.stats, uncached.stats,
+                "{name} {method:?}: sample counts"
+            );
+            let differ = (cached.rgba.iter().zip(&uncached.rgba))
+                .filter(|(a, b)| a != b)
+                .count();
+            assert_eq!(differ, 0, "{name} {method:?}: pixels that differ");
+        }
+    }
+}

@@ -173,6 +173,13 @@ impl GpuContext {
         self.info.name.contains("llvmpipe").then_some(65535)
     }
 
+    /// Whether the spline kernels keep the control values of the element they last read in
+    /// private memory (`ELEMENT_CACHE` in `shaders/spline.wgsl`): on a CPU adapter, where every
+    /// storage read is a load per lane (lavapipe), not on a GPU.
+    pub fn caches_elements(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
     /// One line naming the adapter: "llvmpipe (LLVM 15.0.6, 256 bits) (Cpu, Vulkan)".
     pub fn describe(&self) -> String {
         format!(

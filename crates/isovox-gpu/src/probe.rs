@@ -56,7 +56,9 @@ impl SplineProbe {
     pub fn new(ctx: &GpuContext, model: &GpuModel) -> Result<Self, GpuError> {
         let dev = &ctx.device;
         let module = ctx.shader("eval")?;
-        let constants = model.constants();
+        let mut constants = model.constants();
+        // The evaluation as the ray-caster's direct method runs it on this adapter.
+        constants.push(("ELEMENT_CACHE", f64::from(u8::from(ctx.caches_elements()))));
         let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("probe"),
             entries: &[

@@ -426,6 +426,34 @@ struct MarchVariant {
     pre_integrated: bool,
 }
 
+impl MarchVariant {
+    /// `BOUNDARY_POINTS_ONLY`: the thin method without cut faces, shading or Hermite slopes
+    /// samples the spline only at the in and out points, where pass 1 found the parameter, and
+    /// needs only the field there.
+    fn boundary_points_only(&self) -> bool {
+        self.method == GridMethod::ThinBoundaryAccurate as u32
+            && self.clip_planes == 0
+            && !self.shading
+            && !self.hermite
+    }
+
+    /// `ELEMENT_CACHE` pays where the spline is sampled along the ray, Newton going from one
+    /// sample to the next in the same element: the direct method and the hybrids. The
+    /// boundary-accurate and voxelized methods evaluate it at the in and out points and where the
+    /// grid has no data, mostly in another element each time (case B: thin +2-14%, thick +5%
+    /// with the cache; case C: thin and thick within 1%).
+    fn samples_spline_along_ray(&self) -> bool {
+        use GridMethod as G;
+        ![
+            G::Voxelized,
+            G::ThinBoundaryAccurate,
+            G::ThickBoundaryAccurate,
+        ]
+        .iter()
+        .any(|&m| self.method == m as u32)
+    }
+}
+
 /// The ray-casting pipelines for one model (its faces are in the [`GpuModel`]).
 #[derive(Debug)]
 pub struct Raycaster {
@@ -435,6 +463,9 @@ pub struct Raycaster {
     grid_pipeline_layout: wgpu::PipelineLayout,
     module: wgpu::ShaderModule,
     constants: Vec<(&'static str, f64)>,
+    /// The caches of control values allowed (`PATCH_CACHE` is in `constants`; `ELEMENT_CACHE`
+    /// per march variant).
+    element_cache: bool,
     /// Interpolate the grid by hand even where the sampler could (tests the fallback path).
     pub manual_filtering: bool,
     /// Decide the criterion per frame where its bounds decide it ([`GridMethod::specialised`]);
@@ -457,6 +488,17 @@ pub struct Raycaster {
 impl Raycaster {
     /// Pipelines for `model`, which must carry its faces ([`GpuModel::upload_with_faces`]).
     pub fn new(ctx: &GpuContext, model: &GpuModel) -> Result<Self, GpuError> {
+        Self::with_element_cache(ctx, model, ctx.caches_elements())
+    }
+
+    /// [`Raycaster::new`] with the caches of control values (`PATCH_CACHE` in faces.wgsl,
+    /// `ELEMENT_CACHE` in spline.wgsl) allowed or not whatever the adapter: a test holds the two
+    /// to the same pixels.
+    pub fn with_element_cache(
+        ctx: &GpuContext,
+        model: &GpuModel,
+        element_cache: bool,
+    ) -> Result<Self, GpuError> {
         let dev = &ctx.device;
         let faces = model.faces.as_ref().ok_or_else(|| GpuError::Internal {
             what: "creating the ray-caster".into(),
@@ -466,6 +508,7 @@ impl Raycaster {
         let mut constants = model.constants();
         // `PATCH_ORDER` in shaders/faces.wgsl: every sub-patch is packed at this order.
         constants.push(("PATCH_ORDER", faces.packed.order as f64));
+        constants.push(("PATCH_CACHE", f64::from(u8::from(element_cache))));
         ctx.scoped("creating the ray-caster", || {
             let frame_layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("frame"),
@@ -529,6 +572,7 @@ impl Raycaster {
                 grid_pipeline_layout,
                 module: module.clone(),
                 constants: constants.clone(),
+                element_cache,
                 march_pipelines: Default::default(),
                 manual_filtering: false,
                 specialise: true,
@@ -576,6 +620,13 @@ impl Raycaster {
         constants.push(("HERMITE", key.hermite as u32 as f64));
         constants.push(("SKIP_EMPTY", key.skip_empty as u32 as f64));
         constants.push(("PRE_INTEGRATED", key.pre_integrated as u32 as f64));
+        let boundary_points_only = key.boundary_points_only();
+        constants.push((
+            "BOUNDARY_POINTS_ONLY",
+            f64::from(u8::from(boundary_points_only)),
+        ));
+        let element_cache = self.element_cache && key.samples_spline_along_ray();
+        constants.push(("ELEMENT_CACHE", f64::from(u8::from(element_cache))));
         let p = ctx.scoped("creating a march pipeline", || {
             ctx.device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
