@@ -166,6 +166,10 @@ struct GpuSegment {
 @group(1) @binding(2) var<storage, read_write> segments: array<GpuSegment>;
 @group(1) @binding(3) var<storage, read_write> seg_info: array<vec4<u32>>;
 @group(1) @binding(4) var<storage, read> tf_table: array<vec4<f32>>;
+// The 1D table (the first mp.tf.z entries of `tf_table`) as a texture, read texel by texel: on
+// lavapipe a texel fetch gathers the eight lanes at once where a storage read loads lane by lane,
+// and the lookup at every supersampling sub-step was three quarters of the voxelized frame.
+@group(1) @binding(11) var tf_texels: texture_1d<f32>;
 // Per pixel: linear RGBA over the background.
 @group(1) @binding(5) var<storage, read_write> colors: array<vec4<f32>>;
 // Per pixel: samples, spline samples, grid samples, and bit 0 = capped, bits 1.. = the coarsest
@@ -680,7 +684,7 @@ fn transfer(s: f32) -> vec4<f32> {
     let x = clamp((s - mp.tf.x) / max(mp.tf.y - mp.tf.x, 1e-30), 0.0, 1.0) * (n - 1.0);
     let i = min(u32(floor(x)), u32(n) - 2u);
     let f = x - f32(i);
-    return mix(tf_table[i], tf_table[i + 1u], f);
+    return mix(textureLoad(tf_texels, i, 0), textureLoad(tf_texels, i + 1u, 0), f);
 }
 
 struct Accum {

@@ -524,6 +524,16 @@ impl Raycaster {
                     storage_entry(8, true),
                     storage_entry(9, false),
                     storage_entry(10, false),
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 11,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                            view_dimension: wgpu::TextureViewDimension::D1,
+                            multisampled: false,
+                        },
+                        count: None,
+                    },
                 ],
             });
             let pl = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -953,6 +963,27 @@ impl Raycaster {
                 contents: bytemuck::cast_slice(&table),
                 usage: wgpu::BufferUsages::STORAGE,
             });
+            // The 1D table again as a texture (`tf_texels`): read where every sub-step reads it.
+            let tf_texels = dev.create_texture_with_data(
+                &ctx.queue,
+                &wgpu::TextureDescriptor {
+                    label: Some("transfer function texels"),
+                    size: wgpu::Extent3d {
+                        width: TF_ENTRIES as u32,
+                        height: 1,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D1,
+                    format: wgpu::TextureFormat::Rgba32Float,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                },
+                wgpu::util::TextureDataOrder::LayerMajor,
+                bytemuck::cast_slice(&table[..TF_ENTRIES]),
+            );
+            let tf_texels_view = tf_texels.create_view(&Default::default());
             let colors = out("colors", n * 16);
             let stats = out("ray stats", n * 16);
             let march_state = out("march state", band_pixels * MARCH_STATE_BYTES);
@@ -1038,6 +1069,10 @@ impl Raycaster {
                     wgpu::BindGroupEntry {
                         binding: 10,
                         resource: active.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 11,
+                        resource: wgpu::BindingResource::TextureView(&tf_texels_view),
                     },
                 ],
             });
