@@ -24,13 +24,43 @@ struct Patch {
     element: vec4<f32>,
 }
 
-@group(2) @binding(0) var<storage, read> patches: array<Patch>;
-// PATCH_ORDER^2 homogeneous control points (w x, w y, w z, w) per patch (its element's), model-local,
-// s fastest (gpu_types.rs `PackedFaces`: every patch elevated to one order).
-@group(2) @binding(1) var<storage, read> patch_coefs: array<vec4<f32>>;
+// The patches (PATCH_TEXELS texels each), then from texel PATCH_COEFS_AT their PATCH_ORDER^2
+// homogeneous control points (w x, w y, w z, w) each (the element's), model-local, s fastest,
+// all as the bits of their f32s, in rows of FACE_TEXELS_WIDTH texels (gpu_types.rs
+// `PackedFaces::texels`: every patch elevated to one order). A texture, not storage: on lavapipe
+// a texel fetch gathers the lanes at once, a storage read loads them one by one (case B at
+// 640x480, pass 1: 83 -> 62 ms).
+@group(2) @binding(0) var face_texels: texture_2d<u32>;
+const FACE_TEXELS_WIDTH: u32 = 4096u;
+const PATCH_TEXELS: u32 = 9u;
 
-// Control points per direction of every packed patch: set by the ray-caster from the model.
+// Control points per direction of every packed patch, and where they start: set by the
+// ray-caster from the model.
 override PATCH_ORDER: u32 = 4u;
+override PATCH_COEFS_AT: u32 = 0u;
+
+fn face_texel(t: u32) -> vec4<u32> {
+    return textureLoad(face_texels, vec2<u32>(t % FACE_TEXELS_WIDTH, t / FACE_TEXELS_WIDTH), 0);
+}
+
+fn patch_at(k: u32) -> Patch {
+    let t = PATCH_TEXELS * k;
+    return Patch(
+        bitcast<vec4<f32>>(face_texel(t)),
+        bitcast<vec4<f32>>(face_texel(t + 1u)),
+        bitcast<vec4<f32>>(face_texel(t + 2u)),
+        face_texel(t + 3u),
+        bitcast<vec4<f32>>(face_texel(t + 4u)),
+        bitcast<vec4<f32>>(face_texel(t + 5u)),
+        bitcast<vec4<f32>>(face_texel(t + 6u)),
+        bitcast<vec4<f32>>(face_texel(t + 7u)),
+        bitcast<vec4<f32>>(face_texel(t + 8u)),
+    );
+}
+
+fn patch_coef(q: u32) -> vec4<f32> {
+    return bitcast<vec4<f32>>(face_texel(PATCH_COEFS_AT + q));
+}
 
 struct SurfacePoint {
     point: vec3<f32>,
@@ -51,7 +81,7 @@ fn load_patch(k: u32, cp: ptr<function, PatchCoefs>) {
     if PATCH_CACHE {
         let first = k * PATCH_ORDER * PATCH_ORDER;
         for (var q = 0u; q < PATCH_ORDER * PATCH_ORDER; q++) {
-            (*cp)[q] = patch_coefs[first + q];
+            (*cp)[q] = patch_coef(first + q);
         }
     }
 }
@@ -74,7 +104,7 @@ fn patch_eval(k: u32, cp: ptr<function, PatchCoefs>, ab_in: vec2<f32>) -> Surfac
             if PATCH_CACHE {
                 h = (*cp)[i + PATCH_ORDER * j];
             } else {
-                h = patch_coefs[first + i + PATCH_ORDER * j];
+                h = patch_coef(first + i + PATCH_ORDER * j);
             }
             row += bs.b[i] * h;
             drow += bs.db[i] * h;

@@ -304,7 +304,7 @@ struct RayRoot {
 fn ray_newton(k: u32, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32, near: f32) -> RayRoot {
     let lo = vec2<f32>(0.0);
     let hi = vec2<f32>(1.0);
-    let pk = patches[k];
+    let pk = patch_at(k);
     let ext = max(pk.element.zw - pk.element.xy, vec2<f32>(1e-30));
     var tol = mp.isect.x;
     // The seed (sub-patch coordinates) in the element's coordinates.
@@ -488,7 +488,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
             c = 0u;
             j = 0u;
             while k < range.y && n_cand < CANDIDATES {
-                let pb = patches[tile_patches[range.x + k]];
+                let pb = patch_at(tile_patches[range.x + k]);
                 let iv = patch_interval(pb, o0, d, mp.isect.z - l0);
                 if iv.z != 0.0 && (!tangent_pass || near_tangent(pb, d)) {
                     cand_k[n_cand] = k;
@@ -500,7 +500,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
             continue;
         }
         let pk = tile_patches[range.x + cand_k[c]];
-        let pa = patches[pk];
+        let pa = patch_at(pk);
         let l_mid = cand_l[c];
         let seed = select(vec2<f32>(0.5), tangent_seed(j), tangent_pass);
         let centre = !tangent_pass;

@@ -367,4 +367,27 @@ impl PackedFaces {
         }
         p
     }
+
+    /// The texel where the control points start in [`PackedFaces::texels`]: after the patches'
+    /// [`PATCH_TEXELS`] each (WGSL override `PATCH_COEFS_AT`).
+    pub fn coefs_at(&self) -> u32 {
+        (self.patches.len() * PATCH_TEXELS) as u32
+    }
+
+    /// The patches, then the control points, as the rows of an `Rgba32Uint` texture
+    /// [`FACE_TEXELS_WIDTH`] wide (the bits of every f32 as they are), the last row padded with
+    /// zeros: WGSL `face_texel` (`shaders/faces.wgsl`). On lavapipe a texel fetch gathers the
+    /// eight lanes of a SIMD group at once, where a storage read loads them one by one.
+    pub fn texels(&self) -> Vec<[u32; 4]> {
+        let mut t: Vec<[u32; 4]> = bytemuck::cast_slice(&self.patches).to_vec();
+        t.extend(self.coefs.iter().map(|c| c.map(f32::to_bits)));
+        let rows = t.len().div_ceil(FACE_TEXELS_WIDTH).max(1);
+        t.resize(rows * FACE_TEXELS_WIDTH, [0; 4]);
+        t
+    }
 }
+
+/// Texels per packed patch in [`PackedFaces::texels`] (WGSL `patch_at`).
+pub const PATCH_TEXELS: usize = size_of::<GpuPatch>() / 16;
+/// Width of the face texture (WGSL `FACE_TEXELS_WIDTH`; keep in sync).
+pub const FACE_TEXELS_WIDTH: usize = 4096;

@@ -977,3 +977,46 @@ fn pairing_is_per_block_in_depth_order_and_drops_the_most_grazing_odd_hit() {
     assert_eq!(pair_segments(&hits, &mut segs).unpaired, 1);
     assert!(segs.is_empty());
 }
+
+/// `PackedFaces::texels`, what `shaders/faces.wgsl` reads (`patch_at`, `patch_coef`): every
+/// patch's 9 texels hold its fields' bits in order, the control points start at `coefs_at` with
+/// their f32 bits, and the rows are whole (padded with zeros).
+#[test]
+fn the_face_texels_hold_every_patch_and_control_point_bit_for_bit() {
+    use isovox_core::gpu_types::{FACE_TEXELS_WIDTH, PATCH_TEXELS, PackedFaces};
+    for name in ["twisted_bar", "multi_block_part"] {
+        let model = builtin::by_name(name).unwrap();
+        let set = PatchSet::new(&model, &Default::default());
+        let packed = PackedFaces::new(&set, DVec3::ZERO);
+        let texels = packed.texels();
+        assert_eq!(texels.len() % FACE_TEXELS_WIDTH, 0, "{name}: whole rows");
+        assert_eq!(PATCH_TEXELS, 9);
+        for (k, p) in packed.patches.iter().enumerate() {
+            let t = &texels[PATCH_TEXELS * k..PATCH_TEXELS * (k + 1)];
+            let f = |i: usize| t[i].map(f32::from_bits);
+            assert_eq!(f(0), p.bbox_min, "{name}: patch {k}");
+            assert_eq!(f(1), p.bbox_max, "{name}: patch {k}");
+            assert_eq!(f(2), p.st, "{name}: patch {k}");
+            assert_eq!(t[3], p.info, "{name}: patch {k}");
+            assert_eq!(f(4), p.normal, "{name}: patch {k}");
+            assert_eq!(f(5), p.obb_centre, "{name}: patch {k}");
+            assert_eq!(f(6), p.obb_axis, "{name}: patch {k}");
+            assert_eq!(f(7), p.obb_extent, "{name}: patch {k}");
+            assert_eq!(f(8), p.element, "{name}: patch {k}");
+        }
+        let at = packed.coefs_at() as usize;
+        assert_eq!(at, PATCH_TEXELS * packed.patches.len());
+        for (q, c) in packed.coefs.iter().enumerate() {
+            assert_eq!(
+                texels[at + q].map(f32::from_bits),
+                *c,
+                "{name}: control point {q}"
+            );
+        }
+        assert!(
+            texels[at + packed.coefs.len()..]
+                .iter()
+                .all(|t| *t == [0; 4])
+        );
+    }
+}

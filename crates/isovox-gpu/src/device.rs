@@ -30,7 +30,8 @@ pub enum GpuError {
     #[error("GPU device lost or internal error in {what}: {message}")]
     Internal { what: String, message: String },
     /// `needed` and `limit` are bytes, except for the per-axis limits (`limit_name`
-    /// `max_texture_dimension_3d` and `at least 1 voxel per axis`), where they are voxels.
+    /// `max_texture_dimension_3d` and `at least 1 voxel per axis`), where they are voxels, and
+    /// `max_texture_dimension_2d`, where they are rows.
     #[error("{}", limit_message(what, *needed, *limit, limit_name))]
     Limit {
         what: String,
@@ -51,6 +52,9 @@ fn limit_message(what: &str, needed: u64, limit: u64, limit_name: &str) -> Strin
             "{what} has {needed} voxels on an axis; the device allows {limit} ({limit_name})"
         ),
         "at least 1 voxel per axis" => format!("{what}: every axis needs at least 1 voxel"),
+        "max_texture_dimension_2d" => {
+            format!("{what} takes {needed} texture rows; the device allows {limit} ({limit_name})")
+        }
         _ => format!("{what} needs {needed} bytes; the device allows {limit} ({limit_name})"),
     }
 }

@@ -3,7 +3,7 @@
 
 use crate::device::{GpuContext, GpuError};
 use isovox_core::Model;
-use isovox_core::gpu_types::{PackedFaces, PackedModel};
+use isovox_core::gpu_types::{FACE_TEXELS_WIDTH, PackedFaces, PackedModel};
 use isovox_core::intersect::PatchSet;
 use wgpu::util::DeviceExt;
 
@@ -72,7 +72,7 @@ pub struct GpuFaces {
     /// The model on the CPU, to locate the camera once per frame when it is inside a block
     /// (`isovox_core::intersect::start_points`).
     pub model: std::sync::Arc<Model>,
-    _buffers: Vec<wgpu::Buffer>,
+    _texture: wgpu::Texture,
 }
 
 impl GpuFaces {
@@ -170,16 +170,6 @@ impl GpuModel {
             ("the breakpoints", packed.knots.len() as u64 * 4),
             ("the block table", packed.blocks.len() as u64 * 128),
             ("the element bounds", packed.elements.len() as u64 * 48),
-            (
-                "the face patches",
-                faces.as_ref().map_or(0, |f| {
-                    f.0.patches.len() as u64 * size_of::<isovox_core::gpu_types::GpuPatch>() as u64
-                }),
-            ),
-            (
-                "the face control points",
-                faces.as_ref().map_or(0, |f| f.0.coefs.len() as u64 * 16),
-            ),
         ] {
             if bytes > limit {
                 return Err(GpuError::Limit {
@@ -284,34 +274,63 @@ fn upload_faces(
     model: std::sync::Arc<Model>,
 ) -> Result<GpuFaces, GpuError> {
     let dev = &ctx.device;
+    let texels = packed.texels();
+    let rows = (texels.len() / FACE_TEXELS_WIDTH) as u32;
+    let limit = ctx.limits.max_texture_dimension_2d;
+    if rows > limit {
+        return Err(GpuError::Limit {
+            what: format!(
+                "uploading the boundary faces ({} sub-patches, {} control points, \
+                 {FACE_TEXELS_WIDTH} texels a row)",
+                packed.patches.len(),
+                packed.coefs.len()
+            ),
+            needed: rows as u64,
+            limit: limit as u64,
+            limit_name: "max_texture_dimension_2d",
+        });
+    }
     ctx.scoped("uploading the boundary faces", || {
         let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("faces"),
-            entries: &[storage_entry(0, true), storage_entry(1, true)],
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Uint,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            }],
         });
-        let mk = |label: &str, data: Vec<u8>| {
-            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(label),
-                contents: &data,
-                usage: wgpu::BufferUsages::STORAGE,
-            })
-        };
-        let buffers = vec![
-            mk("patches", bytes_or_pad(&packed.patches)),
-            mk("patch control points", bytes_or_pad(&packed.coefs)),
-        ];
-        let entries: Vec<wgpu::BindGroupEntry> = buffers
-            .iter()
-            .enumerate()
-            .map(|(i, b)| wgpu::BindGroupEntry {
-                binding: i as u32,
-                resource: b.as_entire_binding(),
-            })
-            .collect();
+        let texture = dev.create_texture_with_data(
+            &ctx.queue,
+            &wgpu::TextureDescriptor {
+                label: Some("face texels"),
+                size: wgpu::Extent3d {
+                    width: FACE_TEXELS_WIDTH as u32,
+                    height: rows,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::Rgba32Uint,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            },
+            wgpu::util::TextureDataOrder::LayerMajor,
+            bytemuck::cast_slice(&texels),
+        );
+        let view = texture.create_view(&Default::default());
         let bind_group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("faces"),
             layout: &layout,
-            entries: &entries,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&view),
+            }],
         });
         GpuFaces {
             packed,
@@ -319,7 +338,7 @@ fn upload_faces(
             bind_group,
             patch_boxes,
             model,
-            _buffers: buffers,
+            _texture: texture,
         }
     })
 }

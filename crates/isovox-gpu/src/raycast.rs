@@ -508,6 +508,7 @@ impl Raycaster {
         let mut constants = model.constants();
         // `PATCH_ORDER` in shaders/faces.wgsl: every sub-patch is packed at this order.
         constants.push(("PATCH_ORDER", faces.packed.order as f64));
+        constants.push(("PATCH_COEFS_AT", faces.packed.coefs_at() as f64));
         constants.push(("PATCH_CACHE", f64::from(u8::from(element_cache))));
         ctx.scoped("creating the ray-caster", || {
             let frame_layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
