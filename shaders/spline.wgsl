@@ -145,10 +145,11 @@ struct SplinePoint {
 // every storage read is a load per lane, and the cache took the direct method from 101 to 80 ms
 // in case B and from 472 to 382 ms in case C, the same pixels. Off where each evaluation is
 // mostly in another element: the in and out points of thin and thick (+2-14% with it) and the
-// voxelizer's runs (its compute shader on lavapipe, 96^3 of the bar: 9.3 -> 15.0 s with it). Off on GPUs, whose reads hit cache lines and whose registers a 1 KB private
-// array would take (not measured: no GPU here). Elements of up to CACHED_VALUES control values
-// (cubic in all three directions) are cached, larger ones read at every evaluation. `first` =
-// NO_ELEMENT: empty.
+// voxelizer's runs (its compute shader on lavapipe, 96^3 of the bar: 9.3 -> 15.0 s with it).
+// Off on GPUs, whose reads hit cache lines and whose registers a 1 KB private array would take
+// (not measured: no GPU here). Elements of up to CACHED_VALUES control values (cubic in all
+// three directions) are cached, larger ones read at every evaluation. `first` = NO_ELEMENT:
+// empty.
 override ELEMENT_CACHE: bool = false;
 const CACHED_VALUES: u32 = 64u;
 const NO_ELEMENT: u32 = 0xffffffffu;
