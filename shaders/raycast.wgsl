@@ -118,8 +118,8 @@ struct MarchParams {
     // bricks per axis, the first brick flag in `tile_patches`
     skip_n: vec4<u32>,
     // pre-integrated table (PRE_INTEGRATED): entries per axis, the interval length it
-    // integrates, its axis pieces (after the 1D table's mp.tf.z entries in `tf_table`), the
-    // first entry of the table in `tf_table`
+    // integrates, its axis pieces (first in `pre_table`), the first entry of the table in
+    // `pre_table`
     pre: vec4<f32>,
 }
 
@@ -165,8 +165,10 @@ struct GpuSegment {
 @group(1) @binding(1) var<uniform> mp: MarchParams;
 @group(1) @binding(2) var<storage, read_write> segments: array<GpuSegment>;
 @group(1) @binding(3) var<storage, read_write> seg_info: array<vec4<u32>>;
-@group(1) @binding(4) var<storage, read> tf_table: array<vec4<f32>>;
-// The 1D table (the first mp.tf.z entries of `tf_table`) as a texture, read texel by texel: on
+// The pre-integrated table (PRE_INTEGRATED; one zero entry otherwise): its axis pieces, then its
+// entries (`mp.pre`), read once per interval.
+@group(1) @binding(4) var<storage, read> pre_table: array<vec4<f32>>;
+// The transfer function's 1D table (mp.tf.z entries) as a texture, read texel by texel: on
 // lavapipe a texel fetch gathers the eight lanes at once where a storage read loads lane by lane,
 // and the lookup at every supersampling sub-step was three quarters of the voxelized frame.
 @group(1) @binding(11) var tf_texels: texture_1d<f32>;
@@ -768,7 +770,7 @@ fn composite_interval(acc_in: Accum, s0: f32, s1: f32, m0: f32, m1: f32, l0: vec
 }
 
 // Pre-integrated classification (preintegration.rs), off unless the scene asks: one lookup
-// per interval in the table that follows the 1D table in `tf_table`, in place of sub-steps.
+// per interval in `pre_table`, in place of sub-steps.
 override PRE_INTEGRATED: bool = false;
 
 // preintegration.rs `MIN_ALPHA`; keep in sync.
@@ -776,17 +778,16 @@ const PRE_MIN_ALPHA: f32 = 1e-6;
 
 // preintegration.rs `axis_coordinate`: the table coordinate of s in [0, n - 1], its axis piece
 // by binary search over the mp.pre.z pieces (vec4: start value, first index, cells per unit
-// value) that follow the 1D table.
+// value) at the start of `pre_table`.
 fn pre_coordinate(s: f32) -> f32 {
-    let first = u32(mp.tf.z);
     var base = 0u;
     var size = u32(mp.pre.z);
     while size > 1u {
         let half = size / 2u;
-        base = select(base, base + half, tf_table[first + base + half].x <= s);
+        base = select(base, base + half, pre_table[base + half].x <= s);
         size -= half;
     }
-    let p = tf_table[first + base];
+    let p = pre_table[base];
     return clamp(p.y + (s - p.x) * p.z, 0.0, mp.pre.x - 1.0);
 }
 
@@ -798,8 +799,8 @@ fn preintegrated(s0: f32, s1: f32) -> vec4<f32> {
     let ij = min(vec2<u32>(floor(x)), vec2<u32>(n - 2u));
     let f = x - vec2<f32>(ij);
     let base = u32(mp.pre.w) + ij.x * n + ij.y;
-    let near = mix(tf_table[base], tf_table[base + 1u], f.y);
-    let far = mix(tf_table[base + n], tf_table[base + n + 1u], f.y);
+    let near = mix(pre_table[base], pre_table[base + 1u], f.y);
+    let far = mix(pre_table[base + n], pre_table[base + n + 1u], f.y);
     return mix(near, far, f.x);
 }
 

@@ -58,7 +58,7 @@ impl SplineProbe {
         let module = ctx.shader("eval")?;
         let mut constants = model.constants();
         // The evaluation as the ray-caster's direct method runs it on this adapter.
-        constants.push(("ELEMENT_CACHE", f64::from(u8::from(ctx.caches_elements()))));
+        constants.push(("ELEMENT_CACHE", ctx.caches_elements() as u32 as f64));
         let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("probe"),
             entries: &[

@@ -509,7 +509,7 @@ impl Raycaster {
         // `PATCH_ORDER` in shaders/faces.wgsl: every sub-patch is packed at this order.
         constants.push(("PATCH_ORDER", faces.packed.order as f64));
         constants.push(("PATCH_COEFS_AT", faces.packed.coefs_at() as f64));
-        constants.push(("PATCH_CACHE", f64::from(u8::from(element_cache))));
+        constants.push(("PATCH_CACHE", element_cache as u32 as f64));
         ctx.scoped("creating the ray-caster", || {
             let frame_layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("frame"),
@@ -632,12 +632,9 @@ impl Raycaster {
         constants.push(("SKIP_EMPTY", key.skip_empty as u32 as f64));
         constants.push(("PRE_INTEGRATED", key.pre_integrated as u32 as f64));
         let boundary_points_only = key.boundary_points_only();
-        constants.push((
-            "BOUNDARY_POINTS_ONLY",
-            f64::from(u8::from(boundary_points_only)),
-        ));
+        constants.push(("BOUNDARY_POINTS_ONLY", boundary_points_only as u32 as f64));
         let element_cache = self.element_cache && key.samples_spline_along_ray();
-        constants.push(("ELEMENT_CACHE", f64::from(u8::from(element_cache))));
+        constants.push(("ELEMENT_CACHE", element_cache as u32 as f64));
         let p = ctx.scoped("creating a march pipeline", || {
             ctx.device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -776,8 +773,8 @@ impl Raycaster {
             ),
             (format!("the colour buffer of a {w}x{h} image"), n * 16),
             (
-                "the transfer function and its pre-integrated table".to_string(),
-                TF_ENTRIES as u64 * 16 + pre.as_ref().map_or(0, |p| p.bytes()),
+                "the pre-integrated table of the transfer function".to_string(),
+                pre.as_ref().map_or(0, |p| p.bytes()),
             ),
         ] {
             if needed > limit {
@@ -831,11 +828,17 @@ impl Raycaster {
             }),
         };
         let (lo, hi) = tf.domain();
-        let mut table = tf.bake(TF_ENTRIES);
-        // The pre-integrated table follows the 1D table (`mp.pre`).
+        // The 1D table (the texture `tf_texels`), and the pre-integrated one, its axis pieces
+        // then its entries (`pre_table`, `mp.pre`; one zero entry where there is none: WebGPU
+        // has no empty bindings).
+        let table = tf.bake(TF_ENTRIES);
+        let mut pre_table: Vec<[f32; 4]> = Vec::new();
         if let Some(p) = &pre {
-            table.extend(p.gpu_axis());
-            table.extend_from_slice(&p.entries);
+            pre_table.extend(p.gpu_axis());
+            pre_table.extend_from_slice(&p.entries);
+        }
+        if pre_table.is_empty() {
+            pre_table.push([0.0; 4]);
         }
         let tiles = isovox_core::raycast::TileLists::new(view, faces.patch_boxes.iter().copied());
         // The tiles with anything to draw: where a patch box projects (pass 1 finds no segment
@@ -933,7 +936,7 @@ impl Raycaster {
                     p.n as f32,
                     p.length as f32,
                     p.axis.len() as f32,
-                    (TF_ENTRIES + p.axis.len()) as f32,
+                    p.axis.len() as f32,
                 ]
             }),
         };
@@ -960,11 +963,11 @@ impl Raycaster {
             let segments = out("segments", seg_bytes);
             let seg_info = out("segment info", n * 16);
             let tf_buf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("transfer function"),
-                contents: bytemuck::cast_slice(&table),
+                label: Some("pre-integrated transfer function"),
+                contents: bytemuck::cast_slice(&pre_table),
                 usage: wgpu::BufferUsages::STORAGE,
             });
-            // The 1D table again as a texture (`tf_texels`): read where every sub-step reads it.
+            // The 1D table as a texture (`tf_texels`): every supersampling sub-step reads it.
             let tf_texels = dev.create_texture_with_data(
                 &ctx.queue,
                 &wgpu::TextureDescriptor {
@@ -982,7 +985,7 @@ impl Raycaster {
                     view_formats: &[],
                 },
                 wgpu::util::TextureDataOrder::LayerMajor,
-                bytemuck::cast_slice(&table[..TF_ENTRIES]),
+                bytemuck::cast_slice(&table),
             );
             let tf_texels_view = tf_texels.create_view(&Default::default());
             let colors = out("colors", n * 16);
