@@ -358,8 +358,10 @@ fn ray_newton(k: u32, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32,
             }
             // intersect.rs `stop_at_stationary` (mp.isect.w): a step that would move the residual
             // by at most tol and at most STATIONARY_RATIO of it ends a run that has not
-            // converged (a miss).
-            if mp.isect.w > 0.0 && !converged && length(jac * step) <= min(tol, STATIONARY_RATIO * length(r)) {
+            // converged (a miss). `&`, not `&&`: a branch on the uniform alone would be
+            // specialised per dispatch by lavapipe (tests/shaders.rs).
+            let still = length(jac * step) <= min(tol, STATIONARY_RATIO * length(r));
+            if (mp.isect.w > 0.0) & !converged & still {
                 break;
             }
             h = 1.0;
@@ -425,7 +427,10 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
     let merge = mp.isect.y;
     // intersect.rs `start_hit`: a hit at `near` for each block that contains the eye (sorted by
     // block on the host), never the most grazing one; face 0xffffffff matches no real face.
-    let n_starts = min(u32(view.eye.w), MAX_STARTS);
+    // `select(.., gid.y < h)` is the count itself (every invocation here has gid.y < h), but a
+    // per-invocation value: a loop bound from the uniform alone makes lavapipe specialise and
+    // look up the whole pass per dispatch (10 ms a band here; tests/shaders.rs).
+    let n_starts = select(0u, min(u32(view.eye.w), MAX_STARTS), gid.y < h);
     for (var q = 0u; q < n_starts; q++) {
         let sp = view.starts[q];
         hit_l[q] = mp.isect.z;
@@ -715,18 +720,21 @@ fn composite(acc: Accum, c: vec4<f32>, ds: f32) -> Accum {
 // asks for cubic Hermite, which needs the field's derivative along the ray at every sample.
 override HERMITE: bool = false;
 
-// raycast.rs `sub_steps`: mp.u.x + 1, or with adaptive supersampling (mp.tf.w = the transfer
-// function's feature size, else 0) more where that keeps the scalar's change per sub-step
-// within it.
+// raycast.rs `sub_steps`: mp.u.x + 1, or with adaptive supersampling (ADAPTIVE_SUPERSAMPLING,
+// set by the host for adaptive and pre-integrated frames; mp.tf.w = the transfer function's
+// feature size) more where that keeps the scalar's change per sub-step within it.
+override ADAPTIVE_SUPERSAMPLING: bool = false;
 const ADAPTIVE_MAX_STEPS: f32 = 256.0;
 
 fn sub_steps(s0: f32, s1: f32, d0: f32, d1: f32) -> u32 {
-    if !(mp.tf.w > 0.0) {
+    if !ADAPTIVE_SUPERSAMPLING {
         return mp.u.x + 1u;
     }
     let change = max(max(abs(s1 - s0), abs(d0)), abs(d1));
     let k = ceil(change / mp.tf.w);
-    if k > f32(mp.u.x + 1u) {
+    // No feature size (mp.tf.w <= 0 or NaN): the fixed count, as on the CPU. `&`, not `&&`: a
+    // branch on the uniform alone would be specialised per dispatch by lavapipe.
+    if (mp.tf.w > 0.0) & (k > f32(mp.u.x + 1u)) {
         return u32(min(k, ADAPTIVE_MAX_STEPS));
     }
     return mp.u.x + 1u;

@@ -424,6 +424,9 @@ struct MarchVariant {
     skip_empty: bool,
     /// `PRE_INTEGRATED`.
     pre_integrated: bool,
+    /// `ADAPTIVE_SUPERSAMPLING`: adaptive supersampling, or pre-integration (which supersamples
+    /// the interval where a ray stops).
+    adaptive: bool,
 }
 
 impl MarchVariant {
@@ -618,6 +621,7 @@ impl Raycaster {
             hermite: set.interpolation == ScalarInterpolation::CubicHermite,
             skip_empty,
             pre_integrated: set.pre_integrated(),
+            adaptive: set.adaptive_supersampling || set.pre_integrated(),
         };
         if let Some(p) = map.get(&key) {
             return Ok(p.clone());
@@ -631,6 +635,7 @@ impl Raycaster {
         constants.push(("HERMITE", key.hermite as u32 as f64));
         constants.push(("SKIP_EMPTY", key.skip_empty as u32 as f64));
         constants.push(("PRE_INTEGRATED", key.pre_integrated as u32 as f64));
+        constants.push(("ADAPTIVE_SUPERSAMPLING", key.adaptive as u32 as f64));
         let boundary_points_only = key.boundary_points_only();
         constants.push(("BOUNDARY_POINTS_ONLY", boundary_points_only as u32 as f64));
         let element_cache = self.element_cache && key.samples_spline_along_ray();

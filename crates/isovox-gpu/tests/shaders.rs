@@ -26,3 +26,290 @@ fn shared_modules_are_included_once() {
     assert_eq!(src.matches("// ---- module spline ----").count(), 1);
     assert!(src.find("module model").unwrap() < src.find("module spline").unwrap());
 }
+
+// ---- Branches that lavapipe would specialise per dispatch ----
+//
+// Mesa's lavapipe "inlines uniforms": every `if` condition and loop terminator that depends only
+// on values of a uniform buffer (and constants; a terminator may also use the loop's induction
+// variable) makes the shader a candidate for a variant with those values folded in. At every
+// dispatch it then clones the shader, folds the values, optimises, hashes and fetches the
+// compiled variant from its shader cache, and where that cache is cold or disabled it compiles
+// it anew. For the intersection pass that was 10 ms per band on this machine (case B, thin:
+// 39 -> 13 ms a frame), 4.7 s per frame with `MESA_SHADER_CACHE_DISABLE=true`. What a branch
+// decides per scene is an override constant here (a pipeline variant built once); what it
+// decides per frame mixes in a per-invocation value.
+
+/// Where a value comes from: bits of [`UNIFORM`], [`LOCAL`], [`VARYING`]; 0 = constants only.
+type Source = u8;
+const UNIFORM: Source = 1;
+/// A function-local variable: a loop's induction variable counts as uniform in a terminator.
+const LOCAL: Source = 2;
+/// Anything per invocation: builtins, storage and texture reads, calls (not followed).
+const VARYING: Source = 4;
+
+struct Flow<'a> {
+    module: &'a naga::Module,
+    /// Per function, the sources of its arguments, joined over its call sites.
+    args: std::collections::HashMap<naga::Handle<naga::Function>, Vec<Source>>,
+}
+
+/// The local variables of `f` that are ever given a per-invocation value (their initialiser or a
+/// store): an induction variable that starts at one is no uniform loop bound.
+fn varying_locals(
+    flow: &Flow,
+    f: &naga::Function,
+    args: &[Source],
+) -> std::collections::HashSet<naga::Handle<naga::LocalVariable>> {
+    fn stores(
+        b: &naga::Block,
+        out: &mut Vec<(
+            naga::Handle<naga::Expression>,
+            naga::Handle<naga::Expression>,
+        )>,
+    ) {
+        use naga::Statement as S;
+        for st in b.iter() {
+            match st {
+                S::Store { pointer, value } => out.push((*pointer, *value)),
+                S::Block(b) => stores(b, out),
+                S::If { accept, reject, .. } => {
+                    stores(accept, out);
+                    stores(reject, out);
+                }
+                S::Switch { cases, .. } => cases.iter().for_each(|c| stores(&c.body, out)),
+                S::Loop {
+                    body, continuing, ..
+                } => {
+                    stores(body, out);
+                    stores(continuing, out);
+                }
+                _ => {}
+            }
+        }
+    }
+    let mut all = Vec::new();
+    stores(&f.body, &mut all);
+    let mut varying = std::collections::HashSet::new();
+    // To a fixed point: a local given the value of a varying local is varying.
+    loop {
+        let before = varying.len();
+        for (h, v) in f.local_variables.iter() {
+            if let Some(init) = v.init
+                && flow.source(f, args, &varying, init) & VARYING != 0
+            {
+                varying.insert(h);
+            }
+        }
+        for &(pointer, value) in &all {
+            if let naga::Expression::LocalVariable(h) = f.expressions[pointer]
+                && flow.source(f, args, &varying, value) & VARYING != 0
+            {
+                varying.insert(h);
+            }
+        }
+        if varying.len() == before {
+            return varying;
+        }
+    }
+}
+
+impl Flow<'_> {
+    fn source(
+        &self,
+        f: &naga::Function,
+        args: &[Source],
+        varying: &std::collections::HashSet<naga::Handle<naga::LocalVariable>>,
+        e: naga::Handle<naga::Expression>,
+    ) -> Source {
+        use naga::Expression as E;
+        let s = |x| self.source(f, args, varying, x);
+        match &f.expressions[e] {
+            E::Literal(_) | E::Constant(_) | E::Override(_) | E::ZeroValue(_) => 0,
+            E::ArrayLength(_) => 0,
+            E::FunctionArgument(i) => args.get(*i as usize).copied().unwrap_or(VARYING),
+            E::GlobalVariable(g) => match self.module.global_variables[*g].space {
+                naga::AddressSpace::Uniform => UNIFORM,
+                naga::AddressSpace::Handle => 0,
+                _ => VARYING,
+            },
+            E::LocalVariable(h) if varying.contains(h) => VARYING,
+            E::LocalVariable(_) => LOCAL,
+            E::Load { pointer } => s(*pointer),
+            E::Access { base, index } => s(*base) | s(*index),
+            E::AccessIndex { base, .. } => s(*base),
+            E::Compose { components, .. } => components.iter().fold(0, |a, &c| a | s(c)),
+            E::Splat { value, .. } => s(*value),
+            E::Swizzle { vector, .. } => s(*vector),
+            E::Unary { expr, .. } | E::As { expr, .. } => s(*expr),
+            E::Binary { left, right, .. } => s(*left) | s(*right),
+            E::Select {
+                condition,
+                accept,
+                reject,
+            } => s(*condition) | s(*accept) | s(*reject),
+            E::Relational { argument, .. } => s(*argument),
+            E::Math {
+                arg,
+                arg1,
+                arg2,
+                arg3,
+                ..
+            } => [Some(*arg), *arg1, *arg2, *arg3]
+                .into_iter()
+                .flatten()
+                .fold(0, |a, x| a | s(x)),
+            _ => VARYING,
+        }
+    }
+
+    /// Walks `block`: joins call-site argument sources into `calls`, and records the
+    /// conditions that lavapipe could fold (line, what) into `found`.
+    #[allow(clippy::too_many_arguments)]
+    fn walk(
+        &self,
+        f: &naga::Function,
+        args: &[Source],
+        varying: &std::collections::HashSet<naga::Handle<naga::LocalVariable>>,
+        block: &naga::Block,
+        in_loop_body: bool,
+        calls: &mut Vec<(naga::Handle<naga::Function>, Vec<Source>)>,
+        found: &mut Vec<(naga::Span, &'static str)>,
+    ) {
+        use naga::Statement as S;
+        let foldable = |cond, terminator: bool| {
+            let src = self.source(f, args, varying, cond);
+            src & UNIFORM != 0 && src & VARYING == 0 && (src & LOCAL == 0 || terminator)
+        };
+        let breaks = |b: &naga::Block| matches!(b.iter().next(), Some(S::Break));
+        for st in block.iter() {
+            match st {
+                S::If {
+                    condition,
+                    accept,
+                    reject,
+                } => {
+                    let terminator = in_loop_body && (breaks(accept) || breaks(reject));
+                    if foldable(*condition, terminator) {
+                        found.push((f.expressions.get_span(*condition), "if"));
+                    }
+                    self.walk(f, args, varying, accept, false, calls, found);
+                    self.walk(f, args, varying, reject, false, calls, found);
+                }
+                S::Switch { selector, cases } => {
+                    if foldable(*selector, false) {
+                        found.push((f.expressions.get_span(*selector), "switch"));
+                    }
+                    for c in cases {
+                        self.walk(f, args, varying, &c.body, false, calls, found);
+                    }
+                }
+                S::Loop {
+                    body,
+                    continuing,
+                    break_if,
+                } => {
+                    if let Some(b) = break_if
+                        && foldable(*b, true)
+                    {
+                        found.push((f.expressions.get_span(*b), "break if"));
+                    }
+                    self.walk(f, args, varying, body, true, calls, found);
+                    self.walk(f, args, varying, continuing, false, calls, found);
+                }
+                S::Block(b) => self.walk(f, args, varying, b, in_loop_body, calls, found),
+                // A local passed to a function is taken as per invocation (mostly a loop's
+                // running value).
+                S::Call {
+                    function,
+                    arguments,
+                    ..
+                } => calls.push((
+                    *function,
+                    arguments
+                        .iter()
+                        .map(|&a| self.source(f, args, varying, a))
+                        .map(|s| if s & LOCAL != 0 { s | VARYING } else { s })
+                        .collect(),
+                )),
+                _ => {}
+            }
+        }
+    }
+}
+
+/// The conditions lavapipe could fold per dispatch in one composed module: (line, what, function).
+fn foldable_conditions(src: &str, module: &naga::Module) -> Vec<(u32, &'static str, String)> {
+    let mut flow = Flow {
+        module,
+        args: Default::default(),
+    };
+    let functions: Vec<(Option<naga::Handle<naga::Function>>, &naga::Function)> = module
+        .entry_points
+        .iter()
+        .map(|ep| (None, &ep.function))
+        .chain(module.functions.iter().map(|(h, f)| (Some(h), f)))
+        .collect();
+    // Argument sources to a fixed point (they only grow).
+    let mut found = Vec::new();
+    loop {
+        let mut changed = false;
+        found.clear();
+        let mut all_found = Vec::new();
+        for &(h, f) in &functions {
+            let args: Vec<Source> = match h {
+                None => vec![VARYING; f.arguments.len()],
+                Some(h) => flow
+                    .args
+                    .get(&h)
+                    .cloned()
+                    .unwrap_or(vec![0; f.arguments.len()]),
+            };
+            let mut calls = Vec::new();
+            let mut here = Vec::new();
+            let varying = varying_locals(&flow, f, &args);
+            flow.walk(f, &args, &varying, &f.body, false, &mut calls, &mut here);
+            all_found.extend(here.into_iter().map(|(span, what)| {
+                let name = f.name.clone().unwrap_or_default();
+                (span.location(src).line_number, what, name)
+            }));
+            for (callee, srcs) in calls {
+                let entry = flow
+                    .args
+                    .entry(callee)
+                    .or_insert_with(|| vec![0; srcs.len()]);
+                for (a, s) in entry.iter_mut().zip(srcs) {
+                    if *a | s != *a {
+                        *a |= s;
+                        changed = true;
+                    }
+                }
+            }
+        }
+        found = all_found;
+        if !changed {
+            break;
+        }
+    }
+    found
+}
+
+#[test]
+fn no_branch_depends_on_uniform_values_alone() {
+    let mut report = Vec::new();
+    for (name, _) in MODULES {
+        let src = compose(name).unwrap();
+        let module = naga::front::wgsl::parse_str(&src).unwrap();
+        for (line, what, function) in foldable_conditions(&src, &module) {
+            let text = src.lines().nth(line as usize - 1).unwrap_or("").trim();
+            report.push(format!(
+                "{name}: `{what}` in {function}, composed line {line}: {text}"
+            ));
+        }
+    }
+    assert!(
+        report.is_empty(),
+        "conditions that depend on uniform-buffer values alone (lavapipe builds a variant per \
+         dispatch for them: make them override constants or mix in a per-invocation value):\n{}",
+        report.join("\n")
+    );
+}
