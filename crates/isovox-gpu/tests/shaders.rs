@@ -1,5 +1,6 @@
 //! CPU-only: every WGSL module composes and passes naga's parser and validator (as vello does),
-//! so a shader error fails here with a line number, without any GPU.
+//! so a shader error fails here with a line number, without any GPU; and no branch of any shader
+//! depends on uniform-buffer values alone, which lavapipe would specialise at every dispatch.
 #![allow(clippy::unwrap_used)]
 
 use isovox_gpu::shader::{MODULES, compose};
@@ -35,7 +36,7 @@ fn shared_modules_are_included_once() {
 // dispatch it then clones the shader, folds the values, optimises, hashes and fetches the
 // compiled variant from its shader cache, and where that cache is cold or disabled it compiles
 // it anew. For the intersection pass that was 10 ms per band on this machine (case B, thin:
-// 39 -> 13 ms a frame), 4.7 s per frame with `MESA_SHADER_CACHE_DISABLE=true`. What a branch
+// 31 -> 13 ms a frame), 4.7 s per frame with `MESA_SHADER_CACHE_DISABLE=true`. What a branch
 // decides per scene is an override constant here (a pipeline variant built once); what it
 // decides per frame mixes in a per-invocation value.
 
