@@ -48,92 +48,31 @@ const LOCAL: Source = 2;
 /// Anything per invocation: builtins, storage and texture reads, calls (not followed).
 const VARYING: Source = 4;
 
-struct Flow<'a> {
+type Locals = std::collections::HashSet<naga::Handle<naga::LocalVariable>>;
+
+/// One function as the analysis sees it: its arguments' sources (joined over its call sites) and
+/// its local variables that are ever given a per-invocation value.
+struct Scope<'a> {
     module: &'a naga::Module,
-    /// Per function, the sources of its arguments, joined over its call sites.
-    args: std::collections::HashMap<naga::Handle<naga::Function>, Vec<Source>>,
+    f: &'a naga::Function,
+    args: &'a [Source],
+    varying: Locals,
 }
 
-/// The local variables of `f` that are ever given a per-invocation value (their initialiser or a
-/// store): an induction variable that starts at one is no uniform loop bound.
-fn varying_locals(
-    flow: &Flow,
-    f: &naga::Function,
-    args: &[Source],
-) -> std::collections::HashSet<naga::Handle<naga::LocalVariable>> {
-    fn stores(
-        b: &naga::Block,
-        out: &mut Vec<(
-            naga::Handle<naga::Expression>,
-            naga::Handle<naga::Expression>,
-        )>,
-    ) {
-        use naga::Statement as S;
-        for st in b.iter() {
-            match st {
-                S::Store { pointer, value } => out.push((*pointer, *value)),
-                S::Block(b) => stores(b, out),
-                S::If { accept, reject, .. } => {
-                    stores(accept, out);
-                    stores(reject, out);
-                }
-                S::Switch { cases, .. } => cases.iter().for_each(|c| stores(&c.body, out)),
-                S::Loop {
-                    body, continuing, ..
-                } => {
-                    stores(body, out);
-                    stores(continuing, out);
-                }
-                _ => {}
-            }
-        }
-    }
-    let mut all = Vec::new();
-    stores(&f.body, &mut all);
-    let mut varying = std::collections::HashSet::new();
-    // To a fixed point: a local given the value of a varying local is varying.
-    loop {
-        let before = varying.len();
-        for (h, v) in f.local_variables.iter() {
-            if let Some(init) = v.init
-                && flow.source(f, args, &varying, init) & VARYING != 0
-            {
-                varying.insert(h);
-            }
-        }
-        for &(pointer, value) in &all {
-            if let naga::Expression::LocalVariable(h) = f.expressions[pointer]
-                && flow.source(f, args, &varying, value) & VARYING != 0
-            {
-                varying.insert(h);
-            }
-        }
-        if varying.len() == before {
-            return varying;
-        }
-    }
-}
-
-impl Flow<'_> {
-    fn source(
-        &self,
-        f: &naga::Function,
-        args: &[Source],
-        varying: &std::collections::HashSet<naga::Handle<naga::LocalVariable>>,
-        e: naga::Handle<naga::Expression>,
-    ) -> Source {
+impl Scope<'_> {
+    fn source(&self, e: naga::Handle<naga::Expression>) -> Source {
         use naga::Expression as E;
-        let s = |x| self.source(f, args, varying, x);
-        match &f.expressions[e] {
+        let s = |x| self.source(x);
+        match &self.f.expressions[e] {
             E::Literal(_) | E::Constant(_) | E::Override(_) | E::ZeroValue(_) => 0,
             E::ArrayLength(_) => 0,
-            E::FunctionArgument(i) => args.get(*i as usize).copied().unwrap_or(VARYING),
+            E::FunctionArgument(i) => self.args.get(*i as usize).copied().unwrap_or(VARYING),
             E::GlobalVariable(g) => match self.module.global_variables[*g].space {
                 naga::AddressSpace::Uniform => UNIFORM,
                 naga::AddressSpace::Handle => 0,
                 _ => VARYING,
             },
-            E::LocalVariable(h) if varying.contains(h) => VARYING,
+            E::LocalVariable(h) if self.varying.contains(h) => VARYING,
             E::LocalVariable(_) => LOCAL,
             E::Load { pointer } => s(*pointer),
             E::Access { base, index } => s(*base) | s(*index),
@@ -163,14 +102,58 @@ impl Flow<'_> {
         }
     }
 
-    /// Walks `block`: joins call-site argument sources into `calls`, and records the
-    /// conditions that lavapipe could fold (line, what) into `found`.
-    #[allow(clippy::too_many_arguments)]
+    /// Marks the local variables that are ever given a per-invocation value (their initialiser
+    /// or a store), to a fixed point: an induction variable that starts at one is no uniform
+    /// loop bound.
+    fn find_varying_locals(&mut self) {
+        fn stores(b: &naga::Block, out: &mut Vec<[naga::Handle<naga::Expression>; 2]>) {
+            use naga::Statement as S;
+            for st in b.iter() {
+                match st {
+                    S::Store { pointer, value } => out.push([*pointer, *value]),
+                    S::Block(b) => stores(b, out),
+                    S::If { accept, reject, .. } => {
+                        stores(accept, out);
+                        stores(reject, out);
+                    }
+                    S::Switch { cases, .. } => cases.iter().for_each(|c| stores(&c.body, out)),
+                    S::Loop {
+                        body, continuing, ..
+                    } => {
+                        stores(body, out);
+                        stores(continuing, out);
+                    }
+                    _ => {}
+                }
+            }
+        }
+        let mut stored = Vec::new();
+        stores(&self.f.body, &mut stored);
+        loop {
+            let inits = (self.f.local_variables.iter()).filter_map(|(h, v)| Some((h, v.init?)));
+            let stores =
+                stored
+                    .iter()
+                    .filter_map(|&[pointer, value]| match self.f.expressions[pointer] {
+                        naga::Expression::LocalVariable(h) => Some((h, value)),
+                        _ => None,
+                    });
+            let new: Vec<_> = inits
+                .chain(stores)
+                .filter(|&(h, v)| !self.varying.contains(&h) && self.source(v) & VARYING != 0)
+                .map(|(h, _)| h)
+                .collect();
+            if new.is_empty() {
+                return;
+            }
+            self.varying.extend(new);
+        }
+    }
+
+    /// Walks `block`: joins call-site argument sources into `calls`, and records the conditions
+    /// that lavapipe could fold (span, what) into `found`.
     fn walk(
         &self,
-        f: &naga::Function,
-        args: &[Source],
-        varying: &std::collections::HashSet<naga::Handle<naga::LocalVariable>>,
         block: &naga::Block,
         in_loop_body: bool,
         calls: &mut Vec<(naga::Handle<naga::Function>, Vec<Source>)>,
@@ -178,9 +161,10 @@ impl Flow<'_> {
     ) {
         use naga::Statement as S;
         let foldable = |cond, terminator: bool| {
-            let src = self.source(f, args, varying, cond);
+            let src = self.source(cond);
             src & UNIFORM != 0 && src & VARYING == 0 && (src & LOCAL == 0 || terminator)
         };
+        let span = |e| self.f.expressions.get_span(e);
         let breaks = |b: &naga::Block| matches!(b.iter().next(), Some(S::Break));
         for st in block.iter() {
             match st {
@@ -191,17 +175,17 @@ impl Flow<'_> {
                 } => {
                     let terminator = in_loop_body && (breaks(accept) || breaks(reject));
                     if foldable(*condition, terminator) {
-                        found.push((f.expressions.get_span(*condition), "if"));
+                        found.push((span(*condition), "if"));
                     }
-                    self.walk(f, args, varying, accept, false, calls, found);
-                    self.walk(f, args, varying, reject, false, calls, found);
+                    self.walk(accept, false, calls, found);
+                    self.walk(reject, false, calls, found);
                 }
                 S::Switch { selector, cases } => {
                     if foldable(*selector, false) {
-                        found.push((f.expressions.get_span(*selector), "switch"));
+                        found.push((span(*selector), "switch"));
                     }
                     for c in cases {
-                        self.walk(f, args, varying, &c.body, false, calls, found);
+                        self.walk(&c.body, false, calls, found);
                     }
                 }
                 S::Loop {
@@ -212,12 +196,12 @@ impl Flow<'_> {
                     if let Some(b) = break_if
                         && foldable(*b, true)
                     {
-                        found.push((f.expressions.get_span(*b), "break if"));
+                        found.push((span(*b), "break if"));
                     }
-                    self.walk(f, args, varying, body, true, calls, found);
-                    self.walk(f, args, varying, continuing, false, calls, found);
+                    self.walk(body, true, calls, found);
+                    self.walk(continuing, false, calls, found);
                 }
-                S::Block(b) => self.walk(f, args, varying, b, in_loop_body, calls, found),
+                S::Block(b) => self.walk(b, in_loop_body, calls, found),
                 // A local passed to a function is taken as per invocation (mostly a loop's
                 // running value).
                 S::Call {
@@ -228,7 +212,7 @@ impl Flow<'_> {
                     *function,
                     arguments
                         .iter()
-                        .map(|&a| self.source(f, args, varying, a))
+                        .map(|&a| self.source(a))
                         .map(|s| if s & LOCAL != 0 { s | VARYING } else { s })
                         .collect(),
                 )),
@@ -240,58 +224,49 @@ impl Flow<'_> {
 
 /// The conditions lavapipe could fold per dispatch in one composed module: (line, what, function).
 fn foldable_conditions(src: &str, module: &naga::Module) -> Vec<(u32, &'static str, String)> {
-    let mut flow = Flow {
-        module,
-        args: Default::default(),
-    };
     let functions: Vec<(Option<naga::Handle<naga::Function>>, &naga::Function)> = module
         .entry_points
         .iter()
         .map(|ep| (None, &ep.function))
         .chain(module.functions.iter().map(|(h, f)| (Some(h), f)))
         .collect();
-    // Argument sources to a fixed point (they only grow).
-    let mut found = Vec::new();
+    // Per function, the sources of its arguments, joined over its call sites; walked again
+    // until they stop growing.
+    let mut args: std::collections::HashMap<_, Vec<Source>> = Default::default();
     loop {
         let mut changed = false;
-        found.clear();
-        let mut all_found = Vec::new();
+        let mut found = Vec::new();
         for &(h, f) in &functions {
-            let args: Vec<Source> = match h {
+            let own = match h {
                 None => vec![VARYING; f.arguments.len()],
-                Some(h) => flow
-                    .args
-                    .get(&h)
-                    .cloned()
-                    .unwrap_or(vec![0; f.arguments.len()]),
+                Some(h) => args.get(&h).cloned().unwrap_or(vec![0; f.arguments.len()]),
             };
-            let mut calls = Vec::new();
-            let mut here = Vec::new();
-            let varying = varying_locals(&flow, f, &args);
-            flow.walk(f, &args, &varying, &f.body, false, &mut calls, &mut here);
-            all_found.extend(here.into_iter().map(|(span, what)| {
-                let name = f.name.clone().unwrap_or_default();
-                (span.location(src).line_number, what, name)
-            }));
+            let mut scope = Scope {
+                module,
+                f,
+                args: &own,
+                varying: Locals::default(),
+            };
+            scope.find_varying_locals();
+            let (mut calls, mut here) = (Vec::new(), Vec::new());
+            scope.walk(&f.body, false, &mut calls, &mut here);
+            let name = f.name.clone().unwrap_or_default();
+            found.extend(
+                (here.into_iter())
+                    .map(|(span, what)| (span.location(src).line_number, what, name.clone())),
+            );
             for (callee, srcs) in calls {
-                let entry = flow
-                    .args
-                    .entry(callee)
-                    .or_insert_with(|| vec![0; srcs.len()]);
+                let entry = args.entry(callee).or_insert_with(|| vec![0; srcs.len()]);
                 for (a, s) in entry.iter_mut().zip(srcs) {
-                    if *a | s != *a {
-                        *a |= s;
-                        changed = true;
-                    }
+                    changed |= *a | s != *a;
+                    *a |= s;
                 }
             }
         }
-        found = all_found;
         if !changed {
-            break;
+            return found;
         }
     }
-    found
 }
 
 #[test]
