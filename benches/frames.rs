@@ -96,15 +96,25 @@ fn frames(c: &mut Criterion) {
         };
         let spec = GridSpec::for_model(&model, res);
         let mut cache = GridCache::with_source(VoxelSource::auto(&ctx, model.clone()));
-        let grid = cache
-            .get(&ctx, &gm, &vox, &spec, spec.full_mip_count(), &mut |_| {})
-            .expect("grid");
         let set = MarchSettings::direct(&scene.render, size);
         let (set, iopts) = f32_settings(&set, &IntersectOptions::reference(size), size);
         for method in methods {
+            // Each kind of grid (with the boundary layer or without) is built once.
+            let grid = GridMethod::of(method).map(|m| {
+                cache
+                    .get(
+                        &ctx,
+                        &gm,
+                        &vox,
+                        &m.grid_spec(&spec, scene.render.boundary_layer),
+                        spec.full_mip_count(),
+                        &mut |_| {},
+                    )
+                    .expect("grid")
+            });
             let render = || {
-                match GridMethod::of(method) {
-                    Some(m) => rc.render_grid(
+                match (GridMethod::of(method), grid) {
+                    (Some(m), Some(grid)) => rc.render_grid(
                         &ctx,
                         &gm,
                         grid,
@@ -116,7 +126,7 @@ fn frames(c: &mut Criterion) {
                         scene.background,
                         &mut |_| {},
                     ),
-                    None => rc.render(&ctx, &gm, &view, &set, &iopts, &tf, scene.background),
+                    _ => rc.render(&ctx, &gm, &view, &set, &iopts, &tf, scene.background),
                 }
                 .expect("frame")
             };

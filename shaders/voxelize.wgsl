@@ -20,7 +20,7 @@ struct VoxelParams {
     res: vec4<u32>,
     // max_iters, max_halvings, voxels in this dispatch, unused
     newton: vec4<u32>,
-    // x = absolute Newton tolerance (model units)
+    // x = absolute Newton tolerance, y = boundary layer reach (model units; 0: no layer)
     tol: vec4<f32>,
     // resolution of the coarse seed grid
     seed_res: vec4<u32>,
@@ -28,7 +28,8 @@ struct VoxelParams {
 
 @group(1) @binding(0) var<uniform> vp: VoxelParams;
 @group(1) @binding(1) var grid: texture_storage_3d<rg32float, write>;
-// [0] iterations, [1] max iterations per voxel, [2] valid voxels, [3] failed voxels, [4] Newton runs
+// [0] iterations, [1] max iterations per voxel, [2] valid voxels, [3] failed voxels, [4] Newton runs,
+// [5] boundary layer voxels
 @group(1) @binding(2) var<storage, read_write> stats: array<atomic<u32>, 8>;
 // Coarse seeds: xyz = parameter, w = block (as f32; negative = none).
 @group(1) @binding(3) var<storage, read_write> seeds: array<vec4<f32>>;
@@ -40,12 +41,17 @@ struct Located {
     capped: bool,
     iterations: u32,
     runs: u32,
+    // Where no run ended inside: the run that ended nearest to x (distance 3.4e38: none).
+    nearest: Inversion,
+    nearest_block: u32,
 }
 
 // voxel.rs `locate_voxel`: candidate 0 is the given seed (if any), candidate c >= 1 is the centre
-// of element c - 1 when its bound contains x. One Newton call site.
-fn locate_voxel(x: vec3<f32>, have_seed: bool, seed_block: u32, seed_uvw: vec3<f32>) -> Located {
+// of element c - 1 when its bound, grown by `reach` (at least the tolerance), contains x; the
+// first run that ends inside wins, else the nearest is kept. One Newton call site.
+fn locate_voxel(x: vec3<f32>, have_seed: bool, seed_block: u32, seed_uvw: vec3<f32>, reach: f32) -> Located {
     let tol = vp.tol.x;
+    let margin = max(reach, tol);
     var out: Located;
     out.found = false;
     out.capped = false;
@@ -53,6 +59,8 @@ fn locate_voxel(x: vec3<f32>, have_seed: bool, seed_block: u32, seed_uvw: vec3<f
     out.runs = 0u;
     out.block = 0u;
     out.uvw = vec3<f32>(0.0);
+    out.nearest.distance = 3.4e38;
+    out.nearest_block = 0u;
     let n_elements = model_info.counts.y;
     // The map's last element, kept across the runs (spline.wgsl `ElementCache`).
     var cache = empty_cache();
@@ -61,7 +69,7 @@ fn locate_voxel(x: vec3<f32>, have_seed: bool, seed_block: u32, seed_uvw: vec3<f
         var seed = seed_uvw;
         if c > 0u {
             let el = elements[c - 1u];
-            if any(x < el.bbox_min.xyz - tol) || any(x > el.bbox_max.xyz + tol) {
+            if any(x < el.bbox_min.xyz - margin) || any(x > el.bbox_max.xyz + margin) {
                 continue;
             }
             b = bitcast<u32>(el.bbox_min.w);
@@ -77,8 +85,26 @@ fn locate_voxel(x: vec3<f32>, have_seed: bool, seed_block: u32, seed_uvw: vec3<f
             out.uvw = inv.uvw;
             break;
         }
+        if inv.distance < out.nearest.distance {
+            out.nearest = inv;
+            out.nearest_block = b;
+        }
     }
     return out;
+}
+
+// voxel.rs `boundary_layer_value`: the field's first-order Taylor extension from the nearest
+// Newton end point p = phi(u) on the boundary to x, rho(u) + grad_u rho(u) . J(u)^-1 (x - p);
+// vec2(value, 1) where it is finite, else vec2(0).
+fn boundary_layer_value(b: Block, inv: Inversion, x: vec3<f32>) -> vec2<f32> {
+    var cache = empty_cache();
+    let f = shown_field_grad(b, inv.uvw, &cache);
+    let du = newton_step(inv.jac, x - inv.point, vec3<bool>(true));
+    let v = f.x + dot(f.yzw, du);
+    if abs(v) <= 3.4e38 {
+        return vec2<f32>(v, 1.0);
+    }
+    return vec2<f32>(0.0);
 }
 
 // Voxel (i, j, k) of this dispatch from the invocation id (2D dispatch for large counts).
@@ -100,7 +126,7 @@ fn seed_pass(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     if v.w == 0u {
         return;
     }
-    let loc = locate_voxel(centre(v), false, 0u, vec3<f32>(0.0));
+    let loc = locate_voxel(centre(v), false, 0u, vec3<f32>(0.0), 0.0);
     let index = v.x + vp.res.x * (v.y + vp.res.y * v.z);
     seeds[index] = vec4<f32>(loc.uvw, select(-1.0, f32(loc.block), loc.found));
 }
@@ -115,14 +141,24 @@ fn voxelize_voxels(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
     let sr = vp.seed_res.xyz;
     let cv = min(v.xyz * sr / vp.res.xyz, sr - 1u);
     let s = seeds[cv.x + sr.x * (cv.y + sr.y * cv.z)];
-    let loc = locate_voxel(centre(v), s.w >= 0.0, u32(max(s.w, 0.0)), s.xyz);
+    let x = centre(v);
+    let reach = vp.tol.y;
+    let loc = locate_voxel(x, s.w >= 0.0, u32(max(s.w, 0.0)), s.xyz, reach);
     var value = vec4<f32>(0.0);
     if loc.found {
         var field_cache = empty_cache();
         value = vec4<f32>(shown_field(blocks[loc.block], loc.uvw, &field_cache), 1.0, 0.0, 0.0);
         atomicAdd(&stats[2], 1u);
-    } else if loc.capped {
-        atomicAdd(&stats[3], 1u);
+    } else {
+        if loc.capped {
+            atomicAdd(&stats[3], 1u);
+        }
+        if loc.nearest.distance <= reach {
+            value = vec4<f32>(boundary_layer_value(blocks[loc.nearest_block], loc.nearest, x), 0.0, 0.0);
+            if value.y > 0.0 {
+                atomicAdd(&stats[5], 1u);
+            }
+        }
     }
     atomicAdd(&stats[0], loc.iterations);
     atomicMax(&stats[1], loc.iterations);

@@ -119,9 +119,12 @@ fn hybrids_follow_the_criterion_at_its_extremes() {
         "the hierarchy never left the full grid far away (level {})",
         lod.max_level()
     );
-    // Grids built: 6x6x24 with its mip chain (the hierarchy came first), 12x12x48 with one level
-    // (the hybrids and thin/thick need no more), 24x24x96 with its chain. Methods never rebuilt it.
-    assert_eq!(s.cache.builds, 3, "voxelizations");
+    // Grids built: 6x6x24 with its mip chain twice, without the boundary layer (the hierarchy
+    // came first; hybrid direct/thick and direct/voxelized reuse it) and with it (hybrid
+    // direct/thin); 12x12x48 with one level (the hybrids and thin/thick need no more) with the
+    // layer (hybrid direct/thin, then thin) and without (direct/thick, then thick); 24x24x96
+    // with its chain. No method rebuilt a grid of its kind.
+    assert_eq!(s.cache.builds, 5, "voxelizations");
 }
 
 #[test]
@@ -183,10 +186,15 @@ fn every_method_agrees_with_direct_on_the_control_case() {
     }
 }
 
+/// Thesis 5.2.1 and what the boundary layer changes. Without the layer (the thesis' grid) thin
+/// skips the samples whose voxels reach outside the model and thick takes the spline there, so
+/// thick beats thin on case C. With the layer those samples of thin have grid data (the field's
+/// first-order extension), and most of thin's artifact is gone; thick does not take the layer
+/// (the spline is the more accurate of the two), so the setting leaves its image as it was.
 #[test]
-fn thick_reduces_the_thin_artifact_of_case_c() {
+fn thick_reduces_the_thin_artifact_of_case_c_and_the_boundary_layer_removes_most_of_it() {
     let Some(gpu) = Gpu::new() else { return };
-    let (scene, model, tf) = scene("case_c_artifacts.toml");
+    let (mut scene, model, tf) = scene("case_c_artifacts.toml");
     let view = View::with_size(&scene.camera, 96, 72);
     let mut s = Setup::new(&gpu.ctx, model);
     // The GPU reference (thesis 5.3: half the step, 40 supersampling steps, tight Newton): a
@@ -202,36 +210,44 @@ fn thick_reduces_the_thin_artifact_of_case_c() {
             .render(&s.ctx, &s.gm, &view, &rset, &rio, &tf, scene.background)
             .unwrap(),
     );
-    let thin = s.grid(
-        &scene,
-        &view,
-        &tf,
-        GridMethod::ThinBoundaryAccurate,
-        [24, 24, 96],
-    );
-    let thick = s.grid(
-        &scene,
-        &view,
-        &tf,
-        GridMethod::ThickBoundaryAccurate,
-        [24, 24, 96],
-    );
     let r = reference.to_srgb8();
-    let d_thin = delta_e_image(&frame_image(&thin).to_srgb8(), &r).unwrap();
-    let d_thick = delta_e_image(&frame_image(&thick).to_srgb8(), &r).unwrap();
+    let mut run = |scene: &Scene, m: GridMethod| {
+        let f = s.grid(scene, &view, &tf, m, [24, 24, 96]);
+        let img = frame_image(&f).to_srgb8();
+        (delta_e_image(&img, &r).unwrap(), img)
+    };
+    assert!(scene.render.boundary_layer, "the layer is the default");
+    let (thin_layer, _) = run(&scene, GridMethod::ThinBoundaryAccurate);
+    let (_, thick_layer_setting) = run(&scene, GridMethod::ThickBoundaryAccurate);
+    scene.render.boundary_layer = false;
+    let (thin, _) = run(&scene, GridMethod::ThinBoundaryAccurate);
+    let (thick, thick_img) = run(&scene, GridMethod::ThickBoundaryAccurate);
     eprintln!(
-        "case C vs reference: thin max dE {:.2} mean {:.3}; thick max {:.2} mean {:.3}",
-        d_thin.max, d_thin.mean, d_thick.max, d_thick.mean
+        "case C vs reference, max / mean dE: thin {:.2} / {:.3}, thick {:.2} / {:.3}; thin with the layer {:.2} / {:.3}",
+        thin.max, thin.mean, thick.max, thick.mean, thin_layer.max, thin_layer.mean
     );
     assert!(
-        d_thick.max < d_thin.max,
-        "thick (max dE {}) should beat thin (max dE {}) on case C",
-        d_thick.max,
-        d_thin.max
+        thick.max < thin.max,
+        "without the layer thick (max dE {}) should beat thin (max dE {}) on case C",
+        thick.max,
+        thin.max
+    );
+    // Measured: max 37.7 -> 11.9, mean 0.737 -> 0.375 (thick: 8.0, 0.341).
+    assert!(
+        thin_layer.max < 0.5 * thin.max && thin_layer.mean < 0.75 * thin.mean,
+        "the layer should remove most of thin's artifact: max dE {} -> {}, mean {} -> {}",
+        thin.max,
+        thin_layer.max,
+        thin.mean,
+        thin_layer.mean
+    );
+    assert!(
+        thick_layer_setting == thick_img,
+        "thick's image depends on the boundary-layer setting, which it does not take"
     );
     assert_eq!(
-        s.cache.builds, 1,
-        "switching thin -> thick must not re-voxelize"
+        s.cache.builds, 2,
+        "one grid with the layer (thin) and one without (thick, then thin and thick again)"
     );
 }
 

@@ -131,7 +131,10 @@ impl Setup {
         res: [u32; 3],
     ) -> Frame {
         let (set, io) = self.settings(scene);
-        let spec = GridSpec::for_model(&self.model, res);
+        let spec = m.grid_spec(
+            &GridSpec::for_model(&self.model, res),
+            scene.render.boundary_layer,
+        );
         let levels = m.levels_needed(spec.full_mip_count());
         let grid = self
             .cache

@@ -291,7 +291,7 @@ fn render_request(
                 ctx,
                 &up.gpu_model,
                 &up.voxelizer,
-                &spec,
+                &method.grid_spec(&spec, request.settings.boundary_layer),
                 levels,
                 &mut progress(Stage::Voxelizing),
             )?;

@@ -119,6 +119,11 @@ enum Command {
         /// bricks of the field transparent (the scene's `render.empty_space_skipping = false`).
         #[arg(long)]
         no_empty_space_skipping: bool,
+        /// A grid without the boundary layer: thin and hybrid direct/thin skip the samples whose
+        /// voxels reach outside the model, as in the thesis (the scene's
+        /// `render.boundary_layer = false`).
+        #[arg(long)]
+        no_boundary_layer: bool,
         /// Pre-integrated transfer function: one lookup per interval in a table of the function
         /// integrated over one step between every pair of values, in place of the
         /// supersampling sub-steps (the scene's `render.pre_integration`; linear interpolation
@@ -289,6 +294,7 @@ fn run(cli: Cli) -> Result<()> {
             interpolation,
             adaptive_supersampling,
             no_empty_space_skipping,
+            no_boundary_layer,
             pre_integration,
             step,
             size,
@@ -311,6 +317,7 @@ fn run(cli: Cli) -> Result<()> {
                 interpolation,
                 adaptive_supersampling,
                 no_empty_space_skipping,
+                no_boundary_layer,
                 pre_integration,
             },
             step,
@@ -629,6 +636,8 @@ struct RenderOptions {
     adaptive_supersampling: bool,
     /// Empty-space skipping off.
     no_empty_space_skipping: bool,
+    /// The grid's boundary layer off.
+    no_boundary_layer: bool,
     /// Pre-integration on.
     pre_integration: bool,
 }
@@ -679,6 +688,7 @@ fn render(
     }
     scene.render.adaptive_supersampling |= lod.adaptive_supersampling;
     scene.render.empty_space_skipping &= !lod.no_empty_space_skipping;
+    scene.render.boundary_layer &= !lod.no_boundary_layer;
     scene.render.pre_integration |= lod.pre_integration;
     if scene.render.pre_integration
         && scene.render.interpolation != isovox_core::scene::ScalarInterpolation::Linear
@@ -768,7 +778,10 @@ fn render(
             .as_ref()
             .map_or((0.0, 0.0), |f| f.radius_bounds(&view));
         let planned = grid_method.map(|gmeth| {
-            let spec = grid_spec(&model, lod.grid, &scene);
+            let spec = gmeth.grid_spec(
+                &grid_spec(&model, lod.grid, &scene),
+                scene.render.boundary_layer,
+            );
             let (run, levels) = gmeth.plan(radius, &spec);
             (gmeth, spec, run, levels)
         });
@@ -799,9 +812,14 @@ fn render(
                 bar.finish_and_clear();
                 let [nx, ny, nz] = spec.res;
                 grid_note = format!(
-                    "; grid {nx}x{ny}x{nz}, {} level(s), {:.1} MiB, voxelized in {:.2} s by the {}",
+                    "; grid {nx}x{ny}x{nz}, {} level(s), {:.1} MiB, {}, voxelized in {:.2} s by the {}",
                     g.levels,
                     g.bytes as f64 / (1 << 20) as f64,
+                    if spec.boundary_layer {
+                        format!("boundary layer of {} voxels", g.stats.boundary_layer)
+                    } else {
+                        "no boundary layer".to_string()
+                    },
                     g.seconds,
                     source.describe()
                 );
@@ -1030,9 +1048,16 @@ fn methods(
                 rc.render(&ctx, &gm, &view, &set_gpu, &io_gpu, &tf, scene.background)?
             }
             Some(gmeth) => {
-                // All levels at once: the hierarchy needs them, and one grid serves every method.
-                let _ = gmeth;
-                let g = cache.get(&ctx, &gm, &vox, &spec, spec.full_mip_count(), &mut |_| {})?;
+                // All levels at once: the hierarchy needs them, and one grid of each kind (with
+                // the boundary layer and without) serves every method.
+                let g = cache.get(
+                    &ctx,
+                    &gm,
+                    &vox,
+                    &gmeth.grid_spec(&spec, scene.render.boundary_layer),
+                    spec.full_mip_count(),
+                    &mut |_| {},
+                )?;
                 rc.render_grid(
                     &ctx,
                     &gm,

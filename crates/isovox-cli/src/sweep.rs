@@ -66,6 +66,10 @@ pub struct SweepArgs {
     /// Every case takes every sample: no empty-space skipping (the "before" of a skipping case).
     #[arg(long)]
     pub no_empty_space_skipping: bool,
+    /// Every case's grid without the boundary layer: thin and hybrid direct/thin as in the
+    /// thesis (the "before" of the layer).
+    #[arg(long)]
+    pub no_boundary_layer: bool,
     /// Pre-integrated transfer function for every case (linear interpolation; the reference
     /// keeps its 40 sub-steps).
     #[arg(long)]
@@ -141,6 +145,7 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         }
         c.scene.render.adaptive_supersampling |= args.adaptive_supersampling;
         c.scene.render.empty_space_skipping &= !args.no_empty_space_skipping;
+        c.scene.render.boundary_layer &= !args.no_boundary_layer;
         c.scene.render.pre_integration |= args.pre_integration;
         if c.scene.render.pre_integration
             && c.scene.render.interpolation != isovox_core::scene::ScalarInterpolation::Linear
@@ -308,7 +313,15 @@ fn sweep_case(
 
     // The grid, once per model: every mip level (the hierarchy needs them all).
     let spec = crate::grid_spec(&model, grid, scene);
-    let needs_grid = methods.iter().any(|m| GridMethod::of(*m).is_some());
+    // The kinds of grid the methods sample (with the boundary layer or without), each built once.
+    let mut kinds: Vec<bool> = methods
+        .iter()
+        .filter_map(|m| {
+            GridMethod::of(*m).map(|g| g.takes_boundary_layer() && scene.render.boundary_layer)
+        })
+        .collect();
+    kinds.sort_unstable();
+    kinds.dedup();
     let mut setup = vec![
         format!(
             "reference: CPU f64, step {} (half the smallest row), {REFERENCE_SUPERSAMPLING} supersampling steps, Newton tolerance 1e-9 of the model size, no frustum stop; {ref_note}",
@@ -339,7 +352,8 @@ fn sweep_case(
             scene.render.early_termination_alpha
         ),
     ];
-    if needs_grid {
+    for layer in kinds {
+        let spec = spec.with_boundary_layer(layer);
         let bar = crate::progress_bar(&format!("{}: voxelizing", case.stem));
         let builds = st.cache.builds;
         let source = st.cache.source.describe();
@@ -353,10 +367,16 @@ fn sweep_case(
         )?;
         bar.finish_and_clear();
         let (levels, bytes, seconds) = (g.levels, g.bytes, g.seconds);
+        let layer_voxels = g.stats.boundary_layer;
         let built = st.cache.builds > builds;
         let [nx, ny, nz] = spec.res;
         setup.push(format!(
-            "grid: {nx}x{ny}x{nz} voxels (V_d {:.5}), {} levels, {:.1} MiB, {} by the {}{}",
+            "grid {}: {nx}x{ny}x{nz} voxels (V_d {:.5}), {} levels, {:.1} MiB, {} by the {}{}",
+            if layer {
+                format!("with the boundary layer ({layer_voxels} voxels outside the model, for the methods with the spline's boundary)")
+            } else {
+                "without the boundary layer (for the methods with the grid's boundary)".to_string()
+            },
             spec.voxel_diagonal(0),
             levels,
             bytes as f64 / (1u64 << 20) as f64,
@@ -394,11 +414,11 @@ fn sweep_case(
             };
             let (set_gpu, io_gpu) = f32_settings(&set, &iopts, size_m);
             let grid = match gmeth {
-                Some(_) => Some(st.cache.get(
+                Some(m) => Some(st.cache.get(
                     ctx,
                     &st.gm,
                     &st.vox,
-                    &spec,
+                    &m.grid_spec(&spec, scene.render.boundary_layer),
                     spec.full_mip_count(),
                     &mut |_| {},
                 )?),

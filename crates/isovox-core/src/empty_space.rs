@@ -13,7 +13,9 @@
 //! centres). The march checks that bound before each jump, and skips only with linear
 //! interpolation (a cubic through two values can leave the interval they bound). What can still
 //! differ: Newton's warm start after a jump (a spline sample converges from further away, to
-//! within the same tolerance), and a thin or voxelized sample without grid data at a jump's end.
+//! within the same tolerance), a thin or voxelized sample without grid data at a jump's end, and
+//! a thin sample that touches the grid's boundary layer (its voxels outside the model hold the
+//! field's first-order extension, which can leave the interval by its second-order error).
 //!
 //! The intervals are bounds, never samples: per block, the geometry and the field are refined by
 //! knot insertion until each element is about a brick, and an element's world box (its control

@@ -943,6 +943,15 @@ pub struct RenderSettings {
     /// sub-steps. Needs `linear` interpolation. Written to a scene file only when on.
     #[serde(skip_serializing_if = "is_false")]
     pub pre_integration: bool,
+    /// The voxel grid's boundary layer (default on): voxels just outside the model hold the
+    /// field's first-order extension ([`crate::voxel::boundary_layer_value`]), so that a grid
+    /// sample inside the model near its boundary has data for all eight voxels it touches. For
+    /// the methods whose boundary is the spline's (thin, thick, their hybrids, the hierarchy);
+    /// off, those methods are the thesis' (thin skips such samples, thick takes the spline
+    /// there). Never for the voxelized methods, whose boundary is the grid's. Written to a
+    /// scene file only when off.
+    #[serde(skip_serializing_if = "is_true")]
+    pub boundary_layer: bool,
 }
 
 fn is_false(b: &bool) -> bool {
@@ -1025,6 +1034,7 @@ impl Default for RenderSettings {
             interpolation: ScalarInterpolation::Linear,
             empty_space_skipping: true,
             pre_integration: false,
+            boundary_layer: true,
         }
     }
 }

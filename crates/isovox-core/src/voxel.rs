@@ -10,12 +10,20 @@
 //! outside every block; mip levels average these pairs, so a coarse sample's second channel is the
 //! fraction of valid fine voxels and `first / second` is the mean field over them.
 //!
+//! The boundary layer ([`GridSpec::boundary_layer`], for thin and hybrid direct/thin): a sample
+//! inside the model near its boundary touches voxels whose centres lie outside it, so without
+//! data there thin has to skip it (thesis 5.2.1: the serrated artifacts of figure 5.1). With the
+//! layer, voxels within [`BOUNDARY_LAYER_REACH`] voxel diagonals of the model hold the field's
+//! first-order extension from the nearest point Newton reaches on the boundary
+//! ([`boundary_layer_value`]) and count as valid. Such a grid is only for methods whose
+//! boundary is the spline's: for the voxelized methods it would grow the model by a voxel.
+//!
 //! Seeding (so Newton converges in a few iterations): a coarse seed grid (1/4 of the resolution
 //! per axis, [`GridSpec::seed_res`]) is located first from the parameter-box centres of the Bezier
 //! elements whose control-point bounds contain its voxel centres; every fine voxel then starts from
 //! its coarse voxel's parameter, and falls back to the element centres.
 
-use crate::inversion::{InversionOptions, InversionStatus, invert};
+use crate::inversion::{Inversion, InversionOptions, InversionStatus, invert, newton_step};
 use crate::model::Model;
 use crate::volume::Aabb;
 use glam::DVec3;
@@ -46,6 +54,11 @@ impl Default for VoxelNewton {
 pub struct GridSpec {
     pub bbox: Aabb,
     pub res: [u32; 3],
+    /// Whether voxels just outside the model (within [`BOUNDARY_LAYER_REACH`] diagonals) hold
+    /// the field's extension and count as valid: for the methods whose boundary is the spline's
+    /// (thin, thick, their hybrids, the hierarchy), never for those whose boundary is the grid's
+    /// (voxelized, hybrid direct/voxelized). See [`boundary_layer_value`].
+    pub boundary_layer: bool,
 }
 
 impl GridSpec {
@@ -56,6 +69,22 @@ impl GridSpec {
         Self {
             bbox: bb.expanded(1e-6 * bb.diagonal()),
             res,
+            boundary_layer: false,
+        }
+    }
+    /// The same grid with or without the boundary layer.
+    pub fn with_boundary_layer(self, boundary_layer: bool) -> Self {
+        Self {
+            boundary_layer,
+            ..self
+        }
+    }
+    /// The reach of the boundary layer (model units; 0 without one).
+    pub fn boundary_layer_reach(&self) -> f64 {
+        if self.boundary_layer {
+            BOUNDARY_LAYER_REACH * self.voxel_diagonal(0)
+        } else {
+            0.0
         }
     }
 
@@ -87,6 +116,7 @@ impl GridSpec {
         GridSpec {
             bbox: self.bbox,
             res: self.seed_res(),
+            boundary_layer: false,
         }
     }
     /// The coarse voxel holding fine voxel `(i, j, k)`'s centre. Twin of `voxelize_voxels`.
@@ -136,6 +166,8 @@ pub struct VoxelStats {
     pub failed: u64,
     /// Newton runs started.
     pub runs: u64,
+    /// Voxels outside the model given the field's extension (the boundary layer).
+    pub boundary_layer: u64,
 }
 
 impl VoxelStats {
@@ -146,6 +178,7 @@ impl VoxelStats {
         self.max_iterations = self.max_iterations.max(o.max_iterations);
         self.failed += o.failed;
         self.runs += o.runs;
+        self.boundary_layer += o.boundary_layer;
     }
     pub fn mean_iterations(&self) -> f64 {
         self.iterations as f64 / self.voxels.max(1) as f64
@@ -206,13 +239,16 @@ fn candidates(model: &Model) -> Vec<(usize, Aabb, [f64; 3])> {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LocatedVoxel {
     pub found: Option<(usize, [f64; 3])>,
+    /// Where no run ended inside: the run that ended nearest to x, as (block, its end point).
+    pub nearest: Option<(usize, Inversion)>,
     pub capped: bool,
     pub iterations: u32,
     pub runs: u32,
 }
 
-/// Candidate 0 is `seed` (if any), candidate c >= 1 the centre of element c - 1 when its bound
-/// contains x; the first Newton run that ends inside wins. Twin of `locate_voxel` in
+/// Candidate 0 is `seed` (if any), candidate c >= 1 the centre of element c - 1 when its bound,
+/// grown by `reach` (at least the tolerance), contains x; the first Newton run that ends inside
+/// wins, else the run that ended nearest is kept. Twin of `locate_voxel` in
 /// `shaders/voxelize.wgsl`.
 fn locate_voxel(
     model: &Model,
@@ -220,8 +256,10 @@ fn locate_voxel(
     x: DVec3,
     seed: Option<(usize, [f64; 3])>,
     opts: &InversionOptions,
+    reach: f64,
 ) -> LocatedVoxel {
     let mut out = LocatedVoxel::default();
+    let margin = reach.max(opts.tol);
     let first = if seed.is_some() { 0 } else { 1 };
     for c in first..=cands.len() {
         let (b, s) = if c == 0 {
@@ -231,7 +269,7 @@ fn locate_voxel(
             }
         } else {
             let (b, bb, centre) = &cands[c - 1];
-            if !bb.expanded(opts.tol).contains(x) {
+            if !bb.expanded(margin).contains(x) {
                 continue;
             }
             (*b, *centre)
@@ -242,10 +280,32 @@ fn locate_voxel(
         out.capped |= inv.status == InversionStatus::NotConverged;
         if inv.status == InversionStatus::Inside {
             out.found = Some((b, inv.uvw));
+            out.nearest = None;
             break;
+        }
+        if out.nearest.is_none_or(|(_, n)| inv.distance < n.distance) {
+            out.nearest = Some((b, inv));
         }
     }
     out
+}
+
+/// How far outside the model the boundary layer reaches, in level-0 voxel diagonals. A sample
+/// inside the model touches voxels whose centres are at most one diagonal from it; Newton's end
+/// point on the boundary (the clamped solve) can be farther than the nearest point, hence 2.
+pub const BOUNDARY_LAYER_REACH: f64 = 2.0;
+
+/// The boundary layer's value at a voxel centre `x` outside the model: the field's first-order
+/// Taylor extension from the nearest Newton end point `p = phi(u)` on the boundary,
+/// `rho(u) + grad_u rho(u) . J(u)^-1 (x - p)`. Exact for a field affine in x on an affine map, so
+/// trilinear samples between the boundary and the first voxel centres inside are as accurate as
+/// inside. `None` where the extension is not finite. Twin of `boundary_layer_value` in
+/// `shaders/voxelize.wgsl`.
+pub fn boundary_layer_value(model: &Model, block: usize, inv: &Inversion, x: DVec3) -> Option<f64> {
+    let (rho, grad) = shown_field_gradient(model, block, inv.uvw);
+    let du = newton_step(inv.jac, x - inv.point, [true; 3]);
+    let v = rho + grad.dot(du);
+    v.is_finite().then_some(v)
 }
 
 /// Runs `f` on every voxel of `spec` in parallel over `threads` threads (z-slices interleaved).
@@ -303,31 +363,48 @@ pub fn voxelize_cpu(
     let cands = candidates(model);
     let coarse = spec.seed_grid();
     let seeds: Vec<Option<(usize, [f64; 3])>> = par_voxels(&coarse, threads, &|i, j, k| {
-        locate_voxel(model, &cands, coarse.centre(i, j, k), None, &opts).found
+        locate_voxel(model, &cands, coarse.centre(i, j, k), None, &opts, 0.0).found
     });
     let sr = coarse.res;
+    let reach = spec.boundary_layer_reach();
     let located: Vec<LocatedVoxel> = par_voxels(spec, threads, &|i, j, k| {
         let c = spec.seed_voxel(i, j, k);
         let seed = seeds[(c[0] + sr[0] * (c[1] + sr[1] * c[2])) as usize];
-        locate_voxel(model, &cands, spec.centre(i, j, k), seed, &opts)
+        locate_voxel(model, &cands, spec.centre(i, j, k), seed, &opts, reach)
     });
     let mut stats = VoxelStats::default();
+    let [nx, ny, _] = spec.res;
     let data = located
         .iter()
-        .map(|l| {
+        .enumerate()
+        .map(|(index, l)| {
             stats.voxels += 1;
             stats.iterations += l.iterations as u64;
             stats.max_iterations = stats.max_iterations.max(l.iterations);
             stats.runs += l.runs as u64;
-            match l.found {
-                Some((b, u)) => {
-                    stats.valid += 1;
-                    [shown_field(model, b, u) as f32, 1.0]
+            if let Some((b, u)) = l.found {
+                stats.valid += 1;
+                return [shown_field(model, b, u) as f32, 1.0];
+            }
+            stats.failed += l.capped as u64;
+            let layer = l
+                .nearest
+                .filter(|(_, n)| n.distance <= reach)
+                .and_then(|(b, n)| {
+                    let (i, nx, ny) = (index as u64, nx as u64, ny as u64);
+                    let x = spec.centre(
+                        (i % nx) as u32,
+                        ((i / nx) % ny) as u32,
+                        (i / (nx * ny)) as u32,
+                    );
+                    boundary_layer_value(model, b, &n, x)
+                });
+            match layer {
+                Some(v) => {
+                    stats.boundary_layer += 1;
+                    [v as f32, 1.0]
                 }
-                None => {
-                    stats.failed += l.capped as u64;
-                    [0.0, 0.0]
-                }
+                None => [0.0, 0.0],
             }
         })
         .collect();

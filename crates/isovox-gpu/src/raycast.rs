@@ -292,6 +292,27 @@ impl GridMethod {
     pub fn needs_intersections(self) -> bool {
         self != Self::Voxelized
     }
+    /// Whether the method takes a grid with the boundary layer
+    /// ([`isovox_core::voxel::boundary_layer_value`]): thin and hybrid direct/thin, which would
+    /// skip a grid sample whose voxels reach outside the model. Their boundary is the spline's, so
+    /// every grid sample lies inside the model, and the field's extension just outside is what
+    /// its trilinear stencil needs. Not thick, hybrid direct/thick and the hierarchy: they take
+    /// the spline there, which is more accurate than a first-order extension (case C on a
+    /// 24x24x96 grid: thick max dE 8.0, thin with the layer 11.9, thin without it 37.7). Not the
+    /// voxelized method and hybrid direct/voxelized: their boundary is the grid's validity (a
+    /// layer would grow the model by a voxel).
+    pub fn takes_boundary_layer(self) -> bool {
+        matches!(self, Self::ThinBoundaryAccurate | Self::HybridDirectThin)
+    }
+    /// The grid this method samples: `spec` with the boundary layer where `wanted` (the scene's
+    /// `boundary_layer`) and the method takes it.
+    pub fn grid_spec(
+        self,
+        spec: &isovox_core::voxel::GridSpec,
+        wanted: bool,
+    ) -> isovox_core::voxel::GridSpec {
+        spec.with_boundary_layer(wanted && self.takes_boundary_layer())
+    }
     /// The method a frame runs where the criterion's bounds over the model (`radius`: the
     /// pixel-frustum radius' `(min, max)`, [`crate::model::GpuFaces::radius_bounds`]) decide it for every
     /// sample against level 0's voxel diagonal `vd0`: a hybrid or the hierarchy whose criterion
@@ -735,6 +756,17 @@ impl Raycaster {
             what: "ray-casting".into(),
             message: "the model was uploaded without its boundary faces".into(),
         })?;
+        if let Some((g, m)) = grid
+            && g.spec.boundary_layer
+            && !m.takes_boundary_layer()
+        {
+            return Err(GpuError::Internal {
+                what: "ray-casting".into(),
+                message: format!(
+                    "{m:?} does not take the boundary layer (its grid must be built without it)"
+                ),
+            });
+        }
         let grid = match grid {
             Some((g, m)) if self.specialise => {
                 let radius = faces.radius_bounds(view);

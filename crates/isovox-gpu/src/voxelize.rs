@@ -452,7 +452,7 @@ impl Voxelizer {
                     spacing: [sp.x as f32, sp.y as f32, sp.z as f32, 0.0],
                     res: [nx, ny, nz, z0],
                     newton: [opts.newton.max_iters, opts.newton.max_halvings, count, 0],
-                    tol: [tol, 0.0, 0.0, 0.0],
+                    tol: [tol, grid_spec.boundary_layer_reach() as f32, 0.0, 0.0],
                     seed_res: [sr[0], sr[1], sr[2], 0],
                 };
                 ctx.scoped("voxelizing", || {
@@ -505,6 +505,7 @@ impl Voxelizer {
                         max_iterations: s[1],
                         failed: s[3] as u64,
                         runs: s[4] as u64,
+                        boundary_layer: s[5] as u64,
                     });
                 } else {
                     ctx.wait("locating the voxel seeds")?;
@@ -690,12 +691,15 @@ impl VoxelGrid {
     }
 }
 
-/// The grid a renderer keeps between frames: rebuilt only when the grid itself changes (its
-/// resolution or box, or more mip levels are needed), never for a new method, transfer function
-/// or camera (post-classification: the grid holds field values).
+/// The grids a renderer keeps between frames: rebuilt only when a grid itself changes (its
+/// resolution or box, or more mip levels are needed), never for a new transfer function or
+/// camera (post-classification: the grid holds field values). At most one grid of each kind,
+/// with the boundary layer and without (the methods with the spline's boundary and those with
+/// the grid's, [`crate::raycast::GridMethod::boundary_layer`]), so that a run over all methods
+/// builds each kind once.
 #[derive(Debug, Default)]
 pub struct GridCache {
-    grid: Option<VoxelGrid>,
+    grids: Vec<VoxelGrid>,
     /// Voxelizations run so far.
     pub builds: u32,
     /// Which voxelizer fills level 0.
@@ -766,7 +770,7 @@ impl GridCache {
     /// An empty cache whose grids `source` builds.
     pub fn with_source(source: VoxelSource) -> Self {
         Self {
-            grid: None,
+            grids: Vec::new(),
             builds: 0,
             source,
         }
@@ -782,31 +786,31 @@ impl GridCache {
         levels: u32,
         progress: &mut dyn FnMut(f32),
     ) -> Result<&VoxelGrid, GpuError> {
-        let fits = self
-            .grid
-            .as_ref()
-            .is_some_and(|g| g.spec == *spec && g.levels >= levels.min(spec.full_mip_count()));
-        if !fits {
-            self.grid = None;
-            let opts = VoxelizeOptions {
-                levels: Some(levels),
-                ..Default::default()
-            };
-            self.grid = Some(
-                self.source
-                    .build(ctx, model, voxelizer, spec, &opts, progress)?,
-            );
-            self.builds += 1;
-        }
-        self.grid.as_ref().ok_or_else(|| GpuError::Internal {
-            what: "the grid cache".into(),
-            message: "no grid".into(),
-        })
+        let fits = |g: &VoxelGrid| g.spec == *spec && g.levels >= levels.min(spec.full_mip_count());
+        let index = match self.grids.iter().position(fits) {
+            Some(i) => i,
+            None => {
+                // The grid of the same kind goes first (its memory before the new one's).
+                self.grids
+                    .retain(|g| g.spec.boundary_layer != spec.boundary_layer);
+                let opts = VoxelizeOptions {
+                    levels: Some(levels),
+                    ..Default::default()
+                };
+                let grid = self
+                    .source
+                    .build(ctx, model, voxelizer, spec, &opts, progress)?;
+                self.builds += 1;
+                self.grids.push(grid);
+                self.grids.len() - 1
+            }
+        };
+        Ok(&self.grids[index])
     }
 
-    /// Drops the grid (a new model).
+    /// Drops the grids (a new model).
     pub fn clear(&mut self) {
-        self.grid = None;
+        self.grids.clear();
     }
 }
 

@@ -3,7 +3,9 @@
 //!
 //! Gates: validity agrees on >= 99.9% of voxels and exactly on voxels whose 26 neighbours all have
 //! the same CPU validity (away from the boundary, where f32 vs f64 cannot flip the answer); the
-//! field differs by <= 1e-4 of the field range where both are valid.
+//! field differs by <= 1e-4 of the field range where both are valid, and by <= LAYER_TOL in the
+//! boundary layer (its value is a Taylor extension from Newton's end point on the boundary,
+//! which f32 and f64 runs reach differently).
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -12,6 +14,9 @@ use isovox_core::voxel::{GridSpec, VoxelNewton, downsample, voxelize_cpu};
 use isovox_gpu::device::test_context;
 use isovox_gpu::voxelize::{VoxelizeOptions, Voxelizer};
 use isovox_gpu::{GpuError, GpuModel};
+
+/// The boundary layer's GPU-vs-CPU gate, as a fraction of the field range.
+const LAYER_TOL: f64 = 1e-3;
 
 fn idx(i: u32, j: u32, k: u32, r: [u32; 3]) -> usize {
     (i + r[0] * (j + r[1] * k)) as usize
@@ -60,10 +65,11 @@ fn gpu_grid_matches_cpu_voxelization() {
             .into_iter()
             .filter(|(n, _)| n.contains("cylinder.g2") || n.contains("3d_uneven")),
     );
-    for (name, model) in models {
-        let gm = GpuModel::upload(&ctx, &model).unwrap();
+    for ((name, model), layer) in models.iter().flat_map(|m| [(m, false), (m, true)]) {
+        let name = format!("{name}{}", if layer { " (boundary layer)" } else { "" });
+        let gm = GpuModel::upload(&ctx, model).unwrap();
         let vox = Voxelizer::new(&ctx, &gm).unwrap();
-        let spec = GridSpec::for_model(&model, [40, 36, 32]);
+        let spec = GridSpec::for_model(model, [40, 36, 32]).with_boundary_layer(layer);
         let newton = VoxelNewton::default();
         let grid = vox
             .voxelize(
@@ -79,13 +85,15 @@ fn gpu_grid_matches_cpu_voxelization() {
             )
             .unwrap();
         let gpu = grid.read_level(&ctx, 0).unwrap();
-        let cpu = voxelize_cpu(&model, &spec, &newton, 2);
+        let cpu = voxelize_cpu(model, &spec, &newton, 2);
+        // Inside the model: the grid without the layer.
+        let inside = voxelize_cpu(model, &spec.with_boundary_layer(false), &newton, 2);
         assert_eq!(gpu.len(), cpu.data.len());
         let (lo, hi) = model.field_range().unwrap_or((0.0, 1.0));
         let range = (hi - lo).max(f64::MIN_POSITIVE);
         let cpu_valid: Vec<bool> = cpu.data.iter().map(|v| v[1] > 0.5).collect();
         let r = spec.res;
-        let (mut disagree, mut worst) = (0usize, 0.0f64);
+        let (mut disagree, mut worst, mut worst_layer) = (0usize, 0.0f64, 0.0f64);
         for k in 0..r[2] {
             for j in 0..r[1] {
                 for i in 0..r[0] {
@@ -100,6 +108,15 @@ fn gpu_grid_matches_cpu_voxelization() {
                         assert!(
                             !interior(&cpu_valid, r, i, j, k),
                             "{name}: validity differs away from the boundary at ({i},{j},{k}): GPU {g:?} CPU {c:?}"
+                        );
+                    } else if cpu_valid[n] && inside.data[n][1] < 0.5 {
+                        let e = (g[0] as f64 - c[0] as f64).abs() / range;
+                        worst_layer = worst_layer.max(e);
+                        assert!(
+                            e <= LAYER_TOL,
+                            "{name}: boundary layer at ({i},{j},{k}) GPU {} CPU {} ({e:e} of the range)",
+                            g[0],
+                            c[0]
                         );
                     } else if cpu_valid[n] {
                         let e = (g[0] as f64 - c[0] as f64).abs() / range;
@@ -116,9 +133,11 @@ fn gpu_grid_matches_cpu_voxelization() {
         }
         let total = gpu.len();
         eprintln!(
-            "{name}: {total} voxels, {} valid (CPU {}), {disagree} validity differences, worst field error {worst:.1e} of the range; GPU Newton mean {:.2} max {} iterations/voxel, {} failed; CPU mean {:.2}",
+            "{name}: {total} voxels, {} valid (CPU {}), {} in the layer (CPU {}), {disagree} validity differences, worst field error {worst:.1e} of the range, {worst_layer:.1e} in the layer; GPU Newton mean {:.2} max {} iterations/voxel, {} failed; CPU mean {:.2}",
             grid.stats.valid,
             cpu.stats.valid,
+            grid.stats.boundary_layer,
+            cpu.stats.boundary_layer,
             grid.stats.mean_iterations(),
             grid.stats.max_iterations,
             grid.stats.failed,
@@ -129,6 +148,7 @@ fn gpu_grid_matches_cpu_voxelization() {
             "{name}: validity differs on {disagree} of {total} voxels"
         );
         assert!(grid.stats.valid > 0 && grid.stats.voxels == total as u64);
+        assert_eq!(layer, grid.stats.boundary_layer > 0, "{name}: layer voxels");
         // The mip chain is the CPU downsample of the level above (twins; f32 on both sides).
         let mut above = gpu;
         for l in 1..grid.levels {
