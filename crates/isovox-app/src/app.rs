@@ -976,6 +976,13 @@ impl IsovoxApp {
                     VoxelResolution::PerAxis(dims)
                 };
             }
+            ui.checkbox(&mut self.settings.boundary_layer, "boundary layer")
+                .on_hover_text(
+                    "Thin and hybrid direct/thin: voxels just outside the model hold the \
+                     field's first-order extension, so samples near the boundary have grid \
+                     data instead of being skipped (thesis 5.2.1's artifacts). Off: the \
+                     thesis' grid",
+                );
         });
         let (bytes, levels) = self.voxel_memory();
         ui.weak(format!(
