@@ -749,6 +749,7 @@ fn render(
     let iopts = IntersectOptions::reference(size_m);
     let start = std::time::Instant::now();
     let mut grid_note = String::new();
+    let mut criterion_note = String::new();
     let (rgba, stats, overflow, unpaired, device) = if cpu {
         let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
         let img = render_cpu(&model, &tf, &view, &set, &iopts, scene.background, threads);
@@ -785,13 +786,29 @@ fn render(
             let (run, levels) = gmeth.plan(radius, &spec);
             (gmeth, spec, run, levels)
         });
-        if let Some((_, spec, None, _)) = &planned {
-            let r_max = radius.1;
-            grid_note = format!(
-                "; no grid built: {} never meets the criterion for this camera (pixel radius <= {r_max:.3e} < V_d {:.3e}), so it is the direct method",
-                method.name(),
-                spec.voxel_diagonal(0)
-            );
+        match &planned {
+            Some((_, spec, None, _)) => {
+                let r_max = radius.1;
+                grid_note = format!(
+                    "; no grid built: {} never meets the criterion for this camera (pixel radius <= {r_max:.3e} < V_d {:.3e}), so it is the direct method",
+                    method.name(),
+                    spec.voxel_diagonal(0)
+                );
+            }
+            Some((gmeth, spec, Some(run), _)) if method.is_hybrid() => {
+                criterion_note = format!(
+                    "; criterion: pixel radius {:.3e} to {:.3e} against V_d {:.3e}{}",
+                    radius.0,
+                    radius.1,
+                    spec.voxel_diagonal(0),
+                    if run != gmeth {
+                        format!(", always met: the {run:?} kernel")
+                    } else {
+                        String::new()
+                    }
+                );
+            }
+            _ => {}
         }
         let grid = match planned {
             Some((gmeth, spec, Some(_), levels)) => {
@@ -874,6 +891,7 @@ fn render(
                 times[times.len() / 2]
             );
         }
+        grid_note.push_str(&criterion_note);
         if let [per_sample, grid, spline] = frame.block_criteria
             && grid + spline > 0
         {

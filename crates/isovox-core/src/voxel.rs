@@ -308,16 +308,19 @@ pub fn boundary_layer_value(model: &Model, block: usize, inv: &Inversion, x: DVe
     v.is_finite().then_some(v)
 }
 
-/// Runs `f` on every voxel of `spec` in parallel over `threads` threads (z-slices interleaved).
+/// Runs `f` on every voxel of `spec` in parallel over `threads` threads (each a run of
+/// z-slices), each thread with statistics of its own, merged. Only `f`'s result is kept per
+/// voxel (for 512^3 a 200-byte Newton record per voxel would be 27 GB).
 fn par_voxels<T: Send + Copy + Default>(
     spec: &GridSpec,
     threads: usize,
-    f: &(dyn Fn(u32, u32, u32) -> T + Sync),
-) -> Vec<T> {
+    f: &(dyn Fn(u32, u32, u32, &mut VoxelStats) -> T + Sync),
+) -> (Vec<T>, VoxelStats) {
     let [nx, ny, nz] = spec.res;
     let plane = (nx * ny) as usize;
     let mut out = vec![T::default(); plane * nz as usize];
     let threads = threads.max(1);
+    let mut stats = VoxelStats::default();
     std::thread::scope(|s| {
         let mut slabs: Vec<(u32, &mut [T])> = out
             .chunks_mut(plane)
@@ -330,19 +333,30 @@ fn par_voxels<T: Send + Copy + Default>(
             let rest = slabs.split_off(per.min(slabs.len()));
             groups.push(std::mem::replace(&mut slabs, rest));
         }
-        for group in groups {
-            s.spawn(move || {
-                for (k, plane_out) in group {
-                    for j in 0..ny {
-                        for i in 0..nx {
-                            plane_out[(i + nx * j) as usize] = f(i, j, k);
+        let handles: Vec<_> = groups
+            .into_iter()
+            .map(|group| {
+                s.spawn(move || {
+                    let mut stats = VoxelStats::default();
+                    for (k, plane_out) in group {
+                        for j in 0..ny {
+                            for i in 0..nx {
+                                plane_out[(i + nx * j) as usize] = f(i, j, k, &mut stats);
+                            }
                         }
                     }
-                }
-            });
+                    stats
+                })
+            })
+            .collect();
+        for h in handles {
+            match h.join() {
+                Ok(s) => stats.merge(&s),
+                Err(panic) => std::panic::resume_unwind(panic),
+            }
         }
     });
-    out
+    (out, stats)
 }
 
 /// Voxelizes on the CPU (f64) over `threads` threads. Twin of `seed_pass` + `voxelize_voxels` in
@@ -362,52 +376,37 @@ pub fn voxelize_cpu(
     };
     let cands = candidates(model);
     let coarse = spec.seed_grid();
-    let seeds: Vec<Option<(usize, [f64; 3])>> = par_voxels(&coarse, threads, &|i, j, k| {
+    let (seeds, _) = par_voxels(&coarse, threads, &|i, j, k, _| {
         locate_voxel(model, &cands, coarse.centre(i, j, k), None, &opts, 0.0).found
     });
     let sr = coarse.res;
     let reach = spec.boundary_layer_reach();
-    let located: Vec<LocatedVoxel> = par_voxels(spec, threads, &|i, j, k| {
+    let (data, stats) = par_voxels(spec, threads, &|i, j, k, stats| {
         let c = spec.seed_voxel(i, j, k);
         let seed = seeds[(c[0] + sr[0] * (c[1] + sr[1] * c[2])) as usize];
-        locate_voxel(model, &cands, spec.centre(i, j, k), seed, &opts, reach)
+        let x = spec.centre(i, j, k);
+        let l = locate_voxel(model, &cands, x, seed, &opts, reach);
+        stats.voxels += 1;
+        stats.iterations += l.iterations as u64;
+        stats.max_iterations = stats.max_iterations.max(l.iterations);
+        stats.runs += l.runs as u64;
+        if let Some((b, u)) = l.found {
+            stats.valid += 1;
+            return [shown_field(model, b, u) as f32, 1.0];
+        }
+        stats.failed += l.capped as u64;
+        let layer = l
+            .nearest
+            .filter(|(_, n)| n.distance <= reach)
+            .and_then(|(b, n)| boundary_layer_value(model, b, &n, x));
+        match layer {
+            Some(v) => {
+                stats.boundary_layer += 1;
+                [v as f32, 1.0]
+            }
+            None => [0.0, 0.0],
+        }
     });
-    let mut stats = VoxelStats::default();
-    let [nx, ny, _] = spec.res;
-    let data = located
-        .iter()
-        .enumerate()
-        .map(|(index, l)| {
-            stats.voxels += 1;
-            stats.iterations += l.iterations as u64;
-            stats.max_iterations = stats.max_iterations.max(l.iterations);
-            stats.runs += l.runs as u64;
-            if let Some((b, u)) = l.found {
-                stats.valid += 1;
-                return [shown_field(model, b, u) as f32, 1.0];
-            }
-            stats.failed += l.capped as u64;
-            let layer = l
-                .nearest
-                .filter(|(_, n)| n.distance <= reach)
-                .and_then(|(b, n)| {
-                    let (i, nx, ny) = (index as u64, nx as u64, ny as u64);
-                    let x = spec.centre(
-                        (i % nx) as u32,
-                        ((i / nx) % ny) as u32,
-                        (i / (nx * ny)) as u32,
-                    );
-                    boundary_layer_value(model, b, &n, x)
-                });
-            match layer {
-                Some(v) => {
-                    stats.boundary_layer += 1;
-                    [v as f32, 1.0]
-                }
-                None => [0.0, 0.0],
-            }
-        })
-        .collect();
     CpuGrid {
         spec: *spec,
         data,
