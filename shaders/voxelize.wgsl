@@ -6,7 +6,10 @@
 //    parameter-box centres of the Bezier elements whose control-point bounds contain them, and
 //    stores (uvw, block) per coarse voxel (block = -1: not found).
 // 2. `voxelize_voxels` starts Newton at each voxel from its coarse voxel's parameter (a coherent
-//    guess: a few iterations), then, if that fails, from the element centres like pass 1.
+//    guess: a few iterations), then, if that fails, from the element centres like pass 1. With
+//    the boundary layer (vp.tol.y > 0: its reach) the element bounds grow by the reach, and a
+//    voxel outside the model within the reach of the nearest run's end point stores the field's
+//    first-order extension from there as valid (`boundary_layer_value`).
 // (Marching along x-lines and reusing the last parameter would be the other way to be coherent,
 // but a loop around Newton inside a loop over voxels miscompiles on lavapipe/LLVM 15.)
 

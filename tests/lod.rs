@@ -16,6 +16,7 @@ use common::*;
 use isovox::core::intersect::IntersectOptions;
 use isovox::core::raycast::{MarchSettings, View};
 use isovox::core::scene::{Camera, Scene};
+use isovox::core::voxel::GridSpec;
 use isovox::core::{Block, KnotVector, Model, SplineVolume};
 use isovox::gpu::raycast::{Frame, GridMethod, f32_settings};
 use isovox_eval::delta_e_image;
@@ -184,6 +185,38 @@ fn every_method_agrees_with_direct_on_the_control_case() {
             d.max
         );
     }
+    // Only thin and hybrid direct/thin take a grid with the boundary layer: with it the voxelized
+    // methods' model would grow by a voxel, and thick's spline samples would silently go.
+    let (set, io) = s.settings(&scene);
+    let layered = GridSpec::for_model(&s.model, [16; 3]).with_boundary_layer(true);
+    let g = s
+        .cache
+        .get(&s.ctx, &s.gm, &s.vox, &layered, 1, &mut |_| {})
+        .unwrap();
+    for m in ALL_GRID {
+        let r = s.rc.render_grid(
+            &s.ctx,
+            &s.gm,
+            g,
+            m,
+            &view,
+            &set,
+            &io,
+            &tf,
+            scene.background,
+            &mut |_| {},
+        );
+        match r {
+            Err(e) => assert!(
+                !m.takes_boundary_layer() && e.to_string().contains("boundary layer"),
+                "{m:?}: {e}"
+            ),
+            Ok(_) => assert!(
+                m.takes_boundary_layer(),
+                "{m:?} rendered with a grid with the boundary layer, which it does not take"
+            ),
+        }
+    }
 }
 
 /// Thesis 5.2.1 and what the boundary layer changes. Without the layer (the thesis' grid) thin
@@ -328,7 +361,7 @@ fn per_block_criterion_decisions_match_the_per_sample_test() {
     s.cache = GridCache::with_source(VoxelSource::auto(&gpu.ctx, std::sync::Arc::new(model)));
     let view = View::with_size(&scene.camera, 48, 36);
     let res = [112, 56, 80];
-    let spec = isovox::core::voxel::GridSpec::for_model(&s.model, res);
+    let spec = GridSpec::for_model(&s.model, res);
     let faces = s.gm.faces.as_ref().unwrap();
     let m = GridMethod::HybridDirectThin;
     // Mixed for the frame, so the frame is no specialised method.
