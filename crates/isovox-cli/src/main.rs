@@ -70,6 +70,10 @@ enum Command {
         /// Output directory.
         #[arg(short, long)]
         out: PathBuf,
+        /// Grids without the boundary layer: thin and hybrid direct/thin as in the thesis (the
+        /// scene's `render.boundary_layer = false`).
+        #[arg(long)]
+        no_boundary_layer: bool,
     },
     /// CIEDE2000 colour difference of two images of the same size (all pixels): max, mean, variance.
     Diff(DiffArgs),
@@ -282,7 +286,14 @@ fn run(cli: Cli) -> Result<()> {
             grid,
             size,
             out,
-        } => methods(input.as_deref().unwrap_or(DEFAULT_SCENE), grid, size, &out),
+            no_boundary_layer,
+        } => methods(
+            input.as_deref().unwrap_or(DEFAULT_SCENE),
+            grid,
+            size,
+            &out,
+            no_boundary_layer,
+        ),
         Command::Render {
             input,
             method,
@@ -1004,13 +1015,15 @@ fn methods(
     grid: Option<Resolution>,
     size: Option<[u32; 2]>,
     out: &std::path::Path,
+    no_boundary_layer: bool,
 ) -> Result<()> {
     use isovox_core::intersect::{IntersectOptions, PatchSet};
     use isovox_core::raycast::{MarchSettings, View, render_cpu};
     use isovox_core::scene::Method;
     use isovox_gpu::raycast::{GridMethod, f32_settings};
-    let (scene, model, warnings) =
+    let (mut scene, model, warnings) =
         scene_for(input, None, None, None).with_context(|| format!("cannot load {input}"))?;
+    scene.render.boundary_layer &= !no_boundary_layer;
     for w in &warnings {
         eprintln!("warning: {w}");
     }

@@ -235,3 +235,37 @@ fn sweep_rejects_bad_arguments() {
     assert!(!ok && err.contains("missing.toml"), "{err}");
     let _ = std::fs::remove_dir_all(o);
 }
+
+/// The boundary layer is built for thin (the default), not with `--no-boundary-layer`, and never
+/// for the voxelized method; `render` says which, with the layer's voxel count.
+#[test]
+fn render_builds_the_boundary_layer_only_where_it_is_taken() {
+    let dir = std::env::temp_dir().join(format!("isovox-cli-layer-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("x.png");
+    let out = out.to_str().unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["render", "--size", "64x48", "--grid", "16", "-o", out];
+        args.extend_from_slice(extra);
+        let (ok, stdout, stderr) = isovox(&args);
+        assert!(ok, "render {extra:?} failed: {stderr}");
+        format!("{stdout}{stderr}")
+    };
+    let layered = run(&["--method", "thin_boundary_accurate"]);
+    let count: u64 = layered
+        .split("boundary layer of ")
+        .nth(1)
+        .and_then(|s| s.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no layer reported: {layered}"));
+    assert!(count > 0, "{layered}");
+    for extra in [
+        &["--method", "thin_boundary_accurate", "--no-boundary-layer"][..],
+        &["--method", "voxelized"][..],
+        &["--method", "thick_boundary_accurate"][..],
+    ] {
+        let text = run(extra);
+        assert!(text.contains("no boundary layer"), "{extra:?}: {text}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
