@@ -317,7 +317,10 @@ fn sweep_case(
     let mut kinds: Vec<bool> = methods
         .iter()
         .filter_map(|m| {
-            GridMethod::of(*m).map(|g| g.takes_boundary_layer() && scene.render.boundary_layer)
+            GridMethod::of(*m).map(|g| {
+                g.grid_spec(&spec, scene.render.boundary_layer)
+                    .boundary_layer
+            })
         })
         .collect();
     kinds.sort_unstable();
@@ -373,9 +376,9 @@ fn sweep_case(
         setup.push(format!(
             "grid {}: {nx}x{ny}x{nz} voxels (V_d {:.5}), {} levels, {:.1} MiB, {} by the {}{}",
             if layer {
-                format!("with the boundary layer ({layer_voxels} voxels outside the model, for the methods with the spline's boundary)")
+                format!("with the boundary layer ({layer_voxels} voxels outside the model, for thin and hybrid direct/thin)")
             } else {
-                "without the boundary layer (for the methods with the grid's boundary)".to_string()
+                "without the boundary layer (for the other grid methods)".to_string()
             },
             spec.voxel_diagonal(0),
             levels,

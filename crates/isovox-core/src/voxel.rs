@@ -55,9 +55,10 @@ pub struct GridSpec {
     pub bbox: Aabb,
     pub res: [u32; 3],
     /// Whether voxels just outside the model (within [`BOUNDARY_LAYER_REACH`] diagonals) hold
-    /// the field's extension and count as valid: for the methods whose boundary is the spline's
-    /// (thin, thick, their hybrids, the hierarchy), never for those whose boundary is the grid's
-    /// (voxelized, hybrid direct/voxelized). See [`boundary_layer_value`].
+    /// the field's extension and count as valid: for thin and hybrid direct/thin, never for the
+    /// methods whose boundary is the grid's (voxelized, hybrid direct/voxelized) or that take the
+    /// spline where the grid has no data (thick, hybrid direct/thick, the hierarchy). See
+    /// [`boundary_layer_value`].
     pub boundary_layer: bool,
 }
 

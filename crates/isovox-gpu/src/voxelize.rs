@@ -694,9 +694,8 @@ impl VoxelGrid {
 /// The grids a renderer keeps between frames: rebuilt only when a grid itself changes (its
 /// resolution or box, or more mip levels are needed), never for a new transfer function or
 /// camera (post-classification: the grid holds field values). At most one grid of each kind,
-/// with the boundary layer and without (the methods with the spline's boundary and those with
-/// the grid's, [`crate::raycast::GridMethod::boundary_layer`]), so that a run over all methods
-/// builds each kind once.
+/// with the boundary layer and without ([`crate::raycast::GridMethod::takes_boundary_layer`]),
+/// so that a run over all methods builds each kind once.
 #[derive(Debug, Default)]
 pub struct GridCache {
     grids: Vec<VoxelGrid>,
