@@ -51,12 +51,10 @@ fn eval_points(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let q = eval_queries[i];
     let b = blocks[u32(q.uvw_block.w)];
-    var cache = empty_cache();
-    let e = spline_eval(b.geometry, q.uvw_block.xyz, geometry_orders(), &cache);
+    let e = spline_eval(b.geometry, q.uvw_block.xyz, geometry_orders());
     var f = 0.0;
     if b.field.n.w > 0u {
-        cache = empty_cache();
-        f = spline_eval(b.field, q.uvw_block.xyz, field_orders(), &cache).value.x;
+        f = spline_eval(b.field, q.uvw_block.xyz, field_orders()).value.x;
     }
     eval_results[i] = EvalResult(vec4<f32>(e.value, 0.0), vec4<f32>(e.du, 0.0), vec4<f32>(e.dv, 0.0), vec4<f32>(e.dw, f));
 }
@@ -69,7 +67,6 @@ fn invert_points(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let q = invert_queries[i];
     let b = blocks[u32(q.x_block.w)];
-    var cache = empty_cache();
-    let inv = invert_newton(b.geometry, q.x_block.xyz, q.seed.xyz, params.max_iters, params.tol, params.max_halvings, &cache);
+    let inv = invert_newton(b.geometry, q.x_block.xyz, q.seed.xyz, params.max_iters, params.tol, params.max_halvings);
     invert_results[i] = InvertResult(vec4<f32>(inv.uvw, inv.distance), vec4<u32>(inv.iterations, inv.status, 0u, 0u));
 }

@@ -40,6 +40,15 @@ struct Element {
 @group(0) @binding(0) var<uniform> model_info: ModelInfo;
 @group(0) @binding(1) var<storage, read> blocks: array<Block>;
 @group(0) @binding(2) var<storage, read> knots: array<f32>;
-// Homogeneous control values: (w*x, w*y, w*z, w) for geometry, (w*f, 0, 0, w) for fields.
-@group(0) @binding(3) var<storage, read> coefs: array<vec4<f32>>;
+// Homogeneous control values: (w*x, w*y, w*z, w) for geometry, (w*f, 0, 0, w) for fields, as the
+// bits of their f32s in rows of COEF_TEXELS_WIDTH texels (gpu_types.rs `PackedModel::coef_texels`).
+// A texture, not storage: on lavapipe a texel fetch gathers the eight lanes of a SIMD group at
+// once, a storage read loads them one by one, and an evaluation's time is its reads.
+@group(0) @binding(3) var coef_texels: texture_2d<u32>;
+const COEF_TEXELS_WIDTH: u32 = 4096u;
 @group(0) @binding(4) var<storage, read> elements: array<Element>;
+
+// Control value i (`PackedModel::coefs[i]`).
+fn coef(i: u32) -> vec4<f32> {
+    return bitcast<vec4<f32>>(textureLoad(coef_texels, vec2<u32>(i % COEF_TEXELS_WIDTH, i / COEF_TEXELS_WIDTH), 0));
+}

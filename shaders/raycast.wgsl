@@ -152,7 +152,8 @@ const MS_AFTER_GRID: u32 = 4u;
 // ray_stats.w: set where a loop ended without any of its reasons (the driver's loop limit).
 const STATS_TRUNCATED: u32 = 0x80000000u;
 
-// A segment: x = lambda in, y = lambda out, z = block (f32), w unused; then uvw in, uvw out.
+// A segment: x = lambda in, y = lambda out, z = block (f32), w unused; then uvw in, uvw out, their
+// w the shown field there where `segment_fields` evaluated it, else 0.
 struct GpuSegment {
     span: vec4<f32>,
     uvw_in: vec4<f32>,
@@ -670,6 +671,36 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
     n_pairs = 0u;
 }
 
+// The shown field at every segment's in and out points (GpuSegment uvw_in.w, uvw_out.w), after
+// pass 1, for the march variants with BOUNDARY_POINTS_ONLY, which read it there: their march loop
+// then carries no spline code (lavapipe runs the whole loop body for every sample of a lane group
+// where one lane takes a branch, so a field evaluation that only the in and out points need cost
+// the grid samples too; case B: the thin march 2x the voxelized one). A kernel of its own: inside
+// pass 1, whose hit lists fill the private memory, the same evaluations cost as much again.
+@compute @workgroup_size(16, 16)
+fn segment_fields(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
+    let gid = tile_pixel(wg.x, lid.xy);
+    let w = u32(view.lens.z);
+    if gid.x >= w || gid.y >= u32(view.lens.w) {
+        return;
+    }
+    let pixel = gid.x + w * gid.y;
+    let slot = pixel - mp.chunk.w;
+    let n = seg_info[pixel].x;
+    // One evaluation site: 2 per segment.
+    for (var k = 0u; k < 2u * n; k++) {
+        let at = slot * MAX_SEGMENTS + k / 2u;
+        let sg = segments[at];
+        let out = (k & 1u) != 0u;
+        let f = shown_field(blocks[u32(sg.span.z)], select(sg.uvw_in.xyz, sg.uvw_out.xyz, out));
+        if out {
+            segments[at].uvw_out.w = f;
+        } else {
+            segments[at].uvw_in.w = f;
+        }
+    }
+}
+
 // Pairs written by `pair_store` for the current invocation (reset at the end of the pass).
 var<private> n_pairs: u32 = 0u;
 
@@ -967,7 +998,7 @@ const M_LOD: u32 = 7u;
 // The thin method without cut faces, shading or Hermite slopes takes the spline only at the in
 // and out points and needs only the field there: no evaluation of phi in its kernel (case B,
 // step 0.008, a 96^3 grid: the frame 64.6 -> 53.3 ms, pass 1 and the march). Set by the host
-// (raycast.rs `MarchVariant::boundary_points_only`), which also decides ELEMENT_CACHE from it.
+// (raycast.rs `MarchVariant::boundary_points_only`).
 override BOUNDARY_POINTS_ONLY: bool = false;
 
 struct GridParams {
@@ -1114,9 +1145,6 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     if (st.cursor.w & MS_DONE) != 0u {
         return;
     }
-    // The last elements of the map and of the field this ray read (spline.wgsl `ElementCache`).
-    var map_cache = empty_cache();
-    var field_cache = empty_cache();
     var acc: Accum;
     acc.rgb = st.acc.xyz;
     acc.alpha = st.acc.w;
@@ -1135,6 +1163,9 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     var b = 0u;
     var span = vec2<f32>(0.0);
     var uvw_out = vec3<f32>(0.0);
+    // BOUNDARY_POINTS_ONLY: the field at the segment's in and out points (`segment_fields`).
+    var s_in = 0.0;
+    var s_out = 0.0;
     // The segment ends on a clipping plane (a Newton sample there, not its out point).
     var cut_out = false;
     if i > 0u {
@@ -1146,6 +1177,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             cut_out = span.y < sg.span.y;
             b = u32(sg.span.z);
             uvw_out = sg.uvw_out.xyz;
+            s_out = sg.uvw_out.w;
         }
     }
     // Hybrids and LOD: the grid level in use (0 = spline); thick: the last sample was a grid one.
@@ -1188,6 +1220,8 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 b = u32(sg.span.z);
                 p = sg.uvw_in.xyz;
                 uvw_out = sg.uvw_out.xyz;
+                s_in = sg.uvw_in.w;
+                s_out = sg.uvw_out.w;
                 have_prev = false;
                 after_grid = false;
                 if CLIP_PLANES > 0u && !(span.x <= span.y) {
@@ -1231,7 +1265,9 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         // The field's derivative along the ray (HERMITE).
         var slope = 0.0;
         var valid = true;
-        var spline = boundary || use_level == 0u;
+        // (Never for the voxelized method: with METHOD a constant its kernel then carries no
+        // spline code, whose texel fetches would cost it even untaken.)
+        var spline = !voxelized && (boundary || use_level == 0u);
         // Thick: a spline sample where the grid has no data.
         var fallback = false;
         if METHOD != M_DIRECT && !spline {
@@ -1287,10 +1323,11 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             var jac = mat3x3<f32>();
             if BOUNDARY_POINTS_ONLY {
                 // Thin: a spline sample is an in or out point, whose parameter pass 1 found and
-                // whose point is the hit (x = g); without a gradient nothing needs phi there.
+                // whose point is the hit (x = g); without a gradient nothing needs phi there,
+                // and `segment_fields` evaluated the field there.
                 p = seed;
             } else {
-                let inv = invert_newton(blocks[b].geometry, g, seed, iters, max(mp.f.w, frustum), 4u, &map_cache);
+                let inv = invert_newton(blocks[b].geometry, g, seed, iters, max(mp.f.w, frustum), 4u);
                 p = inv.uvw;
                 // An in or out point (no iteration) is its hit, as with BOUNDARY_POINTS_ONLY.
                 x = select(inv.point, g, boundary && !(first && cut_in));
@@ -1311,8 +1348,10 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                     p = r.next_seed;
                 }
             }
-            if SHADING || HERMITE {
-                let fg = shown_field_grad(blocks[b], field_p, &field_cache);
+            if BOUNDARY_POINTS_ONLY {
+                s = select(s_in, s_out, spline_out);
+            } else if SHADING || HERMITE {
+                let fg = shown_field_grad(blocks[b], field_p);
                 s = fg.x;
                 let grad = world_gradient(jac, fg.yzw);
                 if SHADING {
@@ -1320,7 +1359,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 }
                 slope = dot(grad, d);
             } else {
-                s = shown_field(blocks[b], field_p, &field_cache);
+                s = shown_field(blocks[b], field_p);
             }
             spline_samples += 1u;
             after_grid = false;

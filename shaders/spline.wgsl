@@ -138,37 +138,14 @@ struct SplinePoint {
     dw: vec3<f32>,
 }
 
-// The control values of the element an evaluation last read, kept by its caller (one per spline
-// it evaluates): consecutive samples of a ray and Newton's iterates mostly stay in one element.
-// On with ELEMENT_CACHE, which the host sets on a CPU adapter for the methods that sample the
-// spline along the ray (raycast.rs `MarchVariant::samples_spline_along_ray`): there (lavapipe)
-// every storage read is a load per lane, and the cache took the direct method from 101 to 80 ms
-// in case B and from 472 to 382 ms in case C, the same pixels. Off where each evaluation is
-// mostly in another element: the in and out points of thin and thick (+2-14% with it) and the
-// voxelizer's runs (its compute shader on lavapipe, 96^3 of the bar: 9.3 -> 15.0 s with it).
-// Off on GPUs, whose reads hit cache lines and whose registers a 1 KB private array would take
-// (not measured: no GPU here). Elements of up to CACHED_VALUES control values (cubic in all
-// three directions) are cached, larger ones read at every evaluation. `first` = NO_ELEMENT:
-// empty.
-override ELEMENT_CACHE: bool = false;
-const CACHED_VALUES: u32 = 64u;
-const NO_ELEMENT: u32 = 0xffffffffu;
-
-struct ElementCache {
-    first: u32,
-    h: array<vec4<f32>, CACHED_VALUES>,
-}
-
-fn empty_cache() -> ElementCache {
-    var c: ElementCache;
-    c.first = NO_ELEMENT;
-    return c;
-}
-
 // bezier.rs `BezierVolume::eval_d1`: clamp, elements, bases, the homogeneous sum row by row, the
 // quotient rule. `order`: the orders the spline's role is packed at (`geometry_orders`,
-// `field_orders`), constants at every call site; `cache`: one per spline the caller evaluates.
-fn spline_eval(s: SplineDesc, uvw_in: vec3<f32>, order: vec3<u32>, cache: ptr<function, ElementCache>) -> SplinePoint {
+// `field_orders`), constants at every call site. The control values are texel fetches
+// (model.wgsl `coef`), read where they are used: a copy of the element's values in private
+// memory (an element cache, kept across a ray's samples) paid while they were storage reads,
+// and cost once they were texels (direct method: case B 49.6 -> 44.2 ms, C 189 -> 170 ms,
+// D 663 -> 477 ms without it).
+fn spline_eval(s: SplineDesc, uvw_in: vec3<f32>, order: vec3<u32>) -> SplinePoint {
     let uvw = clamp_param(s, uvw_in);
     let eu = axis_basis(s, 0u, uvw.x, order.x);
     let ev = axis_basis(s, 1u, uvw.y, order.y);
@@ -178,13 +155,6 @@ fn spline_eval(s: SplineDesc, uvw_in: vec3<f32>, order: vec3<u32>, cache: ptr<fu
     let bw = ew.basis;
     let first = s.offs.w
         + (eu.element + s.n.x * (ev.element + s.n.y * ew.element)) * (order.x * order.y * order.z);
-    let cached = ELEMENT_CACHE && order.x * order.y * order.z <= CACHED_VALUES;
-    if cached && first != (*cache).first {
-        for (var q = 0u; q < order.x * order.y * order.z; q++) {
-            (*cache).h[q] = coefs[first + q];
-        }
-        (*cache).first = first;
-    }
     var a0 = vec4<f32>(0.0);
     var au = vec4<f32>(0.0);
     var av = vec4<f32>(0.0);
@@ -198,12 +168,7 @@ fn spline_eval(s: SplineDesc, uvw_in: vec3<f32>, order: vec3<u32>, cache: ptr<fu
             var ru = vec4<f32>(0.0);
             let row = order.x * (b + order.y * c);
             for (var a = 0u; a < order.x; a++) {
-                var h: vec4<f32>;
-                if cached {
-                    h = (*cache).h[row + a];
-                } else {
-                    h = coefs[first + row + a];
-                }
+                let h = coef(first + row + a);
                 r0 += bu.b[a] * h;
                 ru += bu.db[a] * h;
             }
@@ -283,7 +248,7 @@ struct Inversion {
 // result verified by the residual. Written as one loop with a single evaluation site (a trial
 // point is either accepted, giving the next Newton step, or halved), which keeps the inlined
 // code and its private memory small.
-fn invert_newton(s: SplineDesc, x: vec3<f32>, seed: vec3<f32>, max_iters: u32, tol: f32, max_halvings: u32, cache: ptr<function, ElementCache>) -> Inversion {
+fn invert_newton(s: SplineDesc, x: vec3<f32>, seed: vec3<f32>, max_iters: u32, tol: f32, max_halvings: u32) -> Inversion {
     let lo = vec3<f32>(domain_lo(s, 0u), domain_lo(s, 1u), domain_lo(s, 2u));
     let hi = vec3<f32>(domain_hi(s, 0u), domain_hi(s, 1u), domain_hi(s, 2u));
     var u = clamp_param(s, seed);
@@ -297,7 +262,7 @@ fn invert_newton(s: SplineDesc, x: vec3<f32>, seed: vec3<f32>, max_iters: u32, t
     var jac_u = mat3x3<f32>();
     loop {
         let cand = clamp_param(s, u + t * step);
-        let e = spline_eval(s, cand, geometry_orders(), cache);
+        let e = spline_eval(s, cand, geometry_orders());
         let rc = x - e.value;
         let fc = dot(rc, rc);
         if fc < f {
@@ -366,9 +331,9 @@ fn refine_parameter(s: SplineDesc, x: vec3<f32>, ahead: vec3<f32>, inv: Inversio
 
 // voxel.rs `shown_field`: the field a block shows at uvw: its field, or the parameter w
 // normalised to its domain (the voxelizer and the ray-caster alike).
-fn shown_field(b: Block, uvw: vec3<f32>, cache: ptr<function, ElementCache>) -> f32 {
+fn shown_field(b: Block, uvw: vec3<f32>) -> f32 {
     if b.field.n.w > 0u {
-        return spline_eval(b.field, uvw, field_orders(), cache).value.x;
+        return spline_eval(b.field, uvw, field_orders()).value.x;
     }
     let lo = domain_lo(b.geometry, 2u);
     let hi = domain_hi(b.geometry, 2u);
@@ -376,9 +341,9 @@ fn shown_field(b: Block, uvw: vec3<f32>, cache: ptr<function, ElementCache>) -> 
 }
 
 // voxel.rs `shown_field_gradient`: the shown field and its parameter gradient (yzw).
-fn shown_field_grad(b: Block, uvw: vec3<f32>, cache: ptr<function, ElementCache>) -> vec4<f32> {
+fn shown_field_grad(b: Block, uvw: vec3<f32>) -> vec4<f32> {
     if b.field.n.w > 0u {
-        let e = spline_eval(b.field, uvw, field_orders(), cache);
+        let e = spline_eval(b.field, uvw, field_orders());
         return vec4<f32>(e.value.x, e.du.x, e.dv.x, e.dw.x);
     }
     let lo = domain_lo(b.geometry, 2u);

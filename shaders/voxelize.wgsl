@@ -65,8 +65,6 @@ fn locate_voxel(x: vec3<f32>, have_seed: bool, seed_block: u32, seed_uvw: vec3<f
     out.nearest.distance = 3.4e38;
     out.nearest_block = 0u;
     let n_elements = model_info.counts.y;
-    // The map's last element, kept across the runs (spline.wgsl `ElementCache`).
-    var cache = empty_cache();
     for (var c = select(1u, 0u, have_seed); c <= n_elements; c++) {
         var b = seed_block;
         var seed = seed_uvw;
@@ -78,7 +76,7 @@ fn locate_voxel(x: vec3<f32>, have_seed: bool, seed_block: u32, seed_uvw: vec3<f
             b = bitcast<u32>(el.bbox_min.w);
             seed = el.centre.xyz;
         }
-        let inv = invert_newton(blocks[b].geometry, x, seed, vp.newton.x, tol, vp.newton.y, &cache);
+        let inv = invert_newton(blocks[b].geometry, x, seed, vp.newton.x, tol, vp.newton.y);
         out.iterations += inv.iterations;
         out.runs += 1u;
         out.capped = out.capped || inv.status == INV_NOT_CONVERGED;
@@ -100,8 +98,7 @@ fn locate_voxel(x: vec3<f32>, have_seed: bool, seed_block: u32, seed_uvw: vec3<f
 // Newton end point p = phi(u) on the boundary to x, rho(u) + grad_u rho(u) . J(u)^-1 (x - p);
 // vec2(value, 1) where it is finite, else vec2(0).
 fn boundary_layer_value(b: Block, inv: Inversion, x: vec3<f32>) -> vec2<f32> {
-    var cache = empty_cache();
-    let f = shown_field_grad(b, inv.uvw, &cache);
+    let f = shown_field_grad(b, inv.uvw);
     let du = newton_step(inv.jac, x - inv.point, vec3<bool>(true));
     let v = f.x + dot(f.yzw, du);
     if abs(v) <= 3.4e38 {
@@ -149,8 +146,7 @@ fn voxelize_voxels(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
     let loc = locate_voxel(x, s.w >= 0.0, u32(max(s.w, 0.0)), s.xyz, reach);
     var value = vec4<f32>(0.0);
     if loc.found {
-        var field_cache = empty_cache();
-        value = vec4<f32>(shown_field(blocks[loc.block], loc.uvw, &field_cache), 1.0, 0.0, 0.0);
+        value = vec4<f32>(shown_field(blocks[loc.block], loc.uvw), 1.0, 0.0, 0.0);
         atomicAdd(&stats[2], 1u);
     } else {
         if loc.capped {

@@ -165,21 +165,21 @@ fn sanity_background_opaque_and_resolution() {
     }
 }
 
-/// The caches of control values (`PATCH_CACHE` in faces.wgsl, `ELEMENT_CACHE` in spline.wgsl,
-/// on by default on a CPU adapter) change only where the control values are read from: with and
-/// without them pass 1 and the direct, hybrid and thick marches give the same pixels and the
-/// same sample counts, bit for bit. Case A switches from the spline to the grid inside the bar;
-/// case D's rays cross many blocks (the cache must not carry one block's element into another).
+/// Pass 1's cache of a patch's control points (`PATCH_CACHE` in faces.wgsl, on by default on a
+/// CPU adapter) changes only where the control points are read from: with and without it pass 1
+/// and the direct, hybrid and thick marches give the same pixels and the same sample counts, bit
+/// for bit. Case A switches from the spline to the grid inside the bar; case D's rays cross many
+/// blocks (the cache must not carry one patch's points into another's Newton run).
 #[test]
-fn the_caches_of_control_values_change_no_pixel() {
+fn the_patch_cache_changes_no_pixel() {
     use isovox::gpu::raycast::{GridMethod, Raycaster};
     let Some(gpu) = Gpu::new() else { return };
     for name in ["case_a_switchover.toml", "case_d_multiblock.toml"] {
         let (scene, model, tf) = scene(name);
         let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
         let mut setup = Setup::new(&gpu.ctx, model);
-        let mut other = Raycaster::with_element_cache(&gpu.ctx, &setup.gm, false).unwrap();
-        setup.rc = Raycaster::with_element_cache(&gpu.ctx, &setup.gm, true).unwrap();
+        let mut other = Raycaster::with_patch_cache(&gpu.ctx, &setup.gm, false).unwrap();
+        setup.rc = Raycaster::with_patch_cache(&gpu.ctx, &setup.gm, true).unwrap();
         for method in [
             None,
             Some(GridMethod::HybridDirectThin),

@@ -171,6 +171,23 @@ impl PackedModel {
             .sum()
     }
 
+    /// The control values as the rows of an `Rgba32Uint` texture [`COEF_TEXELS_WIDTH`] wide (the
+    /// bits of every f32 as they are), the last row padded with zeros: WGSL `coef`
+    /// (`shaders/model.wgsl`). A texture, not a storage buffer: on lavapipe a texel fetch
+    /// gathers the eight lanes of a SIMD group at once, where a storage read loads them one by
+    /// one, and an evaluation's time is its reads.
+    pub fn coef_texels(&self) -> Vec<[u32; 4]> {
+        let mut t: Vec<[u32; 4]> = self.coefs.iter().map(|c| c.map(f32::to_bits)).collect();
+        let rows = Self::coef_rows(t.len() as u64) as usize;
+        t.resize(rows * COEF_TEXELS_WIDTH, [0; 4]);
+        t
+    }
+
+    /// Rows of [`PackedModel::coef_texels`] for `values` control values (at least 1).
+    pub fn coef_rows(values: u64) -> u64 {
+        values.div_ceil(COEF_TEXELS_WIDTH as u64).max(1)
+    }
+
     /// Appends `v` in Bezier form, elevated to `order`, rebased by `origin` (geometry maps).
     fn push_spline(&mut self, v: &SplineVolume, origin: DVec3, order: [u32; 3]) -> GpuSpline {
         // The volume's own cached form where it has one (the CPU evaluates the same), extracted
@@ -391,3 +408,5 @@ impl PackedFaces {
 pub const PATCH_TEXELS: usize = size_of::<GpuPatch>() / 16;
 /// Width of the face texture (WGSL `FACE_TEXELS_WIDTH`; keep in sync).
 pub const FACE_TEXELS_WIDTH: usize = 4096;
+/// Width of the control-value texture (WGSL `COEF_TEXELS_WIDTH`; keep in sync).
+pub const COEF_TEXELS_WIDTH: usize = 4096;

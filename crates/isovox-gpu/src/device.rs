@@ -177,10 +177,10 @@ impl GpuContext {
         self.info.name.contains("llvmpipe").then_some(65535)
     }
 
-    /// Whether the spline kernels keep the control values of the element they last read in
-    /// private memory (`ELEMENT_CACHE` in `shaders/spline.wgsl`): on a CPU adapter, where every
-    /// storage read is a load per lane (lavapipe), not on a GPU.
-    pub fn caches_elements(&self) -> bool {
+    /// Whether pass 1 reads a face patch's control points once per Newton run into private
+    /// memory (`PATCH_CACHE` in `shaders/faces.wgsl`): on a CPU adapter (lavapipe), where that
+    /// was measured faster than fetching them at every iteration, not on a GPU.
+    pub fn caches_patches(&self) -> bool {
         self.info.device_type == wgpu::DeviceType::Cpu
     }
 

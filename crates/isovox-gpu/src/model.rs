@@ -1,9 +1,10 @@
-//! The model on the GPU: the packed block table, knots, control values and element bounds in
-//! storage buffers, bound as group 0 by every spline kernel (`shaders/model.wgsl`).
+//! The model on the GPU: the packed block table, knots and element bounds in storage buffers and
+//! the control values in a texture (read by texel fetches, which lavapipe gathers), bound as
+//! group 0 by every spline kernel (`shaders/model.wgsl`).
 
 use crate::device::{GpuContext, GpuError};
 use isovox_core::Model;
-use isovox_core::gpu_types::{FACE_TEXELS_WIDTH, PackedFaces, PackedModel};
+use isovox_core::gpu_types::{COEF_TEXELS_WIDTH, FACE_TEXELS_WIDTH, PackedFaces, PackedModel};
 use isovox_core::intersect::PatchSet;
 use wgpu::util::DeviceExt;
 
@@ -43,7 +44,16 @@ pub fn model_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
             uniform_entry(0),
             storage_entry(1, true),
             storage_entry(2, true),
-            storage_entry(3, true),
+            wgpu::BindGroupLayoutEntry {
+                binding: 3,
+                visibility: wgpu::ShaderStages::COMPUTE | wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Uint,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
             storage_entry(4, true),
         ],
     })
@@ -59,6 +69,7 @@ pub struct GpuModel {
     /// [`GpuModel::upload_with_faces`].
     pub faces: Option<GpuFaces>,
     _buffers: Vec<wgpu::Buffer>,
+    _coef_texture: wgpu::Texture,
 }
 
 /// The boundary faces of a model on the GPU.
@@ -165,8 +176,20 @@ impl GpuModel {
         faces: Option<(PackedFaces, Vec<isovox_core::Aabb>, std::sync::Arc<Model>)>,
     ) -> Result<Self, GpuError> {
         let limit = ctx.limits.max_storage_buffer_binding_size;
+        let rows = PackedModel::coef_rows(packed.coefs.len() as u64);
+        let row_limit = ctx.limits.max_texture_dimension_2d as u64;
+        if rows > row_limit {
+            return Err(GpuError::Limit {
+                what: format!(
+                    "uploading the Bezier control values ({} values, {COEF_TEXELS_WIDTH} texels a row)",
+                    packed.coefs.len()
+                ),
+                needed: rows,
+                limit: row_limit,
+                limit_name: "max_texture_dimension_2d",
+            });
+        }
         for (what, bytes) in [
-            ("the Bezier control values", packed.coefs.len() as u64 * 16),
             ("the breakpoints", packed.knots.len() as u64 * 4),
             ("the block table", packed.blocks.len() as u64 * 128),
             ("the element bounds", packed.elements.len() as u64 * 48),
@@ -199,25 +222,52 @@ impl GpuModel {
                 ),
                 mk("blocks", &bytes_or_pad(&packed.blocks), storage),
                 mk("knots", &bytes_or_pad(&packed.knots), storage),
-                mk("coefs", &bytes_or_pad(&packed.coefs), storage),
                 mk("elements", &bytes_or_pad(&packed.elements), storage),
             ];
-            let entries: Vec<wgpu::BindGroupEntry> = buffers
-                .iter()
-                .enumerate()
-                .map(|(i, b)| wgpu::BindGroupEntry {
-                    binding: i as u32,
+            let coef_texture = dev.create_texture_with_data(
+                &ctx.queue,
+                &wgpu::TextureDescriptor {
+                    label: Some("control values"),
+                    size: wgpu::Extent3d {
+                        width: COEF_TEXELS_WIDTH as u32,
+                        height: rows as u32,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: wgpu::TextureFormat::Rgba32Uint,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                },
+                wgpu::util::TextureDataOrder::LayerMajor,
+                bytemuck::cast_slice(&packed.coef_texels()),
+            );
+            let coef_view = coef_texture.create_view(&Default::default());
+            fn binding(i: u32, b: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
+                wgpu::BindGroupEntry {
+                    binding: i,
                     resource: b.as_entire_binding(),
-                })
-                .collect();
+                }
+            }
+            let entries = [
+                binding(0, &buffers[0]),
+                binding(1, &buffers[1]),
+                binding(2, &buffers[2]),
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(&coef_view),
+                },
+                binding(4, &buffers[3]),
+            ];
             let bind_group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("model"),
                 layout: &layout,
                 entries: &entries,
             });
-            (bind_group, buffers)
+            (bind_group, buffers, coef_texture)
         })
-        .and_then(|(bind_group, buffers)| {
+        .and_then(|(bind_group, buffers, coef_texture)| {
             let faces = match faces {
                 Some((pf, boxes, cpu)) => Some(upload_faces(ctx, pf, boxes, cpu)?),
                 None => None,
@@ -228,18 +278,21 @@ impl GpuModel {
                 bind_group,
                 faces,
                 _buffers: buffers,
+                _coef_texture: coef_texture,
             })
         })
     }
 }
 
 /// The Bezier form takes up to `order^3` control values per element (64 for a cubic, where the
-/// B-spline takes about one per element): past the device's storage-buffer limit that is an
-/// error naming the model's elements, before anything is packed or allocated.
+/// B-spline takes about one per element), in rows of [`COEF_TEXELS_WIDTH`] texels: past the
+/// device's texture-size limit that is an error naming the model's elements, before anything is
+/// packed or allocated.
 fn check_bezier_size(ctx: &GpuContext, model: &Model) -> Result<(), GpuError> {
-    let bytes = PackedModel::bezier_values(model) * 16;
-    let limit = ctx.limits.max_storage_buffer_binding_size;
-    if bytes > limit {
+    let values = PackedModel::bezier_values(model);
+    let rows = PackedModel::coef_rows(values);
+    let limit = ctx.limits.max_texture_dimension_2d as u64;
+    if rows > limit {
         let elements: u64 = model
             .blocks
             .iter()
@@ -247,12 +300,13 @@ fn check_bezier_size(ctx: &GpuContext, model: &Model) -> Result<(), GpuError> {
             .sum();
         return Err(GpuError::Limit {
             what: format!(
-                "uploading the Bezier control values of {} block(s) with {elements} elements",
+                "uploading the Bezier control values of {} block(s) with {elements} elements \
+                 ({values} values, {COEF_TEXELS_WIDTH} texels a row)",
                 model.blocks.len()
             ),
-            needed: bytes,
+            needed: rows,
             limit,
-            limit_name: "max_storage_buffer_binding_size",
+            limit_name: "max_texture_dimension_2d",
         });
     }
     Ok(())

@@ -56,9 +56,7 @@ impl SplineProbe {
     pub fn new(ctx: &GpuContext, model: &GpuModel) -> Result<Self, GpuError> {
         let dev = &ctx.device;
         let module = ctx.shader("eval")?;
-        let mut constants = model.constants();
-        // The evaluation as the ray-caster's direct method runs it on this adapter.
-        constants.push(("ELEMENT_CACHE", ctx.caches_elements() as u32 as f64));
+        let constants = model.constants();
         let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("probe"),
             entries: &[

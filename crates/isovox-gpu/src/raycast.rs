@@ -453,28 +453,12 @@ struct MarchVariant {
 impl MarchVariant {
     /// `BOUNDARY_POINTS_ONLY`: the thin method without cut faces, shading or Hermite slopes
     /// samples the spline only at the in and out points, where pass 1 found the parameter, and
-    /// needs only the field there.
+    /// needs only the field there, which `segment_fields` evaluates after pass 1.
     fn boundary_points_only(&self) -> bool {
         self.method == GridMethod::ThinBoundaryAccurate as u32
             && self.clip_planes == 0
             && !self.shading
             && !self.hermite
-    }
-
-    /// `ELEMENT_CACHE` pays where the spline is sampled along the ray, Newton going from one
-    /// sample to the next in the same element: the direct method and the hybrids. The
-    /// boundary-accurate and voxelized methods evaluate it at the in and out points and where the
-    /// grid has no data, mostly in another element each time (case B: thin +2-14%, thick +5%
-    /// with the cache; case C: thin and thick within 1%).
-    fn samples_spline_along_ray(&self) -> bool {
-        use GridMethod as G;
-        ![
-            G::Voxelized,
-            G::ThinBoundaryAccurate,
-            G::ThickBoundaryAccurate,
-        ]
-        .iter()
-        .any(|&m| self.method == m as u32)
     }
 }
 
@@ -482,14 +466,14 @@ impl MarchVariant {
 #[derive(Debug)]
 pub struct Raycaster {
     intersect: wgpu::ComputePipeline,
+    /// The field at every segment's in and out points after pass 1 (`segment_fields`), for the
+    /// march variants with [`MarchVariant::boundary_points_only`].
+    segment_fields: wgpu::ComputePipeline,
     frame_layout: wgpu::BindGroupLayout,
     grid_layout: wgpu::BindGroupLayout,
     grid_pipeline_layout: wgpu::PipelineLayout,
     module: wgpu::ShaderModule,
     constants: Vec<(&'static str, f64)>,
-    /// The caches of control values allowed (`PATCH_CACHE` is in `constants`; `ELEMENT_CACHE`
-    /// per march variant).
-    element_cache: bool,
     /// Interpolate the grid by hand even where the sampler could (tests the fallback path).
     pub manual_filtering: bool,
     /// Decide the criterion per frame where its bounds decide it ([`GridMethod::specialised`]);
@@ -512,16 +496,15 @@ pub struct Raycaster {
 impl Raycaster {
     /// Pipelines for `model`, which must carry its faces ([`GpuModel::upload_with_faces`]).
     pub fn new(ctx: &GpuContext, model: &GpuModel) -> Result<Self, GpuError> {
-        Self::with_element_cache(ctx, model, ctx.caches_elements())
+        Self::with_patch_cache(ctx, model, ctx.caches_patches())
     }
 
-    /// [`Raycaster::new`] with the caches of control values (`PATCH_CACHE` in faces.wgsl,
-    /// `ELEMENT_CACHE` in spline.wgsl) allowed or not whatever the adapter: a test holds the two
-    /// to the same pixels.
-    pub fn with_element_cache(
+    /// [`Raycaster::new`] with pass 1's cache of a patch's control points (`PATCH_CACHE` in
+    /// faces.wgsl) on or off whatever the adapter: a test holds the two to the same pixels.
+    pub fn with_patch_cache(
         ctx: &GpuContext,
         model: &GpuModel,
-        element_cache: bool,
+        patch_cache: bool,
     ) -> Result<Self, GpuError> {
         let dev = &ctx.device;
         let faces = model.faces.as_ref().ok_or_else(|| GpuError::Internal {
@@ -533,7 +516,7 @@ impl Raycaster {
         // `PATCH_ORDER` in shaders/faces.wgsl: every sub-patch is packed at this order.
         constants.push(("PATCH_ORDER", faces.packed.order as f64));
         constants.push(("PATCH_COEFS_AT", faces.packed.coefs_at() as f64));
-        constants.push(("PATCH_CACHE", element_cache as u32 as f64));
+        constants.push(("PATCH_CACHE", patch_cache as u32 as f64));
         ctx.scoped("creating the ray-caster", || {
             let frame_layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("frame"),
@@ -603,11 +586,11 @@ impl Raycaster {
             let placeholder_grid = placeholder_grid(ctx, &grid_layout);
             Self {
                 intersect: entry("intersect_pixels"),
+                segment_fields: entry("segment_fields"),
                 grid_layout,
                 grid_pipeline_layout,
                 module: module.clone(),
                 constants: constants.clone(),
-                element_cache,
                 march_pipelines: Default::default(),
                 manual_filtering: false,
                 specialise: true,
@@ -625,7 +608,7 @@ impl Raycaster {
         method: Option<GridMethod>,
         set: &MarchSettings,
         skip_empty: bool,
-    ) -> Result<wgpu::ComputePipeline, GpuError> {
+    ) -> Result<(wgpu::ComputePipeline, MarchVariant), GpuError> {
         let method = method.map_or(0, |m| m as u32);
         let mut map = self
             .march_pipelines
@@ -645,7 +628,7 @@ impl Raycaster {
             adaptive: set.adaptive_supersampling || set.pre_integrated(),
         };
         if let Some(p) = map.get(&key) {
-            return Ok(p.clone());
+            return Ok((p.clone(), key));
         }
         let mut constants = self.constants.clone();
         constants.push(("METHOD", method as f64));
@@ -659,8 +642,6 @@ impl Raycaster {
         constants.push(("ADAPTIVE_SUPERSAMPLING", key.adaptive as u32 as f64));
         let boundary_points_only = key.boundary_points_only();
         constants.push(("BOUNDARY_POINTS_ONLY", boundary_points_only as u32 as f64));
-        let element_cache = self.element_cache && key.samples_spline_along_ray();
-        constants.push(("ELEMENT_CACHE", element_cache as u32 as f64));
         let p = ctx.scoped("creating a march pipeline", || {
             ctx.device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -676,7 +657,7 @@ impl Raycaster {
                 })
         })?;
         map.insert(key, p.clone());
-        Ok(p)
+        Ok((p, key))
     }
 
     /// Renders one frame with a grid method (level of detail) on `grid`.
@@ -785,7 +766,9 @@ impl Raycaster {
         // Empty-space skipping where the scene asks for it and the transfer function makes any
         // brick transparent (the bounds are built once, the flags per frame).
         let bricks = self.empty_bricks(&faces.model, set, tf);
-        let march_pipeline = self.march_pipeline(ctx, grid.map(|g| g.1), set, bricks.is_some())?;
+        let (march_pipeline, variant) =
+            self.march_pipeline(ctx, grid.map(|g| g.1), set, bricks.is_some())?;
+        let segment_fields = variant.boundary_points_only();
         let grid_bind_group = match grid {
             Some((g, _)) => Some(self.grid_bind_group(ctx, model, g)?),
             None => None,
@@ -1228,6 +1211,11 @@ impl Raycaster {
                         pass.set_bind_group(1, bg, &[]);
                         pass.set_bind_group(2, &faces.bind_group, &[]);
                         pass.dispatch_workgroups(count, 1, 1);
+                        if segment_fields {
+                            // After pass 1 (wgpu orders the two dispatches' buffer accesses).
+                            pass.set_pipeline(&self.segment_fields);
+                            pass.dispatch_workgroups(count, 1, 1);
+                        }
                         k += 1;
                     }
                     for c in 0..chunks {

@@ -173,16 +173,21 @@ fn gpu_inversion_matches_cpu() {
     }
 }
 
-/// The Bezier form takes up to 64 control values per cubic element: a model whose form exceeds
-/// the device's storage-buffer limit is refused with an error that names the elements and the
-/// limit, before anything is packed (the model here: one cubic block with just enough elements).
+/// The Bezier form takes up to 64 control values per cubic element, in texture rows of
+/// `COEF_TEXELS_WIDTH`: a model whose form needs more rows than the device allows is refused
+/// with an error that names the elements and the limit, before anything is packed (the model
+/// here: one cubic block with just enough elements).
 #[test]
-fn a_bezier_form_past_the_storage_buffer_limit_is_refused_before_packing() {
+fn a_bezier_form_past_the_texture_limit_is_refused_before_packing() {
+    use isovox_core::gpu_types::COEF_TEXELS_WIDTH;
     use isovox_core::{Block, KnotVector, Model, SplineVolume};
     let Some(ctx) = test_context() else { return };
-    let limit = ctx.limits.max_storage_buffer_binding_size;
-    // 64 values of 16 bytes per element: the smallest cube of elements past the limit.
-    let per_axis = ((limit / (64 * 16)) as f64).cbrt().ceil() as usize + 1;
+    let limit = ctx.limits.max_texture_dimension_2d as u64;
+    // 64 values per element: the smallest cube of elements past the limit.
+    let per_axis = ((limit * COEF_TEXELS_WIDTH as u64 / 64) as f64)
+        .cbrt()
+        .ceil() as usize
+        + 1;
     let n = per_axis + 3;
     let kv = KnotVector::open_uniform(n, 4, 0.0, 1.0).unwrap();
     let mut coefs = Vec::with_capacity(n * n * n * 3);
@@ -202,9 +207,8 @@ fn a_bezier_form_past_the_storage_buffer_limit_is_refused_before_packing() {
     let err = GpuModel::upload(&ctx, &model).unwrap_err().to_string();
     let want = format!("the Bezier control values of 1 block(s) with {elements} elements");
     assert!(err.contains(&want), "{err}");
-    assert!(err.contains("(max_storage_buffer_binding_size)"), "{err}");
-    assert!(
-        err.contains(&format!("{} bytes", elements * 64 * 16)),
-        "{err}"
-    );
+    assert!(err.contains("(max_texture_dimension_2d)"), "{err}");
+    let rows = (elements as u64 * 64).div_ceil(COEF_TEXELS_WIDTH as u64);
+    assert!(err.contains(&format!("takes {rows} texture rows")), "{err}");
+    assert!(rows > limit, "the model must need more rows than {limit}");
 }
