@@ -72,9 +72,9 @@ struct SurfacePoint {
 alias PatchCoefs = array<vec4<f32>, MAX_ORDER * MAX_ORDER>;
 
 // Patch k's control points, read once per Newton run where PATCH_CACHE is on: the host sets it
-// on a CPU adapter (raycast.rs), where every storage read is a load per lane (lavapipe), and
-// reading them again at every iteration cost a sixth of the intersection pass (case B at
-// 640x480: 106 -> 88 ms, the same pixels). Off on GPUs (as spline.wgsl's element cache).
+// on a CPU adapter (raycast.rs). Reading them at every iteration cost a sixth of the intersection
+// pass while they were storage reads (case B at 640x480: 106 -> 88 ms, the same pixels) and still
+// costs 3-18% as texel fetches (session 15). Off on GPUs.
 override PATCH_CACHE: bool = false;
 
 fn load_patch(k: u32, cp: ptr<function, PatchCoefs>) {

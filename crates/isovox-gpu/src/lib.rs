@@ -1,8 +1,9 @@
 //! # isovox-gpu
 //!
 //! The GPU half of isovox, on wgpu: one device layer ([`device`]) for the app, the CLI, the tests
-//! and the benches; the model in storage buffers ([`model`]); WGSL spline evaluation and Newton
-//! inversion that mirror `isovox-core` function for function ([`probe`] runs them on batches);
+//! and the benches; the model in storage buffers and a texture of its control values
+//! ([`model`]); WGSL spline evaluation and Newton inversion that mirror `isovox-core` function
+//! for function ([`probe`] runs them on batches);
 //! and the compute-shader voxelizer with its mip chain ([`voxelize`]).
 //!
 //! WGSL lives in `shaders/` at the workspace root and is composed by [`shader`].
