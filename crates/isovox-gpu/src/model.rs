@@ -224,24 +224,11 @@ impl GpuModel {
                 mk("knots", &bytes_or_pad(&packed.knots), storage),
                 mk("elements", &bytes_or_pad(&packed.elements), storage),
             ];
-            let coef_texture = dev.create_texture_with_data(
-                &ctx.queue,
-                &wgpu::TextureDescriptor {
-                    label: Some("control values"),
-                    size: wgpu::Extent3d {
-                        width: COEF_TEXELS_WIDTH as u32,
-                        height: rows as u32,
-                        depth_or_array_layers: 1,
-                    },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: wgpu::TextureFormat::Rgba32Uint,
-                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                    view_formats: &[],
-                },
-                wgpu::util::TextureDataOrder::LayerMajor,
-                bytemuck::cast_slice(&packed.coef_texels()),
+            let coef_texture = texel_texture(
+                ctx,
+                "control values",
+                COEF_TEXELS_WIDTH,
+                &packed.coef_texels(),
             );
             let coef_view = coef_texture.create_view(&Default::default());
             fn binding(i: u32, b: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
@@ -312,6 +299,35 @@ fn check_bezier_size(ctx: &GpuContext, model: &Model) -> Result<(), GpuError> {
     Ok(())
 }
 
+/// An `Rgba32Uint` texture of `texels` in rows of `width` (a whole number of rows, the bits of
+/// f32s as they are), read by `textureLoad`: the control values and the face patches.
+fn texel_texture(
+    ctx: &GpuContext,
+    label: &str,
+    width: usize,
+    texels: &[[u32; 4]],
+) -> wgpu::Texture {
+    ctx.device.create_texture_with_data(
+        &ctx.queue,
+        &wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d {
+                width: width as u32,
+                height: (texels.len() / width) as u32,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba32Uint,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::LayerMajor,
+        bytemuck::cast_slice(texels),
+    )
+}
+
 /// WebGPU forbids zero-sized bindings: empty arrays are padded with one zero element.
 fn bytes_or_pad<T: bytemuck::Pod + Default>(v: &[T]) -> Vec<u8> {
     if v.is_empty() {
@@ -358,25 +374,7 @@ fn upload_faces(
                 count: None,
             }],
         });
-        let texture = dev.create_texture_with_data(
-            &ctx.queue,
-            &wgpu::TextureDescriptor {
-                label: Some("face texels"),
-                size: wgpu::Extent3d {
-                    width: FACE_TEXELS_WIDTH as u32,
-                    height: rows,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: wgpu::TextureFormat::Rgba32Uint,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            },
-            wgpu::util::TextureDataOrder::LayerMajor,
-            bytemuck::cast_slice(&texels),
-        );
+        let texture = texel_texture(ctx, "face texels", FACE_TEXELS_WIDTH, &texels);
         let view = texture.create_view(&Default::default());
         let bind_group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("faces"),
