@@ -675,8 +675,9 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
 // pass 1, for the march variants with BOUNDARY_POINTS_ONLY, which read it there: their march loop
 // then carries no spline code (lavapipe runs the whole loop body for every sample of a lane group
 // where one lane takes a branch, so a field evaluation that only the in and out points need cost
-// the grid samples too; case B: the thin march 2x the voxelized one). A kernel of its own: inside
-// pass 1, whose hit lists fill the private memory, the same evaluations cost as much again.
+// the grid samples too; case B: the thin march 2x the voxelized one). A kernel of its own, not the
+// end of pass 1: measured about the same there (3.3 ms against 3.7, case B, with the control
+// values still storage reads), and pass 1 stays one pipeline for every method.
 @compute @workgroup_size(16, 16)
 fn segment_fields(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
     let gid = tile_pixel(wg.x, lid.xy);
