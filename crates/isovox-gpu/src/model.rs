@@ -22,6 +22,20 @@ pub(crate) fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLay
     }
 }
 
+/// A `texture_2d<u32>` read by `textureLoad` ([`texel_texture`]).
+fn texel_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE | wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Uint,
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
 pub(crate) fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
@@ -44,16 +58,7 @@ pub fn model_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
             uniform_entry(0),
             storage_entry(1, true),
             storage_entry(2, true),
-            wgpu::BindGroupLayoutEntry {
-                binding: 3,
-                visibility: wgpu::ShaderStages::COMPUTE | wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Uint,
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            },
+            texel_entry(3),
             storage_entry(4, true),
         ],
     })
@@ -175,20 +180,8 @@ impl GpuModel {
         packed: PackedModel,
         faces: Option<(PackedFaces, Vec<isovox_core::Aabb>, std::sync::Arc<Model>)>,
     ) -> Result<Self, GpuError> {
+        // The control values' rows: `check_bezier_size`, before packing.
         let limit = ctx.limits.max_storage_buffer_binding_size;
-        let rows = PackedModel::coef_rows(packed.coefs.len() as u64);
-        let row_limit = ctx.limits.max_texture_dimension_2d as u64;
-        if rows > row_limit {
-            return Err(GpuError::Limit {
-                what: format!(
-                    "uploading the Bezier control values ({} values, {COEF_TEXELS_WIDTH} texels a row)",
-                    packed.coefs.len()
-                ),
-                needed: rows,
-                limit: row_limit,
-                limit_name: "max_texture_dimension_2d",
-            });
-        }
         for (what, bytes) in [
             ("the breakpoints", packed.knots.len() as u64 * 4),
             ("the block table", packed.blocks.len() as u64 * 128),
@@ -363,16 +356,7 @@ fn upload_faces(
     ctx.scoped("uploading the boundary faces", || {
         let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("faces"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::COMPUTE,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Uint,
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            }],
+            entries: &[texel_entry(0)],
         });
         let texture = texel_texture(ctx, "face texels", FACE_TEXELS_WIDTH, &texels);
         let view = texture.create_view(&Default::default());

@@ -467,8 +467,10 @@ impl MarchVariant {
 pub struct Raycaster {
     intersect: wgpu::ComputePipeline,
     /// The field at every segment's in and out points after pass 1 (`segment_fields`), for the
-    /// march variants with [`MarchVariant::boundary_points_only`].
-    segment_fields: wgpu::ComputePipeline,
+    /// march variants with [`MarchVariant::boundary_points_only`]; built on their first frame.
+    segment_fields: std::sync::OnceLock<wgpu::ComputePipeline>,
+    /// The layout of pass 1 and `segment_fields` (groups 0 to 2).
+    intersect_layout: wgpu::PipelineLayout,
     frame_layout: wgpu::BindGroupLayout,
     grid_layout: wgpu::BindGroupLayout,
     grid_pipeline_layout: wgpu::PipelineLayout,
@@ -586,7 +588,8 @@ impl Raycaster {
             let placeholder_grid = placeholder_grid(ctx, &grid_layout);
             Self {
                 intersect: entry("intersect_pixels"),
-                segment_fields: entry("segment_fields"),
+                segment_fields: Default::default(),
+                intersect_layout: pl.clone(),
                 grid_layout,
                 grid_pipeline_layout,
                 module: module.clone(),
@@ -642,22 +645,47 @@ impl Raycaster {
         constants.push(("ADAPTIVE_SUPERSAMPLING", key.adaptive as u32 as f64));
         let boundary_points_only = key.boundary_points_only();
         constants.push(("BOUNDARY_POINTS_ONLY", boundary_points_only as u32 as f64));
-        let p = ctx.scoped("creating a march pipeline", || {
+        let p = self.pipeline(ctx, "march_pixels", &self.grid_pipeline_layout, &constants)?;
+        map.insert(key, p.clone());
+        Ok((p, key))
+    }
+
+    /// Entry point `entry` of the ray-casting module with `constants`.
+    fn pipeline(
+        &self,
+        ctx: &GpuContext,
+        entry: &str,
+        layout: &wgpu::PipelineLayout,
+        constants: &[(&str, f64)],
+    ) -> Result<wgpu::ComputePipeline, GpuError> {
+        ctx.scoped(&format!("creating the {entry} pipeline"), || {
             ctx.device
                 .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some("march_pixels"),
-                    layout: Some(&self.grid_pipeline_layout),
+                    label: Some(entry),
+                    layout: Some(layout),
                     module: &self.module,
-                    entry_point: Some("march_pixels"),
+                    entry_point: Some(entry),
                     compilation_options: wgpu::PipelineCompilationOptions {
-                        constants: &constants,
+                        constants,
                         ..Default::default()
                     },
                     cache: None,
                 })
-        })?;
-        map.insert(key, p.clone());
-        Ok((p, key))
+        })
+    }
+
+    /// The `segment_fields` pipeline, built on first use.
+    fn segment_fields_pipeline(&self, ctx: &GpuContext) -> Result<wgpu::ComputePipeline, GpuError> {
+        if let Some(p) = self.segment_fields.get() {
+            return Ok(p.clone());
+        }
+        let p = self.pipeline(
+            ctx,
+            "segment_fields",
+            &self.intersect_layout,
+            &self.constants,
+        )?;
+        Ok(self.segment_fields.get_or_init(|| p).clone())
     }
 
     /// Renders one frame with a grid method (level of detail) on `grid`.
@@ -768,7 +796,10 @@ impl Raycaster {
         let bricks = self.empty_bricks(&faces.model, set, tf);
         let (march_pipeline, variant) =
             self.march_pipeline(ctx, grid.map(|g| g.1), set, bricks.is_some())?;
-        let segment_fields = variant.boundary_points_only();
+        let segment_fields = variant
+            .boundary_points_only()
+            .then(|| self.segment_fields_pipeline(ctx))
+            .transpose()?;
         let grid_bind_group = match grid {
             Some((g, _)) => Some(self.grid_bind_group(ctx, model, g)?),
             None => None,
@@ -1211,9 +1242,9 @@ impl Raycaster {
                         pass.set_bind_group(1, bg, &[]);
                         pass.set_bind_group(2, &faces.bind_group, &[]);
                         pass.dispatch_workgroups(count, 1, 1);
-                        if segment_fields {
+                        if let Some(fields) = &segment_fields {
                             // After pass 1 (wgpu orders the two dispatches' buffer accesses).
-                            pass.set_pipeline(&self.segment_fields);
+                            pass.set_pipeline(fields);
                             pass.dispatch_workgroups(count, 1, 1);
                         }
                         k += 1;
