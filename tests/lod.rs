@@ -163,6 +163,7 @@ fn every_method_agrees_with_direct_on_the_control_case() {
     let mut s = Setup::new(&gpu.ctx, model);
     let view = View::new(&scene.camera);
     let direct = s.direct(&scene, &view, &tf);
+    check_phases(&gpu, &direct, "direct", true, false);
     for m in ALL_GRID {
         // The voxelized method starts and ends half a voxel inside the boundary (a sample there
         // touches the invalid border), which at grazing corners costs more than the max gate at
@@ -173,6 +174,12 @@ fn every_method_agrees_with_direct_on_the_control_case() {
             [64; 3]
         };
         let f = s.grid(&scene, &view, &tf, m, res);
+        match m {
+            GridMethod::Voxelized => check_phases(&gpu, &f, "voxelized", false, false),
+            GridMethod::ThinBoundaryAccurate => check_phases(&gpu, &f, "thin", true, true),
+            GridMethod::ThickBoundaryAccurate => check_phases(&gpu, &f, "thick", true, false),
+            _ => {}
+        }
         let d = de(&f, &direct);
         eprintln!(
             "control case: {m:?} vs direct: mean dE {:.3}, max {:.3}",
@@ -217,6 +224,27 @@ fn every_method_agrees_with_direct_on_the_control_case() {
             ),
         }
     }
+}
+
+/// A frame's GPU time by phase: present exactly when the adapter has timestamps, with pass 1 only where the method intersects the boundary and
+/// `segment_fields` only where its march takes nothing else from the spline (thin).
+fn check_phases(gpu: &Gpu, f: &Frame, what: &str, intersects: bool, boundary_fields: bool) {
+    let Some(p) = f.gpu_passes else {
+        assert!(
+            !gpu.ctx.features.timestamps && f.gpu_seconds.is_none(),
+            "{what}: no phases though the adapter has timestamps"
+        );
+        return;
+    };
+    // Together within the frame's wall time (which adds set-up and readback).
+    assert!(
+        p.total() <= f.seconds,
+        "{what}: phases {p:?} past the frame's wall time {} s",
+        f.seconds
+    );
+    assert!(p.march > 0.0, "{what}: {p:?}");
+    assert_eq!(p.intersections > 0.0, intersects, "{what}: {p:?}");
+    assert_eq!(p.boundary_fields > 0.0, boundary_fields, "{what}: {p:?}");
 }
 
 /// Thesis 5.2.1 and what the boundary layer changes. Without the layer (the thesis' grid) thin

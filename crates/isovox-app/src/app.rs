@@ -1271,11 +1271,20 @@ impl IsovoxApp {
                 Some(Some(_)) => "GPU",
                 _ => "wall",
             };
-            ui.label(format!(
+            let label = ui.label(format!(
                 "frame {:.3} s ({clock}){}",
                 last,
                 if *interactive { " (interactive)" } else { "" }
             ));
+            // Where the shown frame's GPU time went.
+            if let Some(p) = self.shown.as_ref().and_then(|s| s.frame.gpu_passes) {
+                label.on_hover_text(format!(
+                    "intersections {:.2} ms, boundary fields {:.2} ms, march {:.2} ms",
+                    p.intersections * 1e3,
+                    p.boundary_fields * 1e3,
+                    p.march * 1e3
+                ));
+            }
         }
         self.frame_time_plot(ui);
         let bottom = ui.min_rect().max;

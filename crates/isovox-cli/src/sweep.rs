@@ -447,11 +447,13 @@ fn sweep_case(
             let mut frame = render()?;
             let mut walls = Vec::new();
             let mut gpus = Vec::new();
+            let mut boundaries = Vec::new();
             for _ in 0..frames {
                 frame = render()?;
                 walls.push(frame.seconds);
-                if let Some(g) = frame.gpu_seconds {
-                    gpus.push(g);
+                if let Some(p) = frame.gpu_passes {
+                    gpus.push(p.total());
+                    boundaries.push(p.intersections + p.boundary_fields);
                 }
             }
             let img = RgbaImage::from_data(w, h, frame.rgba.clone())?;
@@ -471,6 +473,8 @@ fn sweep_case(
                 de_above_max: 0,
                 pixels: 0,
                 gpu_seconds: (gpus.len() == walls.len()).then(|| median(&mut gpus)),
+                boundary_seconds: (boundaries.len() == walls.len())
+                    .then(|| median(&mut boundaries)),
                 wall_seconds: median(&mut walls),
                 capped: frame.capped(),
                 non_finite: frame.non_finite(),

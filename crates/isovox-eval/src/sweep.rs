@@ -33,6 +33,11 @@ pub struct SweepRow {
     pub pixels: usize,
     /// Median frame time by GPU timestamps, where the adapter has them (seconds).
     pub gpu_seconds: Option<f64>,
+    /// Of the GPU time, the median frame's boundary work: the rays' intersections with the
+    /// blocks' faces and the field at those points (seconds; 0 for the voxelized method, which
+    /// has none). The rest is the march. No method that is accurate at the boundary can be
+    /// faster than this.
+    pub boundary_seconds: Option<f64>,
     /// Median wall time of a frame, submit to readback (seconds).
     pub wall_seconds: f64,
     /// Rays that hit the sample cap, non-finite pixels (both must be 0 for a fair row).
@@ -165,15 +170,18 @@ impl CaseSweep {
             let _ = writeln!(s, "### {m}\n");
             let _ = writeln!(
                 s,
-                "| step | max #S | mean #S | grid | max dE | mean dE | var dE | dE > 5 | frame ms | wall ms | FPS | gates |"
+                "| step | max #S | mean #S | grid | max dE | mean dE | var dE | dE > 5 | frame ms | boundary ms | wall ms | FPS | gates |"
             );
             let _ = writeln!(
                 s,
-                "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---|"
+                "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---|"
             );
             for r in self.rows_of(m) {
                 let gpu = r
                     .gpu_seconds
+                    .map_or("-".to_string(), |g| format!("{:.1}", 1e3 * g));
+                let boundary = r
+                    .boundary_seconds
                     .map_or("-".to_string(), |g| format!("{:.1}", 1e3 * g));
                 let mut flags = String::new();
                 if r.passes() {
@@ -189,7 +197,7 @@ impl CaseSweep {
                 }
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {:.1} | {:.0}% | {:.2} | {:.3} | {:.3} | {} | {gpu} | {:.1} | {:.2} | {} |",
+                    "| {} | {} | {:.1} | {:.0}% | {:.2} | {:.3} | {:.3} | {} | {gpu} | {boundary} | {:.1} | {:.2} | {} |",
                     fmt_step(r.step),
                     r.max_samples,
                     r.mean_samples,
@@ -208,15 +216,16 @@ impl CaseSweep {
         s
     }
 
-    /// The rows as CSV (one header line; times in seconds; empty `gpu_s` without timestamps).
+    /// The rows as CSV (one header line; times in seconds; empty `gpu_s` and `boundary_s`
+    /// without timestamps).
     pub fn csv(&self) -> String {
         let mut s = String::from(
-            "case,method,step,max_samples,mean_samples,grid_share,de_max,de_mean,de_var,de_above_max,pixels,gpu_s,wall_s,capped,non_finite,passes,passes_with_outliers\n",
+            "case,method,step,max_samples,mean_samples,grid_share,de_max,de_mean,de_var,de_above_max,pixels,gpu_s,wall_s,capped,non_finite,passes,passes_with_outliers,boundary_s\n",
         );
         for r in &self.rows {
             let _ = writeln!(
                 s,
-                "{},{},{},{},{:.4},{:.6},{:.6},{:.6},{:.6},{},{},{},{:.6},{},{},{},{}",
+                "{},{},{},{},{:.4},{:.6},{:.6},{:.6},{:.6},{},{},{},{:.6},{},{},{},{},{}",
                 self.case,
                 r.method,
                 r.step,
@@ -233,7 +242,9 @@ impl CaseSweep {
                 r.capped,
                 r.non_finite,
                 r.passes(),
-                r.passes_with_outliers()
+                r.passes_with_outliers(),
+                r.boundary_seconds
+                    .map_or(String::new(), |g| format!("{g:.6}"))
             );
         }
         s
@@ -283,6 +294,41 @@ pub fn summary(cases: &[CaseSweep], gate: Gate) -> Vec<SummaryColumn> {
                 })
                 .collect();
             (c.case.clone(), cells)
+        })
+        .collect()
+}
+
+/// What boundary accuracy leaves to gain in a case: the direct method's fastest row meeting
+/// `gate`, its frame and boundary seconds. Every method but the voxelized one (thin, thick, the
+/// hybrids, the hierarchy) runs the same pass 1, so none of them can be faster than the direct
+/// method by more than `frame / boundary`, however cheap its samples.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BoundaryBound {
+    pub case: String,
+    pub step: f64,
+    pub frame_seconds: f64,
+    pub boundary_seconds: f64,
+}
+
+impl BoundaryBound {
+    /// The largest speedup over the direct method's row that a boundary-accurate method can have.
+    pub fn max_speedup(&self) -> f64 {
+        self.frame_seconds / self.boundary_seconds.max(1e-12)
+    }
+}
+
+/// [`BoundaryBound`] per case, where the direct method passes and has boundary times.
+pub fn boundary_bounds(cases: &[CaseSweep], gate: Gate) -> Vec<BoundaryBound> {
+    cases
+        .iter()
+        .filter_map(|c| {
+            let r = c.fastest("direct", gate)?;
+            Some(BoundaryBound {
+                case: c.case.clone(),
+                step: r.step,
+                frame_seconds: r.frame_seconds(),
+                boundary_seconds: r.boundary_seconds?,
+            })
         })
         .collect()
 }
@@ -340,6 +386,29 @@ pub fn summary_markdown(cases: &[CaseSweep], gate: Gate) -> String {
             }
         }
         let _ = writeln!(s);
+    }
+    let bounds = boundary_bounds(cases, gate);
+    if !bounds.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nThe boundary's share of the direct method's fastest row (pass 1, the rays' intersections with the blocks' faces, by GPU timestamps): every method but the voxelized one runs the same pass 1, so none of them can be faster than that row by more than frame / boundary, however cheap its samples.\n"
+        );
+        let _ = writeln!(
+            s,
+            "| case | direct row | frame ms | boundary ms | largest possible speedup |"
+        );
+        let _ = writeln!(s, "|---|---:|---:|---:|---:|");
+        for b in &bounds {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.1} | {:.1} | {:.1}x |",
+                b.case,
+                fmt_step(b.step),
+                1e3 * b.frame_seconds,
+                1e3 * b.boundary_seconds,
+                b.max_speedup()
+            );
+        }
     }
     s
 }

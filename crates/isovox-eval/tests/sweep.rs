@@ -1,7 +1,9 @@
 //! The sweep's tables, pass marks, summary speedups and plots on a synthetic sweep (no GPU).
 #![allow(clippy::unwrap_used)]
 
-use isovox_eval::sweep::{CaseSweep, Gate, SweepRow, fmt_step, summary, summary_markdown};
+use isovox_eval::sweep::{
+    CaseSweep, Gate, SweepRow, boundary_bounds, fmt_step, summary, summary_markdown,
+};
 
 fn row(method: &str, step: f64, de_max: f64, de_mean: f64, seconds: f64) -> SweepRow {
     SweepRow {
@@ -16,6 +18,12 @@ fn row(method: &str, step: f64, de_max: f64, de_mean: f64, seconds: f64) -> Swee
         de_above_max: usize::from(de_max >= 5.0),
         pixels: 3072,
         gpu_seconds: Some(seconds),
+        // A tenth of the frame at the boundary, except for the hybrid's.
+        boundary_seconds: Some(if method == "direct" {
+            seconds / 10.0
+        } else {
+            seconds / 4.0
+        }),
         wall_seconds: seconds * 1.1,
         capped: 0,
         non_finite: 0,
@@ -70,6 +78,28 @@ fn gates_fastest_passing_rows_and_speedups() {
 }
 
 #[test]
+fn the_boundary_bounds_every_method_that_runs_pass_1() {
+    let c = case();
+    let b = boundary_bounds(std::slice::from_ref(&c), Gate::Strict);
+    assert_eq!(b.len(), 1);
+    assert_eq!((b[0].case.as_str(), b[0].step), ("case_x", 0.004));
+    assert!((b[0].max_speedup() - 10.0).abs() < 1e-12);
+    // The hybrid's passing row (4.0x) is within it.
+    let s = summary(std::slice::from_ref(&c), Gate::Strict);
+    assert!(s[0].1[1].1.as_ref().unwrap().speedup.unwrap() <= b[0].max_speedup());
+    // No bound without boundary times (no timestamps) or without a passing direct row.
+    let mut untimed = c.clone();
+    for r in &mut untimed.rows {
+        r.boundary_seconds = None;
+    }
+    assert!(boundary_bounds(&[untimed], Gate::Strict).is_empty());
+    let mut failing = c;
+    failing.rows.retain(|r| r.method != "direct");
+    assert!(boundary_bounds(&[failing], Gate::Strict).is_empty());
+    assert!(!summary_markdown(&[], Gate::Strict).contains("largest possible speedup"));
+}
+
+#[test]
 fn markdown_and_csv_have_one_line_per_row() {
     let c = case();
     let md = c.markdown();
@@ -80,7 +110,7 @@ fn markdown_and_csv_have_one_line_per_row() {
     // One pixel of 3072 above 5 is within the 0.1% outlier share: pass*.
     assert!(
         md.contains(
-            "| 0.008 | 125 | 62.5 | 25% | 9.00 | 0.900 | 0.100 | 1 | 200.0 | 220.0 | 5.00 | pass* |"
+            "| 0.008 | 125 | 62.5 | 25% | 9.00 | 0.900 | 0.100 | 1 | 200.0 | 20.0 | 220.0 | 5.00 | pass* |"
         ),
         "{md}"
     );
@@ -89,8 +119,8 @@ fn markdown_and_csv_have_one_line_per_row() {
     assert_eq!(lines.len(), 1 + c.rows.len());
     let header = lines[0].split(',').count();
     assert!(lines.iter().all(|l| l.split(',').count() == header));
-    assert!(lines[2].ends_with(",true,true"), "{}", lines[2]);
-    assert!(lines[1].ends_with(",false,true"), "{}", lines[1]);
+    assert!(lines[2].ends_with(",true,true,0.040000"), "{}", lines[2]);
+    assert!(lines[1].ends_with(",false,true,0.020000"), "{}", lines[1]);
     let sm = summary_markdown(std::slice::from_ref(&c), Gate::Strict);
     assert!(
         sm.contains("| hybrid_direct_thin | 100.0 @ 0.004 (4.0x) |"),
@@ -105,6 +135,11 @@ fn markdown_and_csv_have_one_line_per_row() {
     assert!(
         relaxed.contains("| hybrid_direct_thin | 50.0 @ 0.008 (4.0x) |"),
         "{relaxed}"
+    );
+    // The bound: the direct method's fastest passing row, 400 ms with 40 ms at the boundary.
+    assert!(
+        sm.contains("| case_x | 0.004 | 400.0 | 40.0 | 10.0x |"),
+        "{sm}"
     );
     assert_eq!(fmt_step(0.128), "0.128");
     assert_eq!(fmt_step(0.0005), "0.0005");

@@ -67,8 +67,9 @@ const _: () = assert!(size_of::<MarchParams>() == 160);
 /// remain; each submission then reads back the paused count. One chunk first: an empty dispatch
 /// costs about 3 ms per band on lavapipe (case B at step 0.128: 461 ms with 8, 317 ms with 1).
 const CHUNKS_PER_SUBMIT: u32 = 8;
-/// Submissions per frame that get GPU timestamps (a query set holds at most 4096 queries).
-const MAX_TIMED_SUBMITS: u32 = 2048;
+/// Timestamps a frame may write (a query set holds at most 4096): one at the start of each
+/// submission and one at the end of each of its phases ([`PassSeconds`]), so 2 to 4 a submission.
+const MAX_FRAME_TIMESTAMPS: u32 = 4096;
 /// Bytes of one ray's `MarchState` in raycast.wgsl; keep in sync.
 const MARCH_STATE_BYTES: u64 = 96;
 
@@ -227,6 +228,8 @@ pub struct Frame {
     /// Seconds the passes took on the device, summed over the bands (GPU timestamps), where the
     /// adapter has `TIMESTAMP_QUERY`.
     pub gpu_seconds: Option<f64>,
+    /// The same seconds by phase (they sum to `gpu_seconds`).
+    pub gpu_passes: Option<PassSeconds>,
     /// Blocks whose criterion the frame decided per sample, for the grid, for the spline
     /// ([`BlockCriterion`]; all per sample unless the method is a hybrid in a mixed frame).
     pub block_criteria: [u32; 3],
@@ -236,6 +239,42 @@ pub struct Frame {
     /// Pre-integration: the table's entries per axis and the seconds this frame spent building
     /// it (0 where the last frame's was reused; `None`: the frame supersampled).
     pub pre_integrated: Option<(u32, f64)>,
+}
+
+/// Where a frame's device time went, summed over the bands (GPU timestamps at the ends of the
+/// phases of each submission): what a method pays for its boundary and what for its samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PassSeconds {
+    /// Pass 1, `intersect_pixels`: the rays' intersections with the blocks' boundary faces
+    /// (0 for the voxelized method, which has no pass 1).
+    pub intersections: f64,
+    /// `segment_fields`: the shown field at the segments' in and out points (0 unless the march
+    /// variant takes only those from the spline, [`MarchVariant::boundary_points_only`]).
+    pub boundary_fields: f64,
+    /// `march_pixels`, every chunk, with the buffer clears between chunks.
+    pub march: f64,
+}
+
+impl PassSeconds {
+    pub fn total(&self) -> f64 {
+        self.intersections + self.boundary_fields + self.march
+    }
+
+    fn add(&mut self, phase: Phase, seconds: f64) {
+        match phase {
+            Phase::Intersections => self.intersections += seconds,
+            Phase::BoundaryFields => self.boundary_fields += seconds,
+            Phase::March => self.march += seconds,
+        }
+    }
+}
+
+/// A phase of a submission, timed from the end of the one before (or the submission's start).
+#[derive(Clone, Copy, Debug)]
+enum Phase {
+    Intersections,
+    BoundaryFields,
+    March,
 }
 
 impl Frame {
@@ -1156,8 +1195,9 @@ impl Raycaster {
         let (march_state, active) = (&frame_buffers.10, &frame_buffers.11);
         // The march runs in chunks of `chunk_samples` samples per ray (see `MarchState` in
         // raycast.wgsl), CHUNKS_PER_SUBMIT dispatches per submission, until no ray paused in the
-        // last one. Timestamps: a (start, end) pair per submission, summed afterwards; a frame
-        // with more submissions than the query set holds reports no GPU time.
+        // last one. Timestamps: one at the start of each submission and one at the end of each of
+        // its phases (`phases` says which phase each index ends, `None` a start); a frame that
+        // needs more than the query set holds reports no GPU time.
         let single_chunk = mp.chunk[1] >= set.max_samples;
         let per_submit = if single_chunk { 1 } else { CHUNKS_PER_SUBMIT };
         let timer = ctx
@@ -1168,11 +1208,11 @@ impl Raycaster {
                     let set = dev.create_query_set(&wgpu::QuerySetDescriptor {
                         label: Some("frame timestamps"),
                         ty: wgpu::QueryType::Timestamp,
-                        count: 2 * MAX_TIMED_SUBMITS,
+                        count: MAX_FRAME_TIMESTAMPS,
                     });
                     let resolve = dev.create_buffer(&wgpu::BufferDescriptor {
                         label: Some("frame timestamps"),
-                        size: 16 * MAX_TIMED_SUBMITS as u64,
+                        size: 8 * MAX_FRAME_TIMESTAMPS as u64,
                         usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
                         mapped_at_creation: false,
                     });
@@ -1180,7 +1220,7 @@ impl Raycaster {
                 })
             })
             .transpose()?;
-        let mut timed = 0u32;
+        let mut phases: Vec<Option<Phase>> = Vec::new();
         let mut untimed = false;
         let mut row = 0;
         while row < h {
@@ -1206,65 +1246,92 @@ impl Raycaster {
             };
             let mut first_submit = true;
             loop {
-                let pair = (timed < MAX_TIMED_SUBMITS).then_some(timed);
-                untimed |= pair.is_none();
+                let intersect = first_submit && grid.is_none_or(|g| g.1.needs_intersections());
+                let fields = segment_fields.as_ref().filter(|_| intersect);
+                // The first submission of a band marches one chunk (most rays end in it),
+                // later ones `per_submit`.
+                let chunks = if first_submit { 1 } else { per_submit };
+                // This submission's phases and the index of its first timestamp, if it is timed.
+                let ends = [
+                    intersect.then_some(Phase::Intersections),
+                    fields.map(|_| Phase::BoundaryFields),
+                    Some(Phase::March),
+                ];
+                let stamps = 1 + ends.iter().flatten().count();
+                let base = (timer.is_some()
+                    && !untimed
+                    && phases.len() + stamps <= MAX_FRAME_TIMESTAMPS as usize)
+                    .then_some(phases.len() as u32);
+                untimed |= timer.is_some() && base.is_none();
+                if base.is_some() {
+                    phases.push(None);
+                    phases.extend(ends.iter().flatten().map(|&p| Some(p)));
+                }
                 ctx.scoped("ray-casting a band", || {
                     ctx.queue
                         .write_buffer(march_buf, 0, bytemuck::bytes_of(&band));
                     let mut enc = dev.create_command_encoder(&Default::default());
-                    let intersect = first_submit && grid.is_none_or(|g| g.1.needs_intersections());
                     if first_submit {
                         // The band's fresh rays: a zero state is a ray at its first sample.
                         // (The per-image buffers are new, so zero: wgpu clears new buffers.)
                         enc.clear_buffer(march_state, 0, None);
                     }
-                    // The first submission of a band marches one chunk (most rays end in it),
-                    // later ones `per_submit`.
-                    let chunks = if first_submit { 1 } else { per_submit };
-                    let passes = intersect as u32 + chunks;
-                    let stamp = |k: u32| wgpu::ComputePassDescriptor {
-                        label: None,
-                        timestamp_writes: timer
-                            .as_ref()
-                            .zip(pair)
-                            .filter(|_| k == 0 || k + 1 == passes)
-                            .map(|((set, _), p)| wgpu::ComputePassTimestampWrites {
-                                query_set: set,
-                                beginning_of_pass_write_index: (k == 0).then_some(2 * p),
-                                end_of_pass_write_index: (k + 1 == passes).then_some(2 * p + 1),
-                            }),
+                    // The submission's first pass writes its start, the last pass of each phase
+                    // that phase's end (the next index).
+                    let mut next = base;
+                    let mut stamp = |first: bool, last: bool| {
+                        let begin = next.filter(|_| first);
+                        let end = next.filter(|_| last).map(|i| i + 1);
+                        if let Some(e) = end {
+                            next = Some(e);
+                        }
+                        wgpu::ComputePassDescriptor {
+                            label: None,
+                            timestamp_writes: timer
+                                .as_ref()
+                                .filter(|_| begin.is_some() || end.is_some())
+                                .map(|(set, _)| wgpu::ComputePassTimestampWrites {
+                                    query_set: set,
+                                    beginning_of_pass_write_index: begin,
+                                    end_of_pass_write_index: end,
+                                }),
+                        }
                     };
-                    let mut k = 0;
+                    let mut first_pass = true;
                     if intersect {
-                        let mut pass = enc.begin_compute_pass(&stamp(k));
+                        let mut pass = enc.begin_compute_pass(&stamp(first_pass, true));
                         pass.set_pipeline(&self.intersect);
                         pass.set_bind_group(0, &model.bind_group, &[]);
                         pass.set_bind_group(1, bg, &[]);
                         pass.set_bind_group(2, &faces.bind_group, &[]);
                         pass.dispatch_workgroups(count, 1, 1);
-                        if let Some(fields) = &segment_fields {
-                            // After pass 1 (wgpu orders the two dispatches' buffer accesses).
-                            pass.set_pipeline(fields);
-                            pass.dispatch_workgroups(count, 1, 1);
-                        }
-                        k += 1;
+                        first_pass = false;
+                    }
+                    if let Some(fields) = fields {
+                        // After pass 1 (wgpu orders the two passes' buffer accesses).
+                        let mut pass = enc.begin_compute_pass(&stamp(first_pass, true));
+                        pass.set_pipeline(fields);
+                        pass.set_bind_group(0, &model.bind_group, &[]);
+                        pass.set_bind_group(1, bg, &[]);
+                        pass.set_bind_group(2, &faces.bind_group, &[]);
+                        pass.dispatch_workgroups(count, 1, 1);
+                        first_pass = false;
                     }
                     for c in 0..chunks {
                         if c + 1 == chunks && !single_chunk {
                             enc.clear_buffer(active, 0, None);
                         }
-                        let mut pass = enc.begin_compute_pass(&stamp(k));
+                        let mut pass = enc.begin_compute_pass(&stamp(first_pass, c + 1 == chunks));
                         pass.set_bind_group(0, &model.bind_group, &[]);
                         pass.set_bind_group(1, bg, &[]);
                         pass.set_bind_group(2, &faces.bind_group, &[]);
                         pass.set_pipeline(&march_pipeline);
                         pass.set_bind_group(3, grid_bind_group, &[]);
                         pass.dispatch_workgroups(count, 1, 1);
-                        k += 1;
+                        first_pass = false;
                     }
                     ctx.queue.submit([enc.finish()]);
                 })?;
-                timed += pair.is_some() as u32;
                 first_submit = false;
                 if single_chunk {
                     ctx.wait("ray-casting")?;
@@ -1289,25 +1356,30 @@ impl Raycaster {
             &ctx.read_buffer(seg_info, "the segment counts")?[..(n * 16) as usize],
         )
         .to_vec();
-        let gpu_seconds = match &timer {
+        let gpu_passes = match &timer {
             Some((set, resolve)) if !untimed => {
+                let stamps = phases.len() as u32;
                 let mut enc = dev.create_command_encoder(&Default::default());
-                enc.resolve_query_set(set, 0..2 * timed, resolve, 0);
+                enc.resolve_query_set(set, 0..stamps, resolve, 0);
                 ctx.queue.submit([enc.finish()]);
                 let ticks: Vec<u64> = bytemuck::cast_slice(
-                    &ctx.read_buffer(resolve, "the frame timestamps")?[..16 * timed as usize],
+                    &ctx.read_buffer(resolve, "the frame timestamps")?[..8 * stamps as usize],
                 )
                 .to_vec();
                 let period = ctx.queue.get_timestamp_period() as f64 * 1e-9;
-                Some(
-                    ticks
-                        .chunks_exact(2)
-                        .map(|t| t[1].saturating_sub(t[0]) as f64 * period)
-                        .sum(),
-                )
+                let mut passes = PassSeconds::default();
+                let mut last = 0;
+                for (&t, phase) in ticks.iter().zip(&phases) {
+                    if let Some(p) = phase {
+                        passes.add(*p, t.saturating_sub(last) as f64 * period);
+                    }
+                    last = t;
+                }
+                Some(passes)
             }
             _ => None,
         };
+        let gpu_seconds = gpu_passes.map(|p| p.total());
         const TRUNCATED: u32 = 1 << 31;
         let overflow_pixels = info
             .iter()
@@ -1333,6 +1405,7 @@ impl Raycaster {
             truncated_pixels,
             seconds: start.elapsed().as_secs_f64(),
             gpu_seconds,
+            gpu_passes,
             block_criteria: [
                 BlockCriterion::PerSample,
                 BlockCriterion::Grid,
