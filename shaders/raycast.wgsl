@@ -117,9 +117,8 @@ struct MarchParams {
     skip: vec4<f32>,
     // bricks per axis, the first brick flag in `tile_patches`
     skip_n: vec4<u32>,
-    // pre-integrated table (PRE_INTEGRATED): entries per axis, the interval length it
-    // integrates, its axis pieces (first in `pre_table`), the first entry of the table in
-    // `pre_table`
+    // pre-integrated table (PRE_INTEGRATED): entries per axis n, the interval length it
+    // integrates, its axis pieces (in `pre_texels` from row n on), unused
     pre: vec4<f32>,
 }
 
@@ -166,9 +165,21 @@ struct GpuSegment {
 @group(1) @binding(1) var<uniform> mp: MarchParams;
 @group(1) @binding(2) var<storage, read_write> segments: array<GpuSegment>;
 @group(1) @binding(3) var<storage, read_write> seg_info: array<vec4<u32>>;
-// The pre-integrated table (PRE_INTEGRATED; one zero entry otherwise): its axis pieces, then its
-// entries (`mp.pre`), read once per interval.
-@group(1) @binding(4) var<storage, read> pre_table: array<vec4<f32>>;
+// The pre-integrated table (PRE_INTEGRATED; one zero texel otherwise), read once per interval:
+// the bits of f32s (raycast.rs `PreTable`), rows 0 .. n - 1 the entries [front][back] at texel
+// (back, front), from row n on the axis pieces, n a row (n = mp.pre.x). Texels, not a storage
+// buffer: on lavapipe a texel fetch gathers the eight lanes at once.
+@group(1) @binding(4) var pre_texels: texture_2d<u32>;
+
+fn pre_texel(x: u32, y: u32) -> vec4<f32> {
+    return bitcast<vec4<f32>>(textureLoad(pre_texels, vec2<u32>(x, y), 0));
+}
+
+// Axis piece k: (start value, first index, cells per unit value, 0).
+fn pre_axis(k: u32) -> vec4<f32> {
+    let n = u32(mp.pre.x);
+    return pre_texel(k % n, n + k / n);
+}
 // The transfer function's 1D table (mp.tf.z entries) as a texture, read texel by texel: on
 // lavapipe a texel fetch gathers the eight lanes at once where a storage read loads lane by lane,
 // and the lookup at every supersampling sub-step was three quarters of the voxelized frame.
@@ -810,7 +821,7 @@ fn composite_interval(acc_in: Accum, s0: f32, s1: f32, m0: f32, m1: f32, l0: vec
 }
 
 // Pre-integrated classification (preintegration.rs), off unless the scene asks: one lookup
-// per interval in `pre_table`, in place of sub-steps.
+// per interval in `pre_texels`, in place of sub-steps.
 override PRE_INTEGRATED: bool = false;
 
 // preintegration.rs `MIN_ALPHA`; keep in sync.
@@ -818,29 +829,28 @@ const PRE_MIN_ALPHA: f32 = 1e-6;
 
 // preintegration.rs `axis_coordinate`: the table coordinate of s in [0, n - 1], its axis piece
 // by binary search over the mp.pre.z pieces (vec4: start value, first index, cells per unit
-// value) at the start of `pre_table`.
+// value, `pre_axis`).
 fn pre_coordinate(s: f32) -> f32 {
     var base = 0u;
     var size = u32(mp.pre.z);
     while size > 1u {
         let half = size / 2u;
-        base = select(base, base + half, pre_table[base + half].x <= s);
+        base = select(base, base + half, pre_axis(base + half).x <= s);
         size -= half;
     }
-    let p = pre_table[base];
+    let p = pre_axis(base);
     return clamp(p.y + (s - p.x) * p.z, 0.0, mp.pre.x - 1.0);
 }
 
 // preintegration.rs `PreIntegrated::lookup`: bilinear between the four nearest entries of the
-// interval from s0 (front) to s1 (back), `[front * n + back]` from mp.pre.w on.
+// interval from s0 (front) to s1 (back), entry [front][back] at texel (back, front).
 fn preintegrated(s0: f32, s1: f32) -> vec4<f32> {
     let n = u32(mp.pre.x);
     let x = vec2<f32>(pre_coordinate(s0), pre_coordinate(s1));
     let ij = min(vec2<u32>(floor(x)), vec2<u32>(n - 2u));
     let f = x - vec2<f32>(ij);
-    let base = u32(mp.pre.w) + ij.x * n + ij.y;
-    let near = mix(pre_table[base], pre_table[base + 1u], f.y);
-    let far = mix(pre_table[base + n], pre_table[base + n + 1u], f.y);
+    let near = mix(pre_texel(ij.y, ij.x), pre_texel(ij.y + 1u, ij.x), f.y);
+    let far = mix(pre_texel(ij.y, ij.x + 1u), pre_texel(ij.y + 1u, ij.x + 1u), f.y);
     return mix(near, far, f.x);
 }
 

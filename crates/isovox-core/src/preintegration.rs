@@ -236,11 +236,6 @@ impl PreIntegrated {
             .map(|p| [p.value as f32, p.index as f32, p.per_value as f32, 0.0])
             .collect()
     }
-
-    /// Bytes of the table and its axis on the GPU.
-    pub fn bytes(&self) -> u64 {
-        ((self.entries.len() + self.axis.len()) * 16) as u64
-    }
 }
 
 /// One piece of the table's axis: from `value` on, the table coordinate is `index + (s - value)

@@ -23,7 +23,7 @@ pub(crate) fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLay
 }
 
 /// A `texture_2d<u32>` read by `textureLoad` ([`texel_texture`]).
-fn texel_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+pub(crate) fn texel_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE | wgpu::ShaderStages::FRAGMENT,
@@ -293,8 +293,9 @@ fn check_bezier_size(ctx: &GpuContext, model: &Model) -> Result<(), GpuError> {
 }
 
 /// An `Rgba32Uint` texture of `texels` in rows of `width` (a whole number of rows, the bits of
-/// f32s as they are), read by `textureLoad`: the control values and the face patches.
-fn texel_texture(
+/// f32s as they are), read by `textureLoad`: the control values, the face patches and the
+/// pre-integrated table.
+pub(crate) fn texel_texture(
     ctx: &GpuContext,
     label: &str,
     width: usize,

@@ -529,9 +529,52 @@ pub struct Raycaster {
     /// transfer function is transparent over some of the field's values (`None` inside: they
     /// could not be built, and frames do not skip).
     field_ranges: std::sync::OnceLock<Option<isovox_core::empty_space::FieldRanges>>,
-    /// The last pre-integrated table (rebuilt when the transfer function, the step, the
-    /// standard length or the supersampling changes).
-    pre_integrated: std::sync::Mutex<Option<std::sync::Arc<PreIntegrated>>>,
+    /// The last pre-integrated table and its texels (rebuilt when the transfer function, the
+    /// step, the standard length or the supersampling changes).
+    pre_integrated: std::sync::Mutex<Option<PreTable>>,
+    /// The `pre_texels` binding of a frame without a table: one zero texel.
+    no_pre_table: wgpu::TextureView,
+}
+
+/// A pre-integrated table on the device (`pre_texels` in raycast.wgsl): rows 0 to n - 1 hold
+/// the entries, `[front][back]` at texel (back, front); from row n on the axis pieces, n a
+/// row. Texels, not a storage buffer: on lavapipe a texel fetch gathers the eight lanes at once
+/// where a storage read loads lane by lane, and the table's reads were most of what an
+/// interval cost (case B, thin: the march 5.0 ms with the table, 3.6 without its entry reads).
+#[derive(Clone, Debug)]
+struct PreTable {
+    table: std::sync::Arc<PreIntegrated>,
+    texels: wgpu::TextureView,
+}
+
+impl PreTable {
+    /// The table's texels, refused where its width or rows pass the device's 2D texture limit.
+    fn upload(ctx: &GpuContext, table: std::sync::Arc<PreIntegrated>) -> Result<Self, GpuError> {
+        let n = table.n;
+        let axis_rows = table.axis.len().div_ceil(n);
+        let limit = ctx.limits.max_texture_dimension_2d as u64;
+        let needed = (n + axis_rows) as u64;
+        if needed > limit {
+            return Err(GpuError::Limit {
+                what: format!(
+                    "uploading the pre-integrated table ({n}x{n} entries and {} axis pieces)",
+                    table.axis.len()
+                ),
+                needed,
+                limit,
+                limit_name: "max_texture_dimension_2d",
+            });
+        }
+        let mut texels: Vec<[u32; 4]> = Vec::with_capacity(n * (n + axis_rows));
+        let bits = |v: [f32; 4]| v.map(f32::to_bits);
+        texels.extend(table.entries.iter().map(|&e| bits(e)));
+        texels.extend(table.gpu_axis().into_iter().map(bits));
+        texels.resize(n * (n + axis_rows), [0; 4]);
+        let texture =
+            crate::model::texel_texture(ctx, "pre-integrated transfer function", n, &texels);
+        let texels = texture.create_view(&Default::default());
+        Ok(Self { table, texels })
+    }
 }
 
 impl Raycaster {
@@ -566,7 +609,7 @@ impl Raycaster {
                     uniform_entry(1),
                     storage_entry(2, false),
                     storage_entry(3, false),
-                    storage_entry(4, true),
+                    crate::model::texel_entry(4),
                     storage_entry(5, false),
                     storage_entry(6, false),
                     storage_entry(7, true),
@@ -640,6 +683,13 @@ impl Raycaster {
                 placeholder_grid,
                 field_ranges: Default::default(),
                 pre_integrated: Default::default(),
+                no_pre_table: crate::model::texel_texture(
+                    ctx,
+                    "no pre-integrated table",
+                    1,
+                    &[[0; 4]],
+                )
+                .create_view(&Default::default()),
             }
         })
     }
@@ -846,7 +896,7 @@ impl Raycaster {
         let grid_bind_group = grid_bind_group.as_ref().unwrap_or(&self.placeholder_grid);
         // The pre-integrated table (built on first need, kept while its inputs stay).
         let pre_start = std::time::Instant::now();
-        let pre = self.pre_integrated_table(set, tf)?;
+        let pre = self.pre_integrated_table(ctx, set, tf)?;
         let pre_seconds = pre_start.elapsed().as_secs_f64();
         let dev = &ctx.device;
         let (w, h) = (view.width, view.height);
@@ -862,10 +912,6 @@ impl Raycaster {
                 seg_bytes,
             ),
             (format!("the colour buffer of a {w}x{h} image"), n * 16),
-            (
-                "the pre-integrated table of the transfer function".to_string(),
-                pre.as_ref().map_or(0, |p| p.bytes()),
-            ),
         ] {
             if needed > limit {
                 return Err(GpuError::Limit {
@@ -918,18 +964,10 @@ impl Raycaster {
             }),
         };
         let (lo, hi) = tf.domain();
-        // The 1D table (the texture `tf_texels`), and the pre-integrated one, its axis pieces
-        // then its entries (`pre_table`, `mp.pre`; one zero entry where there is none: WebGPU
-        // has no empty bindings).
+        // The 1D table (the texture `tf_texels`); the pre-integrated one is kept with its table
+        // (`pre_texels`, one zero texel where there is none: WebGPU has no empty bindings).
         let table = tf.bake(TF_ENTRIES);
-        let mut pre_table: Vec<[f32; 4]> = Vec::new();
-        if let Some(p) = &pre {
-            pre_table.extend(p.gpu_axis());
-            pre_table.extend_from_slice(&p.entries);
-        }
-        if pre_table.is_empty() {
-            pre_table.push([0.0; 4]);
-        }
+        let pre_texels = pre.as_ref().map_or(&self.no_pre_table, |p| &p.texels);
         let tiles = isovox_core::raycast::TileLists::new(view, faces.patch_boxes.iter().copied());
         // The tiles with anything to draw: where a patch box projects (pass 1 finds no segment
         // elsewhere), every tile if the eye is inside a block (each ray starts in it), the grid
@@ -1023,10 +1061,10 @@ impl Raycaster {
             }),
             pre: pre.as_ref().map_or([0.0; 4], |p| {
                 [
-                    p.n as f32,
-                    p.length as f32,
-                    p.axis.len() as f32,
-                    p.axis.len() as f32,
+                    p.table.n as f32,
+                    p.table.length as f32,
+                    p.table.axis.len() as f32,
+                    0.0,
                 ]
             }),
         };
@@ -1052,11 +1090,6 @@ impl Raycaster {
             let march_buf = ub("march", bytemuck::bytes_of(&mp));
             let segments = out("segments", seg_bytes);
             let seg_info = out("segment info", n * 16);
-            let tf_buf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("pre-integrated transfer function"),
-                contents: bytemuck::cast_slice(&pre_table),
-                usage: wgpu::BufferUsages::STORAGE,
-            });
             // The 1D table as a texture (`tf_texels`): every supersampling sub-step reads it.
             let tf_texels = dev.create_texture_with_data(
                 &ctx.queue,
@@ -1138,7 +1171,7 @@ impl Raycaster {
                     },
                     wgpu::BindGroupEntry {
                         binding: 4,
-                        resource: tf_buf.as_entire_binding(),
+                        resource: wgpu::BindingResource::TextureView(pre_texels),
                     },
                     wgpu::BindGroupEntry {
                         binding: 5,
@@ -1177,7 +1210,6 @@ impl Raycaster {
                 stats,
                 seg_info,
                 segments,
-                tf_buf,
                 view_buf,
                 tile_ranges,
                 tile_patches,
@@ -1192,7 +1224,7 @@ impl Raycaster {
             &frame_buffers.3,
             &frame_buffers.4,
         );
-        let (march_state, active) = (&frame_buffers.10, &frame_buffers.11);
+        let (march_state, active) = (&frame_buffers.9, &frame_buffers.10);
         // The march runs in chunks of `chunk_samples` samples per ray (see `MarchState` in
         // raycast.wgsl), CHUNKS_PER_SUBMIT dispatches per submission, until no ray paused in the
         // last one. Timestamps: one at the start of each submission and one at the end of each of
@@ -1413,7 +1445,7 @@ impl Raycaster {
             ]
             .map(|k| criteria.iter().filter(|&&c| c == k).count() as u32),
             empty_bricks: bricks.map(|b| [b.transparent as u32, b.occupied as u32]),
-            pre_integrated: pre.as_ref().map(|p| (p.n as u32, pre_seconds)),
+            pre_integrated: pre.as_ref().map(|p| (p.table.n as u32, pre_seconds)),
         })
     }
 
@@ -1421,9 +1453,10 @@ impl Raycaster {
     /// one if it was built for the same inputs.
     fn pre_integrated_table(
         &self,
+        ctx: &GpuContext,
         set: &MarchSettings,
         tf: &TransferFunction,
-    ) -> Result<Option<std::sync::Arc<PreIntegrated>>, GpuError> {
+    ) -> Result<Option<PreTable>, GpuError> {
         if !set.pre_integrated() {
             return Ok(None);
         }
@@ -1432,12 +1465,15 @@ impl Raycaster {
             message: e.to_string(),
         })?;
         if let Some(p) = last.as_ref()
-            && p.matches_settings(tf, set)
+            && p.table.matches_settings(tf, set)
         {
             return Ok(Some(p.clone()));
         }
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let p = std::sync::Arc::new(PreIntegrated::for_settings(tf, set, threads));
+        let table = std::sync::Arc::new(PreIntegrated::for_settings(tf, set, threads));
+        let p = ctx.scoped("uploading the pre-integrated table", || {
+            PreTable::upload(ctx, table)
+        })??;
         *last = Some(p.clone());
         Ok(Some(p))
     }
