@@ -17,7 +17,8 @@
 //! inside a block and on a face, the criterion at the image centre, just past the near plane
 //! and 1e4 model sizes away, the same model at 1e-3, 1e4 and 1e6 from the origin, spiky,
 //! transparent and opaque transfer functions, steps larger than the model and 1e-5 of it (capped
-//! rays counted, samples per ray equal to the CPU twin's), and every file in `../shared/data`.
+//! rays counted, samples per ray equal to the CPU twin's and to thin's, whose chunks are longer),
+//! and every file in `../shared/data`.
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -679,6 +680,21 @@ fn steps_larger_than_the_model_and_1e_5_of_it() {
     let gpu_samples: Vec<u32> = frame.stats.iter().map(|s| s[0]).collect();
     let cpu_samples: Vec<u32> = cpu.stats.iter().map(|s| s.samples).collect();
     assert_eq!(gpu_samples, cpu_samples, "samples per ray");
+    // Thin, whose kernel evaluates no spline (`BOUNDARY_POINTS_ONLY`), marches in chunks 30x as
+    // long as the direct method's: its rays are cut short by the driver nowhere either, and take
+    // the direct method's samples (the same segments, step and cap).
+    let mut setup = setup;
+    let thin = setup.grid(
+        &scene,
+        &view,
+        &case.tf,
+        GridMethod::ThinBoundaryAccurate,
+        [16; 3],
+    );
+    assert_eq!(thin.truncated_pixels, 0, "thin: rays cut by the driver");
+    assert_eq!(thin.capped(), cpu_capped, "thin caps other rays");
+    let thin_samples: Vec<u32> = thin.stats.iter().map(|s| s[0]).collect();
+    assert_eq!(thin_samples, gpu_samples, "thin: samples per ray");
 }
 
 /// `../shared/data` beside the repository: `None` (with a message) where it is absent, a failure

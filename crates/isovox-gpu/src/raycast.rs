@@ -89,8 +89,11 @@ const SAMPLE_FIXED_LOOPS: u32 = 40;
 /// shading's gradient) a tensor-product evaluation of `order^3` terms with its `3 order^2` basis
 /// steps and span searches. A method whose samples cannot run Newton counts none: the voxelized
 /// method's samples are grid samples only, the thin method's spline samples are its in and out
-/// points (no iteration; Newton only onto a cut face), so at the cases' settings their chunks
-/// hold 537 and 39 samples where the other methods' hold 17 (18 before). The count is an
+/// points (no iteration; Newton only onto a cut face), and where its kernel takes only those
+/// (`boundary_points_only`, [`MarchVariant::boundary_points_only`]) it evaluates no spline at all,
+/// so at the cases' settings the voxelized and thin chunks hold 537 samples (thin with a cut
+/// face 39) where the other methods' hold 17. Case B at 0.001, 276 samples a ray: thin in one
+/// chunk, not eight. The count is an
 /// estimate, not a proof (it exceeds what lavapipe counted for case A at step 0.0004 about 10
 /// times, where one unchunked ray ended after 404 samples); a ray it gets wrong is reported,
 /// never drawn wrong silently ([`Frame::truncated_pixels`]). A frame that skips empty space
@@ -103,6 +106,7 @@ pub fn chunk_samples(
     method: Option<GridMethod>,
     clip_planes: u32,
     skipping: bool,
+    boundary_points_only: bool,
 ) -> u32 {
     if ctx.loop_iteration_limit().is_none() {
         return set.max_samples.max(1);
@@ -127,6 +131,7 @@ pub fn chunk_samples(
     };
     let newton = match method {
         Some(GridMethod::Voxelized) => None,
+        _ if boundary_points_only => None,
         Some(GridMethod::ThinBoundaryAccurate) => Some(cut),
         _ => Some(set.newton_iters),
     };
@@ -1035,6 +1040,7 @@ impl Raycaster {
                     grid.map(|g| g.1),
                     set.clip.count,
                     bricks.is_some(),
+                    variant.boundary_points_only(),
                 ),
                 0,
                 0,
