@@ -1278,12 +1278,7 @@ impl IsovoxApp {
             ));
             // Where the shown frame's GPU time went.
             if let Some(p) = self.shown.as_ref().and_then(|s| s.frame.gpu_passes) {
-                label.on_hover_text(format!(
-                    "intersections {:.2} ms, boundary fields {:.2} ms, march {:.2} ms",
-                    p.intersections * 1e3,
-                    p.boundary_fields * 1e3,
-                    p.march * 1e3
-                ));
+                label.on_hover_text(p.to_string());
             }
         }
         self.frame_time_plot(ui);

@@ -895,15 +895,11 @@ fn render(
             times.sort_by(f64::total_cmp);
             // The median frame's phases (they sum to its time).
             gpu_times.sort_by(|a, b| a.total().total_cmp(&b.total()));
-            let gpu = gpu_times.get(gpu_times.len() / 2).map_or(String::new(), |p| {
-                format!(
-                    "GPU {:.4} s (timestamps: intersections {:.2} ms, boundary fields {:.2} ms, march {:.2} ms), ",
-                    p.total(),
-                    p.intersections * 1e3,
-                    p.boundary_fields * 1e3,
-                    p.march * 1e3
-                )
-            });
+            let gpu = gpu_times
+                .get(gpu_times.len() / 2)
+                .map_or(String::new(), |p| {
+                    format!("GPU {:.4} s (timestamps: {p}), ", p.total())
+                });
             eprintln!(
                 "frame time: median {gpu}wall {:.4} s over {frames} frames (after a warm-up frame)",
                 times[times.len() / 2]

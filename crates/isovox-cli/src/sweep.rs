@@ -453,7 +453,7 @@ fn sweep_case(
                 walls.push(frame.seconds);
                 if let Some(p) = frame.gpu_passes {
                     gpus.push(p.total());
-                    boundaries.push(p.intersections + p.boundary_fields);
+                    boundaries.push(p.boundary());
                 }
             }
             let img = RgbaImage::from_data(w, h, frame.rgba.clone())?;

@@ -262,7 +262,12 @@ pub struct PassSeconds {
 
 impl PassSeconds {
     pub fn total(&self) -> f64 {
-        self.intersections + self.boundary_fields + self.march
+        self.boundary() + self.march
+    }
+
+    /// What the boundary costs: pass 1 and the field at its points.
+    pub fn boundary(&self) -> f64 {
+        self.intersections + self.boundary_fields
     }
 
     fn add(&mut self, phase: Phase, seconds: f64) {
@@ -271,6 +276,19 @@ impl PassSeconds {
             Phase::BoundaryFields => self.boundary_fields += seconds,
             Phase::March => self.march += seconds,
         }
+    }
+}
+
+/// "intersections 3.91 ms, boundary fields 1.68 ms, march 4.87 ms" (the CLI's and the app's).
+impl std::fmt::Display for PassSeconds {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "intersections {:.2} ms, boundary fields {:.2} ms, march {:.2} ms",
+            self.intersections * 1e3,
+            self.boundary_fields * 1e3,
+            self.march * 1e3
+        )
     }
 }
 
