@@ -32,26 +32,26 @@ use glam::DVec3;
 /// Bricks along the model box's longest side.
 pub const BRICKS_ALONG_LONGEST: u32 = 32;
 /// The bricks' intervals hold the field within this many brick sizes of the brick; a jump needs
-/// its samples' positions to be that accurate. Half a brick lets grid samples of the cases'
-/// grids jump (case D at 128^3: voxel diagonal 0.023 against 0.034) and costs little tightness
-/// (case D's hot-spot function: 3690 of 4413 bricks transparent, 3265 of 3840 at a quarter).
-/// Keep in sync with raycast.wgsl.
+/// its samples' positions to be that accurate. Half a brick is wider than a voxel diagonal of
+/// the cases' grids, so grid samples can jump, and still keeps the bounds tight enough that
+/// most of a transparent region's bricks stay transparent. The WGSL twin is
+/// `EMPTY_MARGIN_CELLS` in the ray-caster's shaders.
 pub const EMPTY_MARGIN_CELLS: f64 = 0.5;
 /// Most refined elements per block (bounds the build's time and memory for blocks of many
-/// elements; the debug test build bounds the bar in about 3 s and the 22-block part in 1 s).
+/// elements).
 const MAX_REFINED_ELEMENTS: usize = 1 << 18;
 /// Brick flags: the transfer function is transparent over the brick's interval, or the brick
-/// holds no material (no element's box within the margin). Keep in sync with raycast.wgsl.
+/// holds no material (no element's box within the margin). The same flags in the WGSL twin.
 pub const FLAG_NO_MATERIAL: u32 = 1;
 /// Transparent bricks carry this plus the number of the table's transparent run their interval
 /// lies in (the opaque table entries below it): a jump may cross bricks of one run, whose
 /// intervals all lie in one transparent interval of the function.
 pub const FLAG_TRANSPARENT: u32 = 2;
 /// Most bricks one jump crosses (a loop in the march loop: lavapipe runs it to the longest
-/// lane's count). Keep in sync with raycast.wgsl.
+/// lane's count). The same constant in the WGSL twin.
 pub const MAX_RUN_BRICKS: u32 = 8;
 /// Most knot-span subdivisions per element and axis when refining towards elements of half a
-/// brick (the part's median brick interval: 0.16 of the field range with 8, 0.15 with 16).
+/// brick (past that, finer elements hardly narrow a brick's interval).
 const MAX_SUBDIVISION: usize = 16;
 
 /// Per brick the interval of field values that the model can take there (`[inf, -inf]`: no
@@ -182,10 +182,8 @@ pub fn brick_size(model: &Model) -> f64 {
 }
 
 /// Whether jumps save more than their test costs at `step`: a run of bricks must hold lattice
-/// points besides a jump's two ends, so the step is at most two bricks. Measured on case D's
-/// hot spots (brick 0.069; runs of up to 8 bricks): at step 0.128 the direct method takes 0.93
-/// of the samples and the voxelized 0.76 (frame times 0.9-1.05x, noise-sized), at 0.064 0.75
-/// and 0.49 (1.0-1.5x), at 0.008 0.28 and 0.18.
+/// points besides a jump's two ends, so the step is at most two bricks; at coarser steps a
+/// jump saves too few samples to pay for its test.
 pub fn jumps_pay(cell: f64, step: f64) -> bool {
     step <= 2.0 * cell
 }
@@ -342,7 +340,7 @@ impl<'a> TransparencyTest<'a> {
         Some(self.opaque[self.index(a).min(n)])
     }
 
-    /// The table position's entry at or below `v` (`transfer`'s first entry in raycast.wgsl).
+    /// The table position's entry at or below `v` (the first entry `transfer` reads in WGSL).
     fn index(&self, v: f64) -> usize {
         let n = self.opaque.len() - 1;
         (((v - self.lo) / (self.hi - self.lo)).clamp(0.0, 1.0) * (n.max(2) - 1) as f64).floor()
@@ -384,7 +382,7 @@ impl EmptyBricks {
     /// `bound` is how far a sample's point may lie from its ray position (Newton's stop or the
     /// voxel diagonal), `valid` whether the sample has a value (grid methods: grid data there),
     /// `frustum` the pixel-frustum radius at a point where Newton stops at it.
-    /// Twin of `skip_target` in raycast.wgsl.
+    /// Twin of `skip_target` in `shaders/`.
     #[allow(clippy::too_many_arguments)]
     pub fn skip_target(
         &self,
@@ -546,7 +544,7 @@ mod tests {
                 continue;
             }
             // The bounds are not vacuous: for the part, most occupied bricks span under half the
-            // field range (measured: 90% under 0.46, the median 0.15).
+            // field range (90% under 0.46, the median 0.15).
             let (lo, hi) = model.field_range().unwrap();
             let narrow = fr
                 .ranges

@@ -15,7 +15,7 @@
 //! - **Caps and verification.** At most `max_iters` iterations; the result is `Inside` only if the
 //!   final residual is below `tol` with a parameter in the domain (it always is: clamped).
 //!
-//! The WGSL mirror is `shaders/spline.wgsl` (`invert_newton`): keep in sync.
+//! The WGSL twin is `shaders/spline.wgsl` (`invert_newton`).
 
 use crate::volume::SplineVolume;
 use glam::{DMat3, DVec3};
@@ -35,9 +35,8 @@ pub struct InversionOptions {
     /// coordinates or a least-squares one can). There the nearest point is found to within `tol`
     /// and it is no root: typically the nearest point of the domain's boundary to a point outside
     /// the block, where the damped iteration would crawl on until its cap. A run that converges takes the same steps either way. Default on; off runs every such
-    /// point to the cap or the halvings. Measured on voxel centres of the twisted bar (40^3,
-    /// element-centre seeds): 15.4 -> 6.8 evaluations per run, the same voxels found. The WGSL
-    /// twin (`invert_newton`) always stops.
+    /// point to the cap or the halvings (the same points are found, at about twice the
+    /// evaluations per run). The WGSL twin (`invert_newton`) always stops.
     pub stop_at_stationary: bool,
 }
 
@@ -222,14 +221,12 @@ pub fn invert(vol: &SplineVolume, x: DVec3, seed: [f64; 3], opts: &InversionOpti
 /// One more Newton step from a converged inversion of `x`, with the Jacobian Newton already has
 /// and no evaluation of phi: the parameter of `x`, `uvw + J^-1 (x - phi(uvw))`, and the same step
 /// taken on by `ahead`, `... + J^-1 ahead`, the seed for the point `x + ahead` (the next sample of
-/// a ray), both clamped to the domain. Why (measured with the direct method on the four case
-/// scenes at steps 0.008 and 0.032):
-/// - a sample Newton stopped at the pixel frustum lies up to the pixel's radius from `x`; in
-///   case A at step 0.064 one stopped 0.0024 from its point (radius 0.0038) read the field 1.6
-///   off, where the transfer function's peaks are 0.3 wide. Refined: less than 1e-6 off.
-/// - seeded with the previous sample's parameter (a step away), every sample took 2.0
-///   evaluations of phi (case C at 0.032: 2.68); seeded ahead, from the in point on, 1.00
-///   (case C at 0.032: 1.68): Newton accepts the predicted seed.
+/// a ray), both clamped to the domain. Why:
+/// - a sample Newton stopped at the pixel frustum lies up to the pixel's radius from `x`, and
+///   the field read there can be off by more than a narrow transfer-function peak is wide;
+///   refined, the field is read at the sample's own point;
+/// - seeded with the previous sample's parameter (a step away), every sample takes two
+///   evaluations of phi; seeded ahead, Newton accepts the predicted seed and takes one.
 ///
 /// Nothing evaluates phi at the refined parameter: the check stays the inversion's residual
 /// (`point`, `distance`), which callers keep. Twin of `refine_parameter` in spline.wgsl.

@@ -6,12 +6,13 @@
 //! - Spans are right-continuous: at an interior knot the basis of the span to the right is used;
 //!   at the upper end of the domain the last non-empty span is used, so the domain is closed.
 //!
-//! The WGSL mirror of this file is `shaders/spline.wgsl` (`find_span`, `basis_ders`): keep in sync.
+//! The GPU does not evaluate this basis: it evaluates the Bezier form ([`crate::bezier`], twin
+//! `shaders/spline.wgsl`), which tests hold to this definition.
 
 use crate::error::SplineError;
 
 /// Highest order supported everywhere (CPU and GPU): degree 7. The GPU evaluates with fixed-size
-/// arrays of this length. Keep in sync with `MAX_ORDER` in `shaders/spline.wgsl`.
+/// arrays of this length (`MAX_ORDER` in `shaders/spline.wgsl`, the same value).
 pub const MAX_ORDER: usize = 8;
 
 /// A validated, non-decreasing knot vector with its order.
@@ -232,8 +233,7 @@ impl KnotVector {
     /// the in-place Cox-de Boor triangle (Piegl & Tiller A2.2), keeping the degree p-1 values for
     /// `N'_r = p (N_{r-1,p-1} / (t_{s+r} - t_{s+r-p}) - N_{r,p-1} / (t_{s+r+1} - t_{s+r+1-p}))`.
     /// Four arrays of `MAX_ORDER` instead of A2.3's square table: this is the hot path of
-    /// evaluation (value + Jacobian) and the line-for-line twin of `basis_d1` in
-    /// `shaders/spline.wgsl`, where private memory is scarce (lavapipe). Keep in sync.
+    /// B-spline evaluation (value + Jacobian).
     pub fn basis_d1(&self, span: usize, t: f64) -> ([f64; MAX_ORDER], [f64; MAX_ORDER]) {
         let p = self.degree();
         let k = &self.knots;

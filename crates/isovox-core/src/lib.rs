@@ -3,9 +3,15 @@
 //! The CPU half of isovox, with no GPU dependency (so it builds and tests anywhere, and the GPU
 //! crate can be checked against it):
 //! - [`knots`], [`volume`]: f64 trivariate (rational) B-splines with derivatives, faces, element
-//!   bounds; the reference that the WGSL spline module mirrors function for function.
-//! - [`bezier`]: the Bezier form of the volumes (what the GPU evaluates) and of the faces.
+//!   bounds; the definition that the Bezier form is tested against.
+//! - [`bezier`]: the Bezier form of the volumes (what the GPU evaluates, `shaders/spline.wgsl`
+//!   its twin) and of the faces.
 //! - [`inversion`]: damped, clamped, capped and verified Newton point inversion.
+//! - [`intersect`]: pass 1 of the ray-caster, the rays' intersections with the boundary faces.
+//! - [`raycast`]: the f64 reference renderer and the CPU twins of the ray-caster's stages (each
+//!   beside the WGSL module of the same name in `shaders/`).
+//! - [`voxel`]: the CPU twin of the voxelizer and the grid's boundary layer.
+//! - [`gpu_types`]: the plain-data types shared with WGSL.
 //! - [`model`]: multi-block models (geometry + scalar field per block) and point location.
 //! - [`formats`]: GoTools `.g2` (read/write), G+Smo XML, IFEM HDF5 results.
 //! - [`scene`]: TOML scene files (model, camera, transfer function, method).

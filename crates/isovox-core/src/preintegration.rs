@@ -28,18 +28,17 @@
 //!   where `ds != d`.
 //! - Early termination keeps the rule of [`Accum::add`]: the interval that would reach the
 //!   limit is not looked up but supersampled (adaptive supersampling's sub-steps), so that the
-//!   sub-step that reaches it takes all the transparency left. Measured on case C: giving the
-//!   transparency left to the interval's mean colour `C / A` made the mean dE 0.22 at step
-//!   0.004 (117 pixels above 5) against 0.068 (0); halving the interval towards the part that
-//!   reaches the limit (each half looked up with its opacity scaled) made it 2.5 at step 0.032
-//!   against 0.70, because in opaque material an entry's colour weights depend on its length.
+//!   sub-step that reaches it takes all the transparency left. Giving the transparency left to
+//!   the interval's mean colour `C / A` instead, or halving the interval towards the part that
+//!   reaches the limit (each half looked up with its opacity scaled), is visibly wrong in
+//!   opaque material (case C), where an entry's colour weights depend on its length.
 //! - Shading lights the interval with the mean of its two ends' lighting:
 //!   `clamp(C f + A spec, 0, A)`, the premultiplied form of the per-sub-step
 //!   `clamp(c f + spec, 0, 1)`.
 //!
 //! Only with linear interpolation: a cubic Hermite scalar is not a function of the two end
 //! values (the scene file rejects the combination). Twin of `preintegrated` and
-//! `composite_segment` in raycast.wgsl; both read the same table.
+//! `composite_segment` in `shaders/`; both read the same table.
 
 use crate::raycast::{Accum, MarchSettings};
 use crate::scene::{FEATURE_SUB_STEPS, TransferFunction};
@@ -56,7 +55,7 @@ pub const MAX_BUILD_SUB_STEPS: u32 = 4096;
 /// interval of 1/256 of the step there is still opaque (depth 39).
 pub const MAX_DEPTH: f64 = 1e4;
 /// Below this table opacity an interval's colour scales with its length ratio (`A' / A` loses
-/// its digits in f32). Keep in sync with `PRE_MIN_ALPHA` in raycast.wgsl.
+/// its digits in f32). The WGSL twin is `PRE_MIN_ALPHA`.
 pub const MIN_ALPHA: f64 = 1e-6;
 
 /// The pre-integrated table of one transfer function at one interval length.
@@ -210,7 +209,7 @@ impl PreIntegrated {
     }
 
     /// The interval from `front` to `back`: bilinear between the four nearest entries (values
-    /// clamped to the domain). Twin of `preintegrated` in raycast.wgsl.
+    /// clamped to the domain). Twin of `preintegrated` in `shaders/`.
     pub fn lookup(&self, front: f64, back: f64) -> [f64; 4] {
         let n = self.n;
         let at = |s: f64| {
@@ -250,10 +249,9 @@ pub struct AxisPiece {
 /// The table's axis for `tf`: the function's points are grid lines (its kinks and steps then
 /// lie between cells, where bilinear interpolation is exact across them), and each piece gets
 /// cells by its share of the domain and of the change of colour and opacity
-/// ([`TABLE_CELLS`], at least one): a narrow peak gets many, a flat stretch few. Measured on
-/// case C (pieces 0.01 of the range wide around three peaks of alpha 1): a uniform 401-entry
-/// axis (4 cells across the narrowest piece) left 7 pixels above dE 5 at step 0.004. Returns the
-/// pieces and the entries per axis.
+/// ([`TABLE_CELLS`], at least one): a narrow peak gets many, a flat stretch few. A uniform axis
+/// of a few cells across the narrowest piece is too coarse for opaque peaks such as case C's.
+/// Returns the pieces and the entries per axis.
 pub fn axis_for(tf: &TransferFunction) -> (Vec<AxisPiece>, usize) {
     let pts = tf.points();
     let (lo, hi) = tf.domain();
@@ -324,7 +322,7 @@ fn axis_values(axis: &[AxisPiece], n: usize, hi: f64) -> Vec<f64> {
 }
 
 /// The table coordinate of `s` in [0, n - 1]: its piece by binary search, then linear. Twin of
-/// `pre_coordinate` in raycast.wgsl.
+/// `pre_coordinate` in `shaders/`.
 pub fn axis_coordinate(axis: &[AxisPiece], s: f64, n: usize) -> f64 {
     let s = if s.is_nan() { axis[0].value } else { s };
     // The last piece starting at or below s (the first below the domain).
@@ -429,7 +427,7 @@ impl Accum {
     /// optical depth over the table's `length`) that is `ds` long, lit by `light` (the mean of
     /// its ends' [`crate::raycast::light`]; `None`: unlit), unless it would carry the opacity
     /// to the limit: then it composites nothing and returns false, and the caller supersamples
-    /// the interval ([`Accum::add_interval`]). Twin of `composite_segment` in raycast.wgsl.
+    /// the interval ([`Accum::add_interval`]). Twin of `composite_segment` in `shaders/`.
     pub fn add_segment(
         &mut self,
         e: [f64; 4],

@@ -319,7 +319,7 @@ impl SplineVolume {
         let spans = [0, 1, 2].map(|d| self.knots[d].find_span(uvw[d]));
         let b: [BasisDers; 3] = [0, 1, 2].map(|d| {
             if nder <= 1 {
-                // The hot path, shared line for line with the WGSL mirror.
+                // The hot path: value and first derivatives only.
                 let (n, dn) = self.knots[d].basis_d1(spans[d], uvw[d]);
                 BasisDers {
                     order: self.knots[d].order(),
@@ -429,7 +429,7 @@ impl SplineVolume {
     }
 
     /// Value and first derivatives at `uvw` (clamped): [`BezierVolume::eval_d1`] of the Bezier
-    /// form, which is what the GPU evaluates and about 4x faster than [`Self::eval_derivs`] (the
+    /// form, which is what the GPU evaluates and faster than [`Self::eval_derivs`] (the
     /// definition, to which a test holds it: 1e-12), or `eval_derivs` where there is none.
     pub fn eval_d1(&self, uvw: [f64; 3]) -> VolumeDerivs {
         match self.bezier() {

@@ -28,7 +28,7 @@ use crate::model::Model;
 use crate::volume::Aabb;
 use glam::DVec3;
 
-/// Newton settings of the voxelizer, shared by CPU and GPU. Keep in sync with `voxelize.wgsl`.
+/// Newton settings of the voxelizer, shared by CPU and GPU (passed to `voxelize.wgsl`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VoxelNewton {
     pub max_iters: u32,
@@ -40,8 +40,8 @@ pub struct VoxelNewton {
 impl Default for VoxelNewton {
     fn default() -> Self {
         Self {
-            // Measured on the built-in models and the real cylinder at 48^3: validity identical
-            // to (50, 12); the caps only shorten the runs that end outside.
+            // On the built-in models and the real cylinder, validity is that of (50, 12): the
+            // caps only shorten the runs that end outside.
             max_iters: 12,
             max_halvings: 4,
             rel_tol: 1e-5,

@@ -179,7 +179,8 @@ impl GpuContext {
 
     /// Whether pass 1 reads a face patch's control points once per Newton run into private
     /// memory (`PATCH_CACHE` in `shaders/faces.wgsl`): on a CPU adapter (lavapipe), where that
-    /// was measured faster than fetching them at every iteration, not on a GPU.
+    /// beats fetching them at every iteration; not on a GPU, where the reads hit cache lines and
+    /// a private array takes registers.
     pub fn caches_patches(&self) -> bool {
         self.info.device_type == wgpu::DeviceType::Cpu
     }

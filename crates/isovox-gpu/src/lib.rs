@@ -3,8 +3,9 @@
 //! The GPU half of isovox, on wgpu: one device layer ([`device`]) for the app, the CLI, the tests
 //! and the benches; the model in storage buffers and a texture of its control values
 //! ([`model`]); WGSL spline evaluation and Newton inversion that mirror `isovox-core` function
-//! for function ([`probe`] runs them on batches);
-//! and the compute-shader voxelizer with its mip chain ([`voxelize`]).
+//! for function ([`probe`] runs them on batches); the compute-shader voxelizer with its mip
+//! chain ([`voxelize`]); and the ray-caster ([`raycast`]), which the CLI, the app, the sweep,
+//! the benches and the tests drive through the render facade (`Renderer`, `RenderParams`).
 //!
 //! WGSL lives in `shaders/` at the workspace root and is composed by [`shader`].
 

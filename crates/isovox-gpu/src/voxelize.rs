@@ -577,10 +577,10 @@ impl VoxelGrid {
     }
 
     /// The sampler the ray-caster uses on this grid: trilinear where `FLOAT32_FILTERABLE` is
-    /// available (else nearest, and `raycast.wgsl` interpolates by hand from eight texel loads:
-    /// `GRID_FILTERABLE = false`), clamp-to-border with a transparent (= invalid) border where
-    /// available (else clamp-to-edge; the ray-caster treats coordinates outside the grid as
-    /// invalid in either case).
+    /// available (else nearest, and the grid sampling in WGSL interpolates by hand from eight
+    /// texel loads: `GRID_FILTERABLE = false`), clamp-to-border with a transparent (= invalid)
+    /// border where available (else clamp-to-edge; the ray-caster treats coordinates outside the
+    /// grid as invalid in either case).
     pub fn sampler(ctx: &GpuContext) -> wgpu::Sampler {
         let f = ctx.features;
         let filter = if f.float32_filterable {
@@ -713,9 +713,8 @@ pub enum VoxelSource {
     /// The compute shader (the right place on a real GPU).
     #[default]
     Gpu,
-    /// The f64 CPU twin on `threads` threads, uploaded. On lavapipe it is about 4x faster than
-    /// the compute shader, whose work runs on the same CPU cores in f32 SIMD lanes (96^3 of the
-    /// twisted bar on 2 cores: 2.2 s against 10.3 s).
+    /// The f64 CPU twin on `threads` threads, uploaded. On lavapipe it is faster than the
+    /// compute shader, whose work runs on the same CPU cores in f32 SIMD lanes.
     CpuTwin {
         model: std::sync::Arc<isovox_core::Model>,
         threads: usize,
