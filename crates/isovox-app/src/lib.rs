@@ -6,7 +6,9 @@
 //!
 //! - [`worker`]: the render thread (its own device, pipelines, grid cache; newest request wins),
 //!   so a frame that takes a second on lavapipe never freezes the UI;
-//! - [`app`]: the window's state and panels (view, camera, settings, views, saving);
+//! - [`app`]: the window: its state ([`state`], by concern), the requests it sends, saving;
+//! - [`panels`]: the panels, one module each (model, camera, sampling, grid, effects, save,
+//!   transfer function, status, view);
 //! - [`camera`]: orbit, pan, zoom and fit on the scene's camera;
 //! - [`transfer`]: the transfer-function editor, histogram and colour bar;
 //! - [`loading`]: opening scenes and model files as the CLI does;
@@ -17,8 +19,12 @@
 
 pub mod app;
 pub mod camera;
+mod display;
+pub mod error;
 pub mod loading;
+pub mod panels;
 pub mod reference;
+pub mod state;
 pub mod transfer;
 pub mod worker;
 

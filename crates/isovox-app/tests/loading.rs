@@ -97,10 +97,10 @@ fn app() -> isovox_app::IsovoxApp {
 /// Opens `path` in `app`: the error must contain every one of `parts`, and the model (the
 /// default scene's twisted bar) must stay.
 fn open_fails_keeping_the_model(app: &mut isovox_app::IsovoxApp, path: &Path, parts: &[&str]) {
-    let generation = app.model.generation;
-    let source = app.source.clone();
+    let generation = app.doc.model.generation;
+    let source = app.doc.source.clone();
     app.open_path(path.to_path_buf(), None);
-    let err = app.error.clone().expect("an error is shown");
+    let err = app.messages.error.clone().expect("an error is shown");
     assert!(err.starts_with("cannot open: "), "{err}");
     for p in parts {
         assert!(
@@ -109,9 +109,12 @@ fn open_fails_keeping_the_model(app: &mut isovox_app::IsovoxApp, path: &Path, pa
             path.display()
         );
     }
-    assert_eq!(app.model.generation, generation, "the model was replaced");
-    assert_eq!(app.model.model.blocks.len(), 1);
-    assert_eq!(app.source, source);
+    assert_eq!(
+        app.doc.model.generation, generation,
+        "the model was replaced"
+    );
+    assert_eq!(app.doc.model.model.blocks.len(), 1);
+    assert_eq!(app.doc.source, source);
 }
 
 #[test]
@@ -233,22 +236,26 @@ fn a_constant_field_opens_with_a_finite_range_and_a_warning() {
         ],
     );
     let mut app = app();
-    let generation = app.model.generation;
+    let generation = app.doc.model.generation;
     app.open_path(dir.join("const.toml"), None);
-    assert_eq!(app.error, None);
-    assert_eq!(app.model.generation, generation + 1);
-    assert_eq!(app.model.model.field_range(), Some((3.0, 3.0)));
-    let (lo, hi) = app.tf.range;
+    assert_eq!(app.messages.error, None);
+    assert_eq!(app.doc.model.generation, generation + 1);
+    assert_eq!(app.doc.model.model.field_range(), Some((3.0, 3.0)));
+    let (lo, hi) = app.doc.tf.range;
     assert!(lo == 3.0 && (hi - 3.00003).abs() < 1e-12, "{lo} {hi}");
-    let tf = app.tf.resolve().unwrap();
-    assert_eq!(tf.domain(), app.tf.range);
+    let tf = app.doc.tf.resolve().unwrap();
+    assert_eq!(tf.domain(), app.doc.tf.range);
     // The rainbow preset's low end: blue, transparent.
     assert_eq!(tf.eval(3.0), [0.0, 0.0, 1.0, 0.0]);
     let want = format!(
         "{}: the field is constant (3); it shows the transfer function's colour at the low end of its range",
         dir.join("const.toml").display()
     );
-    assert!(app.warnings.contains(&want), "{:?}", app.warnings);
+    assert!(
+        app.messages.warnings.contains(&want),
+        "{:?}",
+        app.messages.warnings
+    );
     // The saved scene keeps the widened range and reopens.
     let text = isovox_app::loading::portable_scene(&app.current_scene()).to_toml();
     let again = isovox_core::scene::Scene::from_str(&text, dir.join("again.toml")).unwrap();

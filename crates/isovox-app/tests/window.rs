@@ -61,7 +61,7 @@ fn snapshot_options() -> SnapshotOptions {
 }
 
 fn snapshot(h: &mut Harness<'static, IsovoxApp>, name: &str) {
-    if let Some(r) = h.state().timing_rect {
+    if let Some(r) = h.state().view.timing_rect {
         h.mask(r);
     }
     h.snapshot_options(name, &snapshot_options());
@@ -89,7 +89,7 @@ fn main_window_shows_the_twisted_bar() {
     let t = std::time::Instant::now();
     let mut h = harness();
     let app = h.state_mut();
-    let shown = app.shown.as_ref().unwrap();
+    let shown = app.view.shown.as_ref().unwrap();
     assert!(!shown.request.interactive);
     let [w, h_px] = shown.request.size;
     assert!(
@@ -102,10 +102,10 @@ fn main_window_shows_the_twisted_bar() {
         n > total / 20 && n < total * 9 / 10,
         "{n} of {total} pixels show the bar"
     );
-    assert!(app.adapter.is_some());
+    assert!(app.render.adapter.is_some());
     eprintln!(
         "first frame {w}x{h_px}: {:.3} s; window test set-up {:.1} s",
-        app.shown.as_ref().unwrap().seconds,
+        app.view.shown.as_ref().unwrap().seconds,
         t.elapsed().as_secs_f64()
     );
     // The panels are there.
@@ -115,7 +115,7 @@ fn main_window_shows_the_twisted_bar() {
     snapshot(&mut h, "main_window");
     // The rendered window shows the volume: non-background colours in the view's rect.
     let image = h.render().unwrap();
-    let rect = h.state().view_rect.unwrap();
+    let rect = h.state().view.view_rect.unwrap();
     let mut coloured = 0;
     let mut count = 0;
     for y in rect.min.y as u32..rect.max.y as u32 {
@@ -136,18 +136,18 @@ fn switch_method_and_step_through_the_widgets() {
         return;
     }
     let mut h = harness();
-    let before = h.state().shown.as_ref().unwrap().frame.clone();
+    let before = h.state().view.shown.as_ref().unwrap().frame.clone();
     // A small grid keeps lavapipe quick (the default scene asks for 512^3).
-    h.state_mut().settings.voxel_resolution = VoxelResolution::PerAxis([24, 24, 64]);
+    h.state_mut().doc.settings.voxel_resolution = VoxelResolution::PerAxis([24, 24, 64]);
     h.get_by_label("method").click();
     h.run_steps(2);
     h.get_by_label("voxelized").click();
     settle(&mut h);
     let app = h.state();
-    assert_eq!(app.settings.method, Method::Voxelized);
-    let shown = app.shown.as_ref().unwrap();
+    assert_eq!(app.doc.settings.method, Method::Voxelized);
+    let shown = app.view.shown.as_ref().unwrap();
     assert_eq!(shown.request.settings.method, Method::Voxelized);
-    assert!(app.grid_info.is_some());
+    assert!(app.render.grid_info.is_some());
     let grid: u64 = shown.frame.stats.iter().map(|s| s[2] as u64).sum();
     let spline: u64 = shown.frame.stats.iter().map(|s| s[1] as u64).sum();
     assert!(grid > 0 && spline == 0, "grid {grid}, spline {spline}");
@@ -155,23 +155,23 @@ fn switch_method_and_step_through_the_widgets() {
     // The hybrid-ratio view of a voxelized frame is white where there are samples.
     h.get_by_label("Hybrid ratio").click();
     settle(&mut h);
-    assert_eq!(h.state().view_mode, ViewMode::HybridRatio);
+    assert_eq!(h.state().view.mode, ViewMode::HybridRatio);
     let img = h.state_mut().view_pixels().unwrap();
     assert!(img.pixels.iter().any(|c| c.r() == 255));
     snapshot(&mut h, "voxelized_hybrid_ratio");
     h.get_by_label("Colour").click();
     // The step: set through the widget (accesskit's SetValue, what a screen reader does).
-    let step = h.state().settings.step;
+    let step = h.state().doc.settings.step;
     h.get_by_label("step").set_value_accesskit(2.0 * step);
     settle(&mut h);
     let app = h.state();
     assert!(
-        (app.settings.step - 2.0 * step).abs() < 1e-9,
+        (app.doc.settings.step - 2.0 * step).abs() < 1e-9,
         "{}",
-        app.settings.step
+        app.doc.settings.step
     );
     assert!(
-        (app.shown.as_ref().unwrap().request.settings.step - 2.0 * step).abs() < 1e-9,
+        (app.view.shown.as_ref().unwrap().request.settings.step - 2.0 * step).abs() < 1e-9,
         "the frame was not re-rendered with the new step"
     );
 }
@@ -182,7 +182,7 @@ fn a_failed_load_shows_the_error_and_keeps_the_model() {
         return;
     }
     let mut h = harness();
-    let generation = h.state().model.generation;
+    let generation = h.state().doc.model.generation;
     // A committed broken file, by a relative path (tests run in the crate's directory), so the
     // error text in the snapshot is the same everywhere.
     let bad = "tests/data/broken.g2";
@@ -194,11 +194,14 @@ fn a_failed_load_shows_the_error_and_keeps_the_model() {
     h.get_by_label("Open").click();
     settle(&mut h);
     let app = h.state();
-    let err = app.error.clone().unwrap();
+    let err = app.messages.error.clone().unwrap();
     assert!(err.contains("broken.g2"), "{err}");
-    assert_eq!(app.model.generation, generation, "the model was replaced");
-    assert_eq!(app.model.model.blocks.len(), 1);
-    assert!(app.shown.is_some());
+    assert_eq!(
+        app.doc.model.generation, generation,
+        "the model was replaced"
+    );
+    assert_eq!(app.doc.model.model.blocks.len(), 1);
+    assert!(app.view.shown.is_some());
     h.get_by_label_contains("broken.g2");
     snapshot(&mut h, "failed_load");
 }
@@ -210,8 +213,8 @@ fn the_saved_scene_round_trips_and_the_cli_form_matches() {
     }
     let mut h = harness();
     // Move the camera a little and edit the transfer function so the scene is not the default.
-    isovox_app::camera::orbit(&mut h.state_mut().camera, 0.3, 0.1);
-    h.state_mut().tf.add_point(0.4);
+    isovox_app::camera::orbit(&mut h.state_mut().doc.camera, 0.3, 0.1);
+    h.state_mut().doc.tf.add_point(0.4);
     settle(&mut h);
     let dir = std::env::temp_dir().join(format!("isovox-app-scene-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -226,10 +229,10 @@ fn the_saved_scene_round_trips_and_the_cli_form_matches() {
     let model = loaded.load_model().unwrap().model;
     let range = isovox_app::transfer::model_range(&model);
     let tf = loaded.transfer_function(Some(range)).unwrap();
-    assert_eq!(tf, h.state().shown.as_ref().unwrap().request.tf);
+    assert_eq!(tf, h.state().view.shown.as_ref().unwrap().request.tf);
     assert_eq!(
         loaded.camera.resolution,
-        h.state().shown.as_ref().unwrap().request.size
+        h.state().view.shown.as_ref().unwrap().request.size
     );
     // Screenshots of the frame: PNG and EXR.
     h.state().save_frame(&dir.join("frame.png")).unwrap();
@@ -245,7 +248,7 @@ fn delta_e_view_against_the_cpu_reference() {
     }
     let mut h = harness();
     // A smaller view keeps the CPU reference quick.
-    h.state_mut().render_scale = 0.2;
+    h.state_mut().view.render_scale = 0.2;
     settle(&mut h);
     h.get_by_label("dE vs reference").click();
     h.run_steps(1);
@@ -255,11 +258,11 @@ fn delta_e_view_against_the_cpu_reference() {
     settle(&mut h);
     eprintln!(
         "reference {:?}: {:.1} s",
-        h.state().reference.as_ref().map(|r| r.0.size),
+        h.state().delta_e.reference.as_ref().map(|r| r.0.size),
         t.elapsed().as_secs_f64()
     );
     h.run_steps(2);
-    let de = h.state().delta_e.expect("dE statistics shown");
+    let de = h.state().delta_e.stats.expect("dE statistics shown");
     eprintln!("direct vs CPU reference: {de:?}");
     // The direct GPU method against the CPU reference: small differences.
     assert!(de.mean < 2.0 && de.max.is_finite(), "{de:?}");
@@ -272,9 +275,9 @@ fn dragging_orbits_at_reduced_resolution_then_renders_full_size() {
         return;
     }
     let mut h = harness();
-    let full = h.state().shown.as_ref().unwrap().request.size;
-    let eye = h.state().camera.eye;
-    let centre = h.state().view_rect.unwrap().center();
+    let full = h.state().view.shown.as_ref().unwrap().request.size;
+    let eye = h.state().doc.camera.eye;
+    let centre = h.state().view.view_rect.unwrap().center();
     h.hover_at(centre);
     h.run_steps(1);
     h.drag_at(centre);
@@ -285,8 +288,8 @@ fn dragging_orbits_at_reduced_resolution_then_renders_full_size() {
     }
     h.state_mut().wait_idle();
     let app = h.state();
-    assert_ne!(app.camera.eye, eye, "the drag did not orbit");
-    let shown = app.shown.as_ref().unwrap();
+    assert_ne!(app.doc.camera.eye, eye, "the drag did not orbit");
+    let shown = app.view.shown.as_ref().unwrap();
     assert!(
         shown.request.interactive,
         "no interactive frame while dragging"
@@ -297,10 +300,10 @@ fn dragging_orbits_at_reduced_resolution_then_renders_full_size() {
     );
     h.drop_at(centre + egui::vec2(40.0, 0.0));
     settle(&mut h);
-    let shown = h.state().shown.as_ref().unwrap();
+    let shown = h.state().view.shown.as_ref().unwrap();
     assert!(!shown.request.interactive);
     assert_eq!(shown.request.size, full);
-    assert_eq!(shown.request.camera.eye, h.state().camera.eye);
+    assert_eq!(shown.request.camera.eye, h.state().doc.camera.eye);
 }
 
 #[test]
@@ -309,23 +312,30 @@ fn clipping_plane_and_shading_through_the_widgets() {
         return;
     }
     let mut h = harness();
-    let before = h.state().shown.as_ref().unwrap().frame.clone();
+    let before = h.state().view.shown.as_ref().unwrap().frame.clone();
     h.get_by_label("Add clipping plane").click();
     settle(&mut h);
     let app = h.state();
-    let planes = &app.shown.as_ref().unwrap().request.settings.clip_planes;
+    let planes = &app
+        .view
+        .shown
+        .as_ref()
+        .unwrap()
+        .request
+        .settings
+        .clip_planes;
     assert_eq!(planes.len(), 1, "the frame was not rendered with the plane");
     // Through the model's centre, facing the camera: the front half is cut away.
-    let c = app.model.model.bbox().center();
+    let c = app.doc.model.model.bbox().center();
     assert!((glam::DVec3::from_array(planes[0].origin) - c).length() < 1e-12);
-    let clipped = app.shown.as_ref().unwrap().frame.clone();
+    let clipped = app.view.shown.as_ref().unwrap().frame.clone();
     assert_ne!(clipped.rgba, before.rgba);
     assert_eq!(clipped.non_finite(), 0);
     h.get_by_label("shading (headlight, field gradient)")
         .click();
     settle(&mut h);
     let app = h.state();
-    let shown = app.shown.as_ref().unwrap();
+    let shown = app.view.shown.as_ref().unwrap();
     assert!(shown.request.settings.shading.is_some());
     assert_ne!(shown.frame.rgba, clipped.rgba);
     let shaded = shown.frame.clone();
@@ -333,7 +343,7 @@ fn clipping_plane_and_shading_through_the_widgets() {
     h.get_by_label("cubic Hermite scalar").click();
     settle(&mut h);
     let app = h.state();
-    let shown = app.shown.as_ref().unwrap();
+    let shown = app.view.shown.as_ref().unwrap();
     assert_eq!(
         shown.request.settings.interpolation,
         isovox_core::scene::ScalarInterpolation::CubicHermite
@@ -343,7 +353,7 @@ fn clipping_plane_and_shading_through_the_widgets() {
     h.get_by_label("adaptive").click();
     settle(&mut h);
     let app = h.state();
-    let shown = app.shown.as_ref().unwrap();
+    let shown = app.view.shown.as_ref().unwrap();
     assert!(shown.request.settings.adaptive_supersampling);
     assert_eq!(shown.frame.non_finite(), 0);
     let adaptive = shown.frame.clone();
@@ -351,7 +361,7 @@ fn clipping_plane_and_shading_through_the_widgets() {
     h.get_by_label("pre-integrated").click();
     settle(&mut h);
     let app = h.state();
-    let shown = app.shown.as_ref().unwrap();
+    let shown = app.view.shown.as_ref().unwrap();
     assert!(shown.request.settings.pre_integration);
     assert_eq!(
         shown.request.settings.interpolation,
@@ -374,6 +384,7 @@ fn clipping_plane_and_shading_through_the_widgets() {
     settle(&mut h);
     assert!(
         h.state()
+            .view
             .shown
             .as_ref()
             .unwrap()
@@ -390,14 +401,14 @@ fn a_hybrid_whose_criterion_never_holds_builds_no_grid() {
         return;
     }
     let mut h = harness();
-    let direct = h.state().shown.as_ref().unwrap().frame.clone();
+    let direct = h.state().view.shown.as_ref().unwrap().frame.clone();
     // V_d of a 24x24x64 grid (about 0.03) is above every pixel radius of the default view.
-    h.state_mut().settings.voxel_resolution = VoxelResolution::PerAxis([24, 24, 64]);
-    h.state_mut().settings.method = Method::HybridDirectThin;
+    h.state_mut().doc.settings.voxel_resolution = VoxelResolution::PerAxis([24, 24, 64]);
+    h.state_mut().doc.settings.method = Method::HybridDirectThin;
     settle(&mut h);
     let app = h.state();
-    let shown = app.shown.as_ref().unwrap();
+    let shown = app.view.shown.as_ref().unwrap();
     assert_eq!(shown.request.settings.method, Method::HybridDirectThin);
-    assert!(app.grid_info.is_none(), "a grid was built");
+    assert!(app.render.grid_info.is_none(), "a grid was built");
     assert_eq!(shown.frame.rgba, direct.rgba);
 }

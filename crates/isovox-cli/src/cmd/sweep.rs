@@ -6,10 +6,15 @@
 //! median frame time (GPU timestamps where the adapter has them, and wall time). One voxel grid
 //! per model serves every grid method and every case on that model.
 
+use crate::args::{EffectArgs, ImageArgs, Resolution, parse_method};
+use crate::input;
+use crate::output::{hybrid_ratio_image, progress_bar, sample_counts};
 use anyhow::{Context, Result, bail};
 use isovox_core::intersect::{IntersectOptions, PatchSet};
 use isovox_core::raycast::{MarchSettings, REFERENCE_SUPERSAMPLING, View, render_cpu};
-use isovox_core::scene::{Method, ModelSource, Scene};
+use isovox_core::scene::{Method, ModelSource, Scene, TransferFunction};
+use isovox_core::voxel::GridSpec;
+use isovox_eval::image::RgbaImage as Srgb8Image;
 use isovox_eval::sweep::{CaseSweep, SweepRow, fmt_step};
 use isovox_eval::{RgbaImage, delta_e_image};
 use isovox_gpu::raycast::{GridMethod, Raycaster, f32_settings};
@@ -38,9 +43,9 @@ pub struct SweepArgs {
     /// Output directory: CASE.md, CASE.csv, the plots, CASE/ with the images, summary.md.
     #[arg(short, long)]
     pub out: PathBuf,
-    /// Image size `WxH` (default: each scene's).
-    #[arg(long, value_parser = crate::parse_size)]
-    pub size: Option<[u32; 2]>,
+    /// Image size (default: each scene's) and voxel grid (default: the scene's) of every case.
+    #[command(flatten)]
+    pub image: ImageArgs,
     /// Frames timed per row, after one warm-up frame (the median is reported).
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub frames: u32,
@@ -49,31 +54,15 @@ pub struct SweepArgs {
     #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=16))]
     pub rows: u32,
     /// Methods, comma-separated (default: all but the reference).
-    #[arg(long, value_delimiter = ',', value_parser = crate::parse_method)]
+    #[arg(long, value_delimiter = ',', value_parser = parse_method)]
     pub methods: Option<Vec<Method>>,
-    /// Voxel grid: `N` per axis or `NXxNYxNZ` (default: the scene's).
-    #[arg(long, value_parser = crate::parse_res)]
-    pub grid: Option<crate::Resolution>,
+    /// Which voxelizer builds the grids.
     #[arg(long, value_enum, default_value_t = VoxelizerChoice::Auto)]
     pub voxelizer: VoxelizerChoice,
-    /// The scalar between two samples for every case, replacing the scenes' (`linear`,
-    /// `cubic_hermite`); the reference stays linear at its fine step.
-    #[arg(long, value_parser = crate::parse_interpolation)]
-    pub interpolation: Option<isovox_core::scene::ScalarInterpolation>,
-    /// Adaptive supersampling for every case (the reference keeps its fixed 40 steps).
-    #[arg(long)]
-    pub adaptive_supersampling: bool,
-    /// Every case takes every sample: no empty-space skipping (the "before" of a skipping case).
-    #[arg(long)]
-    pub no_empty_space_skipping: bool,
-    /// Every case's grid without the boundary layer: thin and hybrid direct/thin as in the
-    /// thesis (the "before" of the layer).
-    #[arg(long)]
-    pub no_boundary_layer: bool,
-    /// Pre-integrated transfer function for every case (linear interpolation; the reference
-    /// keeps its 40 sub-steps).
-    #[arg(long)]
-    pub pre_integration: bool,
+    /// The effects for every case, replacing the scenes' (the reference keeps its linear scalar
+    /// and 40 sub-steps at its fine step, and takes every sample).
+    #[command(flatten)]
+    pub effects: EffectArgs,
     /// A smoke run for CI: 64x48, 2 rows (2x and 1x the scene's step), 1 frame, a 48-voxel grid
     /// (size, rows and grid unless given).
     #[arg(long)]
@@ -126,7 +115,16 @@ struct ModelState {
     cache: GridCache,
 }
 
-pub fn sweep(args: &SweepArgs) -> Result<()> {
+/// One case's rows: the image size, frames per row, the grid and the sampling distances.
+struct RowPlan {
+    size: [u32; 2],
+    frames: u32,
+    grid: Option<Resolution>,
+    steps: Vec<f64>,
+    smallest: f64,
+}
+
+pub fn run(args: &SweepArgs) -> Result<()> {
     let names: Vec<String> = if args.cases.is_empty() {
         isovox_core::scene::CASES
             .iter()
@@ -140,20 +138,8 @@ pub fn sweep(args: &SweepArgs) -> Result<()> {
         .map(|n| resolve_case(n))
         .collect::<Result<_>>()?;
     for c in &mut cases {
-        if let Some(i) = args.interpolation {
-            c.scene.render.interpolation = i;
-        }
-        c.scene.render.adaptive_supersampling |= args.adaptive_supersampling;
-        c.scene.render.empty_space_skipping &= !args.no_empty_space_skipping;
-        c.scene.render.boundary_layer &= !args.no_boundary_layer;
-        c.scene.render.pre_integration |= args.pre_integration;
-        if c.scene.render.pre_integration
-            && c.scene.render.interpolation != isovox_core::scene::ScalarInterpolation::Linear
-        {
-            bail!(
-                "{}: pre-integration needs linear interpolation (a cubic Hermite scalar is not a function of the two end values)",
-                c.stem
-            );
+        if let Err(e) = args.effects.apply(&mut c.scene.render) {
+            bail!("{}: {e}", c.stem);
         }
     }
     let out = &args.out;
@@ -203,13 +189,74 @@ fn sweep_case(
     state: &mut Option<ModelState>,
 ) -> Result<CaseSweep> {
     let scene = &case.scene;
+    let st = model_state(args, ctx, scene, state)?;
+    let model = st.model.clone();
+    let tf = input::transfer_function(&case.stem, scene, &model)?;
+    let plan = row_plan(args, scene);
+    let [w, h] = plan.size;
+    let view = View::with_size(&scene.camera, w, h);
+    let case_dir = args.out.join(&case.stem);
+    std::fs::create_dir_all(&case_dir)
+        .with_context(|| format!("cannot create {}", case_dir.display()))?;
+    let (reference, mut setup) = reference(args, case, &plan, &model, &tf, &view)?;
+    isovox_eval::write_png8(&reference, case_dir.join("reference.png"))?;
+    // The grid, once per model: every mip level (the hierarchy needs them all).
+    let spec = input::grid_spec(&model, plan.grid, scene);
+    setup.push(rows_line(scene, &plan, &tf));
+    setup.extend(build_grids(ctx, st, case, methods, &spec)?);
+    let mut rows = Rows {
+        ctx,
+        st,
+        scene,
+        tf: &tf,
+        view: &view,
+        spec: &spec,
+        reference: &reference,
+        case_dir: &case_dir,
+        frames: plan.frames,
+    };
+    let total = (methods.len() * plan.steps.len()) as u64;
+    let bar = indicatif::ProgressBar::new(total);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(&format!(
+            "{} {{bar:40}} {{pos}}/{{len}} rows {{elapsed}} {{msg}}",
+            case.stem
+        ))
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut rows_out = Vec::new();
+    for &method in methods {
+        for &step in &plan.steps {
+            bar.set_message(format!("{} @ {}", method.name(), fmt_step(step)));
+            rows_out.push(rows.measure(method, step)?);
+            bar.inc(1);
+        }
+    }
+    bar.finish_and_clear();
+    Ok(CaseSweep {
+        case: case.stem.clone(),
+        title: case.title.clone(),
+        adapter: adapter.to_string(),
+        size: [w, h],
+        frames: plan.frames,
+        setup,
+        rows: rows_out,
+    })
+}
+
+/// The model of the case's scene on the device, loaded and uploaded unless the previous case
+/// had the same model.
+fn model_state<'a>(
+    args: &SweepArgs,
+    ctx: &GpuContext,
+    scene: &Scene,
+    state: &'a mut Option<ModelState>,
+) -> Result<&'a mut ModelState> {
     let source = scene.resolved_model();
     if state.as_ref().is_none_or(|s| s.source != source) {
         *state = None;
         let loaded = source.load()?;
-        for w in &loaded.warnings {
-            eprintln!("warning: {w}");
-        }
+        input::warn(&loaded.warnings);
         let model = Arc::new(loaded.model);
         let patches = PatchSet::new(&model, &Default::default());
         let gm = GpuModel::upload_with_faces(ctx, &model, &patches)?;
@@ -232,12 +279,12 @@ fn sweep_case(
             cache: GridCache::with_source(voxel_source),
         });
     }
-    let Some(st) = state.as_mut() else {
-        bail!("no model state");
-    };
-    let model = st.model.clone();
-    let tf = crate::transfer_function(&case.stem, scene, &model)?;
-    let [w, h] = args.size.unwrap_or(if args.quick {
+    state.as_mut().context("no model state")
+}
+
+/// The case's rows from the flags (`--quick` lowering the defaults) and the scene's step.
+fn row_plan(args: &SweepArgs, scene: &Scene) -> RowPlan {
+    let size = args.image.size.unwrap_or(if args.quick {
         [64, 48]
     } else {
         scene.camera.resolution
@@ -249,10 +296,9 @@ fn sweep_case(
     };
     let frames = if args.quick { 1 } else { args.frames };
     let grid = args
+        .image
         .grid
-        .or(args.quick.then_some(crate::Resolution::Cubic(48)));
-    let view = View::with_size(&scene.camera, w, h);
-    let size_m = model.size();
+        .or(args.quick.then_some(Resolution::Cubic(48)));
     let base = scene.render.step;
     // Thesis rows: 16x the scene's step, halving (0.128 ... 0.001 around 0.008); the smoke run
     // takes the last two rows that still include the scene's step (2x and 1x).
@@ -261,13 +307,30 @@ fn sweep_case(
         .map(|i| base * first / f64::powi(2.0, i as i32))
         .collect();
     let smallest = steps.iter().copied().fold(f64::INFINITY, f64::min);
-    let case_dir = args.out.join(&case.stem);
-    std::fs::create_dir_all(&case_dir)
-        .with_context(|| format!("cannot create {}", case_dir.display()))?;
+    RowPlan {
+        size,
+        frames,
+        grid,
+        steps,
+        smallest,
+    }
+}
 
-    // The reference, cached by a hash of the scene, the size and the reference settings.
+/// The reference image (sRGB 8-bit), read from the cache or rendered and cached, keyed by a
+/// hash of the scene, the size and the reference settings; with the setup line saying which.
+fn reference(
+    args: &SweepArgs,
+    case: &Case,
+    plan: &RowPlan,
+    model: &isovox_core::Model,
+    tf: &TransferFunction,
+    view: &View,
+) -> Result<(Srgb8Image, Vec<String>)> {
+    let scene = &case.scene;
+    let [w, h] = plan.size;
+    let size_m = model.size();
     let iopts = IntersectOptions::reference(size_m);
-    let rset = MarchSettings::reference(&scene.render, size_m, 0.5 * smallest);
+    let rset = MarchSettings::reference(&scene.render, size_m, 0.5 * plan.smallest);
     // Skipping does not change the reference (it takes every sample): one key for both.
     let mut keyed = scene.clone();
     keyed.render.empty_space_skipping = true;
@@ -292,8 +355,8 @@ fn sweep_case(
         )
     } else {
         let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
-        let bar = crate::progress_bar(&format!("{}: reference", case.stem));
-        let img = render_cpu(&model, &tf, &view, &rset, &iopts, scene.background, threads);
+        let bar = progress_bar(&format!("{}: reference", case.stem));
+        let img = render_cpu(model, tf, view, &rset, &iopts, scene.background, threads);
         bar.finish_and_clear();
         let non_finite = img.rgba.iter().flatten().filter(|c| !c.is_finite()).count();
         if non_finite > 0 {
@@ -309,55 +372,64 @@ fn sweep_case(
             ),
         )
     };
-    isovox_eval::write_png8(&reference, case_dir.join("reference.png"))?;
+    let line = format!(
+        "reference: CPU f64, step {} (half the smallest row), {REFERENCE_SUPERSAMPLING} supersampling steps, Newton tolerance 1e-9 of the model size, no frustum stop; {ref_note}",
+        fmt_step(rset.step)
+    );
+    Ok((reference, vec![line]))
+}
 
-    // The grid, once per model: every mip level (the hierarchy needs them all).
-    let spec = crate::grid_spec(&model, grid, scene);
-    // The kinds of grid the methods sample (with the boundary layer or without), each built once.
+/// The setup line on the rows: their steps, supersampling or pre-integration, Newton and early
+/// termination.
+fn rows_line(scene: &Scene, plan: &RowPlan, tf: &TransferFunction) -> String {
+    format!(
+        "rows: step {} ... {} (halving), {}, Newton at most {} iterations, early termination at alpha {}",
+        fmt_step(plan.steps[0]),
+        fmt_step(plan.smallest),
+        if scene.render.pre_integration {
+            format!(
+                "a pre-integrated {n}x{n} table per interval ({} scalar)",
+                scene.render.interpolation.name(),
+                n = isovox_core::preintegration::PreIntegrated::entries_for(tf)
+            )
+        } else {
+            format!(
+                "{} supersampling steps ({} scalar)",
+                if scene.render.adaptive_supersampling {
+                    "adaptive".to_string()
+                } else {
+                    scene.render.supersampling.to_string()
+                },
+                scene.render.interpolation.name()
+            )
+        },
+        scene.render.newton_max_iters,
+        scene.render.early_termination_alpha
+    )
+}
+
+/// Builds (or reuses) every kind of grid the methods sample, with or without the boundary
+/// layer, each once; one setup line per grid.
+fn build_grids(
+    ctx: &GpuContext,
+    st: &mut ModelState,
+    case: &Case,
+    methods: &[Method],
+    spec: &GridSpec,
+) -> Result<Vec<String>> {
+    let boundary_layer = case.scene.render.boundary_layer;
     let mut kinds: Vec<bool> = methods
         .iter()
         .filter_map(|m| {
-            GridMethod::of(*m).map(|g| {
-                g.grid_spec(&spec, scene.render.boundary_layer)
-                    .boundary_layer
-            })
+            GridMethod::of(*m).map(|g| g.grid_spec(spec, boundary_layer).boundary_layer)
         })
         .collect();
     kinds.sort_unstable();
     kinds.dedup();
-    let mut setup = vec![
-        format!(
-            "reference: CPU f64, step {} (half the smallest row), {REFERENCE_SUPERSAMPLING} supersampling steps, Newton tolerance 1e-9 of the model size, no frustum stop; {ref_note}",
-            fmt_step(rset.step)
-        ),
-        format!(
-            "rows: step {} ... {} (halving), {}, Newton at most {} iterations, early termination at alpha {}",
-            fmt_step(steps[0]),
-            fmt_step(smallest),
-            if scene.render.pre_integration {
-                format!(
-                    "a pre-integrated {n}x{n} table per interval ({} scalar)",
-                    scene.render.interpolation.name(),
-                    n = isovox_core::preintegration::PreIntegrated::entries_for(&tf)
-                )
-            } else {
-                format!(
-                    "{} supersampling steps ({} scalar)",
-                    if scene.render.adaptive_supersampling {
-                        "adaptive".to_string()
-                    } else {
-                        scene.render.supersampling.to_string()
-                    },
-                    scene.render.interpolation.name()
-                )
-            },
-            scene.render.newton_max_iters,
-            scene.render.early_termination_alpha
-        ),
-    ];
+    let mut lines = Vec::new();
     for layer in kinds {
         let spec = spec.with_boundary_layer(layer);
-        let bar = crate::progress_bar(&format!("{}: voxelizing", case.stem));
+        let bar = progress_bar(&format!("{}: voxelizing", case.stem));
         let builds = st.cache.builds;
         let source = st.cache.source.describe();
         let g = st.cache.get(
@@ -373,7 +445,7 @@ fn sweep_case(
         let layer_voxels = g.stats.boundary_layer;
         let built = st.cache.builds > builds;
         let [nx, ny, nz] = spec.res;
-        setup.push(format!(
+        lines.push(format!(
             "grid {}: {nx}x{ny}x{nz} voxels (V_d {:.5}), {} levels, {:.1} MiB, {} by the {}{}",
             if layer {
                 format!("with the boundary layer ({layer_voxels} voxels outside the model, for thin and hybrid direct/thin)")
@@ -396,114 +468,121 @@ fn sweep_case(
             }
         ));
     }
+    Ok(lines)
+}
 
-    let total = (methods.len() * steps.len()) as u64;
-    let bar = indicatif::ProgressBar::new(total);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(&format!(
-            "{} {{bar:40}} {{pos}}/{{len}} rows {{elapsed}} {{msg}}",
-            case.stem
-        ))
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    let mut rows_out = Vec::new();
-    for &method in methods {
+/// What every row of a case renders with.
+struct Rows<'a> {
+    ctx: &'a GpuContext,
+    st: &'a mut ModelState,
+    scene: &'a Scene,
+    tf: &'a TransferFunction,
+    view: &'a View,
+    spec: &'a GridSpec,
+    reference: &'a Srgb8Image,
+    case_dir: &'a Path,
+    frames: u32,
+}
+
+impl Rows<'_> {
+    /// One row: a warm-up frame, then `frames` timed ones; dE of the last against the
+    /// reference. At the scene's own step (the thesis' figures) the images are written.
+    fn measure(&mut self, method: Method, step: f64) -> Result<SweepRow> {
+        let (scene, ctx) = (self.scene, self.ctx);
+        let size_m = self.st.model.size();
         let gmeth = GridMethod::of(method);
-        for &step in &steps {
-            bar.set_message(format!("{} @ {}", method.name(), fmt_step(step)));
-            let set = MarchSettings {
-                step,
-                ..MarchSettings::direct(&scene.render, size_m)
-            };
-            let (set_gpu, io_gpu) = f32_settings(&set, &iopts, size_m);
-            let grid = match gmeth {
-                Some(m) => Some(st.cache.get(
-                    ctx,
-                    &st.gm,
-                    &st.vox,
-                    &m.grid_spec(&spec, scene.render.boundary_layer),
-                    spec.full_mip_count(),
-                    &mut |_| {},
-                )?),
-                None => None,
-            };
-            let render = || match (grid, gmeth) {
-                (Some(g), Some(m)) => st.rc.render_grid(
-                    ctx,
-                    &st.gm,
-                    g,
-                    m,
-                    &view,
-                    &set_gpu,
-                    &io_gpu,
-                    &tf,
-                    scene.background,
-                    &mut |_| {},
-                ),
-                _ => st
-                    .rc
-                    .render(ctx, &st.gm, &view, &set_gpu, &io_gpu, &tf, scene.background),
-            };
-            let mut frame = render()?;
-            let mut walls = Vec::new();
-            let mut gpus = Vec::new();
-            let mut boundaries = Vec::new();
-            for _ in 0..frames {
-                frame = render()?;
-                walls.push(frame.seconds);
-                if let Some(p) = frame.gpu_passes {
-                    gpus.push(p.total());
-                    boundaries.push(p.boundary());
-                }
+        let set = MarchSettings {
+            step,
+            ..MarchSettings::direct(&scene.render, size_m)
+        };
+        let iopts = IntersectOptions::reference(size_m);
+        let (set_gpu, io_gpu) = f32_settings(&set, &iopts, size_m);
+        let st = &mut *self.st;
+        let grid = match gmeth {
+            Some(m) => Some(st.cache.get(
+                ctx,
+                &st.gm,
+                &st.vox,
+                &m.grid_spec(self.spec, scene.render.boundary_layer),
+                self.spec.full_mip_count(),
+                &mut |_| {},
+            )?),
+            None => None,
+        };
+        let render = || match (grid, gmeth) {
+            (Some(g), Some(m)) => st.rc.render_grid(
+                ctx,
+                &st.gm,
+                g,
+                m,
+                self.view,
+                &set_gpu,
+                &io_gpu,
+                self.tf,
+                scene.background,
+                &mut |_| {},
+            ),
+            _ => st.rc.render(
+                ctx,
+                &st.gm,
+                self.view,
+                &set_gpu,
+                &io_gpu,
+                self.tf,
+                scene.background,
+            ),
+        };
+        let mut frame = render()?;
+        let mut walls = Vec::new();
+        let mut gpus = Vec::new();
+        let mut boundaries = Vec::new();
+        for _ in 0..self.frames {
+            frame = render()?;
+            walls.push(frame.seconds);
+            if let Some(p) = frame.gpu_passes {
+                gpus.push(p.total());
+                boundaries.push(p.boundary());
             }
-            let img = RgbaImage::from_data(w, h, frame.rgba.clone())?;
-            let srgb = img.to_srgb8();
-            let de = delta_e_image(&srgb, &reference)?;
-            let spline: u64 = frame.stats.iter().map(|s| s[1] as u64).sum();
-            let gridn: u64 = frame.stats.iter().map(|s| s[2] as u64).sum();
-            let row = SweepRow {
-                method: method.name().to_string(),
-                step,
-                max_samples: frame.max_samples(),
-                mean_samples: frame.mean_samples(),
-                grid_share: gridn as f64 / (spline + gridn).max(1) as f64,
-                de_max: 0.0,
-                de_mean: 0.0,
-                de_var: 0.0,
-                de_above_max: 0,
-                pixels: 0,
-                gpu_seconds: (gpus.len() == walls.len()).then(|| median(&mut gpus)),
-                boundary_seconds: (boundaries.len() == walls.len())
-                    .then(|| median(&mut boundaries)),
-                wall_seconds: median(&mut walls),
-                capped: frame.capped(),
-                non_finite: frame.non_finite(),
-            }
-            .with_delta_e(&de);
-            // The thesis' figures show the scene's own step (row 5): its images.
-            if (step - base).abs() <= 1e-12 * base {
-                let name = method.name();
-                isovox_eval::write_png8(&srgb, case_dir.join(format!("{name}.png")))?;
-                isovox_eval::write_png8(&de.color_map(), case_dir.join(format!("{name}_dE.png")))?;
-                if gmeth.is_some() {
-                    crate::hybrid_ratio_image(w, h, &frame.stats)
-                        .write_png(case_dir.join(format!("{name}_ratio.png")))?;
-                }
-            }
-            rows_out.push(row);
-            bar.inc(1);
         }
+        let (w, h) = (self.view.width, self.view.height);
+        let img = RgbaImage::from_data(w, h, frame.rgba.clone())?;
+        let srgb = img.to_srgb8();
+        let de = delta_e_image(&srgb, self.reference)?;
+        let (spline, gridn) = sample_counts(&frame.stats);
+        let row = SweepRow {
+            method: method.name().to_string(),
+            step,
+            max_samples: frame.max_samples(),
+            mean_samples: frame.mean_samples(),
+            grid_share: gridn as f64 / (spline + gridn).max(1) as f64,
+            de_max: 0.0,
+            de_mean: 0.0,
+            de_var: 0.0,
+            de_above_max: 0,
+            pixels: 0,
+            gpu_seconds: (gpus.len() == walls.len()).then(|| median(&mut gpus)),
+            boundary_seconds: (boundaries.len() == walls.len()).then(|| median(&mut boundaries)),
+            wall_seconds: median(&mut walls),
+            capped: frame.capped(),
+            non_finite: frame.non_finite(),
+        }
+        .with_delta_e(&de);
+        // The thesis' figures show the scene's own step (row 5): its images.
+        let base = scene.render.step;
+        if (step - base).abs() <= 1e-12 * base {
+            let name = method.name();
+            isovox_eval::write_png8(&srgb, self.case_dir.join(format!("{name}.png")))?;
+            isovox_eval::write_png8(
+                &de.color_map(),
+                self.case_dir.join(format!("{name}_dE.png")),
+            )?;
+            if gmeth.is_some() {
+                hybrid_ratio_image(w, h, &frame.stats)
+                    .write_png(self.case_dir.join(format!("{name}_ratio.png")))?;
+            }
+        }
+        Ok(row)
     }
-    bar.finish_and_clear();
-    Ok(CaseSweep {
-        case: case.stem.clone(),
-        title: case.title.clone(),
-        adapter: adapter.to_string(),
-        size: [w, h],
-        frames,
-        setup,
-        rows: rows_out,
-    })
 }
 
 fn median(v: &mut [f64]) -> f64 {

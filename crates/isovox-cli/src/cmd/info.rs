@@ -1,0 +1,115 @@
+//! `isovox info`: what a model holds (blocks, degrees, control points, domains, bounding box,
+//! field range).
+
+use crate::args::FieldArgs;
+use crate::input;
+use anyhow::{Context, Result};
+use isovox_core::Model;
+use std::fmt::Write as _;
+
+#[derive(clap::Args, Debug)]
+pub struct InfoArgs {
+    /// A model file (`.g2`, G+Smo `.xml`, IFEM `.hdf5`), a scene (`.toml`) or `builtin:NAME`.
+    pub input: String,
+    #[command(flatten)]
+    pub field: FieldArgs,
+}
+
+pub fn run(args: &InfoArgs) -> Result<()> {
+    let input = &args.input;
+    let (model, warnings) =
+        input::load(input, &args.field).with_context(|| format!("cannot load {input}"))?;
+    input::warn(&warnings);
+    print!("{}", describe(input, &model));
+    Ok(())
+}
+
+/// The `info` report.
+fn describe(input: &str, model: &Model) -> String {
+    let mut s = String::new();
+    let bb = model.bbox();
+    let _ = writeln!(
+        s,
+        "{input}: {} block(s), {} control points",
+        model.blocks.len(),
+        model.num_control_points()
+    );
+    let _ = writeln!(
+        s,
+        "  bounding box [{:.6}, {:.6}] x [{:.6}, {:.6}] x [{:.6}, {:.6}] (diagonal {:.6})",
+        bb.min.x,
+        bb.max.x,
+        bb.min.y,
+        bb.max.y,
+        bb.min.z,
+        bb.max.z,
+        bb.diagonal()
+    );
+    match (model.field_name.as_deref(), model.field_range()) {
+        (name, Some((lo, hi))) => {
+            let _ = writeln!(
+                s,
+                "  field '{}': range [{lo:.6e}, {hi:.6e}]",
+                name.unwrap_or("field")
+            );
+        }
+        _ => {
+            let _ = writeln!(s, "  field: none (renders show the parameter w)");
+        }
+    }
+    for (i, b) in model.blocks.iter().enumerate() {
+        describe_block(&mut s, i, b);
+    }
+    s
+}
+
+/// One block's lines of the report.
+fn describe_block(s: &mut String, i: usize, b: &isovox_core::Block) {
+    let g = &b.geometry;
+    let deg = g.orders().map(|o| o - 1);
+    let n = g.n_ctrl();
+    let dom = g.domain();
+    let elems = g.knots().each_ref().map(|k| k.elements().len());
+    let bb = g.bbox();
+    let _ = writeln!(
+        s,
+        "  block {i} '{}': degrees {}x{}x{}, control points {}x{}x{} = {}, elements {}x{}x{}{}",
+        b.name,
+        deg[0],
+        deg[1],
+        deg[2],
+        n[0],
+        n[1],
+        n[2],
+        g.num_ctrl(),
+        elems[0],
+        elems[1],
+        elems[2],
+        if g.is_rational() { ", rational" } else { "" }
+    );
+    let _ = writeln!(
+        s,
+        "    domain [{}, {}] x [{}, {}] x [{}, {}]; bbox [{:.6}, {:.6}] x [{:.6}, {:.6}] x [{:.6}, {:.6}]",
+        dom[0].0,
+        dom[0].1,
+        dom[1].0,
+        dom[1].1,
+        dom[2].0,
+        dom[2].1,
+        bb.min.x,
+        bb.max.x,
+        bb.min.y,
+        bb.max.y,
+        bb.min.z,
+        bb.max.z
+    );
+    if let (Some(f), Some((lo, hi))) = (&b.field, b.field_range) {
+        let fd = f.orders().map(|o| o - 1);
+        let fnc = f.n_ctrl();
+        let _ = writeln!(
+            s,
+            "    field: degrees {}x{}x{}, control points {}x{}x{}, range [{lo:.6e}, {hi:.6e}]",
+            fd[0], fd[1], fd[2], fnc[0], fnc[1], fnc[2]
+        );
+    }
+}

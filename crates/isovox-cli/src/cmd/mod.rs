@@ -1,0 +1,8 @@
+//! One module per subcommand: its clap `Args` and its `run`.
+
+pub mod diff;
+pub mod info;
+pub mod methods;
+pub mod render;
+pub mod sweep;
+pub mod voxelize;

@@ -1,0 +1,492 @@
+//! `isovox render`: one image of a scene (or of a model file, with a fitted camera and the
+//! default transfer function), on the GPU or with the CPU f64 reference.
+
+use crate::args::{EffectArgs, FieldArgs, ImageArgs, parse_clip, parse_method};
+use crate::input::{self, DEFAULT_SCENE};
+use crate::output::{self, grid_percent, hybrid_ratio_image, samples_image};
+use anyhow::{Context, Result, bail};
+use isovox_core::Model;
+use isovox_core::intersect::{IntersectOptions, PatchSet};
+use isovox_core::raycast::{MarchSettings, View, render_cpu};
+use isovox_core::scene::{ClipPlane, MAX_CLIP_PLANES, Method, Scene, TransferFunction};
+use isovox_core::voxel::GridSpec;
+use isovox_gpu::raycast::{Frame, GridMethod, Raycaster};
+use isovox_gpu::voxelize::VoxelGrid;
+use isovox_gpu::{GpuContext, GpuModel};
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct RenderArgs {
+    /// A scene (`.toml`), a model file (`.g2`, `.xml`, `.hdf5` with --field) or `builtin:NAME`;
+    /// without it, the embedded default scene (the twisted bar).
+    pub input: Option<String>,
+    /// direct, reference, voxelized, thin_boundary_accurate, thick_boundary_accurate,
+    /// hybrid_direct_thin, hybrid_direct_thick, hybrid_direct_voxelized, lod_hierarchy
+    /// (default: the scene's).
+    #[arg(long, value_parser = parse_method)]
+    pub method: Option<Method>,
+    #[command(flatten)]
+    pub image: ImageArgs,
+    /// Write the hybrid ratio image (grey: black = all spline samples, white = all grid).
+    #[arg(long)]
+    pub ratio: Option<PathBuf>,
+    /// Write the samples-per-pixel image (grey, white = the image's max(#S)).
+    #[arg(long)]
+    pub samples: Option<PathBuf>,
+    /// A clipping plane `OX,OY,OZ,NX,NY,NZ`: through the origin O, removing the side the
+    /// normal N points to; added to the scene's, repeatable (at most 6 in all).
+    #[arg(long = "clip", value_parser = parse_clip, allow_hyphen_values = true)]
+    pub clip: Vec<ClipPlane>,
+    /// Local illumination from the field's gradient (headlight; the scene's
+    /// `[render.shading]` if it has one, else ambient 0.3, diffuse 0.7, specular 0.3,
+    /// shininess 24).
+    #[arg(long)]
+    pub shading: bool,
+    #[command(flatten)]
+    pub effects: EffectArgs,
+    /// Sampling distance ds in model units (default: the scene's).
+    #[arg(long, allow_hyphen_values = true)]
+    pub step: Option<f64>,
+    /// Output PNG (sRGB 8-bit).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Also write linear float RGBA as OpenEXR.
+    #[arg(long)]
+    pub exr: Option<PathBuf>,
+    /// Render on the CPU with the f64 reference implementation instead of the GPU.
+    #[arg(long)]
+    pub cpu: bool,
+    /// GPU: render this many frames after a warm-up frame and report the median frame time.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    pub frames: u32,
+    #[command(flatten)]
+    pub field: FieldArgs,
+}
+
+/// The smallest GPU sampling distance, relative to the model size (f32 ray marching).
+const MIN_GPU_STEP: f64 = 1e-6;
+
+/// What a frame is drawn from: the scene as the flags leave it, its model and transfer
+/// function, the view at the output size and the method with its march settings.
+struct Job {
+    scene: Scene,
+    model: Model,
+    tf: TransferFunction,
+    view: View,
+    method: Method,
+    set: MarchSettings,
+    iopts: IntersectOptions,
+}
+
+/// A rendered image with its per-pixel statistics and what the report says about it.
+struct Rendered {
+    rgba: Vec<[f32; 4]>,
+    /// Per pixel: samples, spline samples, grid samples, capped (bit 0).
+    stats: Vec<[u32; 4]>,
+    overflow: usize,
+    unpaired: u32,
+    device: String,
+    /// The report's tail: the grid, the criterion, skipping, pre-integration.
+    notes: String,
+}
+
+pub fn run(args: &RenderArgs) -> Result<()> {
+    let job = prepare(args)?;
+    let start = std::time::Instant::now();
+    let rendered = if args.cpu {
+        render_on_cpu(&job)
+    } else {
+        render_on_gpu(args, &job)?
+    };
+    let seconds = start.elapsed().as_secs_f64();
+    write_and_report(args, &job, &rendered, seconds)
+}
+
+/// Loads the input, applies the flags to its scene and checks them.
+fn prepare(args: &RenderArgs) -> Result<Job> {
+    let input = args.input.as_deref().unwrap_or(DEFAULT_SCENE);
+    let (mut scene, model, warnings) =
+        input::scene_for(input, &args.field).with_context(|| format!("cannot load {input}"))?;
+    input::warn(&warnings);
+    if model.blocks.is_empty() {
+        bail!("{input}: the model has no blocks");
+    }
+    apply_flags(args, &mut scene)?;
+    check_step(args, input, &scene, &model)?;
+    if let Some((lo, hi)) = model.field_range()
+        && model.has_field()
+        && hi <= lo
+    {
+        eprintln!(
+            "warning: {input}: the field is constant ({lo}); it shows the transfer function's colour at the low end of its range"
+        );
+    }
+    let tf = input::transfer_function(input, &scene, &model)?;
+    let [w, h] = args.image.size.unwrap_or(scene.camera.resolution);
+    let view = View::with_size(&scene.camera, w, h);
+    let size_m = model.size();
+    let step = args.step.unwrap_or(scene.render.step);
+    let method = args.method.unwrap_or(scene.render.method);
+    let set = match method {
+        Method::Reference => MarchSettings::reference(&scene.render, size_m, 0.5 * step),
+        _ => MarchSettings {
+            step,
+            ..MarchSettings::direct(&scene.render, size_m)
+        },
+    };
+    if args.cpu && GridMethod::of(method).is_some() {
+        bail!(
+            "--cpu renders the direct and reference methods only ({} needs the GPU voxel grid)",
+            method.name()
+        );
+    }
+    Ok(Job {
+        scene,
+        model,
+        tf,
+        view,
+        method,
+        set,
+        iopts: IntersectOptions::reference(size_m),
+    })
+}
+
+/// The scene's render settings with the clipping, shading and effect flags applied.
+fn apply_flags(args: &RenderArgs, scene: &mut Scene) -> Result<()> {
+    if !args.clip.is_empty() {
+        let given = scene.render.clip_planes.len();
+        scene.render.clip_planes.extend(args.clip.iter().copied());
+        if scene.render.clip_planes.len() > MAX_CLIP_PLANES {
+            bail!(
+                "--clip: {} clipping planes ({given} in the scene, {} given); at most {} are supported",
+                scene.render.clip_planes.len(),
+                args.clip.len(),
+                MAX_CLIP_PLANES
+            );
+        }
+    }
+    if args.shading && scene.render.shading.is_none() {
+        scene.render.shading = Some(Default::default());
+    }
+    if let Err(e) = args.effects.apply(&mut scene.render) {
+        bail!("{e}; drop --pre-integration or use --interpolation linear");
+    }
+    Ok(())
+}
+
+/// Fails on a step that is not positive, or too small for the GPU's f32 ray marching.
+fn check_step(args: &RenderArgs, input: &str, scene: &Scene, model: &Model) -> Result<()> {
+    if let Some(s) = args.step
+        && !(s.is_finite() && s > 0.0)
+    {
+        bail!("--step {s}: the sampling distance must be a positive number");
+    }
+    let (step_given, step_name) = match args.step {
+        Some(s) => (s, format!("--step {s:?}")),
+        None => (
+            scene.render.step,
+            format!("{input}: render.step {:?}", scene.render.step),
+        ),
+    };
+    // The GPU marches in f32: below 1e-6 of the model size a step no longer advances the ray
+    // (and `step 0.00000` would be reported for an image made with some other step).
+    let min_step = MIN_GPU_STEP * model.size();
+    if !args.cpu && step_given < min_step {
+        bail!(
+            "{step_name}: the sampling distance is below {min_step:.3e} (1e-6 of the model size {:.4}), where the GPU's f32 ray marching cannot advance; use a larger step or --cpu",
+            model.size()
+        );
+    }
+    Ok(())
+}
+
+/// The CPU f64 reference implementation on every core.
+fn render_on_cpu(job: &Job) -> Rendered {
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let img = render_cpu(
+        &job.model,
+        &job.tf,
+        &job.view,
+        &job.set,
+        &job.iopts,
+        job.scene.background,
+        threads,
+    );
+    let stats: Vec<[u32; 4]> = img
+        .stats
+        .iter()
+        .map(|s| [s.samples, s.spline_samples, s.grid_samples, s.capped as u32])
+        .collect();
+    let unpaired = img.stats.iter().map(|s| s.unpaired).sum::<u32>();
+    Rendered {
+        rgba: img.rgba,
+        stats,
+        overflow: 0,
+        unpaired,
+        device: format!("CPU f64, {threads} threads"),
+        notes: String::new(),
+    }
+}
+
+/// The grid a grid method would sample, and what the LOD criterion allows for this camera.
+struct GridPlan {
+    method: GridMethod,
+    spec: GridSpec,
+    /// The kernel that runs (`None`: the criterion never holds, the direct method runs).
+    run: Option<GridMethod>,
+    /// The mip levels the grid needs.
+    levels: u32,
+    /// The criterion's pixel radius bounds over the image.
+    radius: (f64, f64),
+}
+
+/// The GPU ray-caster, with a voxel grid for a method that samples it.
+fn render_on_gpu(args: &RenderArgs, job: &Job) -> Result<Rendered> {
+    let size_m = job.model.size();
+    let ctx = GpuContext::headless()?;
+    let patches = PatchSet::new(&job.model, &Default::default());
+    let gm = GpuModel::upload_with_faces(&ctx, &job.model, &patches)?;
+    let rc = Raycaster::new(&ctx, &gm)?;
+    let (set_gpu, iopts_gpu) = isovox_gpu::raycast::f32_settings(&job.set, &job.iopts, size_m);
+    let plan = plan_grid(args, job, &gm);
+    let mut notes = String::new();
+    let grid = match &plan {
+        Some(p) => build_grid(&ctx, &gm, job, p, &mut notes)?,
+        None => None,
+    };
+    let criterion = plan
+        .as_ref()
+        .map_or(String::new(), |p| criterion_note(job.method, p));
+    let bar = output::progress_bar("ray-casting");
+    let once = |progress: &mut dyn FnMut(f32)| match &grid {
+        Some((g, m)) => rc.render_grid(
+            &ctx,
+            &gm,
+            g,
+            *m,
+            &job.view,
+            &set_gpu,
+            &iopts_gpu,
+            &job.tf,
+            job.scene.background,
+            progress,
+        ),
+        None => rc.render_with_progress(
+            &ctx,
+            &gm,
+            &job.view,
+            &set_gpu,
+            &iopts_gpu,
+            &job.tf,
+            job.scene.background,
+            progress,
+        ),
+    };
+    let mut frame = once(&mut |f| bar.set_position((f * 1000.0) as u64))?;
+    bar.finish_and_clear();
+    // The first frame builds the pre-integrated table, later ones reuse it.
+    let pre_integrated = frame.pre_integrated;
+    if args.frames > 1 {
+        frame = time_frames(args.frames, || once(&mut |_| {}))?;
+    }
+    notes.push_str(&criterion);
+    notes.push_str(&frame_notes(&frame, pre_integrated));
+    if frame.truncated_pixels > 0 {
+        eprintln!(
+            "warning: {} pixels were cut short by the driver's loop limit ({}); their colour is wrong",
+            frame.truncated_pixels,
+            ctx.describe()
+        );
+    }
+    Ok(Rendered {
+        rgba: frame.rgba.clone(),
+        stats: frame.stats.clone(),
+        overflow: frame.overflow_pixels as usize,
+        unpaired: frame.unpaired,
+        device: ctx.describe(),
+        notes,
+    })
+}
+
+/// The grid only for a method that samples it, with only the mip levels it can select.
+fn plan_grid(args: &RenderArgs, job: &Job, gm: &GpuModel) -> Option<GridPlan> {
+    let radius = gm
+        .faces
+        .as_ref()
+        .map_or((0.0, 0.0), |f| f.radius_bounds(&job.view));
+    GridMethod::of(job.method).map(|method| {
+        let spec = method.grid_spec(
+            &input::grid_spec(&job.model, args.image.grid, &job.scene),
+            job.scene.render.boundary_layer,
+        );
+        let (run, levels) = method.plan(radius, &spec);
+        GridPlan {
+            method,
+            spec,
+            run,
+            levels,
+            radius,
+        }
+    })
+}
+
+/// Voxelizes the planned grid, or says why none is built (the criterion never holds for this
+/// camera, so the method is the direct one); appends what it did to `notes`.
+fn build_grid(
+    ctx: &GpuContext,
+    gm: &GpuModel,
+    job: &Job,
+    plan: &GridPlan,
+    notes: &mut String,
+) -> Result<Option<(VoxelGrid, GridMethod)>> {
+    let spec = &plan.spec;
+    if plan.run.is_none() {
+        notes.push_str(&format!(
+            "; no grid built: {} never meets the criterion for this camera (pixel radius <= {:.3e} < V_d {:.3e}), so it is the direct method",
+            job.method.name(),
+            plan.radius.1,
+            spec.voxel_diagonal(0)
+        ));
+        return Ok(None);
+    }
+    let vox = isovox_gpu::voxelize::Voxelizer::new(ctx, gm)?;
+    let opts = isovox_gpu::voxelize::VoxelizeOptions {
+        levels: Some(plan.levels),
+        ..Default::default()
+    };
+    // On a CPU adapter (lavapipe) the CPU twin is the faster voxelizer.
+    let source =
+        isovox_gpu::voxelize::VoxelSource::auto(ctx, std::sync::Arc::new(job.model.clone()));
+    let bar = output::progress_bar("voxelizing");
+    let g = source.build(ctx, gm, &vox, spec, &opts, &mut |f| {
+        bar.set_position((f * 1000.0) as u64)
+    })?;
+    bar.finish_and_clear();
+    let [nx, ny, nz] = spec.res;
+    notes.push_str(&format!(
+        "; grid {nx}x{ny}x{nz}, {} level(s), {:.1} MiB, {}, voxelized in {:.2} s by the {}",
+        g.levels,
+        g.bytes as f64 / (1 << 20) as f64,
+        if spec.boundary_layer {
+            format!("boundary layer of {} voxels", g.stats.boundary_layer)
+        } else {
+            "no boundary layer".to_string()
+        },
+        g.seconds,
+        source.describe()
+    ));
+    Ok(Some((g, plan.method)))
+}
+
+/// For a hybrid whose grid is built: the criterion's pixel radius range against the voxel
+/// diagonal, and the kernel that runs where the criterion always holds.
+fn criterion_note(method: Method, plan: &GridPlan) -> String {
+    match plan.run {
+        Some(run) if method.is_hybrid() => format!(
+            "; criterion: pixel radius {:.3e} to {:.3e} against V_d {:.3e}{}",
+            plan.radius.0,
+            plan.radius.1,
+            plan.spec.voxel_diagonal(0),
+            if run != plan.method {
+                format!(", always met: the {run:?} kernel")
+            } else {
+                String::new()
+            }
+        ),
+        _ => String::new(),
+    }
+}
+
+/// Renders `frames` frames with `once` and prints the median frame time (GPU timestamps and
+/// their phases where the adapter has them, and wall time); returns the last frame.
+fn time_frames(
+    frames: u32,
+    mut once: impl FnMut() -> Result<Frame, isovox_gpu::GpuError>,
+) -> Result<Frame> {
+    let mut times = Vec::new();
+    let mut gpu_times = Vec::new();
+    let mut frame = None;
+    for _ in 0..frames {
+        let f = once()?;
+        times.push(f.seconds);
+        gpu_times.extend(f.gpu_passes);
+        frame = Some(f);
+    }
+    times.sort_by(f64::total_cmp);
+    // The median frame's phases (they sum to its time).
+    gpu_times.sort_by(|a, b| a.total().total_cmp(&b.total()));
+    let gpu = gpu_times
+        .get(gpu_times.len() / 2)
+        .map_or(String::new(), |p| {
+            format!("GPU {:.4} s (timestamps: {p}), ", p.total())
+        });
+    eprintln!(
+        "frame time: median {gpu}wall {:.4} s over {frames} frames (after a warm-up frame)",
+        times[times.len() / 2]
+    );
+    frame.context("no frame rendered")
+}
+
+/// The report's notes on one GPU frame: the per-block criterion, empty-space skipping and the
+/// pre-integrated table (built by the first frame).
+fn frame_notes(frame: &Frame, pre_integrated: Option<(u32, f64)>) -> String {
+    let mut notes = String::new();
+    if let [per_sample, grid, spline] = frame.block_criteria
+        && grid + spline > 0
+    {
+        notes.push_str(&format!(
+            "; criterion per block: {grid} grid, {spline} spline, {per_sample} per sample"
+        ));
+    }
+    if let Some([transparent, occupied]) = frame.empty_bricks {
+        notes.push_str(&format!(
+            "; empty-space skipping: {transparent} of {occupied} bricks transparent"
+        ));
+    }
+    if let Some((n, seconds)) = pre_integrated {
+        notes.push_str(&format!(
+            "; pre-integrated: {n}x{n} table built in {:.0} ms",
+            seconds * 1e3
+        ));
+    }
+    notes
+}
+
+/// Writes the image (PNG, optionally EXR), the ratio and samples images, and prints the
+/// one-line report.
+fn write_and_report(args: &RenderArgs, job: &Job, r: &Rendered, seconds: f64) -> Result<()> {
+    let (w, h) = (job.view.width, job.view.height);
+    let image = isovox_eval::RgbaImage {
+        width: w,
+        height: h,
+        data: r.rgba.clone(),
+    };
+    let non_finite = image.non_finite_count();
+    image.write_png(&args.output)?;
+    if let Some(e) = &args.exr {
+        image.write_exr(e)?;
+    }
+    let stats = &r.stats;
+    let max_s = stats.iter().map(|s| s[0]).max().unwrap_or(0);
+    let mean_s = stats.iter().map(|s| s[0] as f64).sum::<f64>() / stats.len().max(1) as f64;
+    let (spline, gridn) = output::sample_counts(stats);
+    let capped = stats.iter().filter(|s| s[3] & 1 != 0).count();
+    if let Some(p) = &args.ratio {
+        hybrid_ratio_image(w, h, stats).write_png(p)?;
+    }
+    if let Some(p) = &args.samples {
+        samples_image(w, h, stats, max_s).write_png(p)?;
+    }
+    println!(
+        "{}: {w}x{h}, {} (step {:.5}), {seconds:.2} s on {}; samples per ray max {max_s}, mean {mean_s:.1}; spline {spline}, grid {gridn} samples ({:.1}% grid); {non_finite} non-finite pixels; {} overflowed pixels; {} unpaired hits; {capped} capped rays{}",
+        args.output.display(),
+        job.method.name(),
+        job.set.step,
+        r.device,
+        grid_percent(stats),
+        r.overflow,
+        r.unpaired,
+        r.notes,
+    );
+    Ok(())
+}

@@ -1,0 +1,113 @@
+//! What a command reads: a model named on the command line (`builtin:NAME`, a scene file, a
+//! model file), the scene to render it with, its transfer function and voxel grid.
+
+use crate::args::{FieldArgs, Resolution};
+use anyhow::{Result, bail};
+use isovox_core::Model;
+use isovox_core::formats::{self, LoadOptions};
+use isovox_core::scene::{Camera, Scene, TransferFunction};
+use isovox_core::voxel::GridSpec;
+use std::path::PathBuf;
+
+/// The name standing for the embedded default scene.
+pub const DEFAULT_SCENE: &str = "default-scene";
+
+/// Loads a model named on the command line: `builtin:NAME`, a scene file, or a model file.
+pub fn load(input: &str, field: &FieldArgs) -> Result<(Model, Vec<String>)> {
+    if let Some(name) = input.strip_prefix("builtin:") {
+        let Some(model) = isovox_core::builtin::by_name(name) else {
+            bail!(
+                "unknown built-in model '{name}' (known: {})",
+                isovox_core::builtin::names().join(", ")
+            );
+        };
+        return Ok((model, Vec::new()));
+    }
+    let path = PathBuf::from(input);
+    if path.extension().is_some_and(|e| e == "toml") {
+        let scene = Scene::load(&path)?;
+        let loaded = scene.load_model()?;
+        return Ok((loaded.model, loaded.warnings));
+    }
+    if path.extension().is_some_and(|e| e == "hdf5" || e == "h5") && field.field.is_none() {
+        let fields = formats::ifem::list_fields(&path)?;
+        let mut s = format!(
+            "{}: choose a field with --field NAME; the file has:",
+            path.display()
+        );
+        for f in fields {
+            s.push_str(&format!("\n  {f}"));
+        }
+        bail!(s);
+    }
+    let loaded = formats::load_model(
+        &path,
+        &LoadOptions {
+            field_path: field.field_file.clone(),
+            field_name: field.field.clone(),
+            level: field.level,
+        },
+    )?;
+    Ok((loaded.model, loaded.warnings))
+}
+
+/// A scene for `input`: the embedded default scene, the scene file itself, or a model with a
+/// fitted camera and the default transfer function over its field range.
+pub fn scene_for(input: &str, field: &FieldArgs) -> Result<(Scene, Model, Vec<String>)> {
+    if input == DEFAULT_SCENE {
+        let scene = Scene::default_scene();
+        let loaded = scene.load_model()?;
+        return Ok((scene, loaded.model, loaded.warnings));
+    }
+    if input.ends_with(".toml") {
+        let scene = Scene::load(input)?;
+        let loaded = scene.load_model()?;
+        return Ok((scene, loaded.model, loaded.warnings));
+    }
+    let (model, mut warnings) = load(input, field)?;
+    let mut scene = Scene::default_scene();
+    let res = scene.camera.resolution;
+    scene.camera = Camera::fit(
+        &model.bbox(),
+        glam::DVec3::new(-1.0, -0.6, -0.8),
+        glam::DVec3::Z,
+        35.0,
+        res,
+    );
+    // The default step: 1/200 of the model size (the scene default is for the unit-length bar).
+    scene.render.step = model.size() / 200.0;
+    scene.render.standard_length = scene.render.step;
+    if !model.has_field() {
+        warnings.push("the model has no field: showing the parameter w of each block".into());
+    }
+    Ok((scene, model, warnings))
+}
+
+/// Prints the readers' warnings on stderr.
+pub fn warn(warnings: &[String]) {
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
+}
+
+/// The scene's transfer function over the model's field range (over [0, 1] for the parameter w
+/// a model without field shows).
+pub fn transfer_function(input: &str, scene: &Scene, model: &Model) -> Result<TransferFunction> {
+    let range = if model.has_field() {
+        model.field_range().unwrap_or((0.0, 1.0))
+    } else {
+        (0.0, 1.0)
+    };
+    scene
+        .transfer_function(Some(range))
+        .map_err(|e| anyhow::anyhow!("{input}: transfer_function: {e}"))
+}
+
+/// The voxel grid a render uses: `--grid` (N per axis or NXxNYxNZ), else the scene's.
+pub fn grid_spec(model: &Model, grid: Option<Resolution>, scene: &Scene) -> GridSpec {
+    match grid {
+        Some(Resolution::Cubic(n)) => GridSpec::for_model(model, [n; 3]),
+        Some(Resolution::PerAxis(r)) => GridSpec::for_model(model, r),
+        None => GridSpec::for_model(model, scene.render.voxel_resolution.dims()),
+    }
+}
