@@ -5,21 +5,19 @@
 //! the whole frame (set-up, both passes, readback); the GPU time by timestamps of one frame is
 //! printed beside it, with the samples per ray and the grid share.
 //!
-//! The grid is built once per model (outside the timing) with every mip level, by the CPU twin
-//! on a CPU adapter and the compute shader elsewhere (`VoxelSource::auto`).
+//! Every frame goes through the render facade (`isovox::Renderer`, one per model): the grid is
+//! built where the method's plan needs one, in the warm-up frames (outside the timing), with
+//! the mip levels the camera can select, by the CPU twin on a CPU adapter and the compute shader
+//! elsewhere (`VoxelSource::auto`).
 //!
 //! `cargo bench --bench frames` runs it (`ISOVOX_BENCH_GRID=N` overrides the scenes' 512-voxel
 //! grids); `ISOVOX_BENCH_SMALL=1` renders 32x24 pixels on a 24-voxel grid (what CI runs, once,
 //! through `cargo test --benches`).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use isovox::core::intersect::{IntersectOptions, PatchSet};
 use isovox::core::raycast::{MarchSettings, View};
 use isovox::core::scene::{CASES, Method};
-use isovox::core::voxel::GridSpec;
-use isovox::gpu::GpuModel;
-use isovox::gpu::raycast::{GridMethod, Raycaster, f32_settings};
-use isovox::gpu::voxelize::{GridCache, VoxelSource, Voxelizer};
+use isovox::{RenderParams, Renderer};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -83,53 +81,26 @@ fn frames(c: &mut Criterion) {
         } else {
             scene.camera.resolution
         };
-        let view = View::with_size(&scene.camera, w, h);
-        let size = model.size();
-        let patches = PatchSet::new(&model, &Default::default());
-        let gm = GpuModel::upload_with_faces(&ctx, &model, &patches).expect("upload");
-        let rc = Raycaster::new(&ctx, &gm).expect("pipelines");
-        let vox = Voxelizer::new(&ctx, &gm).expect("pipelines");
+        let mut renderer = Renderer::new(&ctx, model.clone()).expect("pipelines");
         let res = match (small, grid_override) {
             (true, _) => [24; 3],
             (false, Some(n)) => [n; 3],
             (false, None) => scene.render.voxel_resolution.dims(),
         };
-        let spec = GridSpec::for_model(&model, res);
-        let mut cache = GridCache::with_source(VoxelSource::auto(&ctx, model.clone()));
-        let set = MarchSettings::direct(&scene.render, size);
-        let (set, iopts) = f32_settings(&set, &IntersectOptions::reference(size), size);
+        let mut params = RenderParams::new(
+            &model,
+            View::with_size(&scene.camera, w, h),
+            MarchSettings::direct(&scene.render, model.size()),
+            tf,
+            scene.background,
+        );
+        params.grid.resolution = res;
+        params.grid.boundary_layer = scene.render.boundary_layer;
         for method in methods {
-            // Each kind of grid (with the boundary layer or without) is built once.
-            let grid = GridMethod::of(method).map(|m| {
-                cache
-                    .get(
-                        &ctx,
-                        &gm,
-                        &vox,
-                        &m.grid_spec(&spec, scene.render.boundary_layer),
-                        spec.full_mip_count(),
-                        &mut |_| {},
-                    )
-                    .expect("grid")
-            });
-            let render = || {
-                match (GridMethod::of(method), grid) {
-                    (Some(m), Some(grid)) => rc.render_grid(
-                        &ctx,
-                        &gm,
-                        grid,
-                        m,
-                        &view,
-                        &set,
-                        &iopts,
-                        &tf,
-                        scene.background,
-                        &mut |_| {},
-                    ),
-                    _ => rc.render(&ctx, &gm, &view, &set, &iopts, &tf, scene.background),
-                }
-                .expect("frame")
-            };
+            // Each kind of grid (with the boundary layer or without) is built in the warm-up
+            // frames, outside the timing, and kept.
+            let params = params.clone().with_method(method);
+            let mut render = || renderer.render(&params).expect("frame").frame;
             // A pipeline's first frame includes the driver's shader compilation (lavapipe
             // compiles at the first dispatch: case A's direct frame read 2.7 s, the next 0.25 s),
             // so the frame printed is the second.
@@ -146,7 +117,7 @@ fn frames(c: &mut Criterion) {
             eprintln!(
                 "{stem}/{} {w}x{h} step {}: GPU {} ms, max #S {}, mean #S {:.1}, grid share {:.0}%{}",
                 method.name(),
-                set.step,
+                params.march.step,
                 f.gpu_seconds
                     .map_or("-".to_string(), |g| format!("{:.1}", 1e3 * g)),
                 f.max_samples(),
@@ -156,7 +127,7 @@ fn frames(c: &mut Criterion) {
                     ", skipping {t} of {o} bricks"
                 ))
             );
-            group.bench_function(format!("{stem}/{}", method.name()), |b| b.iter(render));
+            group.bench_function(format!("{stem}/{}", method.name()), |b| b.iter(&mut render));
         }
     }
     group.finish();

@@ -18,8 +18,8 @@ mod common;
 use common::*;
 use isovox::core::Model;
 use isovox::core::raycast::{MarchSettings, View};
-use isovox::core::scene::{ClipPlane, Scene, TransferFunction};
-use isovox::gpu::raycast::{Frame, GridMethod};
+use isovox::core::scene::{ClipPlane, Method, Scene, TransferFunction};
+use isovox::gpu::raycast::Frame;
 use isovox_eval::delta_e_image;
 
 const SMALL: [u32; 2] = [96, 72];
@@ -156,10 +156,7 @@ fn grid_methods_cut_like_the_direct_method() {
     let view = View::with_size(&s.camera, SMALL[0], SMALL[1]);
     let mut setup = Setup::new(&gpu.ctx, model);
     let direct = setup.direct(&s, &view, &tf);
-    for m in [
-        GridMethod::ThickBoundaryAccurate,
-        GridMethod::HybridDirectThick,
-    ] {
+    for m in [Method::ThickBoundaryAccurate, Method::HybridDirectThick] {
         let f = setup.grid(&s, &view, &tf, m, [48, 48, 160]);
         assert_eq!(f.non_finite(), 0);
         let de = delta_e_image(
@@ -210,13 +207,7 @@ fn grid_gradients_shade_like_the_spline() {
     let view = View::with_size(&s.camera, SMALL[0], SMALL[1]);
     let mut setup = Setup::new(&gpu.ctx, model);
     let direct = setup.direct(&s, &view, &tf);
-    let f = setup.grid(
-        &s,
-        &view,
-        &tf,
-        GridMethod::ThickBoundaryAccurate,
-        [64, 64, 224],
-    );
+    let f = setup.grid(&s, &view, &tf, Method::ThickBoundaryAccurate, [64, 64, 224]);
     assert_eq!(f.non_finite(), 0);
     assert!(
         f.stats.iter().map(|st| st[2]).sum::<u32>() > 0,

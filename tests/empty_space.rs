@@ -16,9 +16,8 @@ mod common;
 
 use common::*;
 use isovox::core::raycast::{MarchSettings, View};
-use isovox::core::scene::{ScalarInterpolation, Scene};
-use isovox::gpu::raycast::{Frame, GridMethod};
-use isovox::gpu::voxelize::{GridCache, VoxelSource};
+use isovox::core::scene::{Method, ScalarInterpolation, Scene};
+use isovox::gpu::raycast::Frame;
 use isovox_eval::delta_e_image;
 
 const SIZE: [u32; 2] = [96, 72];
@@ -71,14 +70,14 @@ fn assert_same_with_fewer_samples(on: &Frame, off: &Frame, name: &str) -> f64 {
 fn skipping_keeps_the_image_with_fewer_samples() {
     let (scene, model, tf) = scene("case_d_hot_spots.toml");
     let Some(gpu) = Gpu::new() else { return };
-    let mut s = Setup::new(&gpu.ctx, model.clone());
-    s.cache = GridCache::with_source(VoxelSource::auto(&gpu.ctx, std::sync::Arc::new(model)));
+    // The voxelizer the app and the CLI use (the CPU twin on a CPU adapter).
+    let mut s = Setup::with_options(&gpu.ctx, model, Default::default());
     let view = View::with_size(&scene.camera, SIZE[0], SIZE[1]);
     let off_scene = without_skipping(&scene);
     let on = s.direct(&scene, &view, &tf);
     let off = s.direct(&off_scene, &view, &tf);
     assert_same_with_fewer_samples(&on, &off, "direct");
-    for m in [GridMethod::Voxelized, GridMethod::ThinBoundaryAccurate] {
+    for m in [Method::Voxelized, Method::ThinBoundaryAccurate] {
         let on = s.grid(&scene, &view, &tf, m, GRID);
         let off = s.grid(&off_scene, &view, &tf, m, GRID);
         assert_same_with_fewer_samples(&on, &off, &format!("{m:?}"));

@@ -26,10 +26,12 @@ mod common;
 use common::*;
 use glam::DVec3;
 use isovox::core::raycast::{MarchSettings, View};
-use isovox::core::scene::{Camera, ModelSource, RenderSettings, Scene, TfPoint, TransferFunction};
+use isovox::core::scene::{
+    Camera, Method, ModelSource, RenderSettings, Scene, TfPoint, TransferFunction,
+};
 use isovox::core::{Block, KnotVector, Model, SplineVolume, builtin};
 use isovox::gpu::GpuContext;
-use isovox::gpu::raycast::{Frame, GridMethod};
+use isovox::gpu::raycast::Frame;
 use isovox_eval::delta_e_image;
 
 /// Image size of the cases: odd, so that the centre pixel's ray is the view axis (x = 0 in eq.
@@ -118,7 +120,7 @@ impl Case {
         let view = View::new(&self.camera);
         let mut setup = Setup::new(ctx, self.model.clone());
         let res = [GRID; 3];
-        let method = GridMethod::HybridDirectThick;
+        let method = Method::HybridDirectThick;
         let direct = setup.direct(&scene, &view, &self.tf);
         let hybrid = setup.grid(&scene, &view, &self.tf, method, res);
         let mut fail = |m: String| failures.push(format!("{name}: {m}"));
@@ -641,7 +643,7 @@ fn steps_larger_than_the_model_and_1e_5_of_it() {
     )
     .unwrap();
     let view = View::new(&case.camera);
-    let setup = Setup::new(&ctx, bar.clone());
+    let mut setup = Setup::new(&ctx, bar.clone());
     let scene = case.scene();
     let frame = setup.direct(&scene, &view, &case.tf);
     let cap = MarchSettings::direct(&scene.render, bar.size()).max_samples;
@@ -683,12 +685,11 @@ fn steps_larger_than_the_model_and_1e_5_of_it() {
     // Thin, whose kernel evaluates no spline (`BOUNDARY_POINTS_ONLY`), marches in chunks 30x as
     // long as the direct method's: its rays are cut short by the driver nowhere either, and take
     // the direct method's samples (the same segments, step and cap).
-    let mut setup = setup;
     let thin = setup.grid(
         &scene,
         &view,
         &case.tf,
-        GridMethod::ThinBoundaryAccurate,
+        Method::ThinBoundaryAccurate,
         [16; 3],
     );
     assert_eq!(thin.truncated_pixels, 0, "thin: rays cut by the driver");

@@ -13,22 +13,22 @@
 mod common;
 
 use common::*;
-use isovox::core::intersect::IntersectOptions;
+use isovox::RenderParams;
 use isovox::core::raycast::{MarchSettings, View};
-use isovox::core::scene::{Camera, Scene};
+use isovox::core::scene::{Camera, Method, Scene};
 use isovox::core::voxel::GridSpec;
 use isovox::core::{Block, KnotVector, Model, SplineVolume};
-use isovox::gpu::raycast::{Frame, GridMethod, f32_settings};
+use isovox::gpu::raycast::{Frame, GridMethod};
 use isovox_eval::delta_e_image;
 
-const ALL_GRID: [GridMethod; 7] = [
-    GridMethod::Voxelized,
-    GridMethod::ThinBoundaryAccurate,
-    GridMethod::ThickBoundaryAccurate,
-    GridMethod::HybridDirectThin,
-    GridMethod::HybridDirectThick,
-    GridMethod::HybridDirectVoxelized,
-    GridMethod::LodHierarchy,
+const ALL_GRID: [Method; 7] = [
+    Method::Voxelized,
+    Method::ThinBoundaryAccurate,
+    Method::ThickBoundaryAccurate,
+    Method::HybridDirectThin,
+    Method::HybridDirectThick,
+    Method::HybridDirectVoxelized,
+    Method::LodHierarchy,
 ];
 
 fn de(a: &Frame, b: &Frame) -> isovox_eval::DeltaE {
@@ -55,12 +55,12 @@ fn hybrids_follow_the_criterion_at_its_extremes() {
     // Never: a 6x6x24 grid (V_d about 0.075) against pixel radii below 0.01.
     let view = View::with_size(&scene.camera, 96, 72);
     let direct = s.direct(&scene, &view, &tf);
-    // The hierarchy first: it builds the full mip chain, which the hybrids then reuse.
+    // The plan decides "never" for the frame: no grid is built.
     for m in [
-        GridMethod::LodHierarchy,
-        GridMethod::HybridDirectThin,
-        GridMethod::HybridDirectThick,
-        GridMethod::HybridDirectVoxelized,
+        Method::LodHierarchy,
+        Method::HybridDirectThin,
+        Method::HybridDirectThick,
+        Method::HybridDirectVoxelized,
     ] {
         let f = s.grid(&scene, &view, &tf, m, [6, 6, 24]);
         assert_eq!(
@@ -80,14 +80,8 @@ fn hybrids_follow_the_criterion_at_its_extremes() {
     // V_d = 0.039 of the 12x12x48 grid).
     let view = View::with_size(&far(&scene.camera, 7.5), 96, 72);
     for (hybrid, plain) in [
-        (
-            GridMethod::HybridDirectThin,
-            GridMethod::ThinBoundaryAccurate,
-        ),
-        (
-            GridMethod::HybridDirectThick,
-            GridMethod::ThickBoundaryAccurate,
-        ),
+        (Method::HybridDirectThin, Method::ThinBoundaryAccurate),
+        (Method::HybridDirectThick, Method::ThickBoundaryAccurate),
     ] {
         let h = s.grid(&scene, &view, &tf, hybrid, [12, 12, 48]);
         let p = s.grid(&scene, &view, &tf, plain, [12, 12, 48]);
@@ -106,7 +100,7 @@ fn hybrids_follow_the_criterion_at_its_extremes() {
     // The hierarchy far away climbs to coarser mip levels (level l >= 2 is mip l - 1): 5x
     // further the pixel radius (about 0.06) exceeds V_d of mip 1 of a 24x24x96 grid (0.039).
     let view = View::with_size(&far(&scene.camera, 5.0), 96, 72);
-    let lod = s.grid(&scene, &view, &tf, GridMethod::LodHierarchy, [24, 24, 96]);
+    let lod = s.grid(&scene, &view, &tf, Method::LodHierarchy, [24, 24, 96]);
     let tot = |f: &Frame, k: usize| f.stats.iter().map(|st| st[k] as u64).sum::<u64>();
     eprintln!(
         "far (5x): LOD coarsest level used {}; samples {}, spline {}, grid {}",
@@ -120,12 +114,11 @@ fn hybrids_follow_the_criterion_at_its_extremes() {
         "the hierarchy never left the full grid far away (level {})",
         lod.max_level()
     );
-    // Grids built: 6x6x24 with its mip chain twice, without the boundary layer (the hierarchy
-    // came first; hybrid direct/thick and direct/voxelized reuse it) and with it (hybrid
-    // direct/thin); 12x12x48 with one level (the hybrids and thin/thick need no more) with the
+    // Grids built: none at 6x6x24 (the criterion never holds there, so every method is the
+    // direct one); 12x12x48 with one level (the hybrids and thin/thick need no more) with the
     // layer (hybrid direct/thin, then thin) and without (direct/thick, then thick); 24x24x96
-    // with its chain. No method rebuilt a grid of its kind.
-    assert_eq!(s.cache.builds, 5, "voxelizations");
+    // with the levels the far camera can select. No method rebuilt a grid of its kind.
+    assert_eq!(s.builds(), 3, "voxelizations");
 }
 
 #[test]
@@ -168,16 +161,16 @@ fn every_method_agrees_with_direct_on_the_control_case() {
         // The voxelized method starts and ends half a voxel inside the boundary (a sample there
         // touches the invalid border), which at grazing corners costs more than the max gate at
         // 64^3: it gets 128^3. The others meet the boundary on the spline.
-        let res = if m == GridMethod::Voxelized || m == GridMethod::HybridDirectVoxelized {
+        let res = if m == Method::Voxelized || m == Method::HybridDirectVoxelized {
             [128; 3]
         } else {
             [64; 3]
         };
         let f = s.grid(&scene, &view, &tf, m, res);
         match m {
-            GridMethod::Voxelized => check_phases(&gpu, &f, "voxelized", false, false),
-            GridMethod::ThinBoundaryAccurate => check_phases(&gpu, &f, "thin", true, true),
-            GridMethod::ThickBoundaryAccurate => check_phases(&gpu, &f, "thick", true, false),
+            Method::Voxelized => check_phases(&gpu, &f, "voxelized", false, false),
+            Method::ThinBoundaryAccurate => check_phases(&gpu, &f, "thin", true, true),
+            Method::ThickBoundaryAccurate => check_phases(&gpu, &f, "thick", true, false),
             _ => {}
         }
         let d = de(&f, &direct);
@@ -194,18 +187,23 @@ fn every_method_agrees_with_direct_on_the_control_case() {
     }
     // Only thin and hybrid direct/thin take a grid with the boundary layer: with it the voxelized
     // methods' model would grow by a voxel, and thick's spline samples would silently go.
+    // The facade never builds such a grid for them, so the ray-caster is asked directly.
     let (set, io) = s.settings(&scene);
-    let layered = GridSpec::for_model(&s.model, [16; 3]).with_boundary_layer(true);
-    let g = s
-        .cache
-        .get(&s.ctx, &s.gm, &s.vox, &layered, 1, &mut |_| {})
-        .unwrap();
+    let layered = GridSpec::for_model(s.model(), [16; 3]).with_boundary_layer(true);
+    let (ctx, gm, rc) = (
+        s.renderer.context(),
+        s.renderer.gpu_model(),
+        s.renderer.raycaster(),
+    );
+    let vox = isovox::gpu::voxelize::Voxelizer::new(ctx, gm).unwrap();
+    let mut cache = isovox::gpu::voxelize::GridCache::default();
+    let g = cache.get(ctx, gm, &vox, &layered, 1, &mut |_| {}).unwrap();
     for m in ALL_GRID {
-        let r = s.rc.render_grid(
-            &s.ctx,
-            &s.gm,
+        let r = rc.render_grid(
+            ctx,
+            gm,
             g,
-            m,
+            GridMethod::of(m).unwrap(),
             &view,
             &set,
             &io,
@@ -260,29 +258,27 @@ fn thick_reduces_the_thin_artifact_of_case_c_and_the_boundary_layer_removes_most
     let mut s = Setup::new(&gpu.ctx, model);
     // The GPU reference (thesis 5.3: half the step, 40 supersampling steps, tight Newton): a
     // silhouette pixel that f32 decides differently from f64 then counts against neither method.
-    let size = s.model.size();
-    let (rset, rio) = f32_settings(
-        &MarchSettings::reference(&scene.render, size, 0.5 * scene.render.step),
-        &IntersectOptions::reference(size),
-        size,
+    let size = s.model().size();
+    let reference_params = RenderParams::new(
+        s.model(),
+        view.clone(),
+        MarchSettings::reference(&scene.render, size, 0.5 * scene.render.step),
+        tf.clone(),
+        scene.background,
     );
-    let reference = frame_image(
-        &s.rc
-            .render(&s.ctx, &s.gm, &view, &rset, &rio, &tf, scene.background)
-            .unwrap(),
-    );
+    let reference = frame_image(&s.renderer.render(&reference_params).unwrap().frame);
     let r = reference.to_srgb8();
-    let mut run = |scene: &Scene, m: GridMethod| {
+    let mut run = |scene: &Scene, m: Method| {
         let f = s.grid(scene, &view, &tf, m, [24, 24, 96]);
         let img = frame_image(&f).to_srgb8();
         (delta_e_image(&img, &r).unwrap(), img)
     };
     assert!(scene.render.boundary_layer, "the layer is the default");
-    let (thin_layer, _) = run(&scene, GridMethod::ThinBoundaryAccurate);
-    let (_, thick_layer_setting) = run(&scene, GridMethod::ThickBoundaryAccurate);
+    let (thin_layer, _) = run(&scene, Method::ThinBoundaryAccurate);
+    let (_, thick_layer_setting) = run(&scene, Method::ThickBoundaryAccurate);
     scene.render.boundary_layer = false;
-    let (thin, _) = run(&scene, GridMethod::ThinBoundaryAccurate);
-    let (thick, thick_img) = run(&scene, GridMethod::ThickBoundaryAccurate);
+    let (thin, _) = run(&scene, Method::ThinBoundaryAccurate);
+    let (thick, thick_img) = run(&scene, Method::ThickBoundaryAccurate);
     eprintln!(
         "case C vs reference, max / mean dE: thin {:.2} / {:.3}, thick {:.2} / {:.3}; thin with the layer {:.2} / {:.3}",
         thin.max, thin.mean, thick.max, thick.mean, thin_layer.max, thin_layer.mean
@@ -307,12 +303,13 @@ fn thick_reduces_the_thin_artifact_of_case_c_and_the_boundary_layer_removes_most
         "thick's image depends on the boundary-layer setting, which it does not take"
     );
     assert_eq!(
-        s.cache.builds, 2,
+        s.builds(),
+        2,
         "one grid with the layer (thin) and one without (thick, then thin and thick again)"
     );
 }
 
-/// The per-frame decision of the criterion (`GridMethod::plan` / `specialised`: the bounds of the
+/// The per-frame decision of the criterion (`Method::plan` / `specialised`: the bounds of the
 /// pixel radius over the model's box) gives exactly the image and statistics of the per-sample
 /// test, where it decides "never" (the direct method's kernel, no grid) and "always" (thin or
 /// thick), and it leaves the switchover case to the per-sample test.
@@ -322,51 +319,68 @@ fn per_frame_criterion_decisions_match_the_per_sample_test() {
     let (scene, model, tf) = scene("case_a_switchover.toml");
     let Some(gpu) = Gpu::new() else { return };
     let mut s = Setup::new(&gpu.ctx, model);
-    let radius = |s: &Setup, v: &View| s.gm.faces.as_ref().unwrap().radius_bounds(v);
+    let radius = |s: &Setup, v: &View| {
+        s.renderer
+            .gpu_model()
+            .faces
+            .as_ref()
+            .unwrap()
+            .radius_bounds(v)
+    };
     // The switchover camera with the scene's 256^3 grid: decided per sample.
     let full = View::new(&scene.camera);
-    let spec = GridSpec::for_model(&s.model, [256; 3]);
-    for m in [GridMethod::HybridDirectThin, GridMethod::LodHierarchy] {
+    let spec = GridSpec::for_model(s.model(), [256; 3]);
+    for m in [Method::HybridDirectThin, Method::LodHierarchy] {
         assert_eq!(
             m.plan(radius(&s, &full), &spec).0,
-            Some(m),
+            m,
             "{m:?} at the switchover"
         );
     }
     let never = View::with_size(&scene.camera, 96, 72);
     let always = View::with_size(&far(&scene.camera, 7.5), 96, 72);
     let cases = [
-        (&never, GridMethod::HybridDirectThin, [6, 6, 24], None),
-        (&never, GridMethod::HybridDirectThick, [6, 6, 24], None),
-        (&never, GridMethod::HybridDirectVoxelized, [6, 6, 24], None),
-        (&never, GridMethod::LodHierarchy, [6, 6, 24], None),
+        (&never, Method::HybridDirectThin, [6, 6, 24], Method::Direct),
+        (
+            &never,
+            Method::HybridDirectThick,
+            [6, 6, 24],
+            Method::Direct,
+        ),
+        (
+            &never,
+            Method::HybridDirectVoxelized,
+            [6, 6, 24],
+            Method::Direct,
+        ),
+        (&never, Method::LodHierarchy, [6, 6, 24], Method::Direct),
         (
             &always,
-            GridMethod::HybridDirectThin,
+            Method::HybridDirectThin,
             [12, 12, 48],
-            Some(GridMethod::ThinBoundaryAccurate),
+            Method::ThinBoundaryAccurate,
         ),
         (
             &always,
-            GridMethod::HybridDirectThick,
+            Method::HybridDirectThick,
             [12, 12, 48],
-            Some(GridMethod::ThickBoundaryAccurate),
+            Method::ThickBoundaryAccurate,
         ),
     ];
     for (view, m, res, expect) in cases {
-        let spec = GridSpec::for_model(&s.model, res);
+        let spec = GridSpec::for_model(s.model(), res);
         let (run, levels) = m.plan(radius(&s, view), &spec);
         assert_eq!(run, expect, "{m:?} at {res:?}");
         assert_eq!(
             levels == 0,
-            expect.is_none(),
+            expect == Method::Direct,
             "{m:?}: {levels} levels planned"
         );
-        s.rc.specialise = true;
+        s.renderer.set_specialise(true);
         let fast = s.grid(&scene, view, &tf, m, res);
-        s.rc.specialise = false;
+        s.renderer.set_specialise(false);
         let per_sample = s.grid(&scene, view, &tf, m, res);
-        s.rc.specialise = true;
+        s.renderer.set_specialise(true);
         assert!(
             fast.rgba == per_sample.rgba && fast.stats == per_sample.stats,
             "{m:?} at {res:?}: the specialised frame ({expect:?}) differs from the per-sample test"
@@ -382,18 +396,17 @@ fn per_block_criterion_decisions_match_the_per_sample_test() {
     // spline or the grid for a whole block where its bounds decide it and tests per sample only
     // in the straddling blocks: the same image, bit for bit, as testing every sample.
     use isovox::gpu::raycast::BlockCriterion;
-    use isovox::gpu::voxelize::{GridCache, VoxelSource};
     let (scene, model, tf) = scene("case_d_multiblock.toml");
     let Some(gpu) = Gpu::new() else { return };
-    let mut s = Setup::new(&gpu.ctx, model.clone());
-    s.cache = GridCache::with_source(VoxelSource::auto(&gpu.ctx, std::sync::Arc::new(model)));
+    // The voxelizer the app and the CLI use (the CPU twin on a CPU adapter).
+    let mut s = Setup::with_options(&gpu.ctx, model, Default::default());
     let view = View::with_size(&scene.camera, 48, 36);
     let res = [112, 56, 80];
-    let spec = GridSpec::for_model(&s.model, res);
-    let faces = s.gm.faces.as_ref().unwrap();
-    let m = GridMethod::HybridDirectThin;
+    let spec = GridSpec::for_model(s.model(), res);
+    let faces = s.renderer.gpu_model().faces.as_ref().unwrap();
+    let m = Method::HybridDirectThin;
     // Mixed for the frame, so the frame is no specialised method.
-    assert_eq!(m.plan(faces.radius_bounds(&view), &spec).0, Some(m));
+    assert_eq!(m.plan(faces.radius_bounds(&view), &spec).0, m);
     let decided = m.block_criteria(&faces.block_radius_bounds(&view), spec.voxel_diagonal(0));
     let count = |k| decided.iter().filter(|&&c| c == k).count() as u32;
     let expect = [
@@ -405,12 +418,12 @@ fn per_block_criterion_decisions_match_the_per_sample_test() {
         expect.iter().all(|&c| c > 0),
         "per sample, grid, spline blocks: {expect:?}"
     );
-    for m in [GridMethod::HybridDirectThin, GridMethod::HybridDirectThick] {
-        s.rc.specialise = true;
+    for m in [Method::HybridDirectThin, Method::HybridDirectThick] {
+        s.renderer.set_specialise(true);
         let per_block = s.grid(&scene, &view, &tf, m, res);
-        s.rc.specialise = false;
+        s.renderer.set_specialise(false);
         let per_sample = s.grid(&scene, &view, &tf, m, res);
-        s.rc.specialise = true;
+        s.renderer.set_specialise(true);
         eprintln!(
             "{m:?}: blocks per sample/grid/spline {:?}; {} grid samples of {}",
             per_block.block_criteria,
@@ -441,15 +454,15 @@ fn trilinear_by_hand_matches_the_sampler() {
         &scene,
         &view,
         &tf,
-        GridMethod::ThinBoundaryAccurate,
+        Method::ThinBoundaryAccurate,
         [16, 16, 64],
     );
-    s.rc.manual_filtering = true;
+    s.renderer.set_manual_filtering(true);
     let by_hand = s.grid(
         &scene,
         &view,
         &tf,
-        GridMethod::ThinBoundaryAccurate,
+        Method::ThinBoundaryAccurate,
         [16, 16, 64],
     );
     let d = de(&hw, &by_hand);
@@ -463,5 +476,5 @@ fn trilinear_by_hand_matches_the_sampler() {
         d.mean,
         d.max
     );
-    assert_eq!(s.cache.builds, 1);
+    assert_eq!(s.builds(), 1);
 }

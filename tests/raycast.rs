@@ -172,26 +172,31 @@ fn sanity_background_opaque_and_resolution() {
 /// blocks (the cache must not carry one patch's points into another's Newton run).
 #[test]
 fn the_patch_cache_changes_no_pixel() {
-    use isovox::gpu::raycast::{GridMethod, Raycaster};
+    use isovox::RendererOptions;
+    use isovox::core::scene::Method;
+    use isovox::gpu::voxelize::VoxelSource;
     let Some(gpu) = Gpu::new() else { return };
     for name in ["case_a_switchover.toml", "case_d_multiblock.toml"] {
         let (scene, model, tf) = scene(name);
         let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
-        let mut setup = Setup::new(&gpu.ctx, model);
-        let mut other = Raycaster::with_patch_cache(&gpu.ctx, &setup.gm, false).unwrap();
-        setup.rc = Raycaster::with_patch_cache(&gpu.ctx, &setup.gm, true).unwrap();
+        let with_cache = |patch_cache| RendererOptions {
+            patch_cache: Some(patch_cache),
+            voxel_source: Some(VoxelSource::Gpu),
+            ..Default::default()
+        };
+        let mut setups =
+            [true, false].map(|c| Setup::with_options(&gpu.ctx, model.clone(), with_cache(c)));
         for method in [
             None,
-            Some(GridMethod::HybridDirectThin),
-            Some(GridMethod::ThickBoundaryAccurate),
+            Some(Method::HybridDirectThin),
+            Some(Method::ThickBoundaryAccurate),
         ] {
             let mut frames = Vec::new();
-            for _ in 0..2 {
+            for setup in &mut setups {
                 frames.push(match method {
                     None => setup.direct(&scene, &view, &tf),
                     Some(m) => setup.grid(&scene, &view, &tf, m, [32, 32, 96]),
                 });
-                std::mem::swap(&mut setup.rc, &mut other);
             }
             let (cached, uncached) = (&frames[0], &frames[1]);
             let spline_samples: u64 = cached.stats.iter().map(|s| s[1] as u64).sum();

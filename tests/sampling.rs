@@ -24,8 +24,7 @@ mod common;
 use common::*;
 use isovox::core::Model;
 use isovox::core::raycast::{MarchSettings, View};
-use isovox::core::scene::{ScalarInterpolation, Scene, TransferFunction};
-use isovox::gpu::raycast::GridMethod;
+use isovox::core::scene::{Method, ScalarInterpolation, Scene, TransferFunction};
 use isovox_eval::{DeltaE, RgbaImage, delta_e_image};
 
 const SMALL: [u32; 2] = [128, 96];
@@ -144,13 +143,7 @@ fn hermite_interpolation_on_the_gpu_agrees_with_its_cpu_twin() {
     // the direct method's spline slopes.
     let mut setup = Setup::new(&gpu.ctx, model);
     let direct = setup.direct(&s, &view, &tf);
-    let thick = setup.grid(
-        &s,
-        &view,
-        &tf,
-        GridMethod::ThickBoundaryAccurate,
-        [48, 48, 160],
-    );
+    let thick = setup.grid(&s, &view, &tf, Method::ThickBoundaryAccurate, [48, 48, 160]);
     assert_eq!(thick.non_finite(), 0);
     let de = delta_e_image(
         &frame_image(&thick).to_srgb8(),

@@ -1,17 +1,18 @@
-//! Shared helpers of the end-to-end tests: one GPU context, scene loading, rendering both ways.
+//! Shared helpers of the end-to-end tests: one GPU context, scene loading, rendering both ways
+//! (the GPU through the render facade, the CPU reference).
 #![allow(dead_code, clippy::unwrap_used)]
 
 use isovox::core::Model;
-use isovox::core::intersect::{IntersectOptions, PatchSet};
+use isovox::core::intersect::IntersectOptions;
 use isovox::core::raycast::{MarchSettings, View, render_cpu};
-use isovox::core::scene::{Scene, TransferFunction};
-use isovox::core::voxel::GridSpec;
-use isovox::gpu::raycast::{Frame, Raycaster};
-use isovox::gpu::raycast::{GridMethod, f32_settings};
-use isovox::gpu::voxelize::{GridCache, Voxelizer};
-use isovox::gpu::{GpuContext, GpuModel};
+use isovox::core::scene::{Method, Scene, TransferFunction};
+use isovox::gpu::GpuContext;
+use isovox::gpu::raycast::{Frame, f32_settings};
+use isovox::gpu::voxelize::VoxelSource;
+use isovox::{RenderParams, Renderer, RendererOptions};
 use isovox_eval::RgbaImage;
 use std::path::PathBuf;
+use std::sync::Arc;
 
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -34,6 +35,7 @@ impl Gpu {
         isovox::gpu::device::test_context().map(|ctx| Self { ctx })
     }
 
+    /// The direct method with `set` on a renderer of its own (a fresh model on the device).
     pub fn render(
         &self,
         model: &Model,
@@ -42,13 +44,9 @@ impl Gpu {
         tf: &TransferFunction,
         background: [f32; 4],
     ) -> Frame {
-        let patches = PatchSet::new(model, &Default::default());
-        let gm = GpuModel::upload_with_faces(&self.ctx, model, &patches).unwrap();
-        let rc = Raycaster::new(&self.ctx, &gm).unwrap();
-        let iopts = IntersectOptions::reference(model.size());
-        let (set, iopts) = f32_settings(set, &iopts, model.size());
-        rc.render(&self.ctx, &gm, view, &set, &iopts, tf, background)
-            .unwrap()
+        let mut renderer = Renderer::new(&self.ctx, Arc::new(model.clone())).unwrap();
+        let params = RenderParams::new(model, view.clone(), *set, tf.clone(), background);
+        renderer.render(&params).unwrap().frame
     }
 }
 
@@ -83,76 +81,73 @@ pub fn frame_image(f: &Frame) -> RgbaImage {
     }
 }
 
-/// One model on the GPU with its ray-caster and grid cache.
+/// One model on the GPU: a renderer whose grids persist across the frames of a test.
 pub struct Setup {
-    pub ctx: GpuContext,
-    pub model: Model,
-    pub gm: GpuModel,
-    pub rc: Raycaster,
-    pub vox: Voxelizer,
-    pub cache: GridCache,
+    pub renderer: Renderer,
 }
 
 impl Setup {
+    /// Grids from the compute shader (the voxelizer of a real GPU).
     pub fn new(ctx: &GpuContext, model: Model) -> Self {
-        let patches = PatchSet::new(&model, &Default::default());
-        let gm = GpuModel::upload_with_faces(ctx, &model, &patches).unwrap();
-        let rc = Raycaster::new(ctx, &gm).unwrap();
-        let vox = Voxelizer::new(ctx, &gm).unwrap();
-        Self {
-            ctx: ctx.clone(),
+        Self::with_options(
+            ctx,
             model,
-            gm,
-            rc,
-            vox,
-            cache: GridCache::default(),
+            RendererOptions {
+                voxel_source: Some(VoxelSource::Gpu),
+                ..Default::default()
+            },
+        )
+    }
+
+    pub fn with_options(ctx: &GpuContext, model: Model, options: RendererOptions) -> Self {
+        Self {
+            renderer: Renderer::with_options(ctx, Arc::new(model), options).unwrap(),
         }
     }
 
+    pub fn model(&self) -> &Model {
+        self.renderer.model()
+    }
+
+    /// The GPU's counterparts of the direct method's settings of `scene`.
     pub fn settings(&self, scene: &Scene) -> (MarchSettings, IntersectOptions) {
-        let size = self.model.size();
+        let size = self.model().size();
         let set = MarchSettings::direct(&scene.render, size);
         f32_settings(&set, &IntersectOptions::reference(size), size)
     }
 
-    pub fn direct(&self, scene: &Scene, view: &View, tf: &TransferFunction) -> Frame {
-        let (set, io) = self.settings(scene);
-        self.rc
-            .render(&self.ctx, &self.gm, view, &set, &io, tf, scene.background)
-            .unwrap()
+    /// A frame of `scene`'s direct-method settings (its method aside) through the facade.
+    pub fn params(&self, scene: &Scene, view: &View, tf: &TransferFunction) -> RenderParams {
+        let model = self.model();
+        let set = MarchSettings::direct(&scene.render, model.size());
+        let mut params = RenderParams::new(model, view.clone(), set, tf.clone(), scene.background);
+        params.grid.boundary_layer = scene.render.boundary_layer;
+        params
     }
 
+    pub fn direct(&mut self, scene: &Scene, view: &View, tf: &TransferFunction) -> Frame {
+        let params = self.params(scene, view, tf);
+        self.renderer.render(&params).unwrap().frame
+    }
+
+    /// Method `m` with a grid of `res` (built where the plan needs one, kept across frames).
     pub fn grid(
         &mut self,
         scene: &Scene,
         view: &View,
         tf: &TransferFunction,
-        m: GridMethod,
+        m: Method,
         res: [u32; 3],
     ) -> Frame {
-        let (set, io) = self.settings(scene);
-        let spec = m.grid_spec(
-            &GridSpec::for_model(&self.model, res),
-            scene.render.boundary_layer,
-        );
-        let levels = m.levels_needed(spec.full_mip_count());
-        let grid = self
-            .cache
-            .get(&self.ctx, &self.gm, &self.vox, &spec, levels, &mut |_| {})
-            .unwrap();
-        self.rc
-            .render_grid(
-                &self.ctx,
-                &self.gm,
-                grid,
-                m,
-                view,
-                &set,
-                &io,
-                tf,
-                scene.background,
-                &mut |_| {},
-            )
-            .unwrap()
+        let params = self
+            .params(scene, view, tf)
+            .with_method(m)
+            .with_grid_resolution(res);
+        self.renderer.render(&params).unwrap().frame
+    }
+
+    /// Voxelizations run so far.
+    pub fn builds(&self) -> u32 {
+        self.renderer.grid_builds()
     }
 }

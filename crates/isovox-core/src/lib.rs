@@ -12,6 +12,8 @@
 //! - [`empty_space`]: bounds of the field per brick, for skipping what the transfer function
 //!   makes transparent.
 //! - [`preintegration`]: the pre-integrated transfer function (one table lookup per interval).
+//! - [`lod`]: the level-of-detail policy of the methods (the criterion decided per frame and
+//!   per block, the grid levels a frame needs).
 //! - [`builtin`]: the deterministic built-in models (twisted bar, multi-block part, hard cases).
 
 pub mod bezier;
@@ -23,6 +25,7 @@ pub mod gpu_types;
 pub mod intersect;
 pub mod inversion;
 pub mod knots;
+pub mod lod;
 pub mod model;
 pub mod preintegration;
 pub mod raycast;

@@ -785,7 +785,37 @@ impl GridCache {
         levels: u32,
         progress: &mut dyn FnMut(f32),
     ) -> Result<&VoxelGrid, GpuError> {
-        let fits = |g: &VoxelGrid| g.spec == *spec && g.levels >= levels.min(spec.full_mip_count());
+        self.find_or_build(ctx, model, voxelizer, spec, levels, false, progress)
+    }
+
+    /// [`Self::get`] for a grid with exactly `levels` mip levels (at most the full chain): the
+    /// hierarchy samples every level its grid has, so one with more levels is another image.
+    pub fn get_exact(
+        &mut self,
+        ctx: &GpuContext,
+        model: &GpuModel,
+        voxelizer: &Voxelizer,
+        spec: &GridSpec,
+        levels: u32,
+        progress: &mut dyn FnMut(f32),
+    ) -> Result<&VoxelGrid, GpuError> {
+        self.find_or_build(ctx, model, voxelizer, spec, levels, true, progress)
+    }
+
+    fn find_or_build(
+        &mut self,
+        ctx: &GpuContext,
+        model: &GpuModel,
+        voxelizer: &Voxelizer,
+        spec: &GridSpec,
+        levels: u32,
+        exact: bool,
+        progress: &mut dyn FnMut(f32),
+    ) -> Result<&VoxelGrid, GpuError> {
+        let wanted = levels.min(spec.full_mip_count());
+        let fits = |g: &VoxelGrid| {
+            g.spec == *spec && (g.levels == wanted || (!exact && g.levels >= wanted))
+        };
         let index = match self.grids.iter().position(fits) {
             Some(i) => i,
             None => {

@@ -3,24 +3,20 @@
 //! of a voxelization, and each call afterwards must return `Err` naming what it was doing.
 #![allow(clippy::unwrap_used)]
 
-use isovox_core::intersect::{IntersectOptions, PatchSet};
 use isovox_core::raycast::{MarchSettings, View};
 use isovox_core::scene::{Camera, RenderSettings, TfPoint, TransferFunction};
 use isovox_core::voxel::GridSpec;
-use isovox_gpu::GpuModel;
-use isovox_gpu::raycast::{Raycaster, f32_settings};
 use isovox_gpu::voxelize::{VoxelizeOptions, Voxelizer};
+use isovox_gpu::{GpuModel, RenderParams, Renderer};
 
 #[test]
 fn a_lost_device_is_an_error_not_a_panic() {
     let Some(ctx) = isovox_gpu::device::test_context() else {
         return;
     };
-    let model = isovox_core::builtin::twisted_bar();
-    let patches = PatchSet::new(&model, &Default::default());
-    let gm = GpuModel::upload_with_faces(&ctx, &model, &patches).unwrap();
-    let rc = Raycaster::new(&ctx, &gm).unwrap();
-    let vox = Voxelizer::new(&ctx, &gm).unwrap();
+    let model = std::sync::Arc::new(isovox_core::builtin::twisted_bar());
+    let mut renderer = Renderer::new(&ctx, model.clone()).unwrap();
+    let vox = Voxelizer::new(&ctx, renderer.gpu_model()).unwrap();
     let camera = Camera::fit(
         &model.bbox(),
         glam::DVec3::new(0.6, -0.5, -1.0),
@@ -29,12 +25,7 @@ fn a_lost_device_is_an_error_not_a_panic() {
         [32, 24],
     );
     let view = View::new(&camera);
-    let size = model.size();
-    let (set, io) = f32_settings(
-        &MarchSettings::direct(&RenderSettings::default(), size),
-        &IntersectOptions::reference(size),
-        size,
-    );
+    let set = MarchSettings::direct(&RenderSettings::default(), model.size());
     let tf = TransferFunction::new(vec![
         TfPoint {
             value: 0.0,
@@ -46,13 +37,13 @@ fn a_lost_device_is_an_error_not_a_panic() {
         },
     ])
     .unwrap();
-    let bg = [1.0; 4];
+    let params = RenderParams::new(&model, view, set, tf, [1.0; 4]);
     // Works before.
-    let frame = rc.render(&ctx, &gm, &view, &set, &io, &tf, bg).unwrap();
+    let frame = renderer.render(&params).unwrap().frame;
     assert_eq!(frame.non_finite(), 0);
     ctx.device.destroy();
-    let err = rc
-        .render(&ctx, &gm, &view, &set, &io, &tf, bg)
+    let err = renderer
+        .render(&params)
         .expect_err("rendering on a destroyed device");
     let msg = err.to_string();
     eprintln!("render after loss: {msg}");
@@ -62,7 +53,13 @@ fn a_lost_device_is_an_error_not_a_panic() {
     );
     let spec = GridSpec::for_model(&model, [8, 8, 8]);
     let err = vox
-        .voxelize(&ctx, &gm, &spec, &VoxelizeOptions::default(), &mut |_| {})
+        .voxelize(
+            &ctx,
+            renderer.gpu_model(),
+            &spec,
+            &VoxelizeOptions::default(),
+            &mut |_| {},
+        )
         .expect_err("voxelizing on a destroyed device");
     eprintln!("voxelize after loss: {err}");
     assert!(GpuModel::upload(&ctx, &model).is_err(), "upload after loss");

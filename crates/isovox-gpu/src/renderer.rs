@@ -1,0 +1,475 @@
+//! The render facade: "render this scene" in one call.
+//!
+//! Two halves, as vello's `render_to_texture(.., &RenderParams)` and re_renderer's split of a
+//! long-lived renderer from per-frame data: a [`Renderer`] per device and model holds what is
+//! expensive to make and lives across frames (the uploaded model with its boundary faces, the
+//! ray-casting pipelines, the voxelizer, the voxel grids); a [`RenderParams`] holds everything
+//! one frame depends on (view, method, march settings, transfer function, background, the grid
+//! it asks for) and is cheap to build per frame, from a [`Scene`] in one call
+//! ([`RenderParams::from_scene`]).
+//!
+//! The renderer applies the method policy ([`isovox_core::lod`]) before the GPU runs: the f32
+//! counterparts of the settings ([`f32_settings`]), the plan (a hybrid or hierarchy whose
+//! criterion never holds for the camera is the direct method and builds no grid; the hierarchy
+//! builds only the mip levels the camera can select), the grid with the boundary layer only for
+//! a method that takes it. Grids are kept between frames and rebuilt only when the grid itself
+//! changes (never for a new camera or transfer function).
+//!
+//! ```no_run
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! use isovox_core::scene::Scene;
+//! use isovox_gpu::{GpuContext, RenderParams, Renderer};
+//! let scene = Scene::default_scene();
+//! let model = std::sync::Arc::new(scene.load_model()?.model);
+//! let mut renderer = Renderer::new(&GpuContext::headless()?, model.clone())?;
+//! let params = RenderParams::from_scene(&scene, &model, scene.camera.resolution)?;
+//! let rendered = renderer.render(&params)?;
+//! println!("{} pixels", rendered.frame.rgba.len());
+//! # Ok(())
+//! # }
+//! ```
+
+use crate::device::{GpuContext, GpuError};
+use crate::model::GpuModel;
+use crate::raycast::{Frame, GridMethod, Raycaster, f32_settings};
+use crate::voxelize::{GridCache, VoxelSource, Voxelizer};
+use isovox_core::Model;
+use isovox_core::intersect::{IntersectOptions, PatchSet};
+use isovox_core::raycast::{MarchSettings, View};
+use isovox_core::scene::{Method, RenderSettings, Scene, TransferFunction};
+use isovox_core::voxel::{GridSpec, VoxelStats};
+use std::sync::Arc;
+
+/// The grid a frame asks for (used only by the grid methods, and only where the plan needs one).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GridRequest {
+    /// Voxels per axis of level 0.
+    pub resolution: [u32; 3],
+    /// The boundary layer where the method takes it ([`Method::takes_boundary_layer`]).
+    pub boundary_layer: bool,
+    /// Mip levels of the hierarchy's grid, exactly (clamped to the full chain); `None`: the
+    /// levels the camera can select ([`Method::plan`]). The other methods read level 0 only.
+    pub lod_levels: Option<u32>,
+}
+
+impl GridRequest {
+    /// The grid of a scene's render settings.
+    pub fn from_settings(settings: &RenderSettings) -> Self {
+        Self {
+            resolution: settings.voxel_resolution.dims(),
+            boundary_layer: settings.boundary_layer,
+            lod_levels: None,
+        }
+    }
+}
+
+impl Default for GridRequest {
+    fn default() -> Self {
+        Self::from_settings(&RenderSettings::default())
+    }
+}
+
+/// A scene that cannot be turned into a frame's parameters.
+#[derive(Debug, thiserror::Error)]
+pub enum ParamsError {
+    #[error("transfer_function: {0}")]
+    TransferFunction(String),
+}
+
+/// Everything one frame depends on. The settings are the CPU's (f64 tolerances); the renderer
+/// derives the GPU's from them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderParams {
+    pub view: View,
+    pub method: Method,
+    pub march: MarchSettings,
+    pub intersect: IntersectOptions,
+    pub transfer_function: TransferFunction,
+    /// Linear RGBA behind the model.
+    pub background: [f32; 4],
+    pub grid: GridRequest,
+}
+
+impl RenderParams {
+    /// The frame `scene` describes for `model`, `size` pixels wide and high: its camera, method,
+    /// march settings ([`Self::march_settings`]), transfer function over the model's field range
+    /// (`[0, 1]` where the model has no field), background and grid.
+    pub fn from_scene(scene: &Scene, model: &Model, size: [u32; 2]) -> Result<Self, ParamsError> {
+        let range = if model.has_field() {
+            model.field_range().unwrap_or((0.0, 1.0))
+        } else {
+            (0.0, 1.0)
+        };
+        let transfer_function = scene
+            .transfer_function(Some(range))
+            .map_err(|e| ParamsError::TransferFunction(e.to_string()))?;
+        let model_size = model.size();
+        Ok(Self {
+            view: View::with_size(&scene.camera, size[0], size[1]),
+            method: scene.render.method,
+            march: Self::march_settings(&scene.render, model_size),
+            intersect: IntersectOptions::reference(model_size),
+            transfer_function,
+            background: scene.background,
+            grid: GridRequest::from_settings(&scene.render),
+        })
+    }
+
+    /// A direct-method frame of `model` with the given view, settings, transfer function and
+    /// background, and the default grid request (for [`Self::with_method`]).
+    pub fn new(
+        model: &Model,
+        view: View,
+        march: MarchSettings,
+        transfer_function: TransferFunction,
+        background: [f32; 4],
+    ) -> Self {
+        Self {
+            view,
+            method: Method::Direct,
+            march,
+            intersect: IntersectOptions::reference(model.size()),
+            transfer_function,
+            background,
+            grid: GridRequest::default(),
+        }
+    }
+
+    /// The same frame with another method.
+    pub fn with_method(self, method: Method) -> Self {
+        Self { method, ..self }
+    }
+
+    /// The same frame asking for a grid of `resolution` voxels per axis.
+    pub fn with_grid_resolution(mut self, resolution: [u32; 3]) -> Self {
+        self.grid.resolution = resolution;
+        self
+    }
+
+    /// The march settings of `settings.method` for a model of `model_size`: the reference's
+    /// (thesis 5.3, at half the scene's step) for the reference method, the direct method's
+    /// at the scene's step for every other.
+    pub fn march_settings(settings: &RenderSettings, model_size: f64) -> MarchSettings {
+        match settings.method {
+            Method::Reference => {
+                MarchSettings::reference(settings, model_size, 0.5 * settings.step)
+            }
+            _ => MarchSettings {
+                step: settings.step,
+                ..MarchSettings::direct(settings, model_size)
+            },
+        }
+    }
+}
+
+/// The phase a progress report is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    Voxelizing,
+    RayCasting,
+}
+
+/// The voxel grid a frame sampled.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridInfo {
+    /// Voxels per axis of level 0.
+    pub res: [u32; 3],
+    pub levels: u32,
+    pub bytes: u64,
+    /// Seconds its voxelization and mips took (when it was built, maybe frames ago).
+    pub seconds: f64,
+    pub boundary_layer: bool,
+    pub stats: VoxelStats,
+}
+
+/// What the criterion's bounds were for a grid method's frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CriterionBounds {
+    /// The pixel-frustum radius' `(min, max)` over every sample the frame can take
+    /// ([`crate::model::GpuFaces::radius_bounds`]).
+    pub radius: (f64, f64),
+    /// Level 0's voxel diagonal `V_d` of the requested grid.
+    pub voxel_diagonal: f64,
+}
+
+/// A rendered frame and what it took.
+#[derive(Clone, Debug)]
+pub struct Rendered {
+    pub frame: Frame,
+    /// The method the frame ran: the requested one, or what the plan specialised it to
+    /// ([`Method::specialised`]; the direct method where the criterion never holds).
+    pub method: Method,
+    /// The grid it sampled (`None`: no grid).
+    pub grid: Option<GridInfo>,
+    /// For a grid method: the criterion's bounds the plan decided by.
+    pub criterion: Option<CriterionBounds>,
+}
+
+/// What a [`Renderer`] is built with; the defaults are what the app and the CLI use.
+#[derive(Clone, Debug)]
+pub struct RendererOptions {
+    /// Pass 1's cache of a patch's control points (`None`: the adapter's choice,
+    /// [`GpuContext::caches_patches`]).
+    pub patch_cache: Option<bool>,
+    /// Which voxelizer fills the grids (`None`: [`VoxelSource::auto`], the CPU twin on a CPU
+    /// adapter).
+    pub voxel_source: Option<VoxelSource>,
+    /// Decide the criterion per frame and per block where its bounds decide it (off: the
+    /// kernel tests every sample, and a grid is built even where the criterion never holds).
+    pub specialise: bool,
+    /// Interpolate the grid by hand even where the sampler could (the fallback path).
+    pub manual_filtering: bool,
+}
+
+impl Default for RendererOptions {
+    fn default() -> Self {
+        Self {
+            patch_cache: None,
+            voxel_source: None,
+            specialise: true,
+            manual_filtering: false,
+        }
+    }
+}
+
+/// The long-lived half: one per device and model.
+#[derive(Debug)]
+pub struct Renderer {
+    ctx: GpuContext,
+    model: Arc<Model>,
+    gpu_model: GpuModel,
+    raycaster: Raycaster,
+    /// Built on the first frame that needs a grid.
+    voxelizer: Option<Voxelizer>,
+    grids: GridCache,
+}
+
+impl Renderer {
+    /// Uploads `model` with its boundary faces and creates the ray-casting pipelines.
+    pub fn new(ctx: &GpuContext, model: Arc<Model>) -> Result<Self, GpuError> {
+        Self::with_options(ctx, model, RendererOptions::default())
+    }
+
+    /// [`Renderer::new`] with `options`.
+    pub fn with_options(
+        ctx: &GpuContext,
+        model: Arc<Model>,
+        options: RendererOptions,
+    ) -> Result<Self, GpuError> {
+        let patches = PatchSet::new(&model, &Default::default());
+        let gpu_model = GpuModel::upload_with_faces(ctx, &model, &patches)?;
+        let patch_cache = options.patch_cache.unwrap_or(ctx.caches_patches());
+        let mut raycaster = Raycaster::with_patch_cache(ctx, &gpu_model, patch_cache)?;
+        raycaster.specialise = options.specialise;
+        raycaster.manual_filtering = options.manual_filtering;
+        let source = options
+            .voxel_source
+            .unwrap_or_else(|| VoxelSource::auto(ctx, model.clone()));
+        Ok(Self {
+            ctx: ctx.clone(),
+            model,
+            gpu_model,
+            raycaster,
+            voxelizer: None,
+            grids: GridCache::with_source(source),
+        })
+    }
+
+    /// Renders one frame.
+    pub fn render(&mut self, params: &RenderParams) -> Result<Rendered, GpuError> {
+        self.render_with_progress(params, &mut |_, _| {})
+    }
+
+    /// Renders one frame, calling `progress` with the stage and its done fraction (after each
+    /// slab of a voxelization, after each band of the ray-casting).
+    pub fn render_with_progress(
+        &mut self,
+        params: &RenderParams,
+        progress: &mut dyn FnMut(Stage, f32),
+    ) -> Result<Rendered, GpuError> {
+        let size = self.model.size();
+        let (set, iopts) = f32_settings(&params.march, &params.intersect, size);
+        let tf = &params.transfer_function;
+        let Some(kernel) = GridMethod::of(params.method) else {
+            let frame = self.raycaster.render_with_progress(
+                &self.ctx,
+                &self.gpu_model,
+                &params.view,
+                &set,
+                &iopts,
+                tf,
+                params.background,
+                &mut |f| progress(Stage::RayCasting, f),
+            )?;
+            return Ok(Rendered {
+                frame,
+                method: params.method,
+                grid: None,
+                criterion: None,
+            });
+        };
+        let plan = self.plan(params);
+        let criterion = Some(plan.criterion);
+        if plan.levels == 0 {
+            // The criterion never holds: the direct method's kernel, image for image.
+            let frame = self.raycaster.render_with_progress(
+                &self.ctx,
+                &self.gpu_model,
+                &params.view,
+                &set,
+                &iopts,
+                tf,
+                params.background,
+                &mut |f| progress(Stage::RayCasting, f),
+            )?;
+            return Ok(Rendered {
+                frame,
+                method: plan.method,
+                grid: None,
+                criterion,
+            });
+        }
+        let voxelizer = match self.voxelizer.take() {
+            Some(v) => v,
+            None => Voxelizer::new(&self.ctx, &self.gpu_model)?,
+        };
+        let voxelizer = &*self.voxelizer.insert(voxelizer);
+        let voxelizing = &mut |f| progress(Stage::Voxelizing, f);
+        let grid = if plan.exact_levels {
+            self.grids.get_exact(
+                &self.ctx,
+                &self.gpu_model,
+                voxelizer,
+                &plan.spec,
+                plan.levels,
+                voxelizing,
+            )?
+        } else {
+            self.grids.get(
+                &self.ctx,
+                &self.gpu_model,
+                voxelizer,
+                &plan.spec,
+                plan.levels,
+                voxelizing,
+            )?
+        };
+        let info = GridInfo {
+            res: grid.spec.res,
+            levels: grid.levels,
+            bytes: grid.bytes,
+            seconds: grid.seconds,
+            boundary_layer: grid.spec.boundary_layer,
+            stats: grid.stats,
+        };
+        // The requested method: the ray-caster specialises it by the same policy.
+        let frame = self.raycaster.render_grid(
+            &self.ctx,
+            &self.gpu_model,
+            grid,
+            kernel,
+            &params.view,
+            &set,
+            &iopts,
+            tf,
+            params.background,
+            &mut |f| progress(Stage::RayCasting, f),
+        )?;
+        Ok(Rendered {
+            frame,
+            method: plan.method,
+            grid: Some(info),
+            criterion,
+        })
+    }
+
+    /// What a grid method's frame needs (the caller checks that `params.method` samples a grid).
+    fn plan(&self, params: &RenderParams) -> FramePlan {
+        let m = params.method;
+        let base = GridSpec::for_model(&self.model, params.grid.resolution);
+        let spec = m.grid_spec(&base, params.grid.boundary_layer);
+        let radius = self
+            .gpu_model
+            .faces
+            .as_ref()
+            .map_or((0.0, 0.0), |f| f.radius_bounds(&params.view));
+        let full = spec.full_mip_count();
+        let (method, planned) = if self.raycaster.specialise {
+            m.plan(radius, &spec)
+        } else {
+            (m, m.levels_needed(full))
+        };
+        let hierarchy = method == Method::LodHierarchy && planned > 0;
+        let (levels, exact_levels) = match params.grid.lod_levels {
+            Some(n) if hierarchy => (n.clamp(1, full), true),
+            _ => (planned, false),
+        };
+        FramePlan {
+            method,
+            spec,
+            levels,
+            exact_levels,
+            criterion: CriterionBounds {
+                radius,
+                voxel_diagonal: spec.voxel_diagonal(0),
+            },
+        }
+    }
+
+    pub fn context(&self) -> &GpuContext {
+        &self.ctx
+    }
+
+    pub fn model(&self) -> &Arc<Model> {
+        &self.model
+    }
+
+    /// The model on the device, with its boundary faces.
+    pub fn gpu_model(&self) -> &GpuModel {
+        &self.gpu_model
+    }
+
+    /// The ray-casting pipelines (for what the facade does not cover).
+    pub fn raycaster(&self) -> &Raycaster {
+        &self.raycaster
+    }
+
+    /// Voxelizations run so far.
+    pub fn grid_builds(&self) -> u32 {
+        self.grids.builds
+    }
+
+    /// Which voxelizer fills the grids.
+    pub fn voxel_source(&self) -> &VoxelSource {
+        &self.grids.source
+    }
+
+    /// Drops the kept grids (the next grid frame voxelizes).
+    pub fn clear_grids(&mut self) {
+        self.grids.clear();
+    }
+
+    /// [`RendererOptions::specialise`] from the next frame on.
+    pub fn set_specialise(&mut self, on: bool) {
+        self.raycaster.specialise = on;
+    }
+
+    /// [`RendererOptions::manual_filtering`] from the next frame on.
+    pub fn set_manual_filtering(&mut self, on: bool) {
+        self.raycaster.manual_filtering = on;
+    }
+}
+
+/// A grid method's frame before it runs.
+#[derive(Clone, Copy, Debug)]
+struct FramePlan {
+    /// What the frame runs.
+    method: Method,
+    /// The grid it samples (with the boundary layer where the method takes it).
+    spec: GridSpec,
+    /// Mip levels to build (0: no grid).
+    levels: u32,
+    /// Exactly `levels` (the hierarchy with `lod_levels` given), not at least.
+    exact_levels: bool,
+    criterion: CriterionBounds,
+}
