@@ -126,7 +126,9 @@ impl TfEditor {
 
     /// The transfer function in field units.
     pub fn resolve(&self) -> Result<TransferFunction, String> {
-        self.spec().resolve(Some(self.range))
+        self.spec()
+            .resolve(Some(self.range))
+            .map_err(|e| e.to_string())
     }
 
     /// Marks the points as edited (no longer a preset).
@@ -232,9 +234,9 @@ impl TfEditor {
             range: file.range,
         };
         spec.resolve(Some(self.range))
-            .map_err(|message| TfFileError::Format {
+            .map_err(|e| TfFileError::Format {
                 path: name,
-                message,
+                message: e.to_string(),
             })?;
         self.points = file.points;
         if let Some(r) = file.range {

@@ -394,9 +394,12 @@ fn constant_and_non_finite_field_ranges() {
         (1e6, 1e6 + 6.0)
     );
     let e = spec.resolve(Some((f64::NAN, 1.0))).unwrap_err();
-    assert_eq!(e, "the value range [NaN, 1] is not finite");
+    assert_eq!(e.to_string(), "the value range [NaN, 1] is not finite");
     let e = spec.resolve(Some((2.0, 1.0))).unwrap_err();
-    assert_eq!(e, "the value range [2, 1] is reversed (lo > hi)");
+    assert_eq!(
+        e.to_string(),
+        "the value range [2, 1] is reversed (lo > hi)"
+    );
 }
 
 #[test]

@@ -2,13 +2,11 @@
 //! and validation error names its key path, and transfer functions evaluate as specified.
 #![allow(clippy::unwrap_used)]
 
-// `LoadError` is large; see the same allowance in `scene.rs`.
-
 use glam::DVec3;
 use isovox_core::LoadError;
 use isovox_core::scene::{
-    self, Camera, Method, ModelSource, Scene, TfDomain, TfPoint, TransferFunction,
-    TransferFunctionSpec, VoxelResolution,
+    self, Camera, Method, ModelSource, RangeError, RenderSettings, Scene, TfDomain, TfPoint,
+    TransferFunction, TransferFunctionError, TransferFunctionSpec, VoxelResolution,
 };
 use std::path::{Path, PathBuf};
 
@@ -687,6 +685,67 @@ fn default_scene_is_the_committed_file_with_a_fitted_camera() {
     );
 }
 
+#[test]
+fn for_model_fits_the_camera_and_scales_the_step_to_the_model() {
+    let part = isovox_core::builtin::multi_block_part();
+    let bb = part.bbox();
+    let source = ModelSource::File {
+        path: "part.g2".into(),
+        field_path: Some("part.field.g2".into()),
+        field_name: None,
+        level: Some(2),
+    };
+    let s = Scene::for_model(source.clone(), &part);
+    s.validate().expect("valid");
+    assert_eq!(s.model, source);
+    assert_eq!(s.base_dir, PathBuf::new());
+    // Paths stay as given: relative to the working directory.
+    assert_eq!(s.resolved_model(), source);
+    let d = Scene::default_scene();
+    assert_eq!(s.background, d.background);
+    assert_eq!(s.transfer_function, TransferFunctionSpec::default());
+    assert_eq!(
+        s.camera,
+        Camera::fit(
+            &bb,
+            DVec3::new(-1.0, -0.6, -0.8),
+            DVec3::Z,
+            35.0,
+            scene::DEFAULT_RESOLUTION
+        )
+    );
+    assert_eq!(s.camera.target, bb.center().to_array());
+    assert_eq!(s.camera.up, [0.0, 0.0, 1.0]);
+    let dir = DVec3::new(-1.0, -0.6, -0.8).normalize();
+    assert!(s.camera.direction().distance(dir) < 1e-12);
+    // Only the step and the standard length differ from the default settings.
+    let step = part.size() / 200.0;
+    assert_eq!(s.render.step, step);
+    assert_eq!(s.render.standard_length, step);
+    assert_eq!(
+        s.render,
+        RenderSettings {
+            step,
+            standard_length: step,
+            ..d.render.clone()
+        }
+    );
+    // The scene round-trips as a file.
+    let again = Scene::from_str(&s.to_toml(), "part.toml").expect("parses");
+    assert_eq!(again, s);
+
+    let bar = isovox_core::builtin::twisted_bar();
+    let b = Scene::for_model(
+        ModelSource::Builtin {
+            name: "twisted_bar".into(),
+        },
+        &bar,
+    );
+    assert_eq!(b.render.step, bar.size() / 200.0);
+    assert!(b.camera.eye().distance(bar.bbox().center()) > 0.5 * bar.bbox().diagonal());
+    b.load_model().expect("the built-in loads");
+}
+
 fn tf(points: &[(f64, [f32; 4])]) -> TransferFunction {
     TransferFunction::from_pairs(points).expect("valid")
 }
@@ -729,39 +788,94 @@ fn transfer_function_evaluates_piecewise_linearly() {
     ]);
     assert_eq!(s.eval(0.4999), [0.0; 4]);
     assert_eq!(s.eval(0.5), [1.0; 4]);
-    // Invalid tables are refused.
-    assert!(
-        TransferFunction::new(vec![TfPoint {
-            value: 0.0,
-            rgba: [0.0; 4]
-        }])
-        .is_err()
-    );
-    assert!(
-        TransferFunction::new(vec![
-            TfPoint {
-                value: 1.0,
-                rgba: [0.0; 4]
+    // Invalid tables are refused, each with its reason.
+    let p = |value: f64, c: f32| TfPoint {
+        value,
+        rgba: [c; 4],
+    };
+    let refused = |points: Vec<TfPoint>| TransferFunction::new(points).unwrap_err();
+    for (e, expected, message) in [
+        (
+            refused(vec![p(0.0, 0.0)]),
+            TransferFunctionError::TooFewPoints(1),
+            "needs at least 2 points, got 1",
+        ),
+        (
+            refused(vec![p(0.0, 0.0), p(f64::NAN, 0.0)]),
+            TransferFunctionError::NonFiniteValue {
+                index: 1,
+                value: f64::NAN,
             },
-            TfPoint {
+            "point 1: value NaN is not finite",
+        ),
+        (
+            refused(vec![p(1.0, 0.0), p(0.0, 0.0)]),
+            TransferFunctionError::Unsorted {
+                index: 1,
                 value: 0.0,
-                rgba: [0.0; 4]
-            }
-        ])
-        .is_err()
-    );
-    assert!(
-        TransferFunction::new(vec![
-            TfPoint {
-                value: 0.0,
-                rgba: [2.0; 4]
+                previous: 1.0,
             },
-            TfPoint {
-                value: 1.0,
-                rgba: [0.0; 4]
-            }
-        ])
-        .is_err()
+            "point 1: value 0 is below the previous 1",
+        ),
+        (
+            refused(vec![p(0.0, 2.0), p(1.0, 0.0)]),
+            TransferFunctionError::ChannelOutOfRange {
+                index: 0,
+                channel: 2.0,
+            },
+            "point 0: channel 2 is outside [0, 1]",
+        ),
+        (
+            refused(vec![p(0.5, 0.0), p(0.5, 0.0)]),
+            TransferFunctionError::EmptySpan { lo: 0.5, hi: 0.5 },
+            "the values span nothing (0.5 .. 0.5)",
+        ),
+    ] {
+        assert_eq!(e.to_string(), message);
+        // NaN != NaN: compare the variant by its message for that one.
+        if !matches!(expected, TransferFunctionError::NonFiniteValue { .. }) {
+            assert_eq!(e, expected);
+        }
+    }
+}
+
+#[test]
+fn resolving_fails_with_a_typed_error() {
+    let unknown = TransferFunctionSpec::Preset {
+        name: "nope".into(),
+        range: None,
+    };
+    let e = unknown.resolve(None).unwrap_err();
+    assert_eq!(
+        e,
+        TransferFunctionError::UnknownPreset {
+            name: "nope".into()
+        }
+    );
+    assert_eq!(e.to_string(), "unknown transfer-function preset");
+    let e = TransferFunctionSpec::default()
+        .resolve(Some((2.0, 1.0)))
+        .unwrap_err();
+    assert_eq!(
+        e,
+        TransferFunctionError::Range(RangeError::Reversed { lo: 2.0, hi: 1.0 })
+    );
+    assert_eq!(
+        e.to_string(),
+        "the value range [2, 1] is reversed (lo > hi)"
+    );
+    assert_eq!(
+        scene::widen_range(f64::INFINITY, 1.0),
+        Err(RangeError::NotFinite {
+            lo: f64::INFINITY,
+            hi: 1.0
+        })
+    );
+    assert_eq!(
+        scene::widen_range(f64::INFINITY, 1.0)
+            .unwrap_err()
+            .to_string(),
+        "the value range [inf, 1] is not finite"
     );
 }
 

@@ -1,0 +1,169 @@
+//! Where a scene's model comes from: a built-in by name or files (geometry, optional separate
+//! field, an HDF5 field name and time level), and loading it.
+
+use crate::builtin;
+use crate::error::{LoadError, Location};
+use crate::formats::{self, LoadOptions, Loaded};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Where the model comes from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawModelSource", into = "RawModelSource")]
+pub enum ModelSource {
+    /// `builtin = "twisted_bar"`: one of [`builtin::names`].
+    Builtin { name: String },
+    /// `path = "part.g2"` (`.g2`, G+Smo `.xml` or IFEM `.hdf5`), relative to the scene file.
+    File {
+        path: PathBuf,
+        /// A separate field file (e.g. `part.field.g2`), relative to the scene file.
+        field_path: Option<PathBuf>,
+        /// The field's name inside an HDF5 result (e.g. `von Mises`).
+        field_name: Option<String>,
+        /// The time level inside an HDF5 result (default: the first).
+        level: Option<usize>,
+    },
+}
+
+/// The table as written; [`ModelSource`] checks that exactly one of `builtin`/`path` is given.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawModelSource {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    builtin: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    path: Option<PathBuf>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    field_path: Option<PathBuf>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    field_name: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    level: Option<usize>,
+}
+
+/// Why a `[model]` table is not a [`ModelSource`] (serde reports it at the `model` key).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+enum ModelSourceError {
+    #[error("give either `builtin` or `path`, not both")]
+    BuiltinAndPath,
+    #[error("needs `builtin = \"name\"` or `path = \"file\"`")]
+    Neither,
+    /// A key of file models (`field_path`, `field_name`, `level`) beside `builtin`.
+    #[error("`{key}` applies to `path` models only, not to `builtin`")]
+    FileKeyOnBuiltin { key: &'static str },
+}
+
+impl TryFrom<RawModelSource> for ModelSource {
+    type Error = ModelSourceError;
+    fn try_from(r: RawModelSource) -> Result<Self, ModelSourceError> {
+        match (r.builtin, r.path) {
+            (Some(_), Some(_)) => Err(ModelSourceError::BuiltinAndPath),
+            (None, None) => Err(ModelSourceError::Neither),
+            (Some(name), None) => {
+                let extra = [
+                    ("field_path", r.field_path.is_some()),
+                    ("field_name", r.field_name.is_some()),
+                    ("level", r.level.is_some()),
+                ];
+                match extra.iter().find(|e| e.1) {
+                    Some(&(key, _)) => Err(ModelSourceError::FileKeyOnBuiltin { key }),
+                    None => Ok(Self::Builtin { name }),
+                }
+            }
+            (None, Some(path)) => Ok(Self::File {
+                path,
+                field_path: r.field_path,
+                field_name: r.field_name,
+                level: r.level,
+            }),
+        }
+    }
+}
+
+impl From<ModelSource> for RawModelSource {
+    fn from(m: ModelSource) -> Self {
+        match m {
+            ModelSource::Builtin { name } => Self {
+                builtin: Some(name),
+                ..Self::default()
+            },
+            ModelSource::File {
+                path,
+                field_path,
+                field_name,
+                level,
+            } => Self {
+                builtin: None,
+                path: Some(path),
+                field_path,
+                field_name,
+                level,
+            },
+        }
+    }
+}
+
+impl ModelSource {
+    /// Loads the model: a built-in by name, or a file through [`formats::load_model`] with its
+    /// paths as they are (call [`ModelSource::resolved`] or [`Scene::load_model`](super::Scene::load_model) first for paths
+    /// relative to a scene file).
+    pub fn load(&self) -> Result<Loaded, LoadError> {
+        match self {
+            Self::Builtin { name } => match builtin::by_name(name) {
+                Some(model) => Ok(Loaded {
+                    model,
+                    warnings: Vec::new(),
+                }),
+                None => Err(LoadError::parse(
+                    format!("builtin:{name}"),
+                    Location {
+                        token: Some("model.builtin".into()),
+                        ..Location::default()
+                    },
+                    format!(
+                        "unknown built-in model '{name}' (known: {})",
+                        builtin::names().join(", ")
+                    ),
+                )),
+            },
+            Self::File {
+                path,
+                field_path,
+                field_name,
+                level,
+            } => formats::load_model(
+                path,
+                &LoadOptions {
+                    field_path: field_path.clone(),
+                    field_name: field_name.clone(),
+                    level: *level,
+                },
+            ),
+        }
+    }
+
+    /// The same source with relative paths joined to `base` (absolute paths stay).
+    pub fn resolved(&self, base: &Path) -> ModelSource {
+        let join = |p: &Path| {
+            if p.is_absolute() {
+                p.to_path_buf()
+            } else {
+                base.join(p)
+            }
+        };
+        match self {
+            Self::Builtin { .. } => self.clone(),
+            Self::File {
+                path,
+                field_path,
+                field_name,
+                level,
+            } => Self::File {
+                path: join(path),
+                field_path: field_path.as_deref().map(join),
+                field_name: field_name.clone(),
+                level: *level,
+            },
+        }
+    }
+}
