@@ -7,7 +7,7 @@
 
 use isovox_core::Model;
 use isovox_core::formats::{self, LoadOptions, ifem::IfemField};
-use isovox_core::scene::{Camera, ModelSource, Scene};
+use isovox_core::scene::{ModelSource, Scene};
 use std::path::{Path, PathBuf};
 
 /// Why a file did not open. The messages name the file, the place and the problem (the
@@ -86,26 +86,15 @@ pub fn open(path: &Path, field: Option<&str>) -> Result<Opened, OpenError> {
         return Err(OpenError::Empty { path: path.into() });
     }
     let mut warnings = loaded.warnings;
-    let mut scene = Scene::default_scene();
     let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
-    scene.model = ModelSource::File {
+    let source = ModelSource::File {
         path: absolute,
         field_path: None,
         field_name: field.map(str::to_string),
         level: None,
     };
-    scene.base_dir = PathBuf::new();
-    let res = scene.camera.resolution;
     // The CLI's fitted camera and step for a model file.
-    scene.camera = Camera::fit(
-        &model.bbox(),
-        glam::DVec3::new(-1.0, -0.6, -0.8),
-        glam::DVec3::Z,
-        35.0,
-        res,
-    );
-    scene.render.step = model.size() / 200.0;
-    scene.render.standard_length = scene.render.step;
+    let scene = Scene::for_model(source, &model);
     if !model.has_field() {
         warnings.push("the model has no field: showing the parameter w of each block".into());
     }

@@ -6,19 +6,21 @@
 //! longer; the UI thread must keep painting (progress bars, camera drags) meanwhile. Why newest
 //! wins: while the user drags the camera, requests arrive faster than frames; only the latest
 //! one matters, so stale ones are dropped unrendered. The long-lived state (device, pipelines,
-//! grid) lives here; the per-frame data (the [`Frame`]) is sent back and owned by the UI, like
-//! re_renderer keeps per-frame data apart from its pipelines.
+//! grid: the render facade, [`Renderer`]) lives here; the per-frame data (the [`Frame`]) is sent
+//! back and owned by the UI, like re_renderer keeps per-frame data apart from its pipelines.
 
 use isovox_core::Model;
-use isovox_core::intersect::{IntersectOptions, PatchSet};
-use isovox_core::raycast::{MarchSettings, View};
-use isovox_core::scene::{Camera, Method, RenderSettings, TransferFunction};
+use isovox_core::intersect::IntersectOptions;
+use isovox_core::raycast::View;
+use isovox_core::scene::{Camera, RenderSettings, TransferFunction};
 use isovox_core::voxel::GridSpec;
-use isovox_gpu::raycast::{Frame, GridMethod, Raycaster, f32_settings};
-use isovox_gpu::voxelize::{GridCache, VoxelSource, Voxelizer};
-use isovox_gpu::{GpuContext, GpuError, GpuModel};
+use isovox_gpu::raycast::Frame;
+use isovox_gpu::{GpuContext, GpuError, GridRequest, RenderParams, Renderer};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender};
+
+/// The voxel grid a frame sampled (for the UI's memory and time read-out).
+pub use isovox_gpu::GridInfo;
 
 /// A model with the number that tells models apart (a new load gets a new generation), so the
 /// worker re-uploads only when the model changed.
@@ -52,15 +54,6 @@ pub enum Stage {
     Uploading,
     Voxelizing,
     RayCasting,
-}
-
-/// A voxel grid the worker built (for the UI's memory and time read-out).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct GridInfo {
-    pub res: [u32; 3],
-    pub levels: u32,
-    pub bytes: u64,
-    pub seconds: f64,
 }
 
 /// What the worker reports back.
@@ -125,12 +118,10 @@ impl Drop for RenderWorker {
     }
 }
 
-/// The model on the GPU with its pipelines.
+/// The render facade for the model it was made for.
 struct Uploaded {
     generation: u64,
-    gpu_model: GpuModel,
-    raycaster: Raycaster,
-    voxelizer: Voxelizer,
+    renderer: Renderer,
 }
 
 fn worker_main(requests: &Receiver<RenderRequest>, events: &Sender<WorkerEvent>, wake: &dyn Fn()) {
@@ -140,8 +131,6 @@ fn worker_main(requests: &Receiver<RenderRequest>, events: &Sender<WorkerEvent>,
     };
     let mut ctx: Option<GpuContext> = None;
     let mut uploaded: Option<Uploaded> = None;
-    let mut cache = GridCache::default();
-    let mut cached_levels: Option<u32> = None;
     while let Ok(mut request) = requests.recv() {
         // Newest wins: skip everything queued behind it.
         while let Ok(newer) = requests.try_recv() {
@@ -164,15 +153,7 @@ fn worker_main(requests: &Receiver<RenderRequest>, events: &Sender<WorkerEvent>,
             }
         }
         let Some(ctx) = ctx.as_ref() else { continue };
-        let result = render_request(
-            ctx,
-            &mut uploaded,
-            &mut cache,
-            &mut cached_levels,
-            &request,
-            &send,
-        );
-        match result {
+        match render_request(ctx, &mut uploaded, &request, &send) {
             Ok((frame, grid)) => send(WorkerEvent::Frame {
                 id,
                 request: Box::new(request),
@@ -187,134 +168,66 @@ fn worker_main(requests: &Receiver<RenderRequest>, events: &Sender<WorkerEvent>,
     }
 }
 
-/// The march settings of a method, as the CLI's `render` chooses them.
-pub fn march_settings(settings: &RenderSettings, model_size: f64) -> MarchSettings {
-    match settings.method {
-        Method::Reference => MarchSettings::reference(settings, model_size, 0.5 * settings.step),
-        _ => MarchSettings {
-            step: settings.step,
-            ..MarchSettings::direct(settings, model_size)
+/// The frame parameters of a request. The hierarchy gets the levels the request asks for, all
+/// the grid has where it asks for none (the LOD panel's "all").
+pub fn render_params(request: &RenderRequest) -> RenderParams {
+    let model = &request.model.model;
+    let settings = &request.settings;
+    let size_m = model.size();
+    let [w, h] = request.size;
+    let resolution = settings.voxel_resolution.dims();
+    let full = GridSpec::for_model(model, resolution).full_mip_count();
+    RenderParams {
+        view: View::with_size(&request.camera, w, h),
+        method: settings.method,
+        march: RenderParams::march_settings(settings, size_m),
+        intersect: IntersectOptions::reference(size_m),
+        transfer_function: request.tf.clone(),
+        background: request.background,
+        grid: GridRequest {
+            resolution,
+            boundary_layer: settings.boundary_layer,
+            lod_levels: Some(request.lod_levels.unwrap_or(full)),
         },
     }
 }
 
+/// Renders `request` through the facade, making a new one when the model changed (its grids go
+/// with it).
 fn render_request(
     ctx: &GpuContext,
     uploaded: &mut Option<Uploaded>,
-    cache: &mut GridCache,
-    cached_levels: &mut Option<u32>,
     request: &RenderRequest,
     send: &dyn Fn(WorkerEvent),
 ) -> Result<(Frame, Option<GridInfo>), GpuError> {
     let id = request.id;
-    let model = &request.model.model;
-    if uploaded
-        .as_ref()
-        .is_none_or(|u| u.generation != request.model.generation)
-    {
-        *uploaded = None;
-        cache.clear();
-        // On a CPU adapter (lavapipe) the f64 CPU twin of the voxelizer is the faster one.
-        cache.source = VoxelSource::auto(ctx, Arc::new(model.clone()));
+    let generation = request.model.generation;
+    let progress = |stage: Stage, fraction: f32| {
         send(WorkerEvent::Progress {
             id,
-            stage: Stage::Uploading,
-            fraction: 0.0,
-        });
-        let patches = PatchSet::new(model, &Default::default());
-        let gpu_model = GpuModel::upload_with_faces(ctx, model, &patches)?;
-        let raycaster = Raycaster::new(ctx, &gpu_model)?;
-        let voxelizer = Voxelizer::new(ctx, &gpu_model)?;
-        *uploaded = Some(Uploaded {
-            generation: request.model.generation,
-            gpu_model,
-            raycaster,
-            voxelizer,
-        });
-    }
-    let Some(up) = uploaded.as_ref() else {
-        return Err(GpuError::Internal {
-            what: "the render worker".into(),
-            message: "model not uploaded".into(),
-        });
+            stage,
+            fraction,
+        })
     };
-    let size_m = model.size();
-    let set = march_settings(&request.settings, size_m);
-    let iopts = IntersectOptions::reference(size_m);
-    let (set_gpu, iopts_gpu) = f32_settings(&set, &iopts, size_m);
-    let [w, h] = request.size;
-    let view = View::with_size(&request.camera, w, h);
-    let progress = |stage: Stage| {
-        move |fraction: f32| {
-            send(WorkerEvent::Progress {
-                id,
-                stage,
-                fraction,
+    let up = match uploaded.take() {
+        Some(u) if u.generation == generation => uploaded.insert(u),
+        _ => {
+            progress(Stage::Uploading, 0.0);
+            let model = Arc::new(request.model.model.clone());
+            uploaded.insert(Uploaded {
+                generation,
+                renderer: Renderer::new(ctx, model)?,
             })
         }
     };
-    let spec = GridSpec::for_model(model, request.settings.voxel_resolution.dims());
-    // No grid where the criterion can never hold for this camera: such a hybrid (or hierarchy)
-    // is the direct method, image for image (`GridMethod::plan`), so it needs no voxelization.
-    let grid_method = GridMethod::of(request.settings.method).filter(|m| {
-        up.gpu_model
-            .faces
-            .as_ref()
-            .is_none_or(|f| m.plan(f.radius_bounds(&view), &spec).0.is_some())
-    });
-    match grid_method {
-        None => {
-            let frame = up.raycaster.render_with_progress(
-                ctx,
-                &up.gpu_model,
-                &view,
-                &set_gpu,
-                &iopts_gpu,
-                &request.tf,
-                request.background,
-                &mut progress(Stage::RayCasting),
-            )?;
-            Ok((frame, None))
-        }
-        Some(method) => {
-            let full = spec.full_mip_count();
-            let levels = match method {
-                GridMethod::LodHierarchy => request.lod_levels.unwrap_or(full).clamp(1, full),
-                _ => 1,
+    let rendered = up
+        .renderer
+        .render_with_progress(&render_params(request), &mut |stage, f| {
+            let stage = match stage {
+                isovox_gpu::Stage::Voxelizing => Stage::Voxelizing,
+                isovox_gpu::Stage::RayCasting => Stage::RayCasting,
             };
-            // The hierarchy samples every level the grid has: a different level count is a
-            // different grid. The other methods take any grid (they read level 0).
-            if method == GridMethod::LodHierarchy && *cached_levels != Some(levels) {
-                cache.clear();
-            }
-            let grid = cache.get(
-                ctx,
-                &up.gpu_model,
-                &up.voxelizer,
-                &method.grid_spec(&spec, request.settings.boundary_layer),
-                levels,
-                &mut progress(Stage::Voxelizing),
-            )?;
-            *cached_levels = Some(grid.levels);
-            let info = GridInfo {
-                res: spec.res,
-                levels: grid.levels,
-                bytes: grid.bytes,
-                seconds: grid.seconds,
-            };
-            let frame = up.raycaster.render_grid(
-                ctx,
-                &up.gpu_model,
-                grid,
-                method,
-                &view,
-                &set_gpu,
-                &iopts_gpu,
-                &request.tf,
-                request.background,
-                &mut progress(Stage::RayCasting),
-            )?;
-            Ok((frame, Some(info)))
-        }
-    }
+            progress(stage, f)
+        })?;
+    Ok((rendered.frame, rendered.grid))
 }

@@ -5,7 +5,7 @@ use crate::args::{FieldArgs, Resolution};
 use anyhow::{Result, bail};
 use isovox_core::Model;
 use isovox_core::formats::{self, LoadOptions};
-use isovox_core::scene::{Camera, Scene, TransferFunction};
+use isovox_core::scene::{ModelSource, Scene, TransferFunction};
 use isovox_core::voxel::GridSpec;
 use std::path::PathBuf;
 
@@ -52,7 +52,8 @@ pub fn load(input: &str, field: &FieldArgs) -> Result<(Model, Vec<String>)> {
 }
 
 /// A scene for `input`: the embedded default scene, the scene file itself, or a model with a
-/// fitted camera and the default transfer function over its field range.
+/// fitted camera and the default transfer function over its field range
+/// ([`Scene::for_model`]).
 pub fn scene_for(input: &str, field: &FieldArgs) -> Result<(Scene, Model, Vec<String>)> {
     if input == DEFAULT_SCENE {
         let scene = Scene::default_scene();
@@ -65,22 +66,24 @@ pub fn scene_for(input: &str, field: &FieldArgs) -> Result<(Scene, Model, Vec<St
         return Ok((scene, loaded.model, loaded.warnings));
     }
     let (model, mut warnings) = load(input, field)?;
-    let mut scene = Scene::default_scene();
-    let res = scene.camera.resolution;
-    scene.camera = Camera::fit(
-        &model.bbox(),
-        glam::DVec3::new(-1.0, -0.6, -0.8),
-        glam::DVec3::Z,
-        35.0,
-        res,
-    );
-    // The default step: 1/200 of the model size (the scene default is for the unit-length bar).
-    scene.render.step = model.size() / 200.0;
-    scene.render.standard_length = scene.render.step;
+    let scene = Scene::for_model(model_source(input, field), &model);
     if !model.has_field() {
         warnings.push("the model has no field: showing the parameter w of each block".into());
     }
     Ok((scene, model, warnings))
+}
+
+/// Where a model named on the command line (not a scene) comes from.
+fn model_source(input: &str, field: &FieldArgs) -> ModelSource {
+    match input.strip_prefix("builtin:") {
+        Some(name) => ModelSource::Builtin { name: name.into() },
+        None => ModelSource::File {
+            path: input.into(),
+            field_path: field.field_file.clone(),
+            field_name: field.field.clone(),
+            level: field.level,
+        },
+    }
 }
 
 /// Prints the readers' warnings on stderr.
@@ -103,11 +106,17 @@ pub fn transfer_function(input: &str, scene: &Scene, model: &Model) -> Result<Tr
         .map_err(|e| anyhow::anyhow!("{input}: transfer_function: {e}"))
 }
 
-/// The voxel grid a render uses: `--grid` (N per axis or NXxNYxNZ), else the scene's.
-pub fn grid_spec(model: &Model, grid: Option<Resolution>, scene: &Scene) -> GridSpec {
+/// The voxels per axis of the grid a render uses: `--grid` (N per axis or NXxNYxNZ), else the
+/// scene's.
+pub fn grid_resolution(grid: Option<Resolution>, scene: &Scene) -> [u32; 3] {
     match grid {
-        Some(Resolution::Cubic(n)) => GridSpec::for_model(model, [n; 3]),
-        Some(Resolution::PerAxis(r)) => GridSpec::for_model(model, r),
-        None => GridSpec::for_model(model, scene.render.voxel_resolution.dims()),
+        Some(Resolution::Cubic(n)) => [n; 3],
+        Some(Resolution::PerAxis(r)) => r,
+        None => scene.render.voxel_resolution.dims(),
     }
+}
+
+/// The voxel grid a render uses ([`grid_resolution`]) over the model.
+pub fn grid_spec(model: &Model, grid: Option<Resolution>, scene: &Scene) -> GridSpec {
+    GridSpec::for_model(model, grid_resolution(grid, scene))
 }

@@ -5,12 +5,14 @@ use crate::args::ImageArgs;
 use crate::input::{self, DEFAULT_SCENE};
 use crate::output::{grid_percent, hybrid_ratio_image};
 use anyhow::{Context, Result};
-use isovox_core::intersect::{IntersectOptions, PatchSet};
+use isovox_core::intersect::IntersectOptions;
 use isovox_core::raycast::{MarchSettings, View, render_cpu};
 use isovox_core::scene::{Method, Scene, TransferFunction};
 use isovox_eval::RgbaImage;
-use isovox_gpu::raycast::{Frame, GridMethod, f32_settings};
+use isovox_gpu::raycast::Frame;
+use isovox_gpu::{GpuContext, GridRequest, RenderParams, Renderer};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 #[derive(clap::Args, Debug)]
 pub struct MethodsArgs {
@@ -41,17 +43,10 @@ pub fn run(args: &MethodsArgs) -> Result<()> {
     let size_m = model.size();
     let iopts = IntersectOptions::reference(size_m);
     let reference = render_reference(&scene, &model, &tf, &view, out)?;
-    let ctx = isovox_gpu::GpuContext::headless()?;
-    let patches = PatchSet::new(&model, &Default::default());
-    let gm = isovox_gpu::GpuModel::upload_with_faces(&ctx, &model, &patches)?;
-    let rc = isovox_gpu::raycast::Raycaster::new(&ctx, &gm)?;
-    let vox = isovox_gpu::voxelize::Voxelizer::new(&ctx, &gm)?;
+    let ctx = GpuContext::headless()?;
     let spec = input::grid_spec(&model, args.image.grid, &scene);
-    let mut cache = isovox_gpu::voxelize::GridCache::with_source(
-        isovox_gpu::voxelize::VoxelSource::auto(&ctx, std::sync::Arc::new(model.clone())),
-    );
+    let mut renderer = Renderer::new(&ctx, Arc::new(model))?;
     let set = MarchSettings::direct(&scene.render, size_m);
-    let (set_gpu, io_gpu) = f32_settings(&set, &iopts, size_m);
     println!(
         "{} on {w}x{h}, step {:.5}, adapter {}",
         input,
@@ -62,53 +57,40 @@ pub fn run(args: &MethodsArgs) -> Result<()> {
         "| method | frame s | max #S | mean #S | grid share | mean dE | max dE | var dE | gates |"
     );
     println!("|---|---|---|---|---|---|---|---|---|");
+    let base = RenderParams {
+        view,
+        method: Method::Direct,
+        march: set,
+        intersect: iopts,
+        transfer_function: tf,
+        background: scene.background,
+        grid: GridRequest {
+            resolution: spec.res,
+            boundary_layer: scene.render.boundary_layer,
+            // The hierarchy with every level of its grid.
+            lod_levels: Some(spec.full_mip_count()),
+        },
+    };
+    // The hierarchy's grid first: it has every level, so the other grid methods without the
+    // boundary layer reuse it and each kind of grid is voxelized once.
+    renderer.render(&base.clone().with_method(Method::LodHierarchy))?;
     for method in Method::ALL
         .iter()
         .copied()
         .filter(|m| *m != Method::Reference)
     {
-        // The second frame is the one timed: the first builds what frames share.
-        let frame = match GridMethod::of(method) {
-            None => {
-                rc.render(&ctx, &gm, &view, &set_gpu, &io_gpu, &tf, scene.background)?;
-                rc.render(&ctx, &gm, &view, &set_gpu, &io_gpu, &tf, scene.background)?
-            }
-            Some(gmeth) => {
-                // All levels at once: the hierarchy needs them, and one grid of each kind (with
-                // the boundary layer and without) serves every method.
-                let g = cache.get(
-                    &ctx,
-                    &gm,
-                    &vox,
-                    &gmeth.grid_spec(&spec, scene.render.boundary_layer),
-                    spec.full_mip_count(),
-                    &mut |_| {},
-                )?;
-                let once = || {
-                    rc.render_grid(
-                        &ctx,
-                        &gm,
-                        g,
-                        gmeth,
-                        &view,
-                        &set_gpu,
-                        &io_gpu,
-                        &tf,
-                        scene.background,
-                        &mut |_| {},
-                    )
-                };
-                once()?;
-                once()?
-            }
-        };
+        let params = base.clone().with_method(method);
+        // The second frame is the one timed: the first builds what frames share (the grid,
+        // the pre-integrated table).
+        renderer.render(&params)?;
+        let frame = renderer.render(&params)?.frame;
         print_row(method, &frame, &reference, out)?;
     }
     let [nx, ny, nz] = spec.res;
     println!(
         "grid {nx}x{ny}x{nz} (V_d {:.5}), voxelized {} time(s); images in {}",
         spec.voxel_diagonal(0),
-        cache.builds,
+        renderer.grid_builds(),
         out.display()
     );
     Ok(())

@@ -6,14 +6,14 @@ use crate::input::{self, DEFAULT_SCENE};
 use crate::output::{self, grid_percent, hybrid_ratio_image, samples_image};
 use anyhow::{Context, Result, bail};
 use isovox_core::Model;
-use isovox_core::intersect::{IntersectOptions, PatchSet};
+use isovox_core::intersect::IntersectOptions;
 use isovox_core::raycast::{MarchSettings, View, render_cpu};
-use isovox_core::scene::{ClipPlane, MAX_CLIP_PLANES, Method, Scene, TransferFunction};
-use isovox_core::voxel::GridSpec;
-use isovox_gpu::raycast::{Frame, GridMethod, Raycaster};
-use isovox_gpu::voxelize::VoxelGrid;
-use isovox_gpu::{GpuContext, GpuModel};
+use isovox_core::scene::{ClipPlane, MAX_CLIP_PLANES, Method, Scene};
+use isovox_gpu::raycast::Frame;
+use isovox_gpu::voxelize::VoxelSource;
+use isovox_gpu::{GpuContext, GridRequest, RenderParams, Rendered, Renderer, Stage};
 use std::path::PathBuf;
+use std::sync::Arc;
 
 #[derive(clap::Args, Debug)]
 pub struct RenderArgs {
@@ -66,20 +66,15 @@ pub struct RenderArgs {
 /// The smallest GPU sampling distance, relative to the model size (f32 ray marching).
 const MIN_GPU_STEP: f64 = 1e-6;
 
-/// What a frame is drawn from: the scene as the flags leave it, its model and transfer
-/// function, the view at the output size and the method with its march settings.
+/// What a frame is drawn from: the model and the frame's parameters (the scene as the flags
+/// leave it, at the output size).
 struct Job {
-    scene: Scene,
-    model: Model,
-    tf: TransferFunction,
-    view: View,
-    method: Method,
-    set: MarchSettings,
-    iopts: IntersectOptions,
+    model: Arc<Model>,
+    params: RenderParams,
 }
 
 /// A rendered image with its per-pixel statistics and what the report says about it.
-struct Rendered {
+struct RenderOutput {
     rgba: Vec<[f32; 4]>,
     /// Per pixel: samples, spline samples, grid samples, capped (bit 0).
     stats: Vec<[u32; 4]>,
@@ -134,20 +129,28 @@ fn prepare(args: &RenderArgs) -> Result<Job> {
             ..MarchSettings::direct(&scene.render, size_m)
         },
     };
-    if args.cpu && GridMethod::of(method).is_some() {
+    if args.cpu && method.samples_grid() {
         bail!(
             "--cpu renders the direct and reference methods only ({} needs the GPU voxel grid)",
             method.name()
         );
     }
+    let grid = GridRequest {
+        resolution: input::grid_resolution(args.image.grid, &scene),
+        boundary_layer: scene.render.boundary_layer,
+        lod_levels: None,
+    };
     Ok(Job {
-        scene,
-        model,
-        tf,
-        view,
-        method,
-        set,
-        iopts: IntersectOptions::reference(size_m),
+        model: Arc::new(model),
+        params: RenderParams {
+            view,
+            method,
+            march: set,
+            intersect: IntersectOptions::reference(size_m),
+            transfer_function: tf,
+            background: scene.background,
+            grid,
+        },
     })
 }
 
@@ -201,15 +204,16 @@ fn check_step(args: &RenderArgs, input: &str, scene: &Scene, model: &Model) -> R
 }
 
 /// The CPU f64 reference implementation on every core.
-fn render_on_cpu(job: &Job) -> Rendered {
+fn render_on_cpu(job: &Job) -> RenderOutput {
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let p = &job.params;
     let img = render_cpu(
         &job.model,
-        &job.tf,
-        &job.view,
-        &job.set,
-        &job.iopts,
-        job.scene.background,
+        &p.transfer_function,
+        &p.view,
+        &p.march,
+        &p.intersect,
+        p.background,
         threads,
     );
     let stats: Vec<[u32; 4]> = img
@@ -218,7 +222,7 @@ fn render_on_cpu(job: &Job) -> Rendered {
         .map(|s| [s.samples, s.spline_samples, s.grid_samples, s.capped as u32])
         .collect();
     let unpaired = img.stats.iter().map(|s| s.unpaired).sum::<u32>();
-    Rendered {
+    RenderOutput {
         rgba: img.rgba,
         stats,
         overflow: 0,
@@ -228,69 +232,25 @@ fn render_on_cpu(job: &Job) -> Rendered {
     }
 }
 
-/// The grid a grid method would sample, and what the LOD criterion allows for this camera.
-struct GridPlan {
-    method: GridMethod,
-    spec: GridSpec,
-    /// The kernel that runs (`None`: the criterion never holds, the direct method runs).
-    run: Option<GridMethod>,
-    /// The mip levels the grid needs.
-    levels: u32,
-    /// The criterion's pixel radius bounds over the image.
-    radius: (f64, f64),
-}
-
-/// The GPU ray-caster, with a voxel grid for a method that samples it.
-fn render_on_gpu(args: &RenderArgs, job: &Job) -> Result<Rendered> {
-    let size_m = job.model.size();
+/// The GPU ray-caster through the render facade, which builds the voxel grid a grid method
+/// samples (only where the criterion can hold for this camera).
+fn render_on_gpu(args: &RenderArgs, job: &Job) -> Result<RenderOutput> {
     let ctx = GpuContext::headless()?;
-    let patches = PatchSet::new(&job.model, &Default::default());
-    let gm = GpuModel::upload_with_faces(&ctx, &job.model, &patches)?;
-    let rc = Raycaster::new(&ctx, &gm)?;
-    let (set_gpu, iopts_gpu) = isovox_gpu::raycast::f32_settings(&job.set, &job.iopts, size_m);
-    let plan = plan_grid(args, job, &gm);
-    let mut notes = String::new();
-    let grid = match &plan {
-        Some(p) => build_grid(&ctx, &gm, job, p, &mut notes)?,
-        None => None,
-    };
-    let criterion = plan
-        .as_ref()
-        .map_or(String::new(), |p| criterion_note(job.method, p));
-    let bar = output::progress_bar("ray-casting");
-    let once = |progress: &mut dyn FnMut(f32)| match &grid {
-        Some((g, m)) => rc.render_grid(
-            &ctx,
-            &gm,
-            g,
-            *m,
-            &job.view,
-            &set_gpu,
-            &iopts_gpu,
-            &job.tf,
-            job.scene.background,
-            progress,
-        ),
-        None => rc.render_with_progress(
-            &ctx,
-            &gm,
-            &job.view,
-            &set_gpu,
-            &iopts_gpu,
-            &job.tf,
-            job.scene.background,
-            progress,
-        ),
-    };
-    let mut frame = once(&mut |f| bar.set_position((f * 1000.0) as u64))?;
-    bar.finish_and_clear();
+    let mut renderer = Renderer::new(&ctx, job.model.clone())?;
+    let mut bars = StageBars::default();
+    let first = renderer.render_with_progress(&job.params, &mut |stage, f| bars.set(stage, f))?;
+    bars.finish();
+    let mut notes = grid_note(&job.params, &first, renderer.voxel_source());
     // The first frame builds the pre-integrated table, later ones reuse it.
-    let pre_integrated = frame.pre_integrated;
-    if args.frames > 1 {
-        frame = time_frames(args.frames, || once(&mut |_| {}))?;
-    }
-    notes.push_str(&criterion);
-    notes.push_str(&frame_notes(&frame, pre_integrated));
+    let pre_integrated = first.frame.pre_integrated;
+    let last = if args.frames > 1 {
+        time_frames(args.frames, || renderer.render(&job.params))?
+    } else {
+        first
+    };
+    notes.push_str(&criterion_note(&job.params, &last));
+    let frame = &last.frame;
+    notes.push_str(&frame_notes(frame, pre_integrated));
     if frame.truncated_pixels > 0 {
         eprintln!(
             "warning: {} pixels were cut short by the driver's loop limit ({}); their colour is wrong",
@@ -298,7 +258,7 @@ fn render_on_gpu(args: &RenderArgs, job: &Job) -> Result<Rendered> {
             ctx.describe()
         );
     }
-    Ok(Rendered {
+    Ok(RenderOutput {
         rgba: frame.rgba.clone(),
         stats: frame.stats.clone(),
         overflow: frame.overflow_pixels as usize,
@@ -308,87 +268,74 @@ fn render_on_gpu(args: &RenderArgs, job: &Job) -> Result<Rendered> {
     })
 }
 
-/// The grid only for a method that samples it, with only the mip levels it can select.
-fn plan_grid(args: &RenderArgs, job: &Job, gm: &GpuModel) -> Option<GridPlan> {
-    let radius = gm
-        .faces
-        .as_ref()
-        .map_or((0.0, 0.0), |f| f.radius_bounds(&job.view));
-    GridMethod::of(job.method).map(|method| {
-        let spec = method.grid_spec(
-            &input::grid_spec(&job.model, args.image.grid, &job.scene),
-            job.scene.render.boundary_layer,
-        );
-        let (run, levels) = method.plan(radius, &spec);
-        GridPlan {
-            method,
-            spec,
-            run,
-            levels,
-            radius,
-        }
-    })
+/// The progress bars of a frame: voxelizing (where a grid is built), then ray-casting.
+#[derive(Default)]
+struct StageBars {
+    bar: Option<(Stage, indicatif::ProgressBar)>,
 }
 
-/// Voxelizes the planned grid, or says why none is built (the criterion never holds for this
-/// camera, so the method is the direct one); appends what it did to `notes`.
-fn build_grid(
-    ctx: &GpuContext,
-    gm: &GpuModel,
-    job: &Job,
-    plan: &GridPlan,
-    notes: &mut String,
-) -> Result<Option<(VoxelGrid, GridMethod)>> {
-    let spec = &plan.spec;
-    if plan.run.is_none() {
-        notes.push_str(&format!(
-            "; no grid built: {} never meets the criterion for this camera (pixel radius <= {:.3e} < V_d {:.3e}), so it is the direct method",
-            job.method.name(),
-            plan.radius.1,
-            spec.voxel_diagonal(0)
-        ));
-        return Ok(None);
+impl StageBars {
+    fn set(&mut self, stage: Stage, fraction: f32) {
+        if self.bar.as_ref().is_none_or(|(s, _)| *s != stage) {
+            self.finish();
+            let what = match stage {
+                Stage::Voxelizing => "voxelizing",
+                Stage::RayCasting => "ray-casting",
+            };
+            self.bar = Some((stage, output::progress_bar(what)));
+        }
+        if let Some((_, bar)) = &self.bar {
+            bar.set_position((fraction * 1000.0) as u64);
+        }
     }
-    let vox = isovox_gpu::voxelize::Voxelizer::new(ctx, gm)?;
-    let opts = isovox_gpu::voxelize::VoxelizeOptions {
-        levels: Some(plan.levels),
-        ..Default::default()
-    };
-    // On a CPU adapter (lavapipe) the CPU twin is the faster voxelizer.
-    let source =
-        isovox_gpu::voxelize::VoxelSource::auto(ctx, std::sync::Arc::new(job.model.clone()));
-    let bar = output::progress_bar("voxelizing");
-    let g = source.build(ctx, gm, &vox, spec, &opts, &mut |f| {
-        bar.set_position((f * 1000.0) as u64)
-    })?;
-    bar.finish_and_clear();
-    let [nx, ny, nz] = spec.res;
-    notes.push_str(&format!(
-        "; grid {nx}x{ny}x{nz}, {} level(s), {:.1} MiB, {}, voxelized in {:.2} s by the {}",
-        g.levels,
-        g.bytes as f64 / (1 << 20) as f64,
-        if spec.boundary_layer {
-            format!("boundary layer of {} voxels", g.stats.boundary_layer)
-        } else {
-            "no boundary layer".to_string()
-        },
-        g.seconds,
-        source.describe()
-    ));
-    Ok(Some((g, plan.method)))
+
+    fn finish(&mut self) {
+        if let Some((_, bar)) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// For a grid method: the grid the frame sampled, or why none was built (the criterion never
+/// holds for this camera, so the method is the direct one).
+fn grid_note(params: &RenderParams, rendered: &Rendered, source: &VoxelSource) -> String {
+    match (&rendered.grid, &rendered.criterion) {
+        (Some(g), _) => {
+            let [nx, ny, nz] = g.res;
+            format!(
+                "; grid {nx}x{ny}x{nz}, {} level(s), {:.1} MiB, {}, voxelized in {:.2} s by the {}",
+                g.levels,
+                g.bytes as f64 / (1 << 20) as f64,
+                if g.boundary_layer {
+                    format!("boundary layer of {} voxels", g.stats.boundary_layer)
+                } else {
+                    "no boundary layer".to_string()
+                },
+                g.seconds,
+                source.describe()
+            )
+        }
+        (None, Some(c)) => format!(
+            "; no grid built: {} never meets the criterion for this camera (pixel radius <= {:.3e} < V_d {:.3e}), so it is the direct method",
+            params.method.name(),
+            c.radius.1,
+            c.voxel_diagonal
+        ),
+        (None, None) => String::new(),
+    }
 }
 
 /// For a hybrid whose grid is built: the criterion's pixel radius range against the voxel
 /// diagonal, and the kernel that runs where the criterion always holds.
-fn criterion_note(method: Method, plan: &GridPlan) -> String {
-    match plan.run {
-        Some(run) if method.is_hybrid() => format!(
+fn criterion_note(params: &RenderParams, rendered: &Rendered) -> String {
+    match (&rendered.grid, &rendered.criterion) {
+        (Some(_), Some(c)) if params.method.is_hybrid() => format!(
             "; criterion: pixel radius {:.3e} to {:.3e} against V_d {:.3e}{}",
-            plan.radius.0,
-            plan.radius.1,
-            plan.spec.voxel_diagonal(0),
-            if run != plan.method {
-                format!(", always met: the {run:?} kernel")
+            c.radius.0,
+            c.radius.1,
+            c.voxel_diagonal,
+            if rendered.method != params.method {
+                format!(", always met: the {:?} kernel", rendered.method)
             } else {
                 String::new()
             }
@@ -401,15 +348,15 @@ fn criterion_note(method: Method, plan: &GridPlan) -> String {
 /// their phases where the adapter has them, and wall time); returns the last frame.
 fn time_frames(
     frames: u32,
-    mut once: impl FnMut() -> Result<Frame, isovox_gpu::GpuError>,
-) -> Result<Frame> {
+    mut once: impl FnMut() -> Result<Rendered, isovox_gpu::GpuError>,
+) -> Result<Rendered> {
     let mut times = Vec::new();
     let mut gpu_times = Vec::new();
     let mut frame = None;
     for _ in 0..frames {
         let f = once()?;
-        times.push(f.seconds);
-        gpu_times.extend(f.gpu_passes);
+        times.push(f.frame.seconds);
+        gpu_times.extend(f.frame.gpu_passes);
         frame = Some(f);
     }
     times.sort_by(f64::total_cmp);
@@ -454,8 +401,8 @@ fn frame_notes(frame: &Frame, pre_integrated: Option<(u32, f64)>) -> String {
 
 /// Writes the image (PNG, optionally EXR), the ratio and samples images, and prints the
 /// one-line report.
-fn write_and_report(args: &RenderArgs, job: &Job, r: &Rendered, seconds: f64) -> Result<()> {
-    let (w, h) = (job.view.width, job.view.height);
+fn write_and_report(args: &RenderArgs, job: &Job, r: &RenderOutput, seconds: f64) -> Result<()> {
+    let (w, h) = (job.params.view.width, job.params.view.height);
     let image = isovox_eval::RgbaImage {
         width: w,
         height: h,
@@ -480,8 +427,8 @@ fn write_and_report(args: &RenderArgs, job: &Job, r: &Rendered, seconds: f64) ->
     println!(
         "{}: {w}x{h}, {} (step {:.5}), {seconds:.2} s on {}; samples per ray max {max_s}, mean {mean_s:.1}; spline {spline}, grid {gridn} samples ({:.1}% grid); {non_finite} non-finite pixels; {} overflowed pixels; {} unpaired hits; {capped} capped rays{}",
         args.output.display(),
-        job.method.name(),
-        job.set.step,
+        job.params.method.name(),
+        job.params.march.step,
         r.device,
         grid_percent(stats),
         r.overflow,

@@ -10,16 +10,14 @@ use crate::args::{EffectArgs, ImageArgs, Resolution, parse_method};
 use crate::input;
 use crate::output::{hybrid_ratio_image, progress_bar, sample_counts};
 use anyhow::{Context, Result, bail};
-use isovox_core::intersect::{IntersectOptions, PatchSet};
+use isovox_core::intersect::IntersectOptions;
 use isovox_core::raycast::{MarchSettings, REFERENCE_SUPERSAMPLING, View, render_cpu};
 use isovox_core::scene::{Method, ModelSource, Scene, TransferFunction};
-use isovox_core::voxel::GridSpec;
 use isovox_eval::image::RgbaImage as Srgb8Image;
 use isovox_eval::sweep::{CaseSweep, SweepRow, fmt_step};
 use isovox_eval::{RgbaImage, delta_e_image};
-use isovox_gpu::raycast::{GridMethod, Raycaster, f32_settings};
-use isovox_gpu::voxelize::{GridCache, VoxelSource, Voxelizer};
-use isovox_gpu::{GpuContext, GpuModel};
+use isovox_gpu::voxelize::VoxelSource;
+use isovox_gpu::{GpuContext, GridInfo, GridRequest, RenderParams, Renderer, RendererOptions};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -105,14 +103,12 @@ fn resolve_case(name: &str) -> Result<Case> {
     bail!("unknown case '{name}': use a, b, c, d, a case's file stem, or a scene file (.toml)")
 }
 
-/// What one model's renders share across cases: the device model, pipelines and the grid.
+/// What one model's renders share across cases: the render facade (the device model,
+/// pipelines and grids).
 struct ModelState {
     source: ModelSource,
     model: Arc<isovox_core::Model>,
-    gm: GpuModel,
-    rc: Raycaster,
-    vox: Voxelizer,
-    cache: GridCache,
+    renderer: Renderer,
 }
 
 /// One case's rows: the image size, frames per row, the grid and the sampling distances.
@@ -200,20 +196,30 @@ fn sweep_case(
         .with_context(|| format!("cannot create {}", case_dir.display()))?;
     let (reference, mut setup) = reference(args, case, &plan, &model, &tf, &view)?;
     isovox_eval::write_png8(&reference, case_dir.join("reference.png"))?;
-    // The grid, once per model: every mip level (the hierarchy needs them all).
+    // The grids, kept by the renderer across cases on the same model; the hierarchy with
+    // every level of its grid.
     let spec = input::grid_spec(&model, plan.grid, scene);
     setup.push(rows_line(scene, &plan, &tf));
-    setup.extend(build_grids(ctx, st, case, methods, &spec)?);
+    let base = RenderParams {
+        view,
+        method: Method::Direct,
+        march: MarchSettings::direct(&scene.render, model.size()),
+        intersect: IntersectOptions::reference(model.size()),
+        transfer_function: tf.clone(),
+        background: scene.background,
+        grid: GridRequest {
+            resolution: spec.res,
+            boundary_layer: scene.render.boundary_layer,
+            lod_levels: Some(spec.full_mip_count()),
+        },
+    };
     let mut rows = Rows {
-        ctx,
         st,
-        scene,
-        tf: &tf,
-        view: &view,
-        spec: &spec,
+        base: &base,
         reference: &reference,
         case_dir: &case_dir,
         frames: plan.frames,
+        grids: Vec::new(),
     };
     let total = (methods.len() * plan.steps.len()) as u64;
     let bar = indicatif::ProgressBar::new(total);
@@ -224,6 +230,11 @@ fn sweep_case(
         ))
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
+    // The hierarchy's grid first: it has every level, so the other grid methods without the
+    // boundary layer reuse it.
+    if methods.contains(&Method::LodHierarchy) {
+        rows.warm_up(&base.clone().with_method(Method::LodHierarchy))?;
+    }
     let mut rows_out = Vec::new();
     for &method in methods {
         for &step in &plan.steps {
@@ -233,6 +244,15 @@ fn sweep_case(
         }
     }
     bar.finish_and_clear();
+    for (grid, built) in &rows.grids {
+        setup.push(grid_line(
+            ctx,
+            grid,
+            *built,
+            spec.voxel_diagonal(0),
+            rows.st.renderer.voxel_source(),
+        ));
+    }
     Ok(CaseSweep {
         case: case.stem.clone(),
         title: case.title.clone(),
@@ -258,10 +278,6 @@ fn model_state<'a>(
         let loaded = source.load()?;
         input::warn(&loaded.warnings);
         let model = Arc::new(loaded.model);
-        let patches = PatchSet::new(&model, &Default::default());
-        let gm = GpuModel::upload_with_faces(ctx, &model, &patches)?;
-        let rc = Raycaster::new(ctx, &gm)?;
-        let vox = Voxelizer::new(ctx, &gm)?;
         let voxel_source = match args.voxelizer {
             VoxelizerChoice::Auto => VoxelSource::auto(ctx, model.clone()),
             VoxelizerChoice::Gpu => VoxelSource::Gpu,
@@ -270,13 +286,15 @@ fn model_state<'a>(
                 threads: std::thread::available_parallelism().map_or(2, |n| n.get()),
             },
         };
+        let options = RendererOptions {
+            voxel_source: Some(voxel_source),
+            ..Default::default()
+        };
+        let renderer = Renderer::with_options(ctx, model.clone(), options)?;
         *state = Some(ModelState {
             source,
             model,
-            gm,
-            rc,
-            vox,
-            cache: GridCache::with_source(voxel_source),
+            renderer,
         });
     }
     state.as_mut().context("no model state")
@@ -408,143 +426,89 @@ fn rows_line(scene: &Scene, plan: &RowPlan, tf: &TransferFunction) -> String {
     )
 }
 
-/// Builds (or reuses) every kind of grid the methods sample, with or without the boundary
-/// layer, each once; one setup line per grid.
-fn build_grids(
+/// The setup line on a grid the rows sampled: its kind, size, levels, memory, and whether this
+/// case built it or found it built.
+fn grid_line(
     ctx: &GpuContext,
-    st: &mut ModelState,
-    case: &Case,
-    methods: &[Method],
-    spec: &GridSpec,
-) -> Result<Vec<String>> {
-    let boundary_layer = case.scene.render.boundary_layer;
-    let mut kinds: Vec<bool> = methods
-        .iter()
-        .filter_map(|m| {
-            GridMethod::of(*m).map(|g| g.grid_spec(spec, boundary_layer).boundary_layer)
-        })
-        .collect();
-    kinds.sort_unstable();
-    kinds.dedup();
-    let mut lines = Vec::new();
-    for layer in kinds {
-        let spec = spec.with_boundary_layer(layer);
-        let bar = progress_bar(&format!("{}: voxelizing", case.stem));
-        let builds = st.cache.builds;
-        let source = st.cache.source.describe();
-        let g = st.cache.get(
-            ctx,
-            &st.gm,
-            &st.vox,
-            &spec,
-            spec.full_mip_count(),
-            &mut |f| bar.set_position((f * 1000.0) as u64),
-        )?;
-        bar.finish_and_clear();
-        let (levels, bytes, seconds) = (g.levels, g.bytes, g.seconds);
-        let layer_voxels = g.stats.boundary_layer;
-        let built = st.cache.builds > builds;
-        let [nx, ny, nz] = spec.res;
-        lines.push(format!(
-            "grid {}: {nx}x{ny}x{nz} voxels (V_d {:.5}), {} levels, {:.1} MiB, {} by the {}{}",
-            if layer {
-                format!("with the boundary layer ({layer_voxels} voxels outside the model, for thin and hybrid direct/thin)")
-            } else {
-                "without the boundary layer (for the other grid methods)".to_string()
-            },
-            spec.voxel_diagonal(0),
-            levels,
-            bytes as f64 / (1u64 << 20) as f64,
-            if built {
-                format!("built in {seconds:.1} s")
-            } else {
-                "reused".to_string()
-            },
-            source,
-            if ctx.features.float32_filterable {
-                "; hardware trilinear filtering"
-            } else {
-                "; manual trilinear filtering (no FLOAT32_FILTERABLE)"
-            }
-        ));
-    }
-    Ok(lines)
+    g: &GridInfo,
+    built: bool,
+    voxel_diagonal: f64,
+    source: &VoxelSource,
+) -> String {
+    let [nx, ny, nz] = g.res;
+    format!(
+        "grid {}: {nx}x{ny}x{nz} voxels (V_d {:.5}), {} levels, {:.1} MiB, {} by the {}{}",
+        if g.boundary_layer {
+            format!(
+                "with the boundary layer ({} voxels outside the model, for thin and hybrid direct/thin)",
+                g.stats.boundary_layer
+            )
+        } else {
+            "without the boundary layer (for the other grid methods)".to_string()
+        },
+        voxel_diagonal,
+        g.levels,
+        g.bytes as f64 / (1u64 << 20) as f64,
+        if built {
+            format!("built in {:.1} s", g.seconds)
+        } else {
+            "reused".to_string()
+        },
+        source.describe(),
+        if ctx.features.float32_filterable {
+            "; hardware trilinear filtering"
+        } else {
+            "; manual trilinear filtering (no FLOAT32_FILTERABLE)"
+        }
+    )
 }
 
 /// What every row of a case renders with.
 struct Rows<'a> {
-    ctx: &'a GpuContext,
     st: &'a mut ModelState,
-    scene: &'a Scene,
-    tf: &'a TransferFunction,
-    view: &'a View,
-    spec: &'a GridSpec,
+    /// The case's frame at the scene's step with the direct method.
+    base: &'a RenderParams,
     reference: &'a Srgb8Image,
     case_dir: &'a Path,
     frames: u32,
+    /// The grids the rows sampled, in order of first use, and whether this case built them.
+    grids: Vec<(GridInfo, bool)>,
 }
 
 impl Rows<'_> {
-    /// One row: a warm-up frame, then `frames` timed ones; dE of the last against the
-    /// reference. At the scene's own step (the thesis' figures) the images are written.
+    /// Renders `params` once, recording the grid it sampled (the first time it is seen).
+    fn warm_up(&mut self, params: &RenderParams) -> Result<isovox_gpu::raycast::Frame> {
+        let renderer = &mut self.st.renderer;
+        let builds = renderer.grid_builds();
+        let rendered = renderer.render(params)?;
+        if let Some(g) = rendered.grid
+            && !self.grids.iter().any(|(seen, _)| same_grid(seen, &g))
+        {
+            self.grids.push((g, renderer.grid_builds() > builds));
+        }
+        Ok(rendered.frame)
+    }
+
+    /// One row: a warm-up frame (it builds the grid where none fits), then `frames` timed ones;
+    /// dE of the last against the reference. At the scene's own step (the thesis' figures) the
+    /// images are written.
     fn measure(&mut self, method: Method, step: f64) -> Result<SweepRow> {
-        let (scene, ctx) = (self.scene, self.ctx);
-        let size_m = self.st.model.size();
-        let gmeth = GridMethod::of(method);
-        let set = MarchSettings {
-            step,
-            ..MarchSettings::direct(&scene.render, size_m)
-        };
-        let iopts = IntersectOptions::reference(size_m);
-        let (set_gpu, io_gpu) = f32_settings(&set, &iopts, size_m);
-        let st = &mut *self.st;
-        let grid = match gmeth {
-            Some(m) => Some(st.cache.get(
-                ctx,
-                &st.gm,
-                &st.vox,
-                &m.grid_spec(self.spec, scene.render.boundary_layer),
-                self.spec.full_mip_count(),
-                &mut |_| {},
-            )?),
-            None => None,
-        };
-        let render = || match (grid, gmeth) {
-            (Some(g), Some(m)) => st.rc.render_grid(
-                ctx,
-                &st.gm,
-                g,
-                m,
-                self.view,
-                &set_gpu,
-                &io_gpu,
-                self.tf,
-                scene.background,
-                &mut |_| {},
-            ),
-            _ => st.rc.render(
-                ctx,
-                &st.gm,
-                self.view,
-                &set_gpu,
-                &io_gpu,
-                self.tf,
-                scene.background,
-            ),
-        };
-        let mut frame = render()?;
+        let mut params = self.base.clone().with_method(method);
+        params.march.step = step;
+        let mut frame = self.warm_up(&params)?;
+        let renderer = &mut self.st.renderer;
         let mut walls = Vec::new();
         let mut gpus = Vec::new();
         let mut boundaries = Vec::new();
         for _ in 0..self.frames {
-            frame = render()?;
+            frame = renderer.render(&params)?.frame;
             walls.push(frame.seconds);
             if let Some(p) = frame.gpu_passes {
                 gpus.push(p.total());
                 boundaries.push(p.boundary());
             }
         }
-        let (w, h) = (self.view.width, self.view.height);
+        let (w, h) = (params.view.width, params.view.height);
         let img = RgbaImage::from_data(w, h, frame.rgba.clone())?;
         let srgb = img.to_srgb8();
         let de = delta_e_image(&srgb, self.reference)?;
@@ -568,7 +532,7 @@ impl Rows<'_> {
         }
         .with_delta_e(&de);
         // The thesis' figures show the scene's own step (row 5): its images.
-        let base = scene.render.step;
+        let base = self.base.march.step;
         if (step - base).abs() <= 1e-12 * base {
             let name = method.name();
             isovox_eval::write_png8(&srgb, self.case_dir.join(format!("{name}.png")))?;
@@ -576,13 +540,18 @@ impl Rows<'_> {
                 &de.color_map(),
                 self.case_dir.join(format!("{name}_dE.png")),
             )?;
-            if gmeth.is_some() {
+            if method.samples_grid() {
                 hybrid_ratio_image(w, h, &frame.stats)
                     .write_png(self.case_dir.join(format!("{name}_ratio.png")))?;
             }
         }
         Ok(row)
     }
+}
+
+/// Whether two frames sampled the same grid (kind, size and levels).
+fn same_grid(a: &GridInfo, b: &GridInfo) -> bool {
+    a.res == b.res && a.boundary_layer == b.boundary_layer && a.levels == b.levels
 }
 
 fn median(v: &mut [f64]) -> f64 {
