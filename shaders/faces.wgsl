@@ -1,7 +1,8 @@
 // Boundary faces of the blocks as their exact sub-patches (rational Bezier pieces of the face
 // splines) with their bounds: the ray-caster's first pass. Twin of
 // crates/isovox-core/src/intersect.rs (`BezierPatch::eval`; the Bernstein basis is spline.wgsl's,
-// bezier.rs `bernstein`). Keep in sync with `GpuPatch` / `PackedFaces` in gpu_types.rs.
+// bezier.rs `bernstein`). `Patch` is gpu_types.rs `GpuPatch` (its layout held by
+// crates/isovox-gpu/tests/layouts.rs), packed by `PackedFaces`.
 
 //#import spline
 
@@ -28,8 +29,7 @@ struct Patch {
 // homogeneous control points (w x, w y, w z, w) each (the element's), model-local, s fastest,
 // all as the bits of their f32s, in rows of FACE_TEXELS_WIDTH texels (gpu_types.rs
 // `PackedFaces::texels`: every patch elevated to one order). A texture, not storage: on lavapipe
-// a texel fetch gathers the lanes at once, a storage read loads them one by one (case B at
-// 640x480, pass 1: 83 -> 62 ms).
+// a texel fetch gathers the lanes at once, a storage read loads them one by one.
 @group(2) @binding(0) var face_texels: texture_2d<u32>;
 const FACE_TEXELS_WIDTH: u32 = 4096u;
 const PATCH_TEXELS: u32 = 9u;
@@ -72,9 +72,8 @@ struct SurfacePoint {
 alias PatchCoefs = array<vec4<f32>, MAX_ORDER * MAX_ORDER>;
 
 // Patch k's control points, read once per Newton run where PATCH_CACHE is on: the host sets it
-// on a CPU adapter (raycast.rs). Reading them at every iteration cost a sixth of the intersection
-// pass while they were storage reads (case B at 640x480: 106 -> 88 ms, the same pixels) and still
-// costs 3-18% as texel fetches (session 15). Off on GPUs.
+// on a CPU adapter (raycast/pipelines.rs), where reading them at every iteration costs more than
+// the copy. Off on GPUs.
 override PATCH_CACHE: bool = false;
 
 fn load_patch(k: u32, cp: ptr<function, PatchCoefs>) {

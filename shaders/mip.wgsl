@@ -1,7 +1,7 @@
 // One mip level of the voxel grid from the level above: each coarse voxel averages the
 // premultiplied (rho * valid, valid) pairs of the fine voxels whose centres it covers, so the
 // second channel stays the valid fraction and coarse samples near the boundary stay recognisable.
-// Twin of `downsample` in crates/isovox-core/src/voxel.rs. Keep in sync.
+// Twin of `downsample` in crates/isovox-core/src/voxel.rs (tests/voxelize.rs holds them together).
 
 @group(0) @binding(0) var src: texture_3d<f32>;
 @group(0) @binding(1) var dst: texture_storage_3d<rg32float, write>;

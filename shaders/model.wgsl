@@ -1,7 +1,8 @@
 // The model on the GPU: the block table, knots and homogeneous control values.
 // Bound at group 0 by every kernel that evaluates splines.
 //
-// Keep in sync with `GpuSpline` / `GpuBlock` in crates/isovox-gpu/src/model.rs (size-asserted).
+// The structs are gpu_types.rs `GpuSpline`, `GpuBlock`, `GpuModelInfo` and `GpuElement`, their
+// layouts held by crates/isovox-gpu/tests/layouts.rs.
 
 // One tensor-product spline (a block's geometry or its field).
 struct SplineDesc {

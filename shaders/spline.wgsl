@@ -1,6 +1,6 @@
 // Spline volume evaluation (the Bezier form) and Newton point inversion: the line-for-line twin
 // of crates/isovox-core/src/bezier.rs (`bernstein`, `BezierVolume::find_element`,
-// `BezierVolume::eval_d1`) and inversion.rs (`newton_step`, `invert`). Keep in sync; the
+// `BezierVolume::eval_d1`) and inversion.rs (`newton_step`, `invert`). The
 // GPU-vs-CPU tests in crates/isovox-gpu/tests hold them together, and
 // crates/isovox-core/tests/volume.rs holds the Bezier form to the B-spline.
 
@@ -12,7 +12,7 @@ const MAX_ORDER: u32 = 8u;
 // Bezier form (`PackedModel::geometry_order`, `field_order`, passed by `GpuModel::constants`):
 // the trip counts of the evaluation loops. As constants after specialisation they let the driver
 // unroll every loop and keep the bases in registers (with dynamic bounds lavapipe keeps them in
-// memory and runs about 10x slower), and no term is masked.
+// memory and runs far slower), and no term is masked.
 override GEOMETRY_ORDER_U: u32 = 4u;
 override GEOMETRY_ORDER_V: u32 = 4u;
 override GEOMETRY_ORDER_W: u32 = 4u;
@@ -28,7 +28,7 @@ fn field_orders() -> vec3<u32> {
     return vec3<u32>(FIELD_ORDER_U, FIELD_ORDER_V, FIELD_ORDER_W);
 }
 
-// Status codes of `Inversion.status`; keep in sync with `InversionStatus` (inversion.rs).
+// Status codes of `Inversion.status`: `InversionStatus` (inversion.rs).
 const INV_INSIDE: u32 = 0u;
 const INV_OUTSIDE: u32 = 1u;
 const INV_NOT_CONVERGED: u32 = 2u;
@@ -141,10 +141,8 @@ struct SplinePoint {
 // bezier.rs `BezierVolume::eval_d1`: clamp, elements, bases, the homogeneous sum row by row, the
 // quotient rule. `order`: the orders the spline's role is packed at (`geometry_orders`,
 // `field_orders`), constants at every call site. The control values are texel fetches
-// (model.wgsl `coef`), read where they are used: a copy of the element's values in private
-// memory (an element cache, kept across a ray's samples) paid while they were storage reads,
-// and cost once they were texels (direct method: case B 49.6 -> 44.2 ms, C 189 -> 170 ms,
-// D 663 -> 477 ms without it).
+// (model.wgsl `coef`), read where they are used: with texel fetches a copy of the element's
+// values in private memory costs more than it saves.
 fn spline_eval(s: SplineDesc, uvw_in: vec3<f32>, order: vec3<u32>) -> SplinePoint {
     let uvw = clamp_param(s, uvw_in);
     let eu = axis_basis(s, 0u, uvw.x, order.x);

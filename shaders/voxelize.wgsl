@@ -1,5 +1,5 @@
 // Voxelization of rho(phi^-1(x)) into a 3D texture of premultiplied (rho * valid, valid): the
-// twin of `voxelize_cpu` in crates/isovox-core/src/voxel.rs. Keep in sync.
+// twin of `voxelize_cpu` in crates/isovox-core/src/voxel.rs (tests/voxelize.rs holds them together).
 //
 // Two passes, one invocation per voxel:
 // 1. `seed_pass` locates the centres of a coarse grid (1/4 of the resolution per axis) from the

@@ -1,8 +1,10 @@
 //! Plain-old-data layouts shared with WGSL, and the packing of a [`Model`] into them.
 //!
 //! These live in the CPU crate (no wgpu) so that packing is testable anywhere and the CPU
-//! reference can read exactly what the GPU reads. Every struct is `#[repr(C)]`, `Pod`, sized to
-//! WGSL's layout rules and size-asserted. Keep in sync with `shaders/model.wgsl`.
+//! reference can read exactly what the GPU reads. Every struct is declared with [`gpu_struct!`]:
+//! `#[repr(C)]`, `Pod`, laid out by WGSL's rules, and listing its members' offsets, which
+//! `crates/isovox-gpu/tests/layouts.rs` compares with naga's layout of the struct of the same name
+//! in the composed shaders (`shaders/model.wgsl`, `shaders/faces.wgsl`).
 //!
 //! Coordinates are rebased: the GPU sees `x - origin` with `origin` the model's bounding-box
 //! centre, so f32 keeps its precision for models far from the origin (real files sit at
@@ -11,58 +13,108 @@
 use crate::bezier::BezierVolume;
 use crate::model::Model;
 use crate::volume::SplineVolume;
-use bytemuck::{Pod, Zeroable};
 use glam::DVec3;
 
-/// One tensor-product spline in Bezier form ([`crate::bezier::BezierVolume`], elevated to its
-/// role's orders: [`PackedModel::geometry_order`], [`PackedModel::field_order`]). WGSL
-/// `SplineDesc`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct GpuSpline {
-    /// Bezier elements per direction; `[3]` = components (0 = absent).
-    pub n: [u32; 4],
-    /// The spline's own order per direction (before elevation); `[3]` = 1 if rational.
-    pub order: [u32; 4],
-    /// Offsets of the breakpoints per direction in the knot buffer (`n[d] + 1` each); `[3]` =
-    /// the element `(0, 0, 0)`'s first control value.
-    pub offs: [u32; 4],
+/// The layout of a struct shared with WGSL: its WGSL name, its size and its members' names and
+/// byte offsets in order (explicit padding, members named `_...`, left out).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GpuLayout {
+    pub wgsl_name: &'static str,
+    pub size: usize,
+    pub members: Vec<(&'static str, usize)>,
 }
-const _: () = assert!(size_of::<GpuSpline>() == 48);
 
-/// One block. WGSL `Block`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct GpuBlock {
-    pub geometry: GpuSpline,
-    pub field: GpuSpline,
-    pub bbox_min: [f32; 4],
-    pub bbox_max: [f32; 4],
-}
-const _: () = assert!(size_of::<GpuBlock>() == 128);
+/// A struct shared with WGSL: `#[repr(C)]`, `Pod`, its layout as a [`GpuLayout`] from
+/// `layout()`. `pub struct Name as "WgslName" { ... }`; members named `_...` are padding.
+#[macro_export]
+macro_rules! gpu_struct {
+    (
+        $(#[$m:meta])*
+        $vis:vis struct $name:ident as $wgsl:literal {
+            $($(#[$fm:meta])* $fvis:vis $field:ident : $ty:ty),* $(,)?
+        }
+    ) => {
+        $(#[$m])*
+        #[repr(C)]
+        #[derive(Clone, Copy, Debug, Default, PartialEq, ::bytemuck::Pod, ::bytemuck::Zeroable)]
+        $vis struct $name {
+            $($(#[$fm])* $fvis $field: $ty),*
+        }
 
-/// Model-wide values. WGSL `ModelInfo` (a uniform: 16-byte multiples).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct GpuModelInfo {
-    /// `[0]` blocks, `[1]` elements.
-    pub counts: [u32; 4],
-    /// `[0]` model size (diagonal), `[1..3]` field range.
-    pub scale: [f32; 4],
+        impl $name {
+            /// This struct's layout, for the test that compares it with the WGSL struct.
+            #[doc(hidden)]
+            #[allow(dead_code)]
+            pub fn layout() -> $crate::gpu_types::GpuLayout {
+                $crate::gpu_types::GpuLayout {
+                    wgsl_name: $wgsl,
+                    size: ::std::mem::size_of::<$name>(),
+                    members: [$((stringify!($field), ::std::mem::offset_of!($name, $field))),*]
+                        .into_iter()
+                        .filter(|(n, _)| !n.starts_with('_'))
+                        .collect(),
+                }
+            }
+        }
+    };
 }
-const _: () = assert!(size_of::<GpuModelInfo>() == 32);
 
-/// A Bezier element's bound. WGSL `Element`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct GpuElement {
-    /// xyz = min corner; w = block index as `f32::from_bits`.
-    pub bbox_min: [f32; 4],
-    pub bbox_max: [f32; 4],
-    /// xyz = centre of the element's parameter box.
-    pub centre: [f32; 4],
+/// The layouts of this module's structs shared with WGSL.
+pub fn shared_layouts() -> Vec<GpuLayout> {
+    vec![
+        GpuSpline::layout(),
+        GpuBlock::layout(),
+        GpuModelInfo::layout(),
+        GpuElement::layout(),
+        GpuPatch::layout(),
+    ]
 }
-const _: () = assert!(size_of::<GpuElement>() == 48);
+
+crate::gpu_struct! {
+    /// One tensor-product spline in Bezier form ([`crate::bezier::BezierVolume`], elevated to its
+    /// role's orders: [`PackedModel::geometry_order`], [`PackedModel::field_order`]). WGSL
+    /// `SplineDesc`.
+    pub struct GpuSpline as "SplineDesc" {
+        /// Bezier elements per direction; `[3]` = components (0 = absent).
+        pub n: [u32; 4],
+        /// The spline's own order per direction (before elevation); `[3]` = 1 if rational.
+        pub order: [u32; 4],
+        /// Offsets of the breakpoints per direction in the knot buffer (`n[d] + 1` each); `[3]` =
+        /// the element `(0, 0, 0)`'s first control value.
+        pub offs: [u32; 4],
+    }
+}
+
+crate::gpu_struct! {
+    /// One block. WGSL `Block`.
+    pub struct GpuBlock as "Block" {
+        pub geometry: GpuSpline,
+        pub field: GpuSpline,
+        pub bbox_min: [f32; 4],
+        pub bbox_max: [f32; 4],
+    }
+}
+
+crate::gpu_struct! {
+    /// Model-wide values. WGSL `ModelInfo` (a uniform: 16-byte multiples).
+    pub struct GpuModelInfo as "ModelInfo" {
+        /// `[0]` blocks, `[1]` elements.
+        pub counts: [u32; 4],
+        /// `[0]` model size (diagonal), `[1..3]` field range.
+        pub scale: [f32; 4],
+    }
+}
+
+crate::gpu_struct! {
+    /// A Bezier element's bound. WGSL `Element`.
+    pub struct GpuElement as "Element" {
+        /// xyz = min corner; w = block index as `f32::from_bits`.
+        pub bbox_min: [f32; 4],
+        pub bbox_max: [f32; 4],
+        /// xyz = centre of the element's parameter box.
+        pub centre: [f32; 4],
+    }
+}
 
 /// A model packed for upload.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -237,32 +289,31 @@ impl PackedModel {
     }
 }
 
-/// A face sub-patch. WGSL `Patch` (`shaders/faces.wgsl`).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct GpuPatch {
-    /// xyz = box lo; w = the face's parameter extent along s (the dedup scale).
-    pub bbox_min: [f32; 4],
-    /// xyz = box hi; w = the face's parameter extent along t.
-    pub bbox_max: [f32; 4],
-    /// `[s lo, t lo, s hi, t hi]`.
-    pub st: [f32; 4],
-    /// `[face id, block, face 0..5, bit 0: s box closed at the face's upper end, bit 1: t]`.
-    pub info: [u32; 4],
-    /// xyz = unit normal at the centre; w = sin(cone + margin) of `near_tangent`, or 2 when the
-    /// cone is so wide that every ray counts as nearly tangent.
-    pub normal: [f32; 4],
-    /// The oriented box ([`crate::intersect::OrientedBox`]; its axis 2 is `normal.xyz`, axis 1
-    /// their cross product): xyz = centre (model-local), w = lo along axis 0.
-    pub obb_centre: [f32; 4],
-    /// xyz = axis 0, w = hi along axis 0.
-    pub obb_axis: [f32; 4],
-    /// lo and hi along axis 1, lo and hi along axis 2.
-    pub obb_extent: [f32; 4],
-    /// The element's `[s lo, t lo, s hi, t hi]` (the patch's control points are the element's).
-    pub element: [f32; 4],
+crate::gpu_struct! {
+    /// A face sub-patch. WGSL `Patch` (`shaders/faces.wgsl`).
+    pub struct GpuPatch as "Patch" {
+        /// xyz = box lo; w = the face's parameter extent along s (the dedup scale).
+        pub bbox_min: [f32; 4],
+        /// xyz = box hi; w = the face's parameter extent along t.
+        pub bbox_max: [f32; 4],
+        /// `[s lo, t lo, s hi, t hi]`.
+        pub st: [f32; 4],
+        /// `[face id, block, face 0..5, bit 0: s box closed at the face's upper end, bit 1: t]`.
+        pub info: [u32; 4],
+        /// xyz = unit normal at the centre; w = sin(cone + margin) of `near_tangent`, or 2 when the
+        /// cone is so wide that every ray counts as nearly tangent.
+        pub normal: [f32; 4],
+        /// The oriented box ([`crate::intersect::OrientedBox`]; its axis 2 is `normal.xyz`, axis 1
+        /// their cross product): xyz = centre (model-local), w = lo along axis 0.
+        pub obb_centre: [f32; 4],
+        /// xyz = axis 0, w = hi along axis 0.
+        pub obb_axis: [f32; 4],
+        /// lo and hi along axis 1, lo and hi along axis 2.
+        pub obb_extent: [f32; 4],
+        /// The element's `[s lo, t lo, s hi, t hi]` (the patch's control points are the element's).
+        pub element: [f32; 4],
+    }
 }
-const _: () = assert!(size_of::<GpuPatch>() == 144);
 
 /// The boundary sub-patches, packed for upload (model-local coordinates): per patch its bounds
 /// and the rational Bezier control points of its element, elevated to one order (`order`, the WGSL override
@@ -406,7 +457,7 @@ impl PackedFaces {
 
 /// Texels per packed patch in [`PackedFaces::texels`] (WGSL `patch_at`).
 pub const PATCH_TEXELS: usize = size_of::<GpuPatch>() / 16;
-/// Width of the face texture (WGSL `FACE_TEXELS_WIDTH`; keep in sync).
+/// Width of the face texture (WGSL `FACE_TEXELS_WIDTH`).
 pub const FACE_TEXELS_WIDTH: usize = 4096;
-/// Width of the control-value texture (WGSL `COEF_TEXELS_WIDTH`; keep in sync).
+/// Width of the control-value texture (WGSL `COEF_TEXELS_WIDTH`).
 pub const COEF_TEXELS_WIDTH: usize = 4096;

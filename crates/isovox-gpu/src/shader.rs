@@ -18,7 +18,41 @@ pub const MODULES: &[(&str, &str)] = &[
         include_str!("../../../shaders/grid_probe.wgsl"),
     ),
     ("raycast", include_str!("../../../shaders/raycast.wgsl")),
+    ("clip", include_str!("../../../shaders/clip.wgsl")),
+    (
+        "interpolation",
+        include_str!("../../../shaders/interpolation.wgsl"),
+    ),
+    ("shading", include_str!("../../../shaders/shading.wgsl")),
+    ("composite", include_str!("../../../shaders/composite.wgsl")),
+    (
+        "preintegration",
+        include_str!("../../../shaders/preintegration.wgsl"),
+    ),
+    (
+        "empty_space",
+        include_str!("../../../shaders/empty_space.wgsl"),
+    ),
+    (
+        "grid_sample",
+        include_str!("../../../shaders/grid_sample.wgsl"),
+    ),
+    ("lod", include_str!("../../../shaders/lod.wgsl")),
+    ("intersect", include_str!("../../../shaders/intersect.wgsl")),
+    (
+        "boundary_fields",
+        include_str!("../../../shaders/boundary_fields.wgsl"),
+    ),
+    ("march", include_str!("../../../shaders/march.wgsl")),
+    (RAYCASTER, RAYCASTER_ROOT),
 ];
+
+/// The ray-caster's shader module: its three kernels, each in its stage's file
+/// (`intersect_pixels`, `segment_fields`, `march_pixels`), composed into one module so that
+/// every pipeline shares one set of overrides and bindings.
+pub const RAYCASTER: &str = "raycaster";
+
+const RAYCASTER_ROOT: &str = "//#import intersect\n//#import boundary_fields\n//#import march\n";
 
 /// A shader composition error (a missing module or an import cycle).
 #[derive(Debug, thiserror::Error)]
@@ -78,4 +112,99 @@ fn include<'a>(
     out.push('\n');
     done.push(name);
     Ok(())
+}
+
+/// The value of a WGSL constant shared with Rust.
+#[doc(hidden)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SharedValue {
+    U32(u32),
+    F32(f32),
+}
+
+/// Every WGSL `const` whose value comes from Rust, with the Rust value (f64 values as the f32
+/// the shader computes with): `tests/layouts.rs` compares them with naga's values.
+#[doc(hidden)]
+pub fn shared_constants() -> Vec<(&'static str, SharedValue)> {
+    use crate::raycast::{BlockCriterion, GridMethod};
+    use SharedValue::{F32, U32};
+    use isovox_core::{empty_space, gpu_types, intersect, inversion, raycast};
+    let method = |m: Option<GridMethod>| U32(m.map_or(0, |m| m as u32));
+    vec![
+        ("MAX_SEGMENTS", U32(crate::raycast::MAX_SEGMENTS as u32)),
+        ("MAX_STARTS", U32(crate::raycast::MAX_STARTS as u32)),
+        (
+            "MAX_CLIP_PLANES",
+            U32(isovox_core::scene::MAX_CLIP_PLANES as u32),
+        ),
+        ("TILE", U32(raycast::TILE)),
+        ("STATS_TRUNCATED", U32(crate::raycast::params::TRUNCATED)),
+        ("CUT_NEWTON_ITERS", U32(raycast::CUT_NEWTON_ITERS)),
+        (
+            "ADAPTIVE_MAX_STEPS",
+            F32(raycast::ADAPTIVE_MAX_STEPS as f32),
+        ),
+        ("POLISH_ITERS", U32(intersect::POLISH_ITERS)),
+        ("MAX_HALVINGS", U32(intersect::MAX_HALVINGS)),
+        (
+            "RESIDUAL_FLOOR_ULPS",
+            F32(intersect::RESIDUAL_FLOOR_ULPS as f32),
+        ),
+        ("TANGENT_COS", F32(intersect::TANGENT_COS as f32)),
+        (
+            "DEGENERATE_NORMAL",
+            F32(intersect::DEGENERATE_NORMAL as f32),
+        ),
+        ("F32_EPSILON", F32(f32::EPSILON)),
+        (
+            "PRE_MIN_ALPHA",
+            F32(isovox_core::preintegration::MIN_ALPHA as f32),
+        ),
+        (
+            "EMPTY_MARGIN_CELLS",
+            F32(empty_space::EMPTY_MARGIN_CELLS as f32),
+        ),
+        ("EMPTY_NO_MATERIAL", U32(empty_space::FLAG_NO_MATERIAL)),
+        ("EMPTY_TRANSPARENT", U32(empty_space::FLAG_TRANSPARENT)),
+        ("EMPTY_RUN_BRICKS", U32(empty_space::MAX_RUN_BRICKS)),
+        ("M_DIRECT", method(None)),
+        ("M_VOXELIZED", method(Some(GridMethod::Voxelized))),
+        ("M_THIN", method(Some(GridMethod::ThinBoundaryAccurate))),
+        ("M_THICK", method(Some(GridMethod::ThickBoundaryAccurate))),
+        ("M_HYBRID_THIN", method(Some(GridMethod::HybridDirectThin))),
+        (
+            "M_HYBRID_THICK",
+            method(Some(GridMethod::HybridDirectThick)),
+        ),
+        (
+            "M_HYBRID_VOXELIZED",
+            method(Some(GridMethod::HybridDirectVoxelized)),
+        ),
+        ("M_LOD", method(Some(GridMethod::LodHierarchy))),
+        (
+            "CRITERION_PER_SAMPLE",
+            U32(BlockCriterion::PerSample as u32),
+        ),
+        ("CRITERION_GRID", U32(BlockCriterion::Grid as u32)),
+        ("INV_INSIDE", U32(inversion::InversionStatus::Inside as u32)),
+        (
+            "INV_OUTSIDE",
+            U32(inversion::InversionStatus::Outside as u32),
+        ),
+        (
+            "INV_NOT_CONVERGED",
+            U32(inversion::InversionStatus::NotConverged as u32),
+        ),
+        ("STATIONARY_RATIO", F32(inversion::STATIONARY_RATIO as f32)),
+        ("MAX_ORDER", U32(isovox_core::knots::MAX_ORDER as u32)),
+        (
+            "COEF_TEXELS_WIDTH",
+            U32(gpu_types::COEF_TEXELS_WIDTH as u32),
+        ),
+        (
+            "FACE_TEXELS_WIDTH",
+            U32(gpu_types::FACE_TEXELS_WIDTH as u32),
+        ),
+        ("PATCH_TEXELS", U32(gpu_types::PATCH_TEXELS as u32)),
+    ]
 }

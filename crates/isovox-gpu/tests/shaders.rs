@@ -237,6 +237,11 @@ fn foldable_conditions(src: &str, module: &naga::Module) -> Vec<(u32, &'static s
         let mut changed = false;
         let mut found = Vec::new();
         for &(h, f) in &functions {
+            // A function no entry point of this module calls is analysed in the modules that
+            // call it (a stage's module composed alone has no kernel).
+            if h.is_some_and(|h| !args.contains_key(&h)) {
+                continue;
+            }
             let own = match h {
                 None => vec![VARYING; f.arguments.len()],
                 Some(h) => args.get(&h).cloned().unwrap_or(vec![0; f.arguments.len()]),
@@ -256,7 +261,10 @@ fn foldable_conditions(src: &str, module: &naga::Module) -> Vec<(u32, &'static s
                     .map(|(span, what)| (span.location(src).line_number, what, name.clone())),
             );
             for (callee, srcs) in calls {
-                let entry = args.entry(callee).or_insert_with(|| vec![0; srcs.len()]);
+                let entry = args.entry(callee).or_insert_with(|| {
+                    changed = true;
+                    vec![0; srcs.len()]
+                });
                 for (a, s) in entry.iter_mut().zip(srcs) {
                     changed |= *a | s != *a;
                     *a |= s;

@@ -1,0 +1,391 @@
+// The march loop per segment, `march_pixels`: every method's samples front to back, in chunks.
+
+//#import spline
+//#import raycast
+//#import clip
+//#import interpolation
+//#import shading
+//#import composite
+//#import preintegration
+//#import empty_space
+//#import grid_sample
+//#import lod
+
+// A ray's marching state between chunks. The march kernel runs in chunks of `mp.chunk_samples`
+// samples per ray, resumed from here, because lavapipe ends every loop of an invocation after 65535
+// iterations in all (gallivm's LP_MAX_TGSI_LOOP_ITERATIONS, shared by all loops): a ray of a few
+// hundred samples would otherwise stop short, silently.
+struct MarchState {
+    // accumulated colour and opacity
+    rgb: vec3<f32>,
+    alpha: f32,
+    // the parameter of the last spline sample, and the previous sample's field value
+    param: vec3<f32>,
+    s_prev: f32,
+    // the previous sample's point, and 1 if there is one (grid methods)
+    x_prev: vec3<f32>,
+    have_prev: f32,
+    // the segment, the sample's index in it, the ray's samples, MS_* flags
+    seg: u32,
+    sample_index: u32,
+    samples: u32,
+    flags: u32,
+    // the ray's spline and grid samples, the grid level in use, the coarsest level used (grid
+    // methods)
+    spline_samples: u32,
+    grid_samples: u32,
+    level: u32,
+    max_level: u32,
+    // the previous sample's lighting (SHADING) and slope along the ray (HERMITE)
+    light_prev: vec2<f32>,
+    slope_prev: f32,
+}
+
+@group(1) @binding(9) var<storage, read_write> march_state: array<MarchState>;
+// Rays that paused at the end of their chunk (cleared by the host before the last chunk it
+// checks).
+@group(1) @binding(10) var<storage, read_write> active_rays: atomic<u32>;
+
+const MS_CAPPED: u32 = 1u;
+const MS_DONE: u32 = 2u;
+const MS_AFTER_GRID: u32 = 4u;
+
+// The state a chunk starts from: the last chunk's; the host clears the buffer at the start of
+// a frame, and a zero state is a ray before its first sample.
+fn resume_state(slot: u32) -> MarchState {
+    return march_state[slot];
+}
+
+fn length_of(v: vec3<f32>) -> f32 {
+    return length(v);
+}
+
+// The thin method without cut faces, shading or Hermite slopes takes the spline only at the in
+// and out points and needs only the field there: no evaluation of phi in its kernel. Set by the
+// host (raycast/pipelines.rs `MarchVariant::boundary_points_only`).
+override BOUNDARY_POINTS_ONLY: bool = false;
+
+@compute @workgroup_size(16, 16)
+fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
+    let gid = tile_pixel(wg.x, lid.xy);
+    let w = u32(view.width);
+    let h = u32(view.height);
+    if gid.x >= w || gid.y >= h {
+        return;
+    }
+    let pixel = gid.x + w * gid.y;
+    // The band's own index of the pixel: segments and march states are kept per band.
+    let slot = pixel - mp.band_first_pixel;
+    let d = pixel_ray(gid.x, gid.y);
+    let step = mp.step;
+    let early = mp.early_alpha;
+    let voxelized = METHOD == M_VOXELIZED;
+    // The voxelized method has one span, the grid box; the others the paired segments.
+    var n_segs = seg_info[pixel].segments;
+    let clip = clip_interval(view.eye, d);
+    var box = vec2<f32>(0.0);
+    if voxelized {
+        box = clip_span(ray_grid_box(view.eye, d), clip);
+        n_segs = select(0u, 1u, box.x < box.y);
+    }
+    // Resume the ray where its last chunk paused (or start it).
+    let st = resume_state(slot);
+    if (st.flags & MS_DONE) != 0u {
+        return;
+    }
+    var acc: Accum;
+    acc.rgb = st.rgb;
+    acc.alpha = st.alpha;
+    var samples = st.samples;
+    var spline_samples = st.spline_samples;
+    var grid_samples = st.grid_samples;
+    var capped = st.flags & MS_CAPPED;
+    var seg = st.seg;
+    var i = st.sample_index;
+    var p = st.param;
+    var x_prev = st.x_prev;
+    var s_prev = st.s_prev;
+    var light_prev = st.light_prev;
+    var slope_prev = st.slope_prev;
+    var have_prev = st.have_prev != 0.0;
+    var b = 0u;
+    var span = vec2<f32>(0.0);
+    var uvw_out = vec3<f32>(0.0);
+    // BOUNDARY_POINTS_ONLY: the field at the segment's in and out points (`segment_fields`).
+    var s_in = 0.0;
+    var s_out = 0.0;
+    // The segment ends on a clipping plane (a Newton sample there, not its out point).
+    var cut_out = false;
+    if i > 0u {
+        if voxelized {
+            span = box;
+        } else {
+            let sg = segments[slot * MAX_SEGMENTS + seg];
+            span = clip_span(vec2<f32>(sg.lambda_in, sg.lambda_out), clip);
+            cut_out = span.y < sg.lambda_out;
+            b = u32(sg.block);
+            uvw_out = sg.uvw_out;
+            s_out = sg.field_out;
+        }
+    }
+    // Hybrids and LOD: the grid level in use (0 = spline); thick: the last sample was a grid one.
+    var level = st.level;
+    if samples == 0u {
+        level = select(0u, 1u, METHOD == M_VOXELIZED || METHOD == M_THIN || METHOD == M_THICK);
+    }
+    var after_grid = (st.flags & MS_AFTER_GRID) != 0u;
+    var max_level = st.max_level;
+    let budget = samples + mp.chunk_samples;
+    var paused = false;
+    // This segment starts on a clipping plane.
+    var cut_in = false;
+    // One flat loop, one sample an iteration, with one spline site (Newton, or no iteration at a
+    // segment's in and out points) and one grid site: lavapipe runs every instruction of the
+    // body for every iteration, so each extra call site would cost every sample.
+    loop {
+        if seg >= n_segs || acc.alpha >= early {
+            break;
+        }
+        if samples >= mp.max_samples {
+            capped = 1u;
+            break;
+        }
+        if samples >= budget {
+            paused = true;
+            break;
+        }
+        if i == 0u {
+            if voxelized {
+                // The grid box has no in point from the spline: start at its first sample.
+                span = box;
+                have_prev = false;
+                i = 1u;
+            } else {
+                let sg = segments[slot * MAX_SEGMENTS + seg];
+                span = clip_span(vec2<f32>(sg.lambda_in, sg.lambda_out), clip);
+                cut_in = span.x > sg.lambda_in;
+                cut_out = span.y < sg.lambda_out;
+                b = u32(sg.block);
+                p = sg.uvw_in;
+                uvw_out = sg.uvw_out;
+                s_in = sg.field_in;
+                s_out = sg.field_out;
+                have_prev = false;
+                after_grid = false;
+                if CLIP_PLANES > 0u && !(span.x <= span.y) {
+                    // Clipped away.
+                    seg += 1u;
+                    continue;
+                }
+            }
+        }
+        let first = i == 0u;
+        let along = f32(i) * step;
+        let last = !first && along >= span.y - span.x;
+        let g = view.eye + (span.x + min(along, span.y - span.x)) * d;
+        // Which source this sample uses: 0 = spline (Newton), l >= 1 = grid level l - 1.
+        var use_level = 0u;
+        if first {
+            use_level = 0u;
+        } else if METHOD == M_HYBRID_THIN || METHOD == M_HYBRID_THICK || METHOD == M_HYBRID_VOXELIZED {
+            if level == 0u {
+                // Per block where its bounds decide it, else per sample.
+                let decided = tile_patches[mp.criteria_at + b];
+                if decided == CRITERION_GRID || (decided == CRITERION_PER_SAMPLE && pixel_radius(g) > voxel_diagonal(0u)) {
+                    level = 1u;
+                }
+            }
+            use_level = level;
+        } else if METHOD == M_LOD {
+            level = lod_level(g, level);
+            use_level = level;
+        } else if METHOD != M_DIRECT {
+            use_level = 1u;
+        }
+        // The in and out points are the spline's for every method but the voxelized ones (once
+        // on the grid).
+        let spline_out = last && !voxelized && !cut_out
+            && !(METHOD == M_HYBRID_VOXELIZED && use_level > 0u);
+        let boundary = first || spline_out;
+        var x = g;
+        var s = 0.0;
+        var light = vec2<f32>(1.0, 0.0);
+        // The field's derivative along the ray (HERMITE).
+        var slope = 0.0;
+        var valid = true;
+        // (Never for the voxelized method: with METHOD a constant its kernel then carries no
+        // spline code, whose texel fetches would cost it even untaken.)
+        var spline = !voxelized && (boundary || use_level == 0u);
+        // Thick: a spline sample where the grid has no data.
+        var fallback = false;
+        if METHOD != M_DIRECT && !spline {
+            var gs = grid_sample(g, use_level - 1u);
+            // The hierarchy: a coarse sample that touches the boundary is invalid; finer levels
+            // are tried before the spline (they are pixel-accurate here as well).
+            if METHOD == M_LOD {
+                while gs.y == 0.0 && use_level > 1u {
+                    use_level -= 1u;
+                    gs = grid_sample(g, use_level - 1u);
+                }
+            }
+            if gs.y > 0.0 {
+                s = gs.x;
+                if SHADING || HERMITE {
+                    let grad = grid_gradient(g, gs.x, use_level - 1u);
+                    if SHADING {
+                        light = light_of(grad, d);
+                    }
+                    slope = dot(grad, d);
+                }
+                grid_samples += 1u;
+                after_grid = true;
+                max_level = max(max_level, use_level);
+            } else if METHOD == M_THICK || METHOD == M_HYBRID_THICK || METHOD == M_LOD {
+                spline = true;
+                fallback = true;
+            } else {
+                // Thin and voxelized: skip; the distance joins the next valid sample's interval.
+                valid = false;
+            }
+        }
+        if spline {
+            // Newton from the last spline parameter (cap, tolerance, pixel-frustum stop); after
+            // grid samples (thick) with 16 iterations and no frustum stop (thesis 5.2.1); at the
+            // in and out points no iteration: the point of the known parameter.
+            var iters = mp.newton_iters;
+            var frustum = select(0.0, pixel_radius(g), mp.frustum_stop != 0u);
+            if fallback && after_grid {
+                iters = 16u;
+                frustum = 0.0;
+            }
+            if first && cut_in {
+                // A cut face: Newton from the boundary's parameter onto the plane.
+                iters = CUT_NEWTON_ITERS;
+                frustum = 0.0;
+            } else if boundary {
+                iters = 0u;
+            }
+            let seed = select(p, uvw_out, spline_out);
+            // The parameter whose field the sample shows, and the map's Jacobian there.
+            var field_p = seed;
+            var jac = mat3x3<f32>();
+            if BOUNDARY_POINTS_ONLY {
+                // Thin: a spline sample is an in or out point, whose parameter pass 1 found and
+                // whose point is the hit (x = g); without a gradient nothing needs phi there,
+                // and `segment_fields` evaluated the field there.
+                p = seed;
+            } else {
+                let inv = invert_newton(blocks[b].geometry, g, seed, iters, max(mp.newton_tol, frustum), 4u);
+                p = inv.uvw;
+                // An in or out point (no iteration) is its hit, as with BOUNDARY_POINTS_ONLY.
+                x = select(inv.point, g, boundary && !(first && cut_in));
+                jac = inv.jac;
+                field_p = p;
+                if frustum > 0.0 && !spline_out && inv.status == INV_INSIDE {
+                    // Stopped at the pixel frustum: the field one unchecked Newton step closer to
+                    // g (not at the in point: its parameter is the boundary's), the next sample
+                    // seeded one step ahead (raycast.rs `sample_newton`, `march_segment`).
+                    let r = refine_parameter(blocks[b].geometry, g, mp.step * d, inv);
+                    if !boundary {
+                        // The refined sample is g's: its field and its interval's end (Newton's
+                        // point may lag up to the radius behind, a whole step where the seed is
+                        // a step away and the radius larger).
+                        field_p = r.field;
+                        x = g;
+                    }
+                    p = r.next_seed;
+                }
+            }
+            if BOUNDARY_POINTS_ONLY {
+                s = select(s_in, s_out, spline_out);
+            } else if SHADING || HERMITE {
+                let fg = shown_field_grad(blocks[b], field_p);
+                s = fg.x;
+                let grad = world_gradient(jac, fg.yzw);
+                if SHADING {
+                    light = light_of(grad, d);
+                }
+                slope = dot(grad, d);
+            } else {
+                s = shown_field(blocks[b], field_p);
+            }
+            spline_samples += 1u;
+            after_grid = false;
+        }
+        if HERMITE && !(abs(slope) < 3.4e38) {
+            // A singular Jacobian's overflow: no slope rather than a non-finite scalar.
+            slope = 0.0;
+        }
+        samples += 1u;
+        if valid {
+            if have_prev {
+                let ds = length_of(x - x_prev);
+                if PRE_INTEGRATED {
+                    let lt = 0.5 * (light_prev + light);
+                    let next = composite_segment(acc, preintegrated(s_prev, s), lt, ds);
+                    if next.alpha < mp.early_alpha {
+                        acc = next;
+                    } else {
+                        // The interval where the ray stops: supersampled (mp.feature_size is the
+                        // feature size), so that the sub-step reaching the limit takes the rest.
+                        acc = composite_interval(acc, s_prev, s, slope_prev, slope, light_prev, light, ds);
+                    }
+                } else {
+                    acc = composite_interval(acc, s_prev, s, slope_prev, slope, light_prev, light, ds);
+                }
+            }
+            x_prev = x;
+            s_prev = s;
+            light_prev = light;
+            slope_prev = slope;
+            have_prev = true;
+        }
+        if last {
+            seg += 1u;
+            i = 0u;
+        } else {
+            var next = i + 1u;
+            if SKIP_EMPTY {
+                // How far the sample's point may lie from g: Newton's tolerance (the frustum
+                // radius is added at the brick's exit), or the voxel diagonal of a grid sample
+                // from level 0 (coarser levels do not jump: their diagonal is at least twice
+                // as large, and a dynamic index into the level table costs lavapipe more per
+                // sample than the jump saves).
+                var bound = mp.newton_tol;
+                if !spline {
+                    bound = select(3.4e38, gp.voxel_diagonals[0].x, use_level == 1u);
+                }
+                next = max(next, skip_target(g, d, span, i, bound, valid));
+            }
+            i = next;
+        }
+    }
+    let flags = capped | select(MS_DONE, 0u, paused) | select(0u, MS_AFTER_GRID, after_grid);
+    march_state[slot] = MarchState(
+        acc.rgb,
+        acc.alpha,
+        p,
+        s_prev,
+        x_prev,
+        select(0.0, 1.0, have_prev),
+        seg,
+        i,
+        samples,
+        flags,
+        spline_samples,
+        grid_samples,
+        level,
+        max_level,
+        light_prev,
+        slope_prev,
+    );
+    if paused {
+        atomicAdd(&active_rays, 1u);
+        return;
+    }
+    let truncated = select(STATS_TRUNCATED, 0u, seg >= n_segs || acc.alpha >= early || capped != 0u);
+    let bg = view.background;
+    let rest = 1.0 - acc.alpha;
+    colors[pixel] = vec4<f32>(acc.rgb + rest * bg.rgb, acc.alpha + rest * bg.a);
+    ray_stats[pixel] = vec4<u32>(samples, spline_samples, grid_samples, capped | (max_level << 1u) | truncated);
+}
