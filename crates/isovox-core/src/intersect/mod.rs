@@ -2,9 +2,9 @@
 //!
 //! For every pixel ray the ray-caster needs ALL intersections of the ray with the boundary faces
 //! of every block, refined on the exact spline face, sorted by depth and paired into in/out
-//! segments per block. This module is that pass on the CPU; its WGSL twin (`shaders/intersect.wgsl`)
-//! follows it line for line, so the per-ray code is loop-based with fixed caps, no recursion and no allocation except
-//! the caller's output vectors.
+//! segments per block. This module is that pass on the CPU; its WGSL twin
+//! (`shaders/intersect.wgsl`) follows it line for line, so the per-ray code is loop-based with
+//! fixed caps, no recursion and no allocation except the caller's output vectors.
 //!
 //! The pipeline:
 //! 1. [`PatchSet::new`] (once per model): per block and face the exact face surface
