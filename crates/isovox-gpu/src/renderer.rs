@@ -473,3 +473,52 @@ struct FramePlan {
     exact_levels: bool,
     criterion: CriterionBounds,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_methods_map_to_scene_methods_and_back() {
+        for m in Method::ALL {
+            let kernel = GridMethod::of(m);
+            assert_eq!(kernel.is_some(), m.samples_grid(), "{m}");
+            if let Some(k) = kernel {
+                assert_eq!(k.method(), m);
+                assert!((1..=7).contains(&(k as u32)), "{k:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn params_from_a_scene_take_its_method_settings_and_grid() {
+        let mut scene = Scene::default_scene();
+        let model = scene.load_model().unwrap().model;
+        scene.render.method = Method::HybridDirectThick;
+        scene.render.boundary_layer = false;
+        let p = RenderParams::from_scene(&scene, &model, [40, 30]).unwrap();
+        assert_eq!((p.view.width, p.view.height), (40, 30));
+        assert_eq!(p.method, Method::HybridDirectThick);
+        assert_eq!(
+            p.march,
+            MarchSettings::direct(&scene.render, model.size())
+        );
+        assert_eq!(p.intersect, IntersectOptions::reference(model.size()));
+        assert_eq!(p.background, scene.background);
+        assert_eq!(
+            p.grid,
+            GridRequest {
+                resolution: scene.render.voxel_resolution.dims(),
+                boundary_layer: false,
+                lod_levels: None,
+            }
+        );
+        // The reference marches at half the scene's step with its own settings.
+        scene.render.method = Method::Reference;
+        let p = RenderParams::from_scene(&scene, &model, [40, 30]).unwrap();
+        assert_eq!(
+            p.march,
+            MarchSettings::reference(&scene.render, model.size(), 0.5 * scene.render.step)
+        );
+    }
+}
