@@ -261,7 +261,7 @@ fn thick_reduces_the_thin_artifact_of_case_c_and_the_boundary_layer_removes_most
     let size = s.model().size();
     let reference_params = RenderParams::new(
         s.model(),
-        view.clone(),
+        view,
         MarchSettings::reference(&scene.render, size, 0.5 * scene.render.step),
         tf.clone(),
         scene.background,

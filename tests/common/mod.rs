@@ -45,7 +45,7 @@ impl Gpu {
         background: [f32; 4],
     ) -> Frame {
         let mut renderer = Renderer::new(&self.ctx, Arc::new(model.clone())).unwrap();
-        let params = RenderParams::new(model, view.clone(), *set, tf.clone(), background);
+        let params = RenderParams::new(model, *view, *set, tf.clone(), background);
         renderer.render(&params).unwrap().frame
     }
 }
@@ -120,7 +120,7 @@ impl Setup {
     pub fn params(&self, scene: &Scene, view: &View, tf: &TransferFunction) -> RenderParams {
         let model = self.model();
         let set = MarchSettings::direct(&scene.render, model.size());
-        let mut params = RenderParams::new(model, view.clone(), set, tf.clone(), scene.background);
+        let mut params = RenderParams::new(model, *view, set, tf.clone(), scene.background);
         params.grid.boundary_layer = scene.render.boundary_layer;
         params
     }

@@ -499,10 +499,7 @@ mod tests {
         let p = RenderParams::from_scene(&scene, &model, [40, 30]).unwrap();
         assert_eq!((p.view.width, p.view.height), (40, 30));
         assert_eq!(p.method, Method::HybridDirectThick);
-        assert_eq!(
-            p.march,
-            MarchSettings::direct(&scene.render, model.size())
-        );
+        assert_eq!(p.march, MarchSettings::direct(&scene.render, model.size()));
         assert_eq!(p.intersect, IntersectOptions::reference(model.size()));
         assert_eq!(p.background, scene.background);
         assert_eq!(
