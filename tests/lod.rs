@@ -18,7 +18,7 @@ use isovox::core::raycast::{MarchSettings, View};
 use isovox::core::scene::{Camera, Method, Scene};
 use isovox::core::voxel::GridSpec;
 use isovox::core::{Block, KnotVector, Model, SplineVolume};
-use isovox::gpu::raycast::{Frame, GridMethod};
+use isovox::gpu::raycast::Frame;
 use isovox_eval::delta_e_image;
 
 const ALL_GRID: [Method; 7] = [
@@ -203,7 +203,7 @@ fn every_method_agrees_with_direct_on_the_control_case() {
             ctx,
             gm,
             g,
-            GridMethod::of(m).unwrap(),
+            m,
             &view,
             &set,
             &io,

@@ -31,7 +31,7 @@
 
 use crate::device::{GpuContext, GpuError};
 use crate::model::GpuModel;
-use crate::raycast::{Frame, GridMethod, Raycaster, f32_settings};
+use crate::raycast::{Frame, Raycaster, f32_settings};
 use crate::voxelize::{GridCache, VoxelSource, Voxelizer};
 use isovox_core::Model;
 use isovox_core::intersect::{IntersectOptions, PatchSet};
@@ -290,45 +290,30 @@ impl Renderer {
         let size = self.model.size();
         let (set, iopts) = f32_settings(&params.march, &params.intersect, size);
         let tf = &params.transfer_function;
-        let Some(kernel) = GridMethod::of(params.method) else {
-            let frame = self.raycaster.render_with_progress(
-                &self.ctx,
-                &self.gpu_model,
-                &params.view,
-                &set,
-                &iopts,
-                tf,
-                params.background,
-                &mut |f| progress(Stage::RayCasting, f),
-            )?;
-            return Ok(Rendered {
-                frame,
-                method: params.method,
-                grid: None,
-                criterion: None,
-            });
+        let plan = match params.method.samples_grid().then(|| self.plan(params)) {
+            Some(plan) if plan.levels > 0 => plan,
+            // A spline-only method, or a criterion that never holds: the direct method's
+            // kernel, image for image.
+            other => {
+                let frame = self.raycaster.render_with_progress(
+                    &self.ctx,
+                    &self.gpu_model,
+                    &params.view,
+                    &set,
+                    &iopts,
+                    tf,
+                    params.background,
+                    &mut |f| progress(Stage::RayCasting, f),
+                )?;
+                return Ok(Rendered {
+                    frame,
+                    method: other.as_ref().map_or(params.method, |p| p.method),
+                    grid: None,
+                    criterion: other.map(|p| p.criterion),
+                });
+            }
         };
-        let plan = self.plan(params);
         let criterion = Some(plan.criterion);
-        if plan.levels == 0 {
-            // The criterion never holds: the direct method's kernel, image for image.
-            let frame = self.raycaster.render_with_progress(
-                &self.ctx,
-                &self.gpu_model,
-                &params.view,
-                &set,
-                &iopts,
-                tf,
-                params.background,
-                &mut |f| progress(Stage::RayCasting, f),
-            )?;
-            return Ok(Rendered {
-                frame,
-                method: plan.method,
-                grid: None,
-                criterion,
-            });
-        }
         let voxelizer = match self.voxelizer.take() {
             Some(v) => v,
             None => Voxelizer::new(&self.ctx, &self.gpu_model)?,
@@ -367,7 +352,7 @@ impl Renderer {
             &self.ctx,
             &self.gpu_model,
             grid,
-            kernel,
+            params.method,
             &params.view,
             &set,
             &iopts,
@@ -477,18 +462,6 @@ struct FramePlan {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn grid_methods_map_to_scene_methods_and_back() {
-        for m in Method::ALL {
-            let kernel = GridMethod::of(m);
-            assert_eq!(kernel.is_some(), m.samples_grid(), "{m}");
-            if let Some(k) = kernel {
-                assert_eq!(k.method(), m);
-                assert!((1..=7).contains(&(k as u32)), "{k:?}");
-            }
-        }
-    }
 
     #[test]
     fn params_from_a_scene_take_its_method_settings_and_grid() {

@@ -126,10 +126,11 @@ pub enum SharedValue {
 /// the shader computes with): `tests/layouts.rs` compares them with naga's values.
 #[doc(hidden)]
 pub fn shared_constants() -> Vec<(&'static str, SharedValue)> {
-    use crate::raycast::{BlockCriterion, GridMethod};
+    use crate::raycast::{BlockCriterion, kernel_id};
     use SharedValue::{F32, U32};
+    use isovox_core::scene::Method;
     use isovox_core::{empty_space, gpu_types, intersect, inversion, raycast};
-    let method = |m: Option<GridMethod>| U32(m.map_or(0, |m| m as u32));
+    let method = |m: Method| U32(kernel_id(m));
     vec![
         ("MAX_SEGMENTS", U32(crate::raycast::MAX_SEGMENTS as u32)),
         ("MAX_STARTS", U32(crate::raycast::MAX_STARTS as u32)),
@@ -167,20 +168,14 @@ pub fn shared_constants() -> Vec<(&'static str, SharedValue)> {
         ("EMPTY_NO_MATERIAL", U32(empty_space::FLAG_NO_MATERIAL)),
         ("EMPTY_TRANSPARENT", U32(empty_space::FLAG_TRANSPARENT)),
         ("EMPTY_RUN_BRICKS", U32(empty_space::MAX_RUN_BRICKS)),
-        ("M_DIRECT", method(None)),
-        ("M_VOXELIZED", method(Some(GridMethod::Voxelized))),
-        ("M_THIN", method(Some(GridMethod::ThinBoundaryAccurate))),
-        ("M_THICK", method(Some(GridMethod::ThickBoundaryAccurate))),
-        ("M_HYBRID_THIN", method(Some(GridMethod::HybridDirectThin))),
-        (
-            "M_HYBRID_THICK",
-            method(Some(GridMethod::HybridDirectThick)),
-        ),
-        (
-            "M_HYBRID_VOXELIZED",
-            method(Some(GridMethod::HybridDirectVoxelized)),
-        ),
-        ("M_LOD", method(Some(GridMethod::LodHierarchy))),
+        ("M_DIRECT", method(Method::Direct)),
+        ("M_VOXELIZED", method(Method::Voxelized)),
+        ("M_THIN", method(Method::ThinBoundaryAccurate)),
+        ("M_THICK", method(Method::ThickBoundaryAccurate)),
+        ("M_HYBRID_THIN", method(Method::HybridDirectThin)),
+        ("M_HYBRID_THICK", method(Method::HybridDirectThick)),
+        ("M_HYBRID_VOXELIZED", method(Method::HybridDirectVoxelized)),
+        ("M_LOD", method(Method::LodHierarchy)),
         (
             "CRITERION_PER_SAMPLE",
             U32(BlockCriterion::PerSample as u32),

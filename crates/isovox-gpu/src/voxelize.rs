@@ -694,7 +694,7 @@ impl VoxelGrid {
 /// The grids a renderer keeps between frames: rebuilt only when a grid itself changes (its
 /// resolution or box, or more mip levels are needed), never for a new transfer function or
 /// camera (post-classification: the grid holds field values). At most one grid of each kind,
-/// with the boundary layer and without ([`crate::raycast::GridMethod::takes_boundary_layer`]),
+/// with the boundary layer and without ([`Method::takes_boundary_layer`](isovox_core::scene::Method::takes_boundary_layer)),
 /// so that a run over all methods builds each kind once.
 #[derive(Debug, Default)]
 pub struct GridCache {

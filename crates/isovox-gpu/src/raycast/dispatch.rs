@@ -2,13 +2,14 @@
 //! march in chunks of [`chunk_samples`] samples per ray until no ray paused, and the estimate of
 //! those chunks.
 
+use super::BAND_ROWS;
 use super::params::MarchParams;
 use super::resources::FrameBuffers;
 use super::timestamps::{FrameTimer, Phase};
-use super::{BAND_ROWS, GridMethod};
 use crate::device::{GpuContext, GpuError};
 use crate::model::{GpuFaces, GpuModel};
 use isovox_core::raycast::MarchSettings;
+use isovox_core::scene::Method;
 
 /// March dispatches per submission after a band's first (which marches one chunk), while rays
 /// remain; each submission then reads back the paused count. One chunk first: an empty dispatch
@@ -45,7 +46,7 @@ pub fn chunk_samples(
     ctx: &GpuContext,
     set: &MarchSettings,
     spline_order: u32,
-    method: Option<GridMethod>,
+    method: Option<Method>,
     clip_planes: u32,
     skipping: bool,
     boundary_points_only: bool,
@@ -72,9 +73,9 @@ pub fn chunk_samples(
         0
     };
     let newton = match method {
-        Some(GridMethod::Voxelized) => None,
+        Some(Method::Voxelized) => None,
         _ if boundary_points_only => None,
-        Some(GridMethod::ThinBoundaryAccurate) => Some(cut),
+        Some(Method::ThinBoundaryAccurate) => Some(cut),
         _ => Some(set.newton_iters),
     };
     let evals = newton.map_or(0, |iters| iters + 6 + shading);

@@ -19,14 +19,14 @@ mod timestamps;
 
 pub use dispatch::chunk_samples;
 pub use frame::{Frame, PassSeconds};
-pub use method::{BlockCriterion, GridMethod};
+pub use method::{BlockCriterion, kernel_id};
 
 use crate::device::{GpuContext, GpuError};
 use crate::model::{GpuFaces, GpuModel};
 use crate::voxelize::VoxelGrid;
 use isovox_core::intersect::IntersectOptions;
 use isovox_core::raycast::{MarchSettings, TileLists, View};
-use isovox_core::scene::TransferFunction;
+use isovox_core::scene::{Method, TransferFunction};
 use params::{ListOffsets, MarchParams, ViewParams};
 use resources::{FrameInputs, PreTable};
 
@@ -89,7 +89,7 @@ pub struct Raycaster {
     constants: Vec<(&'static str, f64)>,
     /// Interpolate the grid by hand even where the sampler could (tests the fallback path).
     pub manual_filtering: bool,
-    /// Decide the criterion per frame where its bounds decide it ([`GridMethod::specialised`]);
+    /// Decide the criterion per frame where its bounds decide it ([`Method::specialised`]);
     /// off: test it per sample always (tests compare the two).
     pub specialise: bool,
     /// `march_pixels` per `MarchVariant`, specialised on first use.
@@ -111,7 +111,7 @@ pub struct Raycaster {
 /// What a frame runs, decided before anything is created on the device.
 struct FramePlan<'a> {
     /// The grid and the method the frame runs on it (`None`: the direct method).
-    grid: Option<(&'a VoxelGrid, GridMethod)>,
+    grid: Option<(&'a VoxelGrid, Method)>,
     /// Per block, how a hybrid decides its samples' criterion.
     criteria: Vec<BlockCriterion>,
     /// The bricks the frame skips (`None`: it skips nothing).
@@ -215,14 +215,15 @@ impl Raycaster {
         })
     }
 
-    /// Renders one frame with a grid method (level of detail) on `grid`.
+    /// Renders one frame with `method` on `grid` (a method that samples no grid, the direct or
+    /// the reference method, renders as [`Raycaster::render`] does).
     #[allow(clippy::too_many_arguments)]
     pub fn render_grid(
         &self,
         ctx: &GpuContext,
         model: &GpuModel,
         grid: &VoxelGrid,
-        method: GridMethod,
+        method: Method,
         view: &View,
         set: &MarchSettings,
         iopts: &IntersectOptions,
@@ -281,7 +282,7 @@ impl Raycaster {
         &self,
         ctx: &GpuContext,
         model: &GpuModel,
-        grid: Option<(&VoxelGrid, GridMethod)>,
+        grid: Option<(&VoxelGrid, Method)>,
         view: &View,
         set: &MarchSettings,
         iopts: &IntersectOptions,
@@ -379,7 +380,7 @@ impl Raycaster {
         ctx: &GpuContext,
         model: &GpuModel,
         faces: &GpuFaces,
-        grid: Option<(&'a VoxelGrid, GridMethod)>,
+        grid: Option<(&'a VoxelGrid, Method)>,
         view: &View,
         set: &MarchSettings,
         tf: &TransferFunction,
@@ -395,14 +396,16 @@ impl Raycaster {
                 ),
             });
         }
+        // The method the frame runs: a hybrid or the hierarchy whose criterion never holds is the
+        // direct method (no grid), one whose criterion always holds its grid method.
         let grid = match grid {
             Some((g, m)) if self.specialise => {
                 let radius = faces.radius_bounds(view);
-                m.specialised(radius, g.spec.voxel_diagonal(0))
-                    .map(|m| (g, m))
+                Some((g, m.specialised(radius, g.spec.voxel_diagonal(0))))
             }
             other => other,
-        };
+        }
+        .filter(|(_, m)| m.samples_grid());
         // A hybrid still testing per sample: per block where the block's bounds decide it.
         let criteria: Vec<BlockCriterion> = match grid {
             Some((g, m)) if self.specialise => {

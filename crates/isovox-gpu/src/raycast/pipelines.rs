@@ -2,17 +2,19 @@
 //! first need) and the `march_pixels` variants, one per combination of override constants a
 //! scene asks for ([`MarchVariant`]), each built on first use.
 
-use super::{GridMethod, Raycaster};
+use super::Raycaster;
+use super::method::kernel_id;
 use crate::device::{GpuContext, GpuError};
 use crate::model::{storage_entry, uniform_entry};
 use isovox_core::raycast::MarchSettings;
+use isovox_core::scene::Method;
 use isovox_core::scene::ScalarInterpolation;
 
 /// What a `march_pixels` pipeline is specialised for (its override constants): only the
 /// scene's method and effects are compiled in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub(super) struct MarchVariant {
-    /// `METHOD`: 0 the direct method, else a [`GridMethod`].
+    /// `METHOD`: 0 the direct method, else the grid method's [`kernel_id`].
     method: u32,
     /// `GRID_FILTERABLE` off even where the sampler filters.
     manual_filtering: bool,
@@ -36,7 +38,7 @@ impl MarchVariant {
     /// samples the spline only at the in and out points, where pass 1 found the parameter, and
     /// needs only the field there, which `segment_fields` evaluates after pass 1.
     pub fn boundary_points_only(&self) -> bool {
-        self.method == GridMethod::ThinBoundaryAccurate as u32
+        self.method == kernel_id(Method::ThinBoundaryAccurate)
             && self.clip_planes == 0
             && !self.shading
             && !self.hermite
@@ -89,11 +91,11 @@ impl Raycaster {
     pub(super) fn march_pipeline(
         &self,
         ctx: &GpuContext,
-        method: Option<GridMethod>,
+        method: Option<Method>,
         set: &MarchSettings,
         skip_empty: bool,
     ) -> Result<(wgpu::ComputePipeline, MarchVariant), GpuError> {
-        let method = method.map_or(0, |m| m as u32);
+        let method = method.map_or(0, kernel_id);
         let mut map = self
             .march_pipelines
             .lock()
