@@ -1,0 +1,366 @@
+//! The march along a ray's segments, front to back (the direct method; the grid methods in
+//! [`super::grid_march`]): every ideal sample `g_i = g_in + i ds` of a segment (eq. 3.1) is
+//! inverted by Newton from the seed the previous sample predicted, stopping at the iteration
+//! cap, the tolerance, or (interactive) once `phi(p_i)` lies inside the pixel frustum; the
+//! scalar there is classified by the transfer function and composited over the real distance
+//! between the approximated sample points; the out intersection's scalar ends the segment.
+
+use super::clip::clip_span;
+use super::composite::Accum;
+use super::shading::{light_of, world_gradient};
+use super::{MarchSettings, View};
+use crate::empty_space::EmptyBricks;
+use crate::intersect::{
+    Hit, IntersectOptions, PatchSet, Segment, StartPoint, intersect_ray, pair_segments,
+};
+use crate::inversion::InversionOptions;
+use crate::model::Model;
+use crate::preintegration::PreIntegrated;
+use crate::scene::{ScalarInterpolation, TransferFunction};
+use crate::voxel::shown_field;
+use glam::DVec3;
+
+/// What a sample gives the compositing: the field value, its lighting (`[1, 0]`, unlit, without
+/// shading) and the field's derivative along the ray (0 unless the interpolation is Hermite).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct FieldSample {
+    s: f64,
+    light: [f64; 2],
+    slope: f64,
+}
+
+/// The spline sample at parameter `p` of `block`: the gradient only where shading or Hermite
+/// interpolation needs it, through the map's Jacobian `jac` (Newton's, where a Newton run gave
+/// the sample; `None`: the Jacobian at `p`).
+fn field_sample(
+    model: &Model,
+    block: usize,
+    p: [f64; 3],
+    jac: Option<glam::DMat3>,
+    dir: DVec3,
+    set: &MarchSettings,
+) -> FieldSample {
+    let hermite = set.interpolation == ScalarInterpolation::CubicHermite;
+    if set.shading.is_none() && !hermite {
+        return FieldSample {
+            s: shown_field(model, block, p),
+            light: [1.0, 0.0],
+            slope: 0.0,
+        };
+    }
+    let (s, g) = crate::voxel::shown_field_gradient(model, block, p);
+    let j = jac.unwrap_or_else(|| model.blocks[block].geometry.point_jacobian(p).1);
+    let grad = world_gradient(j, g);
+    let slope = grad.dot(dir);
+    FieldSample {
+        s,
+        light: set
+            .shading
+            .map_or([1.0, 0.0], |sh| light_of(&sh, grad, dir)),
+        // A singular Jacobian's overflow: no slope rather than a non-finite scalar.
+        slope: if hermite && slope.is_finite() {
+            slope
+        } else {
+            0.0
+        },
+    }
+}
+
+/// Newton iterations for a sample at a cut face (a segment's in point moved onto a clipping
+/// plane): from the boundary's parameter, with no frustum stop (as after grid samples, thesis
+/// 5.2.1).
+pub const CUT_NEWTON_ITERS: u32 = 16;
+
+/// Per-ray statistics.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RayStats {
+    /// Samples taken (spline evaluations of rho, intersections included).
+    pub samples: u32,
+    /// Samples taken from the spline model (for the hybrid ratio; all of them for `direct`).
+    pub spline_samples: u32,
+    /// Samples taken from the voxel grid.
+    pub grid_samples: u32,
+    /// The coarsest level a grid sample came from (0: none; `l >= 1`: grid mip `l - 1`).
+    pub max_level: u32,
+    /// The ray hit `max_samples`.
+    pub capped: bool,
+    /// Hits that could not be paired.
+    pub unpaired: u32,
+}
+
+/// What Newton gives one ray sample: the parameter whose field the sample shows, the sample's
+/// point (the ideal point `g` where the parameter was refined onto it, else `phi` of Newton's
+/// last iterate, whose distance to `g` Newton verified), and the seed for the next sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NewtonSample {
+    pub field: [f64; 3],
+    pub point: DVec3,
+    /// The Jacobian at Newton's last iterate (the sample's world gradient uses it).
+    pub jac: glam::DMat3,
+    pub next_seed: [f64; 3],
+}
+
+/// Newton for one ray sample: from `seed`, towards `g`, with the direct method's three stops
+/// (cap, tolerance, and `phi(p)` inside the pixel frustum: within its radius `frustum` of the
+/// ideal point; 0 disables it). It is [`crate::inversion::invert`] (damped, clamped, 4 halvings)
+/// with the larger of the two distances as its tolerance. Where the frustum stop is on
+/// (`frustum > 0`) and Newton converged, one unchecked step more, [`crate::inversion::refine`]:
+/// the field is read within O(radius^2) of `g` rather than anywhere in the pixel's cross-section,
+/// and the next sample, `ahead` further on, is seeded where the step predicts it (one 3x3 solve
+/// each; march.wgsl: the same rule). Otherwise both are Newton's parameter.
+#[allow(clippy::too_many_arguments)]
+pub fn sample_newton(
+    model: &Model,
+    block: usize,
+    g: DVec3,
+    seed: [f64; 3],
+    iters: u32,
+    tol: f64,
+    frustum: f64,
+    ahead: DVec3,
+) -> NewtonSample {
+    let vol = &model.blocks[block].geometry;
+    let stop = tol.max(frustum);
+    let opts = InversionOptions {
+        max_iters: iters,
+        tol: stop,
+        max_halvings: 4,
+        stop_at_stationary: true,
+    };
+    let inv = crate::inversion::invert(vol, g, seed, &opts);
+    // Refined, the sample is g's: its field and its interval's end (Newton's point may lag up
+    // to the radius behind: a whole step where the seed is a step away and the radius larger).
+    let (field, point, next_seed) =
+        if frustum > 0.0 && inv.status == crate::inversion::InversionStatus::Inside {
+            let (field, next_seed) = crate::inversion::refine(vol, g, ahead, &inv);
+            (field, g, next_seed)
+        } else {
+            (inv.uvw, inv.point, inv.uvw)
+        };
+    NewtonSample {
+        field,
+        point,
+        jac: inv.jac,
+        next_seed,
+    }
+}
+
+/// Marches one segment of `block` and composites it into `acc`.
+pub fn march_segment(
+    model: &Model,
+    tf: &TransferFunction,
+    view: &View,
+    dir: DVec3,
+    seg: &Segment,
+    set: &MarchSettings,
+    skip: Option<&EmptyBricks>,
+    pre: Option<&PreIntegrated>,
+    acc: &mut Accum,
+    stats: &mut RayStats,
+) {
+    let b = seg.block as usize;
+    let geo = &model.blocks[b].geometry;
+    // The part of the segment the clipping planes keep; a cut face starts (or ends) it with a
+    // Newton sample on the plane.
+    let clip = set.clip.interval(view.eye, dir);
+    let (l_in, l_out) = clip_span(seg.lambda_in, seg.lambda_out, clip);
+    if l_in > l_out || l_in.is_nan() || l_out.is_nan() {
+        return;
+    }
+    let (cut_in, cut_out) = (l_in > seg.lambda_in, l_out < seg.lambda_out);
+    let length = l_out - l_in;
+    let g_in = view.eye + l_in * dir;
+    // `p`: the in point's parameter (the field there); `seed`: the first Newton run's.
+    let (mut p, mut x_prev, seed) = if cut_in {
+        // A cut face: Newton from the boundary's parameter onto the plane.
+        let ns = sample_newton(
+            model,
+            b,
+            g_in,
+            seg.uvw_in,
+            CUT_NEWTON_ITERS,
+            set.newton_tol,
+            0.0,
+            DVec3::ZERO,
+        );
+        (ns.field, ns.point, ns.field)
+    } else if set.frustum_stop {
+        // The in point: no iteration (its parameter is the boundary's, its point the hit);
+        // Newton's step from it seeds the first sample inside (march.wgsl: the same run with
+        // 0 iterations).
+        let ns = sample_newton(
+            model,
+            b,
+            g_in,
+            seg.uvw_in,
+            0,
+            set.newton_tol,
+            view.pixel_radius(g_in),
+            set.step * dir,
+        );
+        (seg.uvw_in, g_in, ns.next_seed)
+    } else {
+        (seg.uvw_in, geo.point(seg.uvw_in), seg.uvw_in)
+    };
+    let shading = set.shading.is_some();
+    let hermite = set.interpolation == ScalarInterpolation::CubicHermite;
+    // Adaptive supersampling's sub-step, once per segment (0: the fixed count).
+    let delta = if set.adaptive_supersampling {
+        tf.feature_size()
+    } else {
+        0.0
+    };
+    let mut prev = field_sample(model, b, p, None, dir, set);
+    p = seed;
+    stats.samples += 1;
+    stats.spline_samples += 1;
+    // Empty-space skipping: the next lattice index after sample i at g (empty_space.wgsl: the same
+    // rule, `skip_target`).
+    let skip = skip.filter(|_| set.empty_space_skipping && !hermite);
+    // Pre-integration: one table lookup per interval (march.wgsl: `PRE_INTEGRATED`); the
+    // interval where the ray stops is supersampled (adaptive), so that the sub-step that
+    // reaches the limit takes the transparency left, as in every row.
+    let pre = pre.filter(|_| set.pre_integrated());
+    let delta = if pre.is_some() {
+        tf.feature_size()
+    } else {
+        delta
+    };
+    let radius = |x: DVec3| view.pixel_radius(x);
+    let frustum: Option<&dyn Fn(DVec3) -> f64> = if set.frustum_stop {
+        Some(&radius)
+    } else {
+        None
+    };
+    let next = |i: u32, g: DVec3| match skip {
+        Some(eb) => eb
+            .skip_target(
+                g,
+                view.eye,
+                dir,
+                l_in,
+                length,
+                set.step,
+                i,
+                set.newton_tol,
+                true,
+                frustum,
+            )
+            .max(i + 1),
+        None => i + 1,
+    };
+    let mut i = next(0, g_in);
+    loop {
+        if acc.alpha >= set.early_alpha {
+            return;
+        }
+        let along = i as f64 * set.step;
+        let last = along >= length;
+        let g = g_in + along.min(length) * dir;
+        let (x, cur) = if last && !cut_out {
+            // The out point: the hit (interactive; march.wgsl alike), or phi of its parameter.
+            let x = if set.frustum_stop {
+                g
+            } else {
+                geo.point(seg.uvw_out)
+            };
+            (x, field_sample(model, b, seg.uvw_out, None, dir, set))
+        } else {
+            let frustum = if set.frustum_stop {
+                view.pixel_radius(g)
+            } else {
+                0.0
+            };
+            let ns = sample_newton(
+                model,
+                b,
+                g,
+                p,
+                set.newton_iters,
+                set.newton_tol,
+                frustum,
+                set.step * dir,
+            );
+            p = ns.next_seed;
+            (
+                ns.point,
+                field_sample(model, b, ns.field, Some(ns.jac), dir, set),
+            )
+        };
+        stats.samples += 1;
+        stats.spline_samples += 1;
+        let ds = (x - x_prev).length();
+        let looked_up = pre.is_some_and(|table| {
+            acc.add_segment(
+                table.lookup(prev.s, cur.s),
+                shading.then(|| {
+                    let [a, b] = [prev.light, cur.light];
+                    [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])]
+                }),
+                ds,
+                table.length,
+            )
+        });
+        if !looked_up {
+            acc.add_interval(
+                tf,
+                prev.s,
+                cur.s,
+                hermite.then_some([prev.slope, cur.slope]),
+                shading.then_some([prev.light, cur.light]),
+                ds,
+                set.supersampling,
+                delta,
+                set.standard_length,
+            );
+        }
+        if last {
+            return;
+        }
+        if stats.samples >= set.max_samples {
+            stats.capped = true;
+            return;
+        }
+        x_prev = x;
+        prev = cur;
+        i = next(i, g);
+    }
+}
+
+/// Renders one pixel with the direct method (f64): its colour over `background` and statistics.
+pub fn render_pixel(
+    model: &Model,
+    patches: &PatchSet,
+    tf: &TransferFunction,
+    view: &View,
+    px: u32,
+    py: u32,
+    set: &MarchSettings,
+    iopts: &IntersectOptions,
+    background: [f32; 4],
+    starts: &[StartPoint],
+    skip: Option<&EmptyBricks>,
+    pre: Option<&PreIntegrated>,
+    scratch: &mut (Vec<Hit>, Vec<Segment>),
+) -> ([f32; 4], RayStats) {
+    let (origin, dir) = view.ray(px, py);
+    let (hits, segs) = scratch;
+    hits.clear();
+    segs.clear();
+    intersect_ray(patches, origin, dir, iopts, starts, hits);
+    let pair = pair_segments(hits, segs);
+    let mut stats = RayStats {
+        unpaired: pair.unpaired,
+        ..Default::default()
+    };
+    let mut acc = Accum::new(set.early_alpha);
+    for seg in segs.iter() {
+        if acc.alpha >= set.early_alpha || stats.capped {
+            break;
+        }
+        march_segment(
+            model, tf, view, dir, seg, set, skip, pre, &mut acc, &mut stats,
+        );
+    }
+    (acc.over(background), stats)
+}
