@@ -220,6 +220,15 @@ fn check(name: &str, m: GridMethod, p: &Pair, g: &Gates) {
         p.cpu.stats.iter().map(|s| s.max_level).max().unwrap_or(0)
     );
     assert_eq!(p.gpu.non_finite(), 0, "{name} {m:?}: non-finite GPU pixels");
+    // The same decisions: the samples, and how many came from the spline and the grid, within
+    // 0.5% (a decision f32 rounding flips at a threshold changes a few).
+    for k in 0..3 {
+        let (a, b) = (gpu[k] as f64, cpu[k] as f64);
+        assert!(
+            (a - b).abs() <= 0.005 * a.max(b),
+            "{name} {m:?}: sample totals GPU {gpu:?} CPU {cpu:?}"
+        );
+    }
     assert!(
         p.de.mean < g.mean && p.de.max < g.max && over <= g.over_one,
         "{name} {m:?}: GPU against CPU twin: mean dE {} (gate {}), max {} (gate {}), {over} \
@@ -235,10 +244,12 @@ fn check(name: &str, m: GridMethod, p: &Pair, g: &Gates) {
 #[test]
 fn grid_methods_agree_with_the_cpu_twin() {
     let Some(ctx) = context() else { return };
+    // Measured on lavapipe: mean dE at most 0.0003, max 0.45 (case B's hybrid direct/voxelized),
+    // no pixel over dE 1, the same sample counts on both sides.
     let gates = Gates {
-        mean: 0.05,
-        max: 5.0,
-        over_one: 3,
+        mean: 0.01,
+        max: 1.0,
+        over_one: 0,
     };
     for name in ["case_a_switchover.toml", "case_b_far.toml"] {
         let (scene, model, tf) = load(name);
@@ -247,6 +258,15 @@ fn grid_methods_agree_with_the_cpu_twin() {
         for m in ALL_GRID {
             let p = twin.render(&scene, &tf, &view, m);
             check(name, m, &p, &gates);
+            // Every method but the voxelized one samples the spline; the grid everywhere but
+            // where the hybrids and the hierarchy switch over (case A: there too).
+            let (_, cpu) = sample_totals(&p);
+            assert!(cpu[2] > 0, "{name} {m:?}: no grid sample");
+            assert_eq!(
+                cpu[1] > 0,
+                m != GridMethod::Voxelized,
+                "{name} {m:?}: spline samples"
+            );
         }
     }
 }
@@ -267,9 +287,9 @@ fn the_hierarchy_climbs_the_mips_alike() {
         GridMethod::LodHierarchy,
         &p,
         &Gates {
-            mean: 0.05,
-            max: 5.0,
-            over_one: 3,
+            mean: 0.01,
+            max: 1.0,
+            over_one: 0,
         },
     );
 }
@@ -308,6 +328,8 @@ fn the_grid_is_sampled_alike() {
          {max_validity:.3e}, {flips} validity flips",
         at.len()
     );
-    // The field spans about [0, 1]: f32 weights and sums, a few ulps of it.
-    assert!(max_value < 1e-5 && max_validity < 1e-5 && flips == 0);
+    // The sampler's weights have the implementation's sub-texel precision (8 bits on common
+    // hardware: 1/256 of the field's change across a voxel, about 1/48 of its range [0, 1]);
+    // lavapipe measured 6.5e-6.
+    assert!(max_value < 1e-4 && max_validity < 1e-4 && flips == 0);
 }
