@@ -8,7 +8,7 @@
 // 4-6 the hybrids direct/thin, direct/thick, direct/voxelized (per sample, the geometric criterion
 // 0.5 min(eps_w, eps_h) > V_d switches to the grid and stays switched), 7 the LOD hierarchy
 // (level 0 the spline, level l >= 1 mip l - 1 of the grid, each chosen by the same criterion with
-// that level's V_d). The numbers are `GridMethod`'s (crates/isovox-gpu/src/raycast/method.rs).
+// that level's V_d). The numbers are `kernel_id`'s (crates/isovox-gpu/src/raycast/method.rs).
 
 //#import raycast
 //#import grid_sample

@@ -24,37 +24,24 @@ use isovox::core::raycast::{
 };
 use isovox::core::scene::{Method, Scene, TransferFunction};
 use isovox::core::voxel::{CpuGrid, GridSpec, VoxelNewton, voxelize_cpu};
-use isovox::gpu::raycast::{Frame, GridMethod, Raycaster, f32_settings};
+use isovox::gpu::raycast::{Frame, Raycaster, f32_settings};
 use isovox::gpu::voxelize::{VoxelGrid, VoxelizeOptions, Voxelizer};
 use isovox::gpu::{GpuContext, GpuModel};
 use isovox_eval::{DeltaE, RgbaImage, delta_e_image};
 use std::path::PathBuf;
 
-const ALL_GRID: [GridMethod; 7] = [
-    GridMethod::Voxelized,
-    GridMethod::ThinBoundaryAccurate,
-    GridMethod::ThickBoundaryAccurate,
-    GridMethod::HybridDirectThin,
-    GridMethod::HybridDirectThick,
-    GridMethod::HybridDirectVoxelized,
-    GridMethod::LodHierarchy,
+const ALL_GRID: [Method; 7] = [
+    Method::Voxelized,
+    Method::ThinBoundaryAccurate,
+    Method::ThickBoundaryAccurate,
+    Method::HybridDirectThin,
+    Method::HybridDirectThick,
+    Method::HybridDirectVoxelized,
+    Method::LodHierarchy,
 ];
 
 /// The grid of both cases: V_d = 0.0177 over the twisted bar's box (0.284 x 0.284 x 1).
 const RES: [u32; 3] = [48, 48, 64];
-
-/// The scene method of a GPU grid method.
-fn method_of(m: GridMethod) -> Method {
-    match m {
-        GridMethod::Voxelized => Method::Voxelized,
-        GridMethod::ThinBoundaryAccurate => Method::ThinBoundaryAccurate,
-        GridMethod::ThickBoundaryAccurate => Method::ThickBoundaryAccurate,
-        GridMethod::HybridDirectThin => Method::HybridDirectThin,
-        GridMethod::HybridDirectThick => Method::HybridDirectThick,
-        GridMethod::HybridDirectVoxelized => Method::HybridDirectVoxelized,
-        GridMethod::LodHierarchy => Method::LodHierarchy,
-    }
-}
 
 /// The adapter, or `None` (skipped) where there is none; with `CI` set a missing adapter fails.
 fn context() -> Option<GpuContext> {
@@ -121,7 +108,7 @@ impl Twin {
 
     /// `m` on both sides with the scene's interactive settings (the GPU's f32 Newton tolerance
     /// on both, so that both stop Newton alike).
-    fn render(&mut self, scene: &Scene, tf: &TransferFunction, view: &View, m: GridMethod) -> Pair {
+    fn render(&mut self, scene: &Scene, tf: &TransferFunction, view: &View, m: Method) -> Pair {
         let size = self.model.size();
         let io = IntersectOptions::reference(size);
         let (set, io32) = f32_settings(&MarchSettings::direct(&scene.render, size), &io, size);
@@ -146,17 +133,7 @@ impl Twin {
                 &mut |_| {},
             )
             .unwrap();
-        let cpu = render_cpu_grid(
-            &self.model,
-            &cpu_grid,
-            method_of(m),
-            tf,
-            view,
-            &set,
-            &io,
-            bg,
-            2,
-        );
+        let cpu = render_cpu_grid(&self.model, &cpu_grid, m, tf, view, &set, &io, bg, 2);
         let image = |w, h, data: &[[f32; 4]]| {
             RgbaImage {
                 width: w,
@@ -206,7 +183,7 @@ struct Gates {
     over_one: usize,
 }
 
-fn check(name: &str, m: GridMethod, p: &Pair, g: &Gates) {
+fn check(name: &str, m: Method, p: &Pair, g: &Gates) {
     let (gpu, cpu) = sample_totals(p);
     let (max_channel, _) = channel_diff(p, 1.0);
     let over = p.de.count_above(1.0);
@@ -264,7 +241,7 @@ fn grid_methods_agree_with_the_cpu_twin() {
             assert!(cpu[2] > 0, "{name} {m:?}: no grid sample");
             assert_eq!(
                 cpu[1] > 0,
-                m != GridMethod::Voxelized,
+                m != Method::Voxelized,
                 "{name} {m:?}: spline samples"
             );
         }
@@ -278,13 +255,13 @@ fn the_hierarchy_climbs_the_mips_alike() {
     // 32x24: pixel radii about 0.05, above mip 1's diagonal (0.035), below mip 2's (0.071).
     let view = View::with_size(&scene.camera, 32, 24);
     let mut twin = Twin::new(&ctx, model);
-    let p = twin.render(&scene, &tf, &view, GridMethod::LodHierarchy);
+    let p = twin.render(&scene, &tf, &view, Method::LodHierarchy);
     let cpu_level = p.cpu.stats.iter().map(|s| s.max_level).max().unwrap_or(0);
     assert_eq!(cpu_level, 2, "the CPU twin's coarsest level");
     assert_eq!(p.gpu.max_level(), 2, "the GPU's coarsest level");
     check(
         "case_b_far.toml at 32x24",
-        GridMethod::LodHierarchy,
+        Method::LodHierarchy,
         &p,
         &Gates {
             mean: 0.01,
