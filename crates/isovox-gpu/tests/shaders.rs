@@ -35,10 +35,9 @@ fn shared_modules_are_included_once() {
 // variable) makes the shader a candidate for a variant with those values folded in. At every
 // dispatch it then clones the shader, folds the values, optimises, hashes and fetches the
 // compiled variant from its shader cache, and where that cache is cold or disabled it compiles
-// it anew. For the intersection pass that was 10 ms per band on this machine (case B, thin:
-// 31 -> 13 ms a frame), 4.7 s per frame with `MESA_SHADER_CACHE_DISABLE=true`. What a branch
-// decides per scene is an override constant here (a pipeline variant built once); what it
-// decides per frame mixes in a per-invocation value.
+// it anew, at every dispatch (docs/design.md). What a branch decides per scene is an override
+// constant here (a pipeline variant built once); what it decides per frame mixes in a
+// per-invocation value.
 
 /// Where a value comes from: bits of [`UNIFORM`], [`LOCAL`], [`VARYING`]; 0 = constants only.
 type Source = u8;
