@@ -25,7 +25,7 @@ use super::composite::Accum;
 use super::grid_sample::GridLevels;
 use super::march::{CUT_NEWTON_ITERS, RayStats, render_pixel};
 use super::shading::{light_of, world_gradient};
-use super::{CpuImage, MarchSettings, View, round_robin};
+use super::{CpuImage, MarchSettings, View};
 use crate::empty_space::EmptyBricks;
 use crate::intersect::{
     Hit, IntersectOptions, PatchSet, Segment, StartPoint, intersect_ray, pair_segments,
@@ -489,31 +489,9 @@ pub fn render_cpu_grid(
         skip: bricks.as_ref(),
         pre: table.as_ref(),
     };
-    let (w, h) = (view.width, view.height);
-    let mut rgba = vec![[0.0f32; 4]; (w * h) as usize];
-    let mut stats = vec![RayStats::default(); (w * h) as usize];
-    let rows = rgba
-        .chunks_mut(w as usize)
-        .zip(stats.chunks_mut(w as usize))
-        .enumerate();
-    round_robin(
-        rows,
-        threads,
-        || (Vec::new(), Vec::new()),
-        |scratch, (py, (row, st))| {
-            for px in 0..w {
-                let (c, rs) = render_pixel_grid(
-                    &frame, &patches, px, py as u32, iopts, background, &starts, scratch,
-                );
-                row[px as usize] = c;
-                st[px as usize] = rs;
-            }
-        },
-    );
-    CpuImage {
-        width: w,
-        height: h,
-        rgba,
-        stats,
-    }
+    super::render_rows(view, threads, |px, py, scratch| {
+        render_pixel_grid(
+            &frame, &patches, px, py, iopts, background, &starts, scratch,
+        )
+    })
 }

@@ -352,6 +352,25 @@ pub fn render_cpu(
         .pre_integrated()
         .then(|| PreIntegrated::for_settings(tf, set, threads));
     let pre = table.as_ref();
+    render_rows(view, threads, |px, py, scratch| {
+        render_pixel(
+            model, &patches, tf, view, px, py, set, iopts, background, &starts, skip, pre, scratch,
+        )
+    })
+}
+
+/// The image of `view` with each pixel from `pixel(px, py, scratch)`, its rows dealt round-robin
+/// over `threads` threads, each with its own hit and segment lists.
+pub(crate) fn render_rows(
+    view: &View,
+    threads: usize,
+    pixel: impl Fn(
+        u32,
+        u32,
+        &mut (Vec<crate::intersect::Hit>, Vec<crate::intersect::Segment>),
+    ) -> ([f32; 4], RayStats)
+    + Sync,
+) -> CpuImage {
     let (w, h) = (view.width, view.height);
     let mut rgba = vec![[0.0f32; 4]; (w * h) as usize];
     let mut stats = vec![RayStats::default(); (w * h) as usize];
@@ -365,10 +384,7 @@ pub fn render_cpu(
         || (Vec::new(), Vec::new()),
         |scratch, (py, (row, st))| {
             for px in 0..w {
-                let (c, rs) = render_pixel(
-                    model, &patches, tf, view, px, py as u32, set, iopts, background, &starts,
-                    skip, pre, scratch,
-                );
+                let (c, rs) = pixel(px, py as u32, scratch);
                 row[px as usize] = c;
                 st[px as usize] = rs;
             }
