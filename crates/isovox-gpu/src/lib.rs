@@ -11,6 +11,7 @@
 //! WGSL lives in `shaders/` at the workspace root and is composed by [`shader`].
 
 pub mod device;
+pub mod grid_cache;
 pub mod model;
 pub mod probe;
 pub mod raycast;
