@@ -20,6 +20,7 @@
 //! - [`preintegration`]: the pre-integrated transfer function (one table lookup per interval).
 //! - [`lod`]: the level-of-detail policy of the methods (the criterion decided per frame and
 //!   per block, the grid levels a frame needs).
+//! - [`topology`]: the conforming interfaces between blocks and the boundary faces.
 //! - [`builtin`]: the deterministic built-in models (twisted bar, multi-block part, hard cases).
 
 pub mod bezier;
@@ -36,6 +37,7 @@ pub mod model;
 pub mod preintegration;
 pub mod raycast;
 pub mod scene;
+pub mod topology;
 pub mod volume;
 pub mod voxel;
 
