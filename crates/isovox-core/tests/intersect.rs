@@ -63,14 +63,27 @@ struct Setup {
     opts: IntersectOptions,
 }
 
+/// Every face intersected, hits paired per block (the grid methods' pass 1).
 fn setup_model(model: Model) -> Setup {
     let set = PatchSet::new(&model, &PatchOptions::default());
-    let opts = IntersectOptions::reference(model.size());
+    let opts = IntersectOptions {
+        boundary_only: false,
+        ..IntersectOptions::reference(model.size())
+    };
     Setup { model, set, opts }
 }
 
 fn setup(name: &str) -> Setup {
     setup_model(builtin::by_name(name).unwrap())
+}
+
+/// The boundary alone intersected, hits paired per conforming component (the direct method).
+fn setup_union(name: &str) -> Setup {
+    let s = setup(name);
+    Setup {
+        opts: IntersectOptions::reference(s.model.size()),
+        ..s
+    }
 }
 
 /// A random parameter strictly inside a block's domain (1 % away from every face).
@@ -152,17 +165,20 @@ fn check_ray(s: &Setup, origin: DVec3, dir: DVec3, hits: &[Hit], segs: &[Segment
     t.rays += 1;
 }
 
-/// Whether `lambda` lies in a segment of `block` (to `eps`).
-fn covered(segs: &[Segment], block: usize, lambda: f64, eps: f64) -> bool {
+/// Whether `lambda` lies in a segment that holds `block` (to `eps`): one of the block's own, or
+/// one through its component where the boundary alone was intersected.
+fn covered(s: &Setup, segs: &[Segment], block: usize, lambda: f64, eps: f64) -> bool {
+    let key = |b: u32| s.opts.pairing_key(&s.set.topology, b);
     segs.iter().any(|g| {
-        g.block == block as u32 && g.lambda_in - eps <= lambda && lambda <= g.lambda_out + eps
+        key(g.block) == key(block as u32)
+            && g.lambda_in - eps <= lambda
+            && lambda <= g.lambda_out + eps
     })
 }
 
 /// Rays from outside the model through points `x = phi(u)` of a random block (x at lambda = 1):
 /// that block's segments must contain lambda = 1.
-fn aimed_rays(name: &str, n: usize, seed: u64, near: bool) -> Tally {
-    let s = setup(name);
+fn aimed_rays(s: &Setup, name: &str, n: usize, seed: u64, near: bool) -> Tally {
     let mut rng = Rng(seed);
     let mut t = Tally::default();
     let mut newton = 0u64;
@@ -176,11 +192,11 @@ fn aimed_rays(name: &str, n: usize, seed: u64, near: bool) -> Tally {
         };
         let origin = outside(&mut rng, &s.model);
         let dir = g.point(u) - origin;
-        let (hits, segs, unpaired, rs) = trace(&s, origin, dir);
-        check_ray(&s, origin, dir, &hits, &segs, &mut t);
+        let (hits, segs, unpaired, rs) = trace(s, origin, dir);
+        check_ray(s, origin, dir, &hits, &segs, &mut t);
         t.unpaired += unpaired;
         newton += rs.newton as u64;
-        if !covered(&segs, b, 1.0, 1e-9) {
+        if !covered(s, &segs, b, 1.0, 1e-9) {
             t.missed += 1;
             eprintln!("{name}: block {b} u {u:?} in no segment: {segs:?}");
         }
@@ -197,10 +213,12 @@ fn aimed_rays(name: &str, n: usize, seed: u64, near: bool) -> Tally {
 #[test]
 fn segments_contain_the_interior_points_they_aim_at() {
     for (i, name) in MODELS.into_iter().enumerate() {
-        let t = aimed_rays(name, 400, 100 + i as u64, false);
-        assert_eq!(t.missed, 0, "{name}");
-        assert_eq!(t.unpaired, 0, "{name}");
-        assert!(t.hits >= 2 * t.rays, "{name}");
+        for s in [setup(name), setup_union(name)] {
+            let t = aimed_rays(&s, name, 400, 100 + i as u64, false);
+            assert_eq!(t.missed, 0, "{name}");
+            assert_eq!(t.unpaired, 0, "{name}");
+            assert!(t.hits >= 2 * t.rays, "{name}");
+        }
     }
 }
 
@@ -212,9 +230,11 @@ fn segments_contain_the_interior_points_they_aim_at() {
 fn grazing_rays_near_the_surface_still_pair() {
     for (i, name) in MODELS.into_iter().enumerate() {
         let n = 1500;
-        let t = aimed_rays(name, n, 200 + i as u64, true);
-        assert!(t.missed * 1000 <= n, "{name}: {t:?}");
-        assert!(t.unpaired as usize * 1000 <= n, "{name}: {t:?}");
+        for s in [setup(name), setup_union(name)] {
+            let t = aimed_rays(&s, name, n, 200 + i as u64, true);
+            assert!(t.missed * 1000 <= n, "{name}: {t:?}");
+            assert!(t.unpaired as usize * 1000 <= n, "{name}: {t:?}");
+        }
     }
 }
 
@@ -496,6 +516,73 @@ fn two_boxes_sharing_a_face_meet_exactly() {
         let b = segs.iter().find(|g| g.block == 1).unwrap();
         assert!((a.lambda_out - b.lambda_in).abs() * d.length() <= s.opts.merge_tol);
         assert!((a.lambda_out - 3.0).abs() < 1e-12);
+    }
+}
+
+/// With the boundary alone intersected, the two boxes are one solid: no hit at the shared face,
+/// one segment entered in box a and left from box b.
+#[test]
+fn two_boxes_sharing_a_face_are_one_segment_through_the_union() {
+    let model = Model {
+        blocks: vec![
+            box_block("a", DVec3::ZERO, DVec3::ONE),
+            box_block("b", DVec3::new(1.0, 0.0, 0.0), DVec3::new(2.0, 1.0, 1.0)),
+        ],
+        field_name: None,
+    };
+    let set = PatchSet::new(&model, &PatchOptions::default());
+    assert_eq!(set.topology.interfaces.len(), 1);
+    assert_eq!(set.topology.component, vec![0, 0]);
+    let s = Setup {
+        opts: IntersectOptions::reference(model.size()),
+        model,
+        set,
+    };
+    let mut rng = Rng(9);
+    for _ in 0..50 {
+        let p = DVec3::new(1.0, rng.range(0.0, 1.0), rng.range(0.0, 1.0));
+        let d = DVec3::new(1.0, rng.range(-0.5, 0.5), rng.range(-0.5, 0.5));
+        let origin = p - 3.0 * d;
+        let (hits, segs, unpaired, _) = trace(&s, origin, d);
+        assert_eq!(unpaired, 0);
+        assert!(
+            hits.iter().all(|h| (h.lambda - 3.0).abs() > 1e-9),
+            "a hit on the interface: {hits:?}"
+        );
+        assert_eq!(segs.len(), 1, "{segs:?}");
+        let g = segs[0];
+        assert_eq!((g.block, g.block_out), (0, 1), "{g:?}");
+        assert!(g.lambda_in < 3.0 && g.lambda_out > 3.0);
+    }
+}
+
+/// Rays through points of the multi-block part's 34 interfaces: with the boundary alone
+/// intersected, the point lies inside a segment, never at its end.
+#[test]
+fn multi_block_interfaces_lie_inside_segments_of_the_union() {
+    let s = setup_union("multi_block_part");
+    let topo = &s.set.topology;
+    assert_eq!(
+        topo.interfaces.len(),
+        builtin::MULTI_BLOCK_PART_SHARED_FACES
+    );
+    let mut rng = Rng(12);
+    for f in &topo.interfaces {
+        let surf = s.model.blocks[f.a.block as usize].geometry.face(f.a.face);
+        let d = surf.domain();
+        for _ in 0..6 {
+            let st = [0, 1].map(|k| d[k].0 + (d[k].1 - d[k].0) * rng.range(0.02, 0.98));
+            let p = surf.eval(st).point;
+            let dir = rng.unit();
+            let (hits, segs, unpaired, _) = trace(&s, p - 3.0 * dir, dir);
+            assert_eq!(unpaired, 0, "{hits:?}");
+            let tol = 1e-6;
+            assert!(
+                segs.iter()
+                    .any(|g| g.lambda_in < 3.0 - tol && g.lambda_out > 3.0 + tol),
+                "interface point at lambda 3 in no segment's inside: {segs:?}"
+            );
+        }
     }
 }
 
@@ -929,6 +1016,7 @@ fn pairing_is_per_block_in_depth_order_and_drops_the_most_grazing_odd_hit() {
     let hit = |lambda: f64, block: u32, cos_theta: f64| Hit {
         lambda,
         block,
+        key: block,
         face: Face::UMin,
         st: [0.0; 2],
         uvw: [lambda, 0.0, 0.0],

@@ -128,6 +128,12 @@ pub struct IntersectOptions {
     /// at its border. Default on; off runs every miss to the cap (converging runs find the same
     /// roots either way).
     pub stop_at_stationary: bool,
+    /// Intersect the model's boundary faces alone and pair hits per conforming component
+    /// ([`crate::topology::Topology::component`]): a segment then runs through the union of the
+    /// component's blocks and the march crosses interfaces (default, the direct method). Off:
+    /// every face of every block, hits paired per block (the grid methods, whose segments end
+    /// at every face).
+    pub boundary_only: bool,
 }
 
 impl IntersectOptions {
@@ -141,6 +147,17 @@ impl IntersectOptions {
             near: 0.0,
             tangent_seeds: true,
             stop_at_stationary: true,
+            boundary_only: true,
+        }
+    }
+
+    /// The key hits of `block` are de-duplicated and paired by: its component where
+    /// [`IntersectOptions::boundary_only`], else the block itself.
+    pub fn pairing_key(&self, topology: &crate::topology::Topology, block: u32) -> u32 {
+        if self.boundary_only {
+            topology.component[block as usize]
+        } else {
+            block
         }
     }
 }
@@ -157,6 +174,9 @@ pub struct Hit {
     /// Ray parameter: the point is `o + lambda d`.
     pub lambda: f64,
     pub block: u32,
+    /// What the hit is paired by ([`IntersectOptions::pairing_key`]): the block's conforming
+    /// component, or the block.
+    pub key: u32,
     pub face: Face,
     /// Face parameter.
     pub st: [f64; 2],
@@ -169,10 +189,13 @@ pub struct Hit {
     pub cos_theta: f64,
 }
 
-/// The part of a ray inside one block: `[lambda_in, lambda_out]`.
+/// The part of a ray inside one block, or inside the union of one conforming component's blocks
+/// ([`IntersectOptions::boundary_only`]): `[lambda_in, lambda_out]`, entered in `block` at
+/// `uvw_in` and left from `block_out` at `uvw_out`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Segment {
     pub block: u32,
+    pub block_out: u32,
     pub lambda_in: f64,
     pub lambda_out: f64,
     pub uvw_in: [f64; 3],

@@ -8,6 +8,9 @@ use super::*;
 pub struct FacePatch {
     pub block: u32,
     pub face: Face,
+    /// The face is shared with another block (a conforming interface): pass 1 skips it where it
+    /// intersects the boundary alone ([`IntersectOptions::boundary_only`]).
+    pub interface: bool,
     /// Parameter rectangle `[st_lo, st_hi]` on the face (a sub-rectangle of one element).
     pub st_lo: [f64; 2],
     pub st_hi: [f64; 2],
@@ -137,6 +140,9 @@ pub struct PatchSet {
     pub faces: Vec<[Option<SplineSurface>; 6]>,
     /// The faces that were skipped, and why.
     pub skipped: Vec<SkippedFace>,
+    /// The model's interfaces and components (what boundary-only intersection pairs by and the
+    /// march crosses).
+    pub topology: crate::topology::Topology,
 }
 
 // Bezier extraction.
@@ -424,6 +430,7 @@ impl PatchSet {
         let min_sub = opts.subdivisions.clamp(1, MAX_SUBDIVISIONS);
         let max_sub = opts.max_subdivisions.clamp(min_sub, MAX_SUBDIVISIONS);
         let max_turn = opts.max_turn_deg.to_radians();
+        let topology = crate::topology::Topology::find(model);
         for (bi, block) in model.blocks.iter().enumerate() {
             let bi = bi as u32;
             let size = block.bbox().diagonal().max(f64::MIN_POSITIVE);
@@ -468,6 +475,10 @@ impl PatchSet {
                 let dom = surface.domain();
                 let (a0, a1) = vdom[f.axis()];
                 let fixed = if f.is_max() { a1 } else { a0 };
+                let interface = matches!(
+                    topology.kind(bi, f),
+                    crate::topology::FaceKind::Interface(_)
+                );
                 let el = [surface.knots()[0].elements(), surface.knots()[1].elements()];
                 for &(tspan, t0, t1) in &el[1] {
                     for &(sspan, s0, s1) in &el[0] {
@@ -498,6 +509,7 @@ impl PatchSet {
                                 patches.push(FacePatch {
                                     block: bi,
                                     face: f,
+                                    interface,
                                     st_lo,
                                     st_hi,
                                     at_end: [st_hi[0] >= dom[0].1, st_hi[1] >= dom[1].1],
@@ -521,6 +533,7 @@ impl PatchSet {
             patches,
             faces,
             skipped,
+            topology,
         }
     }
 

@@ -30,10 +30,11 @@ pub fn start_points(model: &Model, origin: DVec3) -> Vec<StartPoint> {
 
 /// The hit that stands for a ray starting inside a block: `cos_theta = f64::MAX` so that it is
 /// never the most grazing hit [`pair_segments`] drops while real hits remain.
-fn start_hit(start: &StartPoint, origin: DVec3, dir: DVec3, near: f64) -> Hit {
+fn start_hit(start: &StartPoint, key: u32, origin: DVec3, dir: DVec3, near: f64) -> Hit {
     Hit {
         lambda: near,
         block: start.block,
+        key,
         face: Face::UMin,
         st: [start.uvw[1], start.uvw[2]],
         uvw: start.uvw,
@@ -280,7 +281,7 @@ pub const TANGENT_SEEDS: [[f64; 2]; 8] = [
     [1.0, 1.0],
 ];
 
-fn make_hit(patch: &FacePatch, lambda: f64, st: [f64; 2], dir: DVec3) -> Hit {
+fn make_hit(patch: &FacePatch, key: u32, lambda: f64, st: [f64; 2], dir: DVec3) -> Hit {
     let f = patch.face;
     let e = patch.bez.eval(element_coords(patch, st));
     let n = hit_normal(patch, &e);
@@ -298,6 +299,7 @@ fn make_hit(patch: &FacePatch, lambda: f64, st: [f64; 2], dir: DVec3) -> Hit {
     Hit {
         lambda,
         block: patch.block,
+        key,
         face: f,
         st,
         uvw,
@@ -356,9 +358,11 @@ pub struct IntersectStats {
 /// All intersections of the ray `o + lambda d` (`lambda >= near`) with the boundary faces of
 /// every block of `set`, plus a start hit per [`StartPoint`] (blocks containing the origin),
 /// into `out` (cleared first): sorted by depth (ties by block, then face),
-/// then deduplicated: a hit of the same block as an earlier kept hit within `merge_tol` of it is
-/// dropped (edges and corners, shared sub-patch borders, a root found from several seeds); hits
-/// of different blocks at one point (a shared face) are all kept.
+/// then deduplicated: a hit of the same key ([`IntersectOptions::pairing_key`]) as an earlier kept
+/// hit within `merge_tol` of it is dropped (edges and corners, also where two blocks of one
+/// component meet on the boundary; shared sub-patch borders; a root found from several seeds);
+/// hits of different keys at one point (a face shared by two blocks, each its own key) are all
+/// kept. With [`IntersectOptions::boundary_only`] the interface faces are not intersected.
 ///
 /// Per sub-patch: [`intersect_patch`] (box, Newton from the centre, ownership); where the ray is
 /// [`near_tangent`] to the sub-patch (and `opts.tangent_seeds`), also Newton from each of the
@@ -377,9 +381,14 @@ pub fn intersect_ray(
 ) -> IntersectStats {
     out.clear();
     let mut stats = IntersectStats::default();
-    out.extend(starts.iter().map(|s| start_hit(s, origin, dir, opts.near)));
+    let key = |block: u32| opts.pairing_key(&set.topology, block);
+    out.extend(
+        starts
+            .iter()
+            .map(|s| start_hit(s, key(s.block), origin, dir, opts.near)),
+    );
     for patch in &set.patches {
-        if set.surface(patch).is_none() {
+        if set.surface(patch).is_none() || (opts.boundary_only && patch.interface) {
             continue;
         }
         let Some((l_in, l_out)) = patch_interval(patch, origin, dir, opts) else {
@@ -398,7 +407,7 @@ pub fn intersect_ray(
             &mut stats.evaluations,
         ) && owns(patch, st)
         {
-            out.push(make_hit(patch, lambda, st, dir));
+            out.push(make_hit(patch, key(patch.block), lambda, st, dir));
         }
         if opts.tangent_seeds && near_tangent(patch, dir) {
             stats.tangent += 1;
@@ -407,7 +416,7 @@ pub fn intersect_ray(
                 if let Some((lambda, st)) =
                     newton(patch, origin, dir, opts, ab, l_mid, &mut stats.evaluations)
                 {
-                    out.push(make_hit(patch, lambda, st, dir));
+                    out.push(make_hit(patch, key(patch.block), lambda, st, dir));
                 }
             }
         }
@@ -434,7 +443,7 @@ pub fn intersect_ray(
             if (hi.lambda - hk.lambda) * dl > opts.merge_tol {
                 break;
             }
-            if hk.block == hi.block && hk.point.distance(hi.point) <= opts.merge_tol {
+            if hk.key == hi.key && hk.point.distance(hi.point) <= opts.merge_tol {
                 // The least grazing |cos theta| of the two: a ray through an edge of a face it
                 // runs along is transversal to the other face.
                 if hi.cos_theta.abs() > hk.cos_theta.abs() {
@@ -453,27 +462,29 @@ pub fn intersect_ray(
     stats
 }
 
-/// Pairs the hits of each block, in depth order, into segments `(1st, 2nd), (3rd, 4th), ...`,
-/// into `out` (cleared first, sorted by `lambda_in`, ties by block). `hits` must be sorted by
-/// depth (as [`intersect_ray`] leaves them). Face orientation is never used. Where a block's
-/// transversal hits (`|cos_theta| > TANGENT_COS`) are even, its tangent hits are touches (a ray
-/// along a planar face finds a root on every sub-patch it runs over) and are dropped. Otherwise a
-/// block with an odd number of hits (a missed root) drops its most grazing hit (smallest
-/// `|cos_theta|`; ties: the later one), counted in [`PairStats::unpaired`].
+/// Pairs the hits of each key ([`Hit::key`]: a block, or a conforming component whose boundary
+/// alone was intersected), in depth order, into segments `(1st, 2nd), (3rd, 4th), ...`, into
+/// `out` (cleared first, sorted by `lambda_in`, ties by block); a segment is entered in its first
+/// hit's block and left from its second's. `hits` must be sorted by depth (as [`intersect_ray`]
+/// leaves them). Face orientation is never used. Where a key's transversal hits
+/// (`|cos_theta| > TANGENT_COS`) are even, its tangent hits are touches (a ray along a planar
+/// face finds a root on every sub-patch it runs over) and are dropped. Otherwise a key with an
+/// odd number of hits (a missed root) drops its most grazing hit (smallest `|cos_theta|`; ties:
+/// the later one), counted in [`PairStats::unpaired`].
 pub fn pair_segments(hits: &[Hit], out: &mut Vec<Segment>) -> PairStats {
     out.clear();
     let mut stats = PairStats::default();
     for i in 0..hits.len() {
-        let b = hits[i].block;
-        if hits[..i].iter().any(|h| h.block == b) {
-            continue; // not the first hit of its block
+        let b = hits[i].key;
+        if hits[..i].iter().any(|h| h.key == b) {
+            continue; // not the first hit of its key
         }
         let mut count = 0usize;
         let mut transversal = 0usize;
         let mut drop = usize::MAX;
         let mut drop_cos = f64::INFINITY;
         for (k, h) in hits.iter().enumerate().skip(i) {
-            if h.block == b {
+            if h.key == b {
                 count += 1;
                 let c = h.cos_theta.abs();
                 if c > TANGENT_COS {
@@ -496,7 +507,7 @@ pub fn pair_segments(hits: &[Hit], out: &mut Vec<Segment>) -> PairStats {
         let mut open: Option<usize> = None;
         for (k, h) in hits.iter().enumerate().skip(i) {
             let touch = touches && (h.cos_theta.is_nan() || h.cos_theta.abs() <= TANGENT_COS);
-            if h.block != b || k == drop || touch {
+            if h.key != b || k == drop || touch {
                 continue;
             }
             match open {
@@ -504,7 +515,8 @@ pub fn pair_segments(hits: &[Hit], out: &mut Vec<Segment>) -> PairStats {
                 Some(a) => {
                     let ha = &hits[a];
                     out.push(Segment {
-                        block: b,
+                        block: ha.block,
+                        block_out: h.block,
                         lambda_in: ha.lambda,
                         lambda_out: h.lambda,
                         uvw_in: ha.uvw,

@@ -451,7 +451,13 @@ pub fn render_pixel_grid(
         stats: RayStats::default(),
     };
     if f.method != Method::Voxelized {
-        intersect_ray(patches, origin, dir, iopts, starts, hits);
+        // The grid methods' segments end at every face: their spline samples near a segment's
+        // ends are Newton runs in that segment's block.
+        let iopts = IntersectOptions {
+            boundary_only: false,
+            ..*iopts
+        };
+        intersect_ray(patches, origin, dir, &iopts, starts, hits);
         out.stats.unpaired = pair_segments(hits, segs).unpaired;
     }
     march_ray(f, dir, segs, &mut out);

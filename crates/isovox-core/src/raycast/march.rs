@@ -17,6 +17,8 @@ use crate::inversion::InversionOptions;
 use crate::model::Model;
 use crate::preintegration::PreIntegrated;
 use crate::scene::{ScalarInterpolation, TransferFunction};
+use crate::topology::Topology;
+use crate::volume::Face;
 use crate::voxel::shown_field;
 use glam::DVec3;
 
@@ -98,6 +100,10 @@ pub struct NewtonSample {
     /// The Jacobian at Newton's last iterate (the sample's world gradient uses it).
     pub jac: glam::DMat3,
     pub next_seed: [f64; 3],
+    /// Newton reached its tolerance (or the frustum).
+    pub converged: bool,
+    /// `|g - phi|` at Newton's last iterate.
+    pub distance: f64,
 }
 
 /// Newton for one ray sample: from `seed`, towards `g`, with the direct method's three stops
@@ -128,21 +134,87 @@ pub fn sample_newton(
         stop_at_stationary: true,
     };
     let inv = crate::inversion::invert(vol, g, seed, &opts);
+    let converged = inv.status == crate::inversion::InversionStatus::Inside;
     // Refined, the sample is g's: its field and its interval's end (Newton's point may lag up
     // to the radius behind: a whole step where the seed is a step away and the radius larger).
-    let (field, point, next_seed) =
-        if frustum > 0.0 && inv.status == crate::inversion::InversionStatus::Inside {
-            let (field, next_seed) = crate::inversion::refine(vol, g, ahead, &inv);
-            (field, g, next_seed)
-        } else {
-            (inv.uvw, inv.point, inv.uvw)
-        };
+    let (field, point, next_seed) = if frustum > 0.0 && converged {
+        let (field, next_seed) = crate::inversion::refine(vol, g, ahead, &inv);
+        (field, g, next_seed)
+    } else {
+        (inv.uvw, inv.point, inv.uvw)
+    };
     NewtonSample {
         field,
         point,
         jac: inv.jac,
         next_seed,
+        converged,
+        distance: inv.distance,
     }
+}
+
+/// Interfaces a sample may cross from the previous one: a step over a corner shared by eight
+/// blocks crosses three, a jump over empty space or onto a clipping plane many (the sample walks
+/// block by block along the segment).
+pub const MAX_CROSSINGS: u32 = 64;
+
+/// The interface face of `block` that the sample's parameter `uvw` lies on (the
+/// lowest-numbered one at an edge or corner), if any. Newton clamps to the domain, so a sample
+/// of a point beyond an interface stops on it: unconverged, or converged within the pixel
+/// frustum of a point just across (and then refined onto the face). A boundary face is passed
+/// over: at an edge of the boundary and an interface the sample left through the interface.
+pub fn exit_face(model: &Model, topology: &Topology, block: usize, uvw: [f64; 3]) -> Option<Face> {
+    let dom = model.blocks[block].geometry.domain();
+    Face::ALL.into_iter().find(|f| {
+        let (lo, hi) = dom[f.axis()];
+        let at = if f.is_max() {
+            uvw[f.axis()] >= hi
+        } else {
+            uvw[f.axis()] <= lo
+        };
+        at && topology.neighbour(block as u32, *f).is_some()
+    })
+}
+
+/// [`sample_newton`] in the union of a conforming component's blocks: where the sample ends on
+/// an interface face ([`exit_face`]), it is handed over to the neighbour, Newton starting from the
+/// face point mapped through the interface ([`Topology::across`]), up to [`MAX_CROSSINGS`] times.
+/// The neighbour's sample is kept where it converged off the interface, or lies nearer to `g`;
+/// `block` is left at the block the sample was taken in. Without a topology (`None`: per-block
+/// segments) it is `sample_newton`.
+#[allow(clippy::too_many_arguments)]
+pub fn sample_across(
+    model: &Model,
+    topology: Option<&Topology>,
+    block: &mut usize,
+    g: DVec3,
+    seed: [f64; 3],
+    iters: u32,
+    tol: f64,
+    frustum: f64,
+    ahead: DVec3,
+) -> NewtonSample {
+    let mut ns = sample_newton(model, *block, g, seed, iters, tol, frustum, ahead);
+    let Some(topo) = topology else {
+        return ns;
+    };
+    for _ in 0..MAX_CROSSINGS {
+        let Some(face) = exit_face(model, topo, *block, ns.field) else {
+            break;
+        };
+        let Some((next, uvw)) = topo.across(model, *block as u32, face, ns.field) else {
+            break;
+        };
+        let next = next as usize;
+        let there = sample_newton(model, next, g, uvw, iters, tol, frustum, ahead);
+        let settled = there.converged && exit_face(model, topo, next, there.field).is_none();
+        if !(settled || there.distance < ns.distance) {
+            break;
+        }
+        *block = next;
+        ns = there;
+    }
+    ns
 }
 
 /// Marches one segment of `block` and composites it into `acc`.
@@ -152,14 +224,16 @@ pub fn march_segment(
     view: &View,
     dir: DVec3,
     seg: &Segment,
+    topology: Option<&Topology>,
     set: &MarchSettings,
     skip: Option<&EmptyBricks>,
     pre: Option<&PreIntegrated>,
     acc: &mut Accum,
     stats: &mut RayStats,
 ) {
-    let b = seg.block as usize;
-    let geo = &model.blocks[b].geometry;
+    // The block the march is in: the segment's in block, handed over across interfaces.
+    let mut b = seg.block as usize;
+    let b_out = seg.block_out as usize;
     // The part of the segment the clipping planes keep; a cut face starts (or ends) it with a
     // Newton sample on the plane.
     let clip = set.clip.interval(view.eye, dir);
@@ -173,9 +247,10 @@ pub fn march_segment(
     // `p`: the in point's parameter (the field there); `seed`: the first Newton run's.
     let (mut p, mut x_prev, seed) = if cut_in {
         // A cut face: Newton from the boundary's parameter onto the plane.
-        let ns = sample_newton(
+        let ns = sample_across(
             model,
-            b,
+            topology,
+            &mut b,
             g_in,
             seg.uvw_in,
             CUT_NEWTON_ITERS,
@@ -200,6 +275,7 @@ pub fn march_segment(
         );
         (seg.uvw_in, g_in, ns.next_seed)
     } else {
+        let geo = &model.blocks[b].geometry;
         (seg.uvw_in, geo.point(seg.uvw_in), seg.uvw_in)
     };
     let shading = set.shading.is_some();
@@ -262,18 +338,19 @@ pub fn march_segment(
             let x = if set.frustum_stop {
                 g
             } else {
-                geo.point(seg.uvw_out)
+                model.blocks[b_out].geometry.point(seg.uvw_out)
             };
-            (x, field_sample(model, b, seg.uvw_out, None, dir, set))
+            (x, field_sample(model, b_out, seg.uvw_out, None, dir, set))
         } else {
             let frustum = if set.frustum_stop {
                 view.pixel_radius(g)
             } else {
                 0.0
             };
-            let ns = sample_newton(
+            let ns = sample_across(
                 model,
-                b,
+                topology,
+                &mut b,
                 g,
                 p,
                 set.newton_iters,
@@ -348,6 +425,7 @@ pub fn render_pixel(
     hits.clear();
     segs.clear();
     intersect_ray(patches, origin, dir, iopts, starts, hits);
+    let topology = iopts.boundary_only.then_some(&patches.topology);
     let pair = pair_segments(hits, segs);
     let mut stats = RayStats {
         unpaired: pair.unpaired,
@@ -359,7 +437,7 @@ pub fn render_pixel(
             break;
         }
         march_segment(
-            model, tf, view, dir, seg, set, skip, pre, &mut acc, &mut stats,
+            model, tf, view, dir, seg, topology, set, skip, pre, &mut acc, &mut stats,
         );
     }
     (acc.over(background), stats)

@@ -318,7 +318,7 @@ impl MarchSettings {
 
 /// Revision of the CPU reference's output: bumped whenever a change alters its images (cached
 /// references are keyed by it).
-pub const REFERENCE_REVISION: u32 = 3;
+pub const REFERENCE_REVISION: u32 = 4;
 /// Supersampling steps of the reference (thesis 5.3).
 pub const REFERENCE_SUPERSAMPLING: u32 = 40;
 /// Default cap on samples per ray.
