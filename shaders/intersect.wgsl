@@ -168,6 +168,11 @@ fn ray_newton(k: u32, o: vec3<f32>, d: vec3<f32>, seed: vec2<f32>, lambda0: f32,
 }
 
 // The volume parameter of a face point: the face's axis at its domain end, (s, t) on the others.
+// intersect.rs `IntersectOptions::pairing_key`.
+fn pairing_key(b: u32) -> u32 {
+    return select(b, blocks[b].topology[6], mp.boundary_only != 0u);
+}
+
 fn face_uvw(b: Block, face: u32, st: vec2<f32>) -> vec3<f32> {
     let axis = face / 2u;
     let at_max = (face % 2u) == 1u;
@@ -206,6 +211,9 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
     // The hits, de-duplicated on insertion (sorted by depth after the loop).
     var hit_l: array<f32, 32>;
     var hit_b: array<u32, 32>;
+    // What a hit is de-duplicated and paired by (intersect.rs `Hit::key`): its block, or its
+    // block's conforming component where pass 1 intersects the boundary alone.
+    var hit_k: array<u32, 32>;
     var hit_cos: array<f32, 32>;
     var hit_p: array<vec3<f32>, 32>;
     var hit_uvw: array<vec3<f32>, 32>;
@@ -224,6 +232,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
         let sp = view.starts[q];
         hit_l[q] = mp.near;
         hit_b[q] = u32(sp.block);
+        hit_k[q] = pairing_key(u32(sp.block));
         hit_cos[q] = 3.4e38;
         hit_p[q] = o + mp.near * d;
         hit_uvw[q] = sp.uvw;
@@ -267,7 +276,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
                 for (var q = 0u; q < n_hits; q++) {
                     var count = 0u;
                     for (var r = 0u; r < n_hits; r++) {
-                        count += select(0u, 1u, hit_b[r] == hit_b[q]);
+                        count += select(0u, 1u, hit_k[r] == hit_k[q]);
                     }
                     odd = odd || (count % 2u) == 1u;
                 }
@@ -317,6 +326,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
             continue;
         }
         let b = pa.info.y;
+        let key = pairing_key(b);
         let e = local.at;
         let point = e.point;
         // intersect.rs `hit_normal`: at a collapsed point (a cap's centre) the sub-patch's normal
@@ -335,7 +345,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
         // through an edge of a face it runs along is transversal to the other face).
         var dup = false;
         for (var q = 0u; q < n_hits; q++) {
-            if hit_b[q] == b && (length(hit_p[q] - point) <= merge || (hit_f[q] == fid && all(abs(hit_st[q] - root.yz) <= st_merge))) {
+            if hit_k[q] == key && (length(hit_p[q] - point) <= merge || (hit_f[q] == fid && all(abs(hit_st[q] - root.yz) <= st_merge))) {
                 dup = true;
                 if abs(cos_theta) > abs(hit_cos[q]) {
                     hit_cos[q] = cos_theta;
@@ -354,6 +364,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
         hit_st[n_hits] = root.yz;
         hit_l[n_hits] = root.x;
         hit_b[n_hits] = b;
+        hit_k[n_hits] = key;
         hit_cos[n_hits] = cos_theta;
         hit_p[n_hits] = point;
         hit_uvw[n_hits] = uvw;
@@ -365,6 +376,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
     for (var a = 1u; a < n_hits; a++) {
         let kl = hit_l[a];
         let kb = hit_b[a];
+        let kk = hit_k[a];
         let kc = hit_cos[a];
         let kp = hit_p[a];
         let ku = hit_uvw[a];
@@ -374,6 +386,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
         while pos > 0u && (hit_l[pos - 1u] > kl || (hit_l[pos - 1u] == kl && hit_b[pos - 1u] > kb)) {
             hit_l[pos] = hit_l[pos - 1u];
             hit_b[pos] = hit_b[pos - 1u];
+            hit_k[pos] = hit_k[pos - 1u];
             hit_cos[pos] = hit_cos[pos - 1u];
             hit_p[pos] = hit_p[pos - 1u];
             hit_uvw[pos] = hit_uvw[pos - 1u];
@@ -383,6 +396,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
         }
         hit_l[pos] = kl;
         hit_b[pos] = kb;
+        hit_k[pos] = kk;
         hit_cos[pos] = kc;
         hit_p[pos] = kp;
         hit_uvw[pos] = ku;
@@ -409,7 +423,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
         var drop = MAX_HITS;
         var drop_cos = 3.4e38;
         for (var r = q; r < n_hits; r++) {
-            if hit_b[r] == hit_b[q] {
+            if hit_k[r] == hit_k[q] {
                 count += 1u;
                 let c = abs(hit_cos[r]);
                 transversal += select(0u, 1u, c > TANGENT_COS);
@@ -421,7 +435,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
         }
         if (transversal % 2u) == 0u {
             for (var r = q; r < n_hits; r++) {
-                if hit_b[r] == hit_b[q] && abs(hit_cos[r]) <= TANGENT_COS {
+                if hit_k[r] == hit_k[q] && abs(hit_cos[r]) <= TANGENT_COS {
                     used[r] = true;
                 }
             }
@@ -432,7 +446,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
         // Mark this block's hits as handled by pairing them now: (1st, 2nd), (3rd, 4th), ...
         var open = MAX_HITS;
         for (var r = q; r < n_hits; r++) {
-            if hit_b[r] != hit_b[q] || used[r] {
+            if hit_k[r] != hit_k[q] || used[r] {
                 continue;
             }
             used[r] = true;
@@ -451,7 +465,7 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
     for (var r = 0u; r < n_hits; r++) {
         if closer[r] != 0u {
             let e = closer[r] - 1u;
-            pair_store(slot, hit_l[r], hit_l[e], hit_b[r], hit_uvw[r], hit_uvw[e]);
+            pair_store(slot, hit_l[r], hit_l[e], hit_b[r], hit_b[e], hit_uvw[r], hit_uvw[e]);
         }
     }
     let n_segs = min(n_pairs, MAX_SEGMENTS);
@@ -462,9 +476,9 @@ fn intersect_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocat
 // Pairs written by `pair_store` for the current invocation (reset at the end of the pass).
 var<private> n_pairs: u32 = 0u;
 
-fn pair_store(slot: u32, l_in: f32, l_out: f32, block: u32, uvw_in: vec3<f32>, uvw_out: vec3<f32>) {
+fn pair_store(slot: u32, l_in: f32, l_out: f32, block: u32, block_out: u32, uvw_in: vec3<f32>, uvw_out: vec3<f32>) {
     if n_pairs < MAX_SEGMENTS {
-        segments[slot * MAX_SEGMENTS + n_pairs] = GpuSegment(l_in, l_out, f32(block), uvw_in, 0.0, uvw_out, 0.0);
+        segments[slot * MAX_SEGMENTS + n_pairs] = GpuSegment(l_in, l_out, f32(block), f32(block_out), uvw_in, 0.0, uvw_out, 0.0);
     }
     n_pairs += 1u;
 }

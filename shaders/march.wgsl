@@ -39,6 +39,8 @@ struct MarchState {
     // the previous sample's lighting (SHADING) and slope along the ray (HERMITE)
     light_prev: vec2<f32>,
     slope_prev: f32,
+    // the block the last spline sample was taken in (segments cross interfaces)
+    block: u32,
 }
 
 @group(1) @binding(9) var<storage, read_write> march_state: array<MarchState>;
@@ -64,6 +66,58 @@ fn length_of(v: vec3<f32>) -> f32 {
 // and out points and needs only the field there: no evaluation of phi in its kernel. Set by the
 // host (raycast/pipelines.rs `MarchVariant::boundary_points_only`).
 override BOUNDARY_POINTS_ONLY: bool = false;
+
+// march.rs `MAX_CROSSINGS`: interfaces a sample may cross from the previous one.
+const MAX_CROSSINGS: u32 = 64u;
+
+// march.rs `exit_face`: the lowest-numbered interface face of block `b` that the parameter `uvw`
+// lies on (clamped by Newton), 6 for none. Straight-line code: every loop turn counts towards
+// lavapipe's loop limit.
+fn exit_face(b: u32, uvw: vec3<f32>) -> u32 {
+    let t = blocks[b].topology;
+    let s = blocks[b].geometry;
+    let lo = vec3<f32>(domain_lo(s, 0u), domain_lo(s, 1u), domain_lo(s, 2u));
+    let hi = vec3<f32>(domain_hi(s, 0u), domain_hi(s, 1u), domain_hi(s, 2u));
+    var f = 6u;
+    f = select(f, 5u, uvw.z >= hi.z && t[5] != NO_NEIGHBOUR);
+    f = select(f, 4u, uvw.z <= lo.z && t[4] != NO_NEIGHBOUR);
+    f = select(f, 3u, uvw.y >= hi.y && t[3] != NO_NEIGHBOUR);
+    f = select(f, 2u, uvw.y <= lo.y && t[2] != NO_NEIGHBOUR);
+    f = select(f, 1u, uvw.x >= hi.x && t[1] != NO_NEIGHBOUR);
+    f = select(f, 0u, uvw.x <= lo.x && t[0] != NO_NEIGHBOUR);
+    return f;
+}
+
+// The free axes of face `f` (volume.rs `Face::free_axes`).
+fn free_axes(f: u32) -> vec2<u32> {
+    let a = f / 2u;
+    return select(select(vec2<u32>(0u, 1u), vec2<u32>(0u, 2u), a == 1u), vec2<u32>(1u, 2u), a == 0u);
+}
+
+// topology.rs `Topology::across`: the parameter in the neighbour across face `f` of block `b`
+// of the point `uvw` on that face (the face parameter through the interface's map).
+fn across_param(b: u32, f: u32, uvw: vec3<f32>) -> vec3<f32> {
+    let code = blocks[b].topology[f];
+    let nf = (code >> 3u) & 7u;
+    let map = code & 7u;
+    let s = blocks[b].geometry;
+    let o = blocks[code >> 6u].geometry;
+    let fa = free_axes(f);
+    var unit = vec2<f32>(
+        clamp((uvw[fa.x] - domain_lo(s, fa.x)) / (domain_hi(s, fa.x) - domain_lo(s, fa.x)), 0.0, 1.0),
+        clamp((uvw[fa.y] - domain_lo(s, fa.y)) / (domain_hi(s, fa.y) - domain_lo(s, fa.y)), 0.0, 1.0),
+    );
+    unit = select(unit, unit.yx, (map & 1u) != 0u);
+    unit.x = select(unit.x, 1.0 - unit.x, (map & 2u) != 0u);
+    unit.y = select(unit.y, 1.0 - unit.y, (map & 4u) != 0u);
+    let ga = free_axes(nf);
+    var out = vec3<f32>(0.0);
+    out[ga.x] = domain_lo(o, ga.x) + unit.x * (domain_hi(o, ga.x) - domain_lo(o, ga.x));
+    out[ga.y] = domain_lo(o, ga.y) + unit.y * (domain_hi(o, ga.y) - domain_lo(o, ga.y));
+    let ax = nf / 2u;
+    out[ax] = select(domain_lo(o, ax), domain_hi(o, ax), (nf & 1u) == 1u);
+    return out;
+}
 
 @compute @workgroup_size(16, 16)
 fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
@@ -108,7 +162,9 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     var light_prev = st.light_prev;
     var slope_prev = st.slope_prev;
     var have_prev = st.have_prev != 0.0;
-    var b = 0u;
+    // The block the march is in (handed over across interfaces) and the one the segment leaves.
+    var b = st.block;
+    var b_out = 0u;
     var span = vec2<f32>(0.0);
     var uvw_out = vec3<f32>(0.0);
     // BOUNDARY_POINTS_ONLY: the field at the segment's in and out points (`segment_fields`).
@@ -123,7 +179,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             let sg = segments[slot * MAX_SEGMENTS + seg];
             span = clip_span(vec2<f32>(sg.lambda_in, sg.lambda_out), clip);
             cut_out = span.y < sg.lambda_out;
-            b = u32(sg.block);
+            b_out = u32(sg.block_out);
             uvw_out = sg.uvw_out;
             s_out = sg.field_out;
         }
@@ -139,6 +195,10 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     var paused = false;
     // This segment starts on a clipping plane.
     var cut_in = false;
+    // Interfaces the current sample crossed (march.rs `sample_across`: each crossing a turn of
+    // this loop for the same sample), and in this chunk (they count towards its budget).
+    var crossings = 0u;
+    var turns = 0u;
     // One flat loop, one sample an iteration, with one spline site (Newton, or no iteration at a
     // segment's in and out points) and one grid site: lavapipe runs every instruction of the
     // body for every iteration, so each extra call site would cost every sample.
@@ -150,11 +210,11 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             capped = 1u;
             break;
         }
-        if samples >= budget {
+        if samples + turns >= budget && crossings == 0u {
             paused = true;
             break;
         }
-        if i == 0u {
+        if i == 0u && crossings == 0u {
             if voxelized {
                 // The grid box has no in point from the spline: start at its first sample.
                 span = box;
@@ -166,6 +226,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 cut_in = span.x > sg.lambda_in;
                 cut_out = span.y < sg.lambda_out;
                 b = u32(sg.block);
+                b_out = u32(sg.block_out);
                 p = sg.uvw_in;
                 uvw_out = sg.uvw_out;
                 s_in = sg.field_in;
@@ -266,6 +327,9 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 iters = 0u;
             }
             let seed = select(p, uvw_out, spline_out);
+            if spline_out {
+                b = b_out;
+            }
             // The parameter whose field the sample shows, and the map's Jacobian there.
             var field_p = seed;
             var jac = mat3x3<f32>();
@@ -295,6 +359,19 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                     }
                     p = r.next_seed;
                 }
+                // Ended on an interface face: the same sample again in the neighbour, from the
+                // face point (march.rs `sample_across`).
+                if mp.boundary_only != 0u && (!boundary || (first && cut_in)) && crossings < MAX_CROSSINGS {
+                    let f = exit_face(b, field_p);
+                    if f < 6u {
+                        p = across_param(b, f, field_p);
+                        b = blocks[b].topology[f] >> 6u;
+                        crossings += 1u;
+                        turns += 1u;
+                        continue;
+                    }
+                }
+                crossings = 0u;
             }
             if BOUNDARY_POINTS_ONLY {
                 s = select(s_in, s_out, spline_out);
@@ -378,6 +455,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         max_level,
         light_prev,
         slope_prev,
+        b,
     );
     if paused {
         atomicAdd(&active_rays, 1u);

@@ -21,7 +21,12 @@ struct Block {
     // bounding box of the control points (model-local coordinates), w unused
     bbox_min: vec4<f32>,
     bbox_max: vec4<f32>,
+    // per face the face across its interface, `block << 6 | face << 3 | map` (topology.rs
+    // `FaceMap::code`), or NO_NEIGHBOUR; [6] the block's conforming component
+    topology: array<u32, 8>,
 }
+
+const NO_NEIGHBOUR: u32 = 0xffffffffu;
 
 struct ModelInfo {
     // number of blocks; y = number of elements in `elements`

@@ -131,14 +131,19 @@ struct MarchParams {
     pre_entries: f32,
     pre_length: f32,
     pre_pieces: f32,
+    // 1: pass 1 intersects the boundary alone and pairs hits per conforming component
+    // (intersect.rs `IntersectOptions::boundary_only`)
+    boundary_only: u32,
 }
 
-// A segment: lambda in, lambda out, the block (f32); the parameters of the in and out points and
-// the shown field there where `segment_fields` evaluated it, else 0.
+// A segment: lambda in, lambda out, the blocks it is entered in and left from (f32; different
+// where it runs through a conforming component); the parameters of the in and out points and the
+// shown field there where `segment_fields` evaluated it, else 0.
 struct GpuSegment {
     lambda_in: f32,
     lambda_out: f32,
     block: f32,
+    block_out: f32,
     uvw_in: vec3<f32>,
     field_in: f32,
     uvw_out: vec3<f32>,

@@ -92,6 +92,34 @@ crate::gpu_struct! {
         pub field: GpuSpline,
         pub bbox_min: [f32; 4],
         pub bbox_max: [f32; 4],
+        /// `[0..6]` per face ([`crate::Face`] order) the face across its interface
+        /// ([`GpuBlock::across_code`]) or [`NO_NEIGHBOUR`]; `[6]` the block's conforming component
+        /// ([`crate::topology::Topology::component`]); `[7]` unused.
+        pub topology: [u32; 8],
+    }
+}
+
+/// [`GpuBlock::topology`] of a face that is no interface.
+pub const NO_NEIGHBOUR: u32 = u32::MAX;
+
+impl GpuBlock {
+    /// The code of the face across an interface: `block << 6 | face << 3 | map` (the
+    /// [`crate::topology::FaceMap::code`] from this side's unit face parameter to the other's).
+    pub fn across_code(other: crate::topology::FaceRef, map: crate::topology::FaceMap) -> u32 {
+        other.block << 6 | (other.face as u32) << 3 | map.code()
+    }
+
+    /// [`GpuBlock::topology`] of `block` under `topology`.
+    pub fn topology_of(topology: &crate::topology::Topology, block: u32) -> [u32; 8] {
+        let mut t = [NO_NEIGHBOUR; 8];
+        for f in crate::Face::ALL {
+            if let Some((other, map)) = topology.neighbour(block, f) {
+                t[f as usize] = Self::across_code(other, map);
+            }
+        }
+        t[6] = topology.component[block as usize];
+        t[7] = 0;
+        t
     }
 }
 
@@ -137,7 +165,13 @@ pub struct PackedModel {
 }
 
 impl PackedModel {
+    /// The model with every block its own component and no interfaces (what needs no pass 1).
     pub fn new(model: &Model) -> Self {
+        Self::with_topology(model, &crate::topology::Topology::per_block(model))
+    }
+
+    /// The model with its interfaces and components in [`GpuBlock::topology`].
+    pub fn with_topology(model: &Model, topology: &crate::topology::Topology) -> Self {
         let bbox = model.bbox();
         let origin = if bbox.is_empty() {
             DVec3::ZERO
@@ -165,6 +199,7 @@ impl PackedModel {
                 field,
                 bbox_min: [lo.x as f32, lo.y as f32, lo.z as f32, 0.0],
                 bbox_max: [hi.x as f32, hi.y as f32, hi.z as f32, 0.0],
+                topology: GpuBlock::topology_of(topology, p.blocks.len() as u32),
             });
         }
         for (bi, b) in model.blocks.iter().enumerate() {

@@ -85,6 +85,9 @@ pub struct GpuFaces {
     pub bind_group: wgpu::BindGroup,
     /// World-space bounds of the uploaded sub-patches, in buffer order (for the tile lists).
     pub patch_boxes: Vec<isovox_core::Aabb>,
+    /// Per uploaded sub-patch: its face is an interface (left out of the tile lists where pass 1
+    /// intersects the boundary alone).
+    pub patch_interface: Vec<bool>,
     /// The model on the CPU, to locate the camera once per frame when it is inside a block
     /// (`isovox_core::intersect::start_points`).
     pub model: std::sync::Arc<Model>,
@@ -158,9 +161,9 @@ impl GpuModel {
         patches: &PatchSet,
     ) -> Result<Self, GpuError> {
         check_bezier_size(ctx, model)?;
-        let packed = PackedModel::new(model);
+        let packed = PackedModel::with_topology(model, &patches.topology);
         let faces = PackedFaces::new(patches, packed.origin);
-        let boxes = patches
+        let uploaded: Vec<_> = patches
             .patches
             .iter()
             .filter(|p| {
@@ -169,22 +172,31 @@ impl GpuModel {
                     .get(p.block as usize)
                     .is_some_and(|fs| fs[p.face as usize].is_some())
             })
-            .map(|p| p.bbox)
             .collect();
+        let boxes = uploaded.iter().map(|p| p.bbox).collect();
+        let interface = uploaded.iter().map(|p| p.interface).collect();
         let cpu = std::sync::Arc::new(model.clone());
-        Self::upload_packed(ctx, packed, Some((faces, boxes, cpu)))
+        Self::upload_packed(ctx, packed, Some((faces, boxes, interface, cpu)))
     }
 
     fn upload_packed(
         ctx: &GpuContext,
         packed: PackedModel,
-        faces: Option<(PackedFaces, Vec<isovox_core::Aabb>, std::sync::Arc<Model>)>,
+        faces: Option<(
+            PackedFaces,
+            Vec<isovox_core::Aabb>,
+            Vec<bool>,
+            std::sync::Arc<Model>,
+        )>,
     ) -> Result<Self, GpuError> {
         // The control values' rows: `check_bezier_size`, before packing.
         let limit = ctx.limits.max_storage_buffer_binding_size;
         for (what, bytes) in [
             ("the breakpoints", packed.knots.len() as u64 * 4),
-            ("the block table", packed.blocks.len() as u64 * 128),
+            (
+                "the block table",
+                (packed.blocks.len() * size_of::<isovox_core::gpu_types::GpuBlock>()) as u64,
+            ),
             ("the element bounds", packed.elements.len() as u64 * 48),
         ] {
             if bytes > limit {
@@ -249,7 +261,9 @@ impl GpuModel {
         })
         .and_then(|(bind_group, buffers, coef_texture)| {
             let faces = match faces {
-                Some((pf, boxes, cpu)) => Some(upload_faces(ctx, pf, boxes, cpu)?),
+                Some((pf, boxes, interface, cpu)) => {
+                    Some(upload_faces(ctx, pf, boxes, interface, cpu)?)
+                }
                 None => None,
             };
             Ok(Self {
@@ -335,6 +349,7 @@ fn upload_faces(
     ctx: &GpuContext,
     packed: PackedFaces,
     patch_boxes: Vec<isovox_core::Aabb>,
+    patch_interface: Vec<bool>,
     model: std::sync::Arc<Model>,
 ) -> Result<GpuFaces, GpuError> {
     let dev = &ctx.device;
@@ -374,6 +389,7 @@ fn upload_faces(
             layout,
             bind_group,
             patch_boxes,
+            patch_interface,
             model,
             _texture: texture,
         }

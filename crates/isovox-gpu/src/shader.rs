@@ -141,6 +141,8 @@ pub fn shared_constants() -> Vec<(&'static str, SharedValue)> {
         ("TILE", U32(raycast::TILE)),
         ("STATS_TRUNCATED", U32(crate::raycast::params::TRUNCATED)),
         ("CUT_NEWTON_ITERS", U32(raycast::CUT_NEWTON_ITERS)),
+        ("MAX_CROSSINGS", U32(raycast::march::MAX_CROSSINGS)),
+        ("NO_NEIGHBOUR", U32(gpu_types::NO_NEIGHBOUR)),
         (
             "ADAPTIVE_MAX_STEPS",
             F32(raycast::ADAPTIVE_MAX_STEPS as f32),

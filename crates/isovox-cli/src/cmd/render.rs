@@ -56,6 +56,10 @@ pub struct RenderArgs {
     /// Render on the CPU with the f64 reference implementation instead of the GPU.
     #[arg(long)]
     pub cpu: bool,
+    /// Pass 1 on every face of every block, segments per block, as if the blocks shared no
+    /// interfaces (the direct method; the grid methods always do): for comparisons.
+    #[arg(long)]
+    pub all_faces: bool,
     /// GPU: render this many frames after a warm-up frame and report the median frame time.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     pub frames: u32,
@@ -146,7 +150,10 @@ fn prepare(args: &RenderArgs) -> Result<Job> {
             view,
             method,
             march: set,
-            intersect: IntersectOptions::reference(size_m),
+            intersect: IntersectOptions {
+                boundary_only: !args.all_faces,
+                ..IntersectOptions::reference(size_m)
+            },
             transfer_function: tf,
             background: scene.background,
             grid,

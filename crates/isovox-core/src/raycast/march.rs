@@ -178,10 +178,11 @@ pub fn exit_face(model: &Model, topology: &Topology, block: usize, uvw: [f64; 3]
 
 /// [`sample_newton`] in the union of a conforming component's blocks: where the sample ends on
 /// an interface face ([`exit_face`]), it is handed over to the neighbour, Newton starting from the
-/// face point mapped through the interface ([`Topology::across`]), up to [`MAX_CROSSINGS`] times.
-/// The neighbour's sample is kept where it converged off the interface, or lies nearer to `g`;
-/// `block` is left at the block the sample was taken in. Without a topology (`None`: per-block
-/// segments) it is `sample_newton`.
+/// face point mapped through the interface ([`Topology::across`]), up to [`MAX_CROSSINGS`] times
+/// (a sample that went the wrong way comes back from the neighbour's face point, a seed on the
+/// interface). `block` is left at the block the sample was taken in. Without a topology (`None`:
+/// per-block segments) it is `sample_newton`. march.wgsl: the same rule, each crossing one more
+/// turn of the march loop for the same sample.
 #[allow(clippy::too_many_arguments)]
 pub fn sample_across(
     model: &Model,
@@ -205,14 +206,8 @@ pub fn sample_across(
         let Some((next, uvw)) = topo.across(model, *block as u32, face, ns.field) else {
             break;
         };
-        let next = next as usize;
-        let there = sample_newton(model, next, g, uvw, iters, tol, frustum, ahead);
-        let settled = there.converged && exit_face(model, topo, next, there.field).is_none();
-        if !(settled || there.distance < ns.distance) {
-            break;
-        }
-        *block = next;
-        ns = there;
+        *block = next as usize;
+        ns = sample_newton(model, *block, g, uvw, iters, tol, frustum, ahead);
     }
     ns
 }

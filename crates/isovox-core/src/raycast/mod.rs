@@ -454,10 +454,22 @@ pub struct TileLists {
 impl TileLists {
     /// Lists for `view` over `boxes` (the sub-patch bounds, world coordinates).
     pub fn new(view: &View, boxes: impl Iterator<Item = crate::volume::Aabb>) -> Self {
+        Self::of_patches(view, boxes.map(Some))
+    }
+
+    /// Lists for `view` over the patches with a box (`None`: a patch pass 1 skips, such as an
+    /// interface face's where it intersects the boundary alone), indexed in iteration order.
+    pub fn of_patches(
+        view: &View,
+        boxes: impl Iterator<Item = Option<crate::volume::Aabb>>,
+    ) -> Self {
         let tiles_x = view.width.div_ceil(TILE);
         let tiles_y = view.height.div_ceil(TILE);
         let mut per_tile: Vec<Vec<u32>> = vec![Vec::new(); (tiles_x * tiles_y) as usize];
         for (k, b) in boxes.enumerate() {
+            let Some(b) = b else {
+                continue;
+            };
             let Some([tx0, tx1, ty0, ty1]) = box_tiles(view, &b) else {
                 continue;
             };

@@ -298,14 +298,29 @@ impl Raycaster {
         )?;
         let plan = self.plan_frame(ctx, model, faces, grid, view, set, tf)?;
         resources::check_buffer_limits(ctx, view)?;
+        // The boundary alone for the direct method; the grid methods' segments end at every face.
+        let iopts = &IntersectOptions {
+            boundary_only: iopts.boundary_only && plan.grid.is_none(),
+            ..*iopts
+        };
         // The camera inside blocks: located once per frame in f64, sorted by block (the hit
-        // list's tie order), as the CPU reference does.
+        // list's tie order), one per pairing key (the CPU's de-duplication of start hits).
         let mut starts = isovox_core::intersect::start_points(&faces.model, view.eye);
         starts.sort_by_key(|s| s.block);
+        let key = |b: u32| {
+            let c = model.packed.blocks[b as usize].topology[6];
+            if iopts.boundary_only { c } else { b }
+        };
+        let mut seen = std::collections::HashSet::new();
+        starts.retain(|s| seen.insert(key(s.block)));
         starts.truncate(MAX_STARTS);
         let origin = model.packed.origin;
         let vp = ViewParams::new(view, origin, set, background, &starts);
-        let tiles = TileLists::new(view, faces.patch_boxes.iter().copied());
+        let skipped = |k: usize| iopts.boundary_only && faces.patch_interface[k];
+        let tiles = TileLists::of_patches(
+            view,
+            (faces.patch_boxes.iter().enumerate()).map(|(k, b)| (!skipped(k)).then_some(*b)),
+        );
         let active_tiles = active_tiles(&plan, view, &tiles, !starts.is_empty());
         let lists = ListOffsets {
             active_tiles: tiles.patches.len() as u32,

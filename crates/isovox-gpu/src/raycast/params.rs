@@ -110,7 +110,10 @@ gpu_struct! {
         pub pre_entries: f32,
         pub pre_length: f32,
         pub pre_pieces: f32,
-        pub _pad: [f32; 2],
+        /// 1: pass 1 intersects the boundary alone and pairs hits per component
+        /// (`IntersectOptions::boundary_only`).
+        pub boundary_only: u32,
+        pub _pad: f32,
     }
 }
 
@@ -121,7 +124,7 @@ gpu_struct! {
         pub lambda_in: f32,
         pub lambda_out: f32,
         pub block: f32,
-        pub _pad: f32,
+        pub block_out: f32,
         pub uvw_in: [f32; 3],
         pub field_in: f32,
         pub uvw_out: [f32; 3],
@@ -164,7 +167,7 @@ gpu_struct! {
         pub max_level: u32,
         pub light_prev: [f32; 2],
         pub slope_prev: f32,
-        pub _pad: f32,
+        pub block: u32,
     }
 }
 
@@ -301,6 +304,7 @@ impl MarchParams {
             isect_iters: iopts.max_iters,
             tiles_x,
             criteria_at: lists.criteria,
+            boundary_only: iopts.boundary_only as u32,
             tangent_seeds: iopts.tangent_seeds as u32,
             tf_lo: lo as f32,
             tf_hi: hi as f32,
