@@ -52,8 +52,8 @@ pub enum RunError {
     about = "isovox desktop app: interactive GPU ray-casting of isogeometric volumes"
 )]
 pub struct Cli {
-    /// A scene (`.toml`) or model file (`.g2`, G+Smo `.xml`, IFEM `.hdf5` with --field) to open
-    /// instead of the embedded default scene (the twisted bar).
+    /// A scene (`.toml`), model file (`.g2`, G+Smo `.xml`, IFEM `.hdf5` with --field) or
+    /// `builtin:NAME` to open instead of the embedded default scene (the twisted bar).
     pub input: Option<std::path::PathBuf>,
     /// The field of an IFEM `.hdf5` result.
     #[arg(long)]

@@ -46,8 +46,18 @@ pub fn default_scene() -> Result<Opened, OpenError> {
     })
 }
 
-/// Opens `path`: a scene file, or a model file (`field` picks an IFEM field).
+/// Opens `path`: a scene file, a model file (`field` picks an IFEM field), or `builtin:NAME`
+/// (any name [`isovox_core::builtin::resolve`] takes) with the CLI's fitted camera.
 pub fn open(path: &Path, field: Option<&str>) -> Result<Opened, OpenError> {
+    if let Some(name) = path.to_str().and_then(|s| s.strip_prefix("builtin:")) {
+        let source = ModelSource::Builtin { name: name.into() };
+        let model = source.load()?.model;
+        return Ok(Opened {
+            scene: Scene::for_model(source, &model),
+            model,
+            warnings: Vec::new(),
+        });
+    }
     let is = |exts: &[&str]| {
         path.extension()
             .and_then(|e| e.to_str())

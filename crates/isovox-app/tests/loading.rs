@@ -65,6 +65,17 @@ fn scenes_open_and_errors_name_the_file() {
     assert!(err.contains("no/such/file.g2"), "{err}");
 }
 
+#[test]
+fn builtin_names_open_and_malformed_ones_name_the_problem() {
+    let opened = open(Path::new("builtin:twisted_beam_2x2x3_blocks"), None).unwrap();
+    assert_eq!(opened.model.blocks.len(), 12);
+    assert_eq!(opened.scene.camera.target, opened.model.bbox().center().to_array());
+    let err = open(Path::new("builtin:twisted_beam_8x8"), None)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("builtin:twisted_beam_8x8") && err.contains("NXxNYxNZ"), "{err}");
+}
+
 // ---- Bad input: the error names the file and the problem, and the app keeps its model ----
 
 const CUBE: &str = "700 1 0 0\n3 0\n2 2\n0 0 1 1\n2 2\n0 0 1 1\n2 2\n0 0 1 1\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n0 0 1\n1 0 1\n0 1 1\n1 1 1\n";

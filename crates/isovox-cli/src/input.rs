@@ -15,13 +15,7 @@ pub const DEFAULT_SCENE: &str = "default-scene";
 /// Loads a model named on the command line: `builtin:NAME`, a scene file, or a model file.
 pub fn load(input: &str, field: &FieldArgs) -> Result<(Model, Vec<String>)> {
     if let Some(name) = input.strip_prefix("builtin:") {
-        let Some(model) = isovox_core::builtin::by_name(name) else {
-            bail!(
-                "unknown built-in model '{name}' (known: {})",
-                isovox_core::builtin::names().join(", ")
-            );
-        };
-        return Ok((model, Vec::new()));
+        return Ok((isovox_core::builtin::resolve(name)?, Vec::new()));
     }
     let path = PathBuf::from(input);
     if path.extension().is_some_and(|e| e == "toml") {

@@ -21,6 +21,7 @@
 //! - [`lod`]: the level-of-detail policy of the methods (the criterion decided per frame and
 //!   per block, the grid levels a frame needs).
 //! - [`topology`]: the conforming interfaces between blocks and the boundary faces.
+//! - [`split`]: blocks cut into blocks of fewer elements (Bezier extraction), the same functions.
 //! - [`builtin`]: the deterministic built-in models (twisted bar, multi-block part, hard cases).
 
 pub mod bezier;
@@ -37,6 +38,7 @@ pub mod model;
 pub mod preintegration;
 pub mod raycast;
 pub mod scene;
+pub mod split;
 pub mod topology;
 pub mod volume;
 pub mod voxel;

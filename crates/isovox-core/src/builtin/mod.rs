@@ -11,6 +11,19 @@
 //! | [`rational_annulus`] | 1 | exact NURBS half annulus (IFEM `annulus3D`, scaled) | weights, a C0 knot, a domain that is not [0, 1] |
 //! | [`left_handed_block`] | 1 | bent block with mirrored u | det J < 0 everywhere |
 //!
+//! Parametrised names (built on demand by [`resolve`]; not in [`names`] nor in the assets;
+//! `isovox generate NAME OUT.g2` writes any of them as GoTools files):
+//!
+//! | name | blocks | what | why |
+//! |---|---|---|---|
+//! | `twisted_beam_NXxNYxNZ`, e.g. `twisted_beam_8x8x32` | 1 | [`twisted_beam`]: the twisted bar as `NX x NY x NZ` trilinear elements (at most [`MAX_BEAM_ELEMENTS`]) | one block with many elements: the twin of its split |
+//! | `NAME_splitK`, e.g. `multi_block_part_split2` | more | any built-in (fixed or parametrised) with every block cut into blocks of at most `K x K x K` elements ([`crate::split`], exact) | many blocks describing the same functions as `NAME` (at most [`MAX_SPLIT_BLOCKS`]) |
+//! | `NAME_blocks`, e.g. `twisted_beam_8x8x32_blocks` | one per element | `NAME_split1`: one block per Bezier element | the many-block models of issue 27 |
+//!
+//! Suffixes apply to what stands before them, so `twisted_beam_4x4x8_split2_blocks` is valid
+//! (and the same model as `twisted_beam_4x4x8_blocks`). A malformed or unknown name, or one
+//! past the limits, is a [`BuiltinError`] naming the problem.
+//!
 //! How they are built: every polynomial block is the tensor-product *interpolant* of an exact map
 //! at the Greville points of its knot vectors (1D collocation solves per direction, so a face of a
 //! block depends only on the exact map on that face; two blocks built from the same map on a
@@ -36,11 +49,15 @@ mod assets;
 pub mod dmath;
 mod greville;
 mod models;
+mod params;
 
 pub use assets::*;
 use dmath::{cos, exp, sin, sin_cos};
 use greville::*;
 pub use models::*;
+pub use params::{
+    BuiltinError, MAX_BEAM_ELEMENTS, MAX_SPLIT_BLOCKS, check, resolve, twisted_beam,
+};
 
 /// The names of all built-in models, in a fixed order (the order of [`by_name`] and the assets).
 pub fn names() -> &'static [&'static str] {
@@ -57,12 +74,14 @@ const NAMES: [&str; 7] = [
     "left_handed_block",
 ];
 
-/// The built-in model called `name` (one of [`names`]), or `None`.
+/// The built-in model called `name` (one of [`names`] or a parametrised name), or `None`;
+/// [`resolve`] says why not.
 pub fn by_name(name: &str) -> Option<Model> {
-    entry(name).map(|e| (e.build)())
+    resolve(name).ok()
 }
 
-/// A one-line description of the built-in model `name`: what it is and why it exists.
+/// A one-line description of the built-in model `name` (one of [`names`]): what it is and why
+/// it exists.
 pub fn summary(name: &str) -> Option<&'static str> {
     entry(name).map(|e| e.summary)
 }

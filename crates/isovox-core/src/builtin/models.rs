@@ -20,19 +20,13 @@ pub const TWISTED_BAR_TWIST: f64 = PI;
 /// (more along the long side), is modulated along the bar, plus a bending-like part linear across
 /// the width. Order (4, 4, 4) with 3 x 2 x 8 elements, 6 x 5 x 11 = 330 control values.
 pub fn twisted_bar() -> Model {
-    let [w, h, l] = TWISTED_BAR_SIZE;
-    let exact = |[u, v, t]: [f64; 3]| {
-        let (s, q, z) = ((u - 0.5) * w, (v - 0.5) * h, (t - 0.5) * l);
-        let (sn, cs) = sin_cos(TWISTED_BAR_TWIST * (t - 0.5));
-        [s * cs - q * sn, s * sn + q * cs, z]
-    };
     let geometry = interpolate(
         [
             uniform(3, 2, 0.0, 1.0),
             uniform(3, 1, 0.0, 1.0),
             uniform(4, 8, 0.0, 1.0),
         ],
-        exact,
+        twisted_bar_map,
     );
     let field = interpolate(
         [
@@ -40,19 +34,30 @@ pub fn twisted_bar() -> Model {
             uniform(4, 2, 0.0, 1.0),
             uniform(4, 8, 0.0, 1.0),
         ],
-        |[u, v, t]| {
-            // Normalised cross-section coordinates in [-1, 1] and the position along the bar.
-            let (a, b, z) = (2.0 * u - 1.0, 2.0 * v - 1.0, t - 0.5);
-            let torsion =
-                60.0 * (0.6 * a * a + 0.4 * b * b) * (1.0 + 0.35 * sin(2.0 * PI * z + 0.5));
-            let bending = 25.0 * (0.5 + 0.5 * cos(PI * z)) * 0.5 * (1.0 + a);
-            [torsion + bending]
-        },
+        twisted_bar_stress,
     );
     Model {
         blocks: vec![block("twisted_bar".into(), geometry, field)],
         field_name: Some("torsion stress".into()),
     }
+}
+
+/// The exact map of [`twisted_bar`] (and of the twisted beams): `(u, v, t)` in the unit cube to
+/// the bar's cross-section `(u, v)` at `z = t - 0.5`, rotated by `TWISTED_BAR_TWIST (t - 0.5)`.
+pub(super) fn twisted_bar_map([u, v, t]: [f64; 3]) -> [f64; 3] {
+    let [w, h, l] = TWISTED_BAR_SIZE;
+    let (s, q, z) = ((u - 0.5) * w, (v - 0.5) * h, (t - 0.5) * l);
+    let (sn, cs) = sin_cos(TWISTED_BAR_TWIST * (t - 0.5));
+    [s * cs - q * sn, s * sn + q * cs, z]
+}
+
+/// The torsion-like stress of [`twisted_bar`] at the parameter `(u, v, t)`.
+pub(super) fn twisted_bar_stress([u, v, t]: [f64; 3]) -> [f64; 1] {
+    // Normalised cross-section coordinates in [-1, 1] and the position along the bar.
+    let (a, b, z) = (2.0 * u - 1.0, 2.0 * v - 1.0, t - 0.5);
+    let torsion = 60.0 * (0.6 * a * a + 0.4 * b * b) * (1.0 + 0.35 * sin(2.0 * PI * z + 0.5));
+    let bending = 25.0 * (0.5 + 0.5 * cos(PI * z)) * 0.5 * (1.0 + a);
+    [torsion + bending]
 }
 
 /// Reference grid lines of [`multi_block_part`] (before the bend): x, y, z.

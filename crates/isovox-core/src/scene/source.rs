@@ -11,7 +11,8 @@ use std::path::{Path, PathBuf};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "RawModelSource", into = "RawModelSource")]
 pub enum ModelSource {
-    /// `builtin = "twisted_bar"`: one of [`builtin::names`].
+    /// `builtin = "twisted_bar"`: one of [`builtin::names`] or a parametrised name
+    /// ([`builtin::resolve`]).
     Builtin { name: String },
     /// `path = "part.g2"` (`.g2`, G+Smo `.xml` or IFEM `.hdf5`), relative to the scene file.
     File {
@@ -109,21 +110,18 @@ impl ModelSource {
     /// relative to a scene file).
     pub fn load(&self) -> Result<Loaded, LoadError> {
         match self {
-            Self::Builtin { name } => match builtin::by_name(name) {
-                Some(model) => Ok(Loaded {
+            Self::Builtin { name } => match builtin::resolve(name) {
+                Ok(model) => Ok(Loaded {
                     model,
                     warnings: Vec::new(),
                 }),
-                None => Err(LoadError::parse(
+                Err(e) => Err(LoadError::parse(
                     format!("builtin:{name}"),
                     Location {
                         token: Some("model.builtin".into()),
                         ..Location::default()
                     },
-                    format!(
-                        "unknown built-in model '{name}' (known: {})",
-                        builtin::names().join(", ")
-                    ),
+                    e.to_string(),
                 )),
             },
             Self::File {

@@ -106,16 +106,10 @@ impl Scene {
 
     fn validate_model(&self) -> Result<(), ValidationError> {
         match &self.model {
-            ModelSource::Builtin { name } => check(
-                builtin::names().contains(&name.as_str()),
-                "model.builtin",
-                || {
-                    format!(
-                        "unknown built-in model '{name}' (known: {})",
-                        builtin::names().join(", ")
-                    )
-                },
-            ),
+            ModelSource::Builtin { name } => match builtin::check(name) {
+                Ok(()) => Ok(()),
+                Err(e) => fail("model.builtin", e.to_string()),
+            },
             ModelSource::File {
                 path,
                 field_path,
