@@ -43,6 +43,9 @@ enum Command {
     /// Ray-cast a scene (or a model file, with a fitted camera and a default transfer function)
     /// on the GPU and write the image.
     Render(cmd::render::RenderArgs),
+    /// Write a built-in model (also a parametrised one, e.g. `twisted_beam_8x8x32_blocks`) as
+    /// GoTools `.g2` files: the geometry and, beside it, the field.
+    Generate(cmd::generate::GenerateArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -53,6 +56,7 @@ fn main() -> std::process::ExitCode {
         Command::Diff(a) => cmd::diff::run(&a),
         Command::Sweep(a) => cmd::sweep::run(&a),
         Command::Render(a) => cmd::render::run(&a),
+        Command::Generate(a) => cmd::generate::run(&a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

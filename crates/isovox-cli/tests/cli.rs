@@ -269,3 +269,48 @@ fn render_builds_the_boundary_layer_only_where_it_is_taken() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn generate_writes_builtins_as_g2_that_info_reads_back() {
+    let dir = std::env::temp_dir().join(format!("isovox-cli-generate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A fixed name: the same bytes as its committed asset.
+    let part = dir.join("part.g2");
+    let (ok, _, err) = isovox(&["generate", "builtin:multi_block_part", part.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let assets = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/models"));
+    for (written, asset) in [
+        ("part.g2", "multi_block_part.g2"),
+        ("part.field.g2", "multi_block_part.field.g2"),
+    ] {
+        assert!(
+            std::fs::read(dir.join(written)).unwrap() == std::fs::read(assets.join(asset)).unwrap(),
+            "{written} differs from {asset}"
+        );
+    }
+    // A parametrised one: 2 x 2 x 3 one-element trilinear blocks, 8 control points each.
+    let beam = dir.join("beam.g2");
+    let (ok, out, err) = isovox(&["generate", "twisted_beam_2x2x3_blocks", beam.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(out.contains("12 block(s), 96 control points"), "{out}");
+    let field = dir.join("beam.field.g2");
+    let (ok, out, err) = isovox(&[
+        "info",
+        beam.to_str().unwrap(),
+        "--field-file",
+        field.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("12 block(s), 96 control points") && out.contains("field '"),
+        "{out}"
+    );
+    let (ok, _, err) = isovox(&["generate", "twisted_beam_0x8x8", beam.to_str().unwrap()]);
+    assert!(
+        !ok && err.contains("twisted_beam_0x8x8") && err.contains("'0'"),
+        "{err}"
+    );
+    let (ok, _, err) = isovox(&["info", "builtin:twisted_beam_8x8"]);
+    assert!(!ok && err.contains("NXxNYxNZ"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

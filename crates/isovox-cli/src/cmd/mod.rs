@@ -1,6 +1,7 @@
 //! One module per subcommand: its clap `Args` and its `run`.
 
 pub mod diff;
+pub mod generate;
 pub mod info;
 pub mod methods;
 pub mod render;
