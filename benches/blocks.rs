@@ -116,10 +116,9 @@ fn image(f: &isovox::gpu::Frame) -> isovox_eval::image::RgbaImage {
 fn print_row(r: &Row, twin: Option<&isovox::gpu::Frame>) {
     let ms = |s: f64| format!("{:.0} ms", 1e3 * s);
     let gpu = r.frame.gpu_seconds.map_or("-".into(), ms);
-    let (pass1, march) = r
-        .frame
-        .gpu_passes
-        .map_or(("-".into(), "-".into()), |p| (ms(p.intersections), ms(p.march)));
+    let (pass1, march) = r.frame.gpu_passes.map_or(("-".into(), "-".into()), |p| {
+        (ms(p.intersections), ms(p.march))
+    });
     let de = twin.map_or("-".into(), |t| {
         match delta_e_image(&image(&r.frame), &image(t)) {
             Ok(d) => format!(

@@ -69,11 +69,17 @@ fn scenes_open_and_errors_name_the_file() {
 fn builtin_names_open_and_malformed_ones_name_the_problem() {
     let opened = open(Path::new("builtin:twisted_beam_2x2x3_blocks"), None).unwrap();
     assert_eq!(opened.model.blocks.len(), 12);
-    assert_eq!(opened.scene.camera.target, opened.model.bbox().center().to_array());
+    assert_eq!(
+        opened.scene.camera.target,
+        opened.model.bbox().center().to_array()
+    );
     let err = open(Path::new("builtin:twisted_beam_8x8"), None)
         .unwrap_err()
         .to_string();
-    assert!(err.contains("builtin:twisted_beam_8x8") && err.contains("NXxNYxNZ"), "{err}");
+    assert!(
+        err.contains("builtin:twisted_beam_8x8") && err.contains("NXxNYxNZ"),
+        "{err}"
+    );
 }
 
 // ---- Bad input: the error names the file and the problem, and the app keeps its model ----

@@ -276,7 +276,11 @@ fn generate_writes_builtins_as_g2_that_info_reads_back() {
     std::fs::create_dir_all(&dir).unwrap();
     // A fixed name: the same bytes as its committed asset.
     let part = dir.join("part.g2");
-    let (ok, _, err) = isovox(&["generate", "builtin:multi_block_part", part.to_str().unwrap()]);
+    let (ok, _, err) = isovox(&[
+        "generate",
+        "builtin:multi_block_part",
+        part.to_str().unwrap(),
+    ]);
     assert!(ok, "{err}");
     let assets = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/models"));
     for (written, asset) in [
@@ -290,7 +294,11 @@ fn generate_writes_builtins_as_g2_that_info_reads_back() {
     }
     // A parametrised one: 2 x 2 x 3 one-element trilinear blocks, 8 control points each.
     let beam = dir.join("beam.g2");
-    let (ok, out, err) = isovox(&["generate", "twisted_beam_2x2x3_blocks", beam.to_str().unwrap()]);
+    let (ok, out, err) = isovox(&[
+        "generate",
+        "twisted_beam_2x2x3_blocks",
+        beam.to_str().unwrap(),
+    ]);
     assert!(ok, "{err}");
     assert!(out.contains("12 block(s), 96 control points"), "{out}");
     let field = dir.join("beam.field.g2");

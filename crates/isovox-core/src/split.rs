@@ -98,7 +98,12 @@ pub fn cut(
         .chain(knots[first + m..].iter().copied())
         .collect();
     let lower = slice(&v, axis, 0..first, KnotVector::new(lower_knots, order)?)?;
-    let upper = slice(&v, axis, first + m - order..n, KnotVector::new(upper_knots, order)?)?;
+    let upper = slice(
+        &v,
+        axis,
+        first + m - order..n,
+        KnotVector::new(upper_knots, order)?,
+    )?;
     Ok((lower, upper))
 }
 

@@ -453,6 +453,18 @@ fn semantic_errors_name_their_path() {
         ),
         (
             "builtin = \"twisted_bar\"",
+            "builtin = \"twisted_beam_8x8\"",
+            "model.builtin",
+            "'8x8' is not NXxNYxNZ",
+        ),
+        (
+            "builtin = \"twisted_bar\"",
+            "builtin = \"twisted_beam_1000x1000x1\"",
+            "model.builtin",
+            "element count 1000000 is past the limit of 100000",
+        ),
+        (
+            "builtin = \"twisted_bar\"",
             "path = \"\"",
             "model.path",
             "empty",
@@ -1042,6 +1054,12 @@ fn scenes_load_built_in_and_file_models() {
             }
         }
     }
+    let beam = ModelSource::Builtin {
+        name: "twisted_beam_2x2x3_blocks".into(),
+    }
+    .load()
+    .expect("a parametrised built-in loads");
+    assert_eq!(beam.model.blocks.len(), 12);
     let unknown = ModelSource::Builtin {
         name: "nope".into(),
     }

@@ -2,6 +2,7 @@
 //! the same functions as their block, they tile it, adjacent pieces share their face control
 //! points bit for bit (so the topology finds them conforming), and names that are malformed or
 //! too large are errors that say why.
+#![allow(clippy::unwrap_used)]
 
 use isovox_core::builtin::{self, BuiltinError};
 use isovox_core::split::{split_block, split_block_count, split_model};
@@ -91,7 +92,11 @@ fn assert_pieces_are_the_block(block: &Block, k: usize) {
         assert!(dg <= 1e-12 * size, "{} geometry differs by {dg:e}", p.name);
         if let (Some(pf), Some(bf)) = (&p.field, &block.field) {
             let df = max_difference(pf, bf, &mut rng, 40);
-            assert!(df <= 1e-12 * field_scale, "{} field differs by {df:e}", p.name);
+            assert!(
+                df <= 1e-12 * field_scale,
+                "{} field differs by {df:e}",
+                p.name
+            );
         }
     }
     let whole = measure(dom);
@@ -133,7 +138,11 @@ fn the_block_count_is_the_product_of_the_element_counts() {
             .map(|b| elements(&b.geometry).iter().product::<usize>())
             .sum();
         assert_eq!(split_block_count(&m, 1), per_element, "{name}");
-        assert_eq!(split_model(&m, 1).unwrap().blocks.len(), per_element, "{name}");
+        assert_eq!(
+            split_model(&m, 1).unwrap().blocks.len(),
+            per_element,
+            "{name}"
+        );
         for b in &split_model(&m, 1).unwrap().blocks {
             assert_eq!(elements(&b.geometry), [1, 1, 1], "{}", b.name);
         }
@@ -182,7 +191,12 @@ fn assert_shared_faces_are_identical(block: &Block, k: usize) {
 
 #[test]
 fn adjacent_pieces_share_their_face_control_points_exactly() {
-    for name in ["twisted_bar", "rational_annulus", "c0_block", "twisted_beam_2x3x4"] {
+    for name in [
+        "twisted_bar",
+        "rational_annulus",
+        "c0_block",
+        "twisted_beam_2x3x4",
+    ] {
         for block in &model(name).blocks {
             assert_shared_faces_are_identical(block, 1);
             assert_shared_faces_are_identical(block, 2);
@@ -211,14 +225,20 @@ fn the_twisted_beam_is_the_twisted_bar_in_trilinear_elements() {
     let beam = model("twisted_beam_8x8x32");
     let bar = model("twisted_bar");
     assert_eq!(beam.blocks.len(), 1);
-    let (g, f) = (&beam.blocks[0].geometry, beam.blocks[0].field.as_ref().unwrap());
+    let (g, f) = (
+        &beam.blocks[0].geometry,
+        beam.blocks[0].field.as_ref().unwrap(),
+    );
     assert_eq!(g.orders(), [2, 2, 2]);
     assert_eq!(elements(g), [8, 8, 32]);
     assert_eq!(f.orders(), [2, 2, 2]);
     assert_eq!(elements(f), [8, 8, 32]);
     // At the element corners the beam is the exact twist; the bar reproduces it to 2e-4 (its
     // documented interpolation error), so the two agree to that there.
-    let (bg, bf) = (&bar.blocks[0].geometry, bar.blocks[0].field.as_ref().unwrap());
+    let (bg, bf) = (
+        &bar.blocks[0].geometry,
+        bar.blocks[0].field.as_ref().unwrap(),
+    );
     let (lo, hi) = bar.field_range().unwrap();
     let mut worst = [0.0f64; 2];
     for (i, j, k) in [(0, 0, 0), (8, 8, 32), (3, 5, 17), (8, 0, 9), (4, 4, 16)] {
@@ -248,13 +268,22 @@ fn split_suffixes_compose() {
         one.blocks.iter().map(|b| (key(b), b)).collect();
     for b in &two.blocks {
         let same = by_domain[&key(b)];
-        assert!(b.geometry == same.geometry && b.field == same.field, "{}", b.name);
+        assert!(
+            b.geometry == same.geometry && b.field == same.field,
+            "{}",
+            b.name
+        );
     }
     let part = model("multi_block_part");
     let halves: usize = part
         .blocks
         .iter()
-        .map(|b| elements(&b.geometry).iter().map(|e| e.div_ceil(2)).product::<usize>())
+        .map(|b| {
+            elements(&b.geometry)
+                .iter()
+                .map(|e| e.div_ceil(2))
+                .product::<usize>()
+        })
         .sum();
     assert_eq!(model("multi_block_part_split2").blocks.len(), halves);
     let per_element: usize = part
@@ -284,12 +313,18 @@ fn malformed_and_oversized_names_say_why() {
     malformed("twisted_beam_8x8x8x8", "NXxNYxNZ");
     malformed("twisted_beam_8xqx8", "'q'");
     malformed("twisted_beam_x", "NXxNYxNZ");
-    malformed("twisted_beam_99999999999999999999x1x1", "99999999999999999999");
+    malformed(
+        "twisted_beam_99999999999999999999x1x1",
+        "99999999999999999999",
+    );
     malformed("twisted_beam", "NXxNYxNZ");
     malformed("multi_block_part_split0", "_split0");
     malformed("multi_block_part_splitx", "_splitx");
     malformed("twisted_bar_split", "_split");
-    for name in ["twisted_beam_1000x1000x1", "twisted_beam_400x400x400_blocks"] {
+    for name in [
+        "twisted_beam_1000x1000x1",
+        "twisted_beam_400x400x400_blocks",
+    ] {
         match builtin::check(name) {
             Err(e @ BuiltinError::TooLarge { .. }) => {
                 assert!(e.to_string().contains("100000"), "{e}")

@@ -36,7 +36,11 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
         &args.output,
         &g2::write_volumes(model.blocks.iter().map(|b| &b.geometry)),
     )?;
-    let fields: Vec<_> = model.blocks.iter().filter_map(|b| b.field.as_ref()).collect();
+    let fields: Vec<_> = model
+        .blocks
+        .iter()
+        .filter_map(|b| b.field.as_ref())
+        .collect();
     println!(
         "{}: {} block(s), {} control points",
         args.output.display(),
@@ -65,7 +69,8 @@ fn field_path_for(output: &Path) -> PathBuf {
 
 fn write(path: &Path, text: &str) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create", dir.display()))?;
     }
     std::fs::write(path, text).with_context(|| format!("{}: cannot write", path.display()))
 }

@@ -55,9 +55,7 @@ pub use assets::*;
 use dmath::{cos, exp, sin, sin_cos};
 use greville::*;
 pub use models::*;
-pub use params::{
-    BuiltinError, MAX_BEAM_ELEMENTS, MAX_SPLIT_BLOCKS, check, resolve, twisted_beam,
-};
+pub use params::{BuiltinError, MAX_BEAM_ELEMENTS, MAX_SPLIT_BLOCKS, check, resolve, twisted_beam};
 
 /// The names of all built-in models, in a fixed order (the order of [`by_name`] and the assets).
 pub fn names() -> &'static [&'static str] {

@@ -92,7 +92,9 @@ fn parse(part: &str, name: &str) -> Result<Spec, BuiltinError> {
     if part == "twisted_beam" {
         return Err(malformed(name, "give the elements: twisted_beam_NXxNYxNZ"));
     }
-    entry(part).map(Spec::Fixed).ok_or(BuiltinError::Unknown { name: name.into() })
+    entry(part)
+        .map(Spec::Fixed)
+        .ok_or(BuiltinError::Unknown { name: name.into() })
 }
 
 /// `NXxNYxNZ`: three element counts, each at least 1, at most [`MAX_BEAM_ELEMENTS`] in all.
@@ -161,7 +163,8 @@ fn build(spec: &Spec, name: &str) -> Result<Model, BuiltinError> {
 /// images must agree whatever the block count. `n` must be at least 1 per axis.
 pub fn twisted_beam(n: [usize; 3]) -> Model {
     let knots = n.map(|e| uniform(2, e.max(1), 0.0, 1.0));
-    let nodes = |d: usize| -> Vec<f64> { (0..knots[d].n()).map(|i| knots[d].greville(i)).collect() };
+    let nodes =
+        |d: usize| -> Vec<f64> { (0..knots[d].n()).map(|i| knots[d].greville(i)).collect() };
     let (gu, gv, gw) = (nodes(0), nodes(1), nodes(2));
     let count = gu.len() * gv.len() * gw.len();
     let mut coefs = Vec::with_capacity(3 * count);
