@@ -11,8 +11,24 @@
 //! ([`Topology::find`]): two faces form an interface where they coincide pointwise under one of
 //! the 8 maps between their unit parameter squares ([`FaceMap`]), within [`Topology::tolerance`]
 //! (relative to the model's size). That is the conforming case of IGA (the blocks share the
-//! face's control net, up to orientation). Faces that touch without such a map keep per-block
-//! handling: each stays a boundary face of its own block.
+//! face's control net, up to orientation, or a refinement of it). Faces that touch over an area
+//! without such a map (a refined neighbour, a T-junction, a shifted face) keep per-block
+//! handling: each stays a boundary face of its own block, and the pair is reported as a
+//! [`Contact`] so that `isovox info` can say where the model is not conforming.
+//!
+//! Candidates are found through hash grids ([`grid`]), not by sorting along one axis: the faces
+//! of a grid of blocks share their centres' coordinates by the thousand, and a sweep along one
+//! axis then compares each face with every other face of its slice.
+//!
+//! G+Smo files state their interfaces ([`StatedTopology`]); [`Topology::check_stated`] holds
+//! them against the geometry.
+
+mod contacts;
+mod grid;
+mod stated;
+
+pub use contacts::Contact;
+pub use stated::{Mismatch, StatedInterface, StatedTopology};
 
 use crate::model::Model;
 use crate::volume::{Face, SplineSurface};
@@ -124,6 +140,9 @@ pub struct Topology {
     /// Per block: the smallest block index of its component (blocks joined by interfaces). A
     /// segment of a ray runs through one component; pass 1 pairs hits per component.
     pub component: Vec<u32>,
+    /// Pairs of boundary faces that touch over an area without a conforming map, each pair once
+    /// (`a` before `b` in block and face order).
+    pub contacts: Vec<Contact>,
     /// The absolute tolerance the faces were matched with.
     pub tolerance: f64,
 }
@@ -131,8 +150,13 @@ pub struct Topology {
 /// A face's samples: the exact surface at a `MATCH_SAMPLES^2` grid of its unit square.
 struct FaceSamples {
     at: FaceRef,
+    surface: SplineSurface,
     points: Vec<DVec3>,
     centre: DVec3,
+    /// One polynomial piece of degree below `MATCH_SAMPLES` per direction: the samples
+    /// determine it (tensor-product interpolation is unique), so two such faces that agree at
+    /// the samples agree everywhere.
+    one_piece: bool,
 }
 
 fn unit_to_face(surface: &SplineSurface, unit: [f64; 2]) -> [f64; 2] {
@@ -166,67 +190,47 @@ impl Topology {
             interfaces: Vec::new(),
             faces: vec![[FaceKind::Boundary; 6]; model.blocks.len()],
             component: (0..model.blocks.len() as u32).collect(),
+            contacts: Vec::new(),
             tolerance: 0.0,
         }
     }
 
     /// The conforming interfaces of `model`, found from its geometry within
     /// [`INTERFACE_TOLERANCE`] of its size: two faces whose `MATCH_SAMPLES^2` samples coincide
-    /// under one [`FaceMap`]. Candidates come from sorting the faces by their centre (faces
-    /// whose centres differ by more than the tolerance never match), so this is
-    /// `O(faces log faces)` for a model whose faces do not pile up at one place. Degenerate
-    /// faces ([`crate::intersect::is_degenerate`]) take part in no interface.
+    /// under one [`FaceMap`], and whose element midpoints (between the samples) do too.
+    /// Candidates are the faces whose centres lie within the tolerance, found through a hash
+    /// grid of the centres, so this is `O(faces)` for a model whose faces do not pile up at one
+    /// place. Degenerate faces ([`crate::intersect::is_degenerate`]) take part in no interface.
+    /// The boundary faces left over are then searched for [`Topology::contacts`].
     pub fn find(model: &Model) -> Topology {
         let size = model.size().max(f64::MIN_POSITIVE);
         let tol = INTERFACE_TOLERANCE * size;
         let mut topo = Topology::per_block(model);
         topo.tolerance = tol;
-        let mut samples = Vec::with_capacity(6 * model.blocks.len());
-        for (bi, block) in model.blocks.iter().enumerate() {
-            let bsize = block.bbox().diagonal().max(f64::MIN_POSITIVE);
-            for face in Face::ALL {
-                let surface = block.geometry.face(face);
-                if crate::intersect::is_degenerate(&surface, bsize) {
-                    topo.faces[bi][face as usize] = FaceKind::Degenerate;
-                    continue;
-                }
-                let points: Vec<DVec3> = (0..MATCH_SAMPLES * MATCH_SAMPLES)
-                    .map(|i| surface.eval(unit_to_face(&surface, sample_unit(i))).point)
-                    .collect();
-                let centre = points.iter().copied().sum::<DVec3>() / points.len() as f64;
-                samples.push(FaceSamples {
-                    at: FaceRef {
-                        block: bi as u32,
-                        face,
-                    },
-                    points,
-                    centre,
-                });
-            }
-        }
-        samples.sort_by(|a, b| a.centre.x.total_cmp(&b.centre.x));
+        let samples = sample_faces(model, &mut topo.faces);
+        let centres = grid::PointGrid::new(samples.iter().map(|s| s.centre), 16.0 * tol);
         let mut matched = vec![false; samples.len()];
+        let mut near = Vec::new();
         for i in 0..samples.len() {
             if matched[i] {
                 continue;
             }
-            for j in i + 1..samples.len() {
-                if samples[j].centre.x - samples[i].centre.x > tol {
-                    break;
-                }
-                if matched[j] || samples[i].centre.distance(samples[j].centre) > tol {
+            near.clear();
+            centres.within(samples[i].centre, tol, &mut near);
+            near.retain(|&j| j > i && !matched[j]);
+            near.sort_unstable();
+            for &j in &near {
+                let Some(map) = face_map(&samples[i], &samples[j], tol) else {
                     continue;
-                }
-                if let Some(map) = face_map(&samples[i], &samples[j], tol) {
-                    matched[i] = true;
-                    matched[j] = true;
-                    let (a, b) = (samples[i].at, samples[j].at);
-                    let k = topo.interfaces.len() as u32;
-                    topo.interfaces.push(Interface { a, b, map });
-                    topo.faces[a.block as usize][a.face as usize] = FaceKind::Interface(k);
-                    topo.faces[b.block as usize][b.face as usize] = FaceKind::Interface(k);
-                    break;
-                }
+                };
+                matched[i] = true;
+                matched[j] = true;
+                topo.interfaces.push(Interface {
+                    a: samples[i].at,
+                    b: samples[j].at,
+                    map,
+                });
+                break;
             }
         }
         topo.interfaces
@@ -236,6 +240,13 @@ impl Topology {
             topo.faces[f.b.block as usize][f.b.face as usize] = FaceKind::Interface(k as u32);
         }
         topo.component = components(model.blocks.len(), &topo.interfaces);
+        let boundary: Vec<&FaceSamples> = samples
+            .iter()
+            .zip(&matched)
+            .filter(|(_, m)| !**m)
+            .map(|(s, _)| s)
+            .collect();
+        topo.contacts = contacts::find(&boundary, tol);
         topo
     }
 
@@ -323,13 +334,114 @@ impl Topology {
     }
 }
 
-/// The map under which `b`'s samples coincide with `a`'s within `tol`, if any.
+/// The faces of every block, sampled (on all cores: sampling is most of [`Topology::find`]'s
+/// work); degenerate faces are marked in `faces` and left out.
+fn sample_faces(model: &Model, faces: &mut [[FaceKind; 6]]) -> Vec<FaceSamples> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let chunk = model.blocks.len().div_ceil(threads).max(64);
+    let parts: Vec<Vec<Result<FaceSamples, FaceRef>>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..model.blocks.len())
+            .step_by(chunk)
+            .map(|first| {
+                scope.spawn(move || {
+                    let last = (first + chunk).min(model.blocks.len());
+                    (first..last)
+                        .flat_map(|bi| Face::ALL.map(|face| (bi, face)))
+                        .map(|(bi, face)| sample_or_degenerate(model, bi, face))
+                        .collect()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+            .collect()
+    });
+    let mut samples = Vec::with_capacity(6 * model.blocks.len());
+    for r in parts.into_iter().flatten() {
+        match r {
+            Ok(s) => samples.push(s),
+            Err(at) => faces[at.block as usize][at.face as usize] = FaceKind::Degenerate,
+        }
+    }
+    samples
+}
+
+/// The samples of `face` of block `bi`, or the face itself where it is degenerate.
+fn sample_or_degenerate(model: &Model, bi: usize, face: Face) -> Result<FaceSamples, FaceRef> {
+    let block = &model.blocks[bi];
+    let at = FaceRef {
+        block: bi as u32,
+        face,
+    };
+    let bsize = block.bbox().diagonal().max(f64::MIN_POSITIVE);
+    let surface = block.geometry.face(face);
+    if crate::intersect::is_degenerate(&surface, bsize) {
+        return Err(at);
+    }
+    Ok(FaceSamples::new(at, surface))
+}
+
+impl FaceSamples {
+    fn new(at: FaceRef, surface: SplineSurface) -> FaceSamples {
+        let points: Vec<DVec3> = (0..MATCH_SAMPLES * MATCH_SAMPLES)
+            .map(|i| eval_unit(&surface, sample_unit(i)))
+            .collect();
+        let centre = points.iter().copied().sum::<DVec3>() / points.len() as f64;
+        let one_piece = surface.weights().is_none()
+            && surface
+                .knots()
+                .iter()
+                .all(|k| k.n() == k.order() && k.order() <= MATCH_SAMPLES);
+        FaceSamples {
+            at,
+            surface,
+            points,
+            centre,
+            one_piece,
+        }
+    }
+}
+
+/// The samples of one face of `model`, `None` where its block is not in the model.
+fn sample_face(model: &Model, at: FaceRef) -> Option<FaceSamples> {
+    let block = model.blocks.get(at.block as usize)?;
+    Some(FaceSamples::new(at, block.geometry.face(at.face)))
+}
+
+/// The point of `surface` at `unit` in its unit square.
+fn eval_unit(surface: &SplineSurface, unit: [f64; 2]) -> DVec3 {
+    surface.eval(unit_to_face(surface, unit)).point
+}
+
+/// The map under which `b`'s samples coincide with `a`'s within `tol`, if any: on the
+/// `MATCH_SAMPLES^2` grid, then (for the map found) at the midpoints between the grid points,
+/// where two faces that agree at the grid alone (a parametrisation that differs inside its
+/// elements) part.
 fn face_map(a: &FaceSamples, b: &FaceSamples, tol: f64) -> Option<FaceMap> {
-    FaceMap::ALL.into_iter().find(|map| {
-        (0..a.points.len()).all(|i| {
-            let j = sample_index(map.apply(sample_unit(i)));
-            a.points[i].distance(b.points[j]) <= tol
-        })
+    FaceMap::ALL
+        .into_iter()
+        .find(|map| faces_coincide(a, b, *map, tol))
+}
+
+/// Whether `a` and `b` coincide under `map`, at the samples and between them.
+fn faces_coincide(a: &FaceSamples, b: &FaceSamples, map: FaceMap, tol: f64) -> bool {
+    (0..a.points.len()).all(|i| {
+        let j = sample_index(map.apply(sample_unit(i)));
+        a.points[i].distance(b.points[j]) <= tol
+    }) && ((a.one_piece && b.one_piece)
+        || coincide_between_samples(&a.surface, &b.surface, map, tol))
+}
+
+/// Whether `a` and `b` coincide under `map` at the midpoints of the sample grid's cells.
+fn coincide_between_samples(a: &SplineSurface, b: &SplineSurface, map: FaceMap, tol: f64) -> bool {
+    let n = (MATCH_SAMPLES - 1) as f64;
+    (0..(MATCH_SAMPLES - 1) * (MATCH_SAMPLES - 1)).all(|k| {
+        let unit = [
+            ((k % (MATCH_SAMPLES - 1)) as f64 + 0.5) / n,
+            ((k / (MATCH_SAMPLES - 1)) as f64 + 0.5) / n,
+        ];
+        eval_unit(a, unit).distance(eval_unit(b, map.apply(unit))) <= tol
     })
 }
 
