@@ -3,10 +3,10 @@
 
 use crate::args::{FieldArgs, Resolution};
 use anyhow::{Result, bail};
-use isovox_core::Model;
 use isovox_core::formats::{self, LoadOptions};
 use isovox_core::scene::{ModelSource, Scene, TransferFunction};
 use isovox_core::voxel::GridSpec;
+use isovox_core::{Loaded, Model};
 use std::path::PathBuf;
 
 /// The name standing for the embedded default scene.
@@ -14,6 +14,11 @@ pub const DEFAULT_SCENE: &str = "default-scene";
 
 /// Loads a model named on the command line: `builtin:NAME`, a scene file, or a model file.
 pub fn load(input: &str, field: &FieldArgs) -> Result<(Model, Vec<String>)> {
+    load_full(input, field).map(|l| (l.model, l.warnings))
+}
+
+/// [`load`], keeping what the file states besides the model (its stated topology).
+pub fn load_full(input: &str, field: &FieldArgs) -> Result<Loaded> {
     if let Some(name) = input.strip_prefix("builtin:") {
         let Some(model) = isovox_core::builtin::by_name(name) else {
             bail!(
@@ -21,13 +26,15 @@ pub fn load(input: &str, field: &FieldArgs) -> Result<(Model, Vec<String>)> {
                 isovox_core::builtin::names().join(", ")
             );
         };
-        return Ok((model, Vec::new()));
+        return Ok(Loaded {
+            model,
+            warnings: Vec::new(),
+            stated_topology: None,
+        });
     }
     let path = PathBuf::from(input);
     if path.extension().is_some_and(|e| e == "toml") {
-        let scene = Scene::load(&path)?;
-        let loaded = scene.load_model()?;
-        return Ok((loaded.model, loaded.warnings));
+        return Ok(Scene::load(&path)?.load_model()?);
     }
     if path.extension().is_some_and(|e| e == "hdf5" || e == "h5") && field.field.is_none() {
         let fields = formats::ifem::list_fields(&path)?;
@@ -40,15 +47,14 @@ pub fn load(input: &str, field: &FieldArgs) -> Result<(Model, Vec<String>)> {
         }
         bail!(s);
     }
-    let loaded = formats::load_model(
+    Ok(formats::load_model(
         &path,
         &LoadOptions {
             field_path: field.field_file.clone(),
             field_name: field.field.clone(),
             level: field.level,
         },
-    )?;
-    Ok((loaded.model, loaded.warnings))
+    )?)
 }
 
 /// A scene for `input`: the embedded default scene, the scene file itself, or a model with a

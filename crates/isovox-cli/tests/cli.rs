@@ -34,16 +34,17 @@ fn shared_data() -> Option<PathBuf> {
 #[test]
 fn info_on_every_shared_file() {
     let Some(dir) = shared_data() else { return };
-    // (file, blocks, total control points), from ../shared/data/SOURCES.md.
+    // (file, blocks, total control points), from ../shared/data/SOURCES.md; (interfaces,
+    // boundary faces), counted by the core's topology test.
     let expect = [
-        ("gotools-data__two_vols.g2", 2, 16),
-        ("gotools-data__vols.g2", 6, 48),
-        ("ifem-elasticity__annulus3D.g2", 1, 20),
-        ("ifem-elasticity__cylinder.g2", 1, 630),
-        ("ifem__3d_uneven.g2", 2, 126),
-        ("ifem__backstep-4.g2", 4, 32),
+        ("gotools-data__two_vols.g2", 2, 16, (1, 10)),
+        ("gotools-data__vols.g2", 6, 48, (5, 26)),
+        ("ifem-elasticity__annulus3D.g2", 1, 20, (0, 6)),
+        ("ifem-elasticity__cylinder.g2", 1, 630, (1, 4)),
+        ("ifem__3d_uneven.g2", 2, 126, (1, 10)),
+        ("ifem__backstep-4.g2", 4, 32, (3, 18)),
     ];
-    for (file, blocks, ctrl) in expect {
+    for (file, blocks, ctrl, (interfaces, boundary)) in expect {
         let path = dir.join(file);
         let (ok, out, err) = isovox(&["info", path.to_str().unwrap()]);
         assert!(ok, "{file}: {err}");
@@ -55,6 +56,10 @@ fn info_on_every_shared_file() {
             out.contains("bounding box") && out.contains("domain"),
             "{out}"
         );
+        let topology = format!(
+            "topology: {blocks} block(s), {interfaces} interface(s), {boundary} boundary face(s), 0 degenerate face(s), 1 component(s), 0 non-conforming contact(s)"
+        );
+        assert!(out.contains(&topology), "{file}: {out}");
     }
     let h5 = dir.join("ifem__Field3D-1P.hdf5");
     let (ok, _, err) = isovox(&["info", h5.to_str().unwrap()]);
@@ -82,6 +87,12 @@ fn info_on_builtins_and_scenes() {
         let (ok, out, err) = isovox(&["info", &format!("builtin:{name}")]);
         assert!(ok, "{name}: {err}");
         assert!(out.contains("field '"), "{name}: {out}");
+        if *name == "multi_block_part" {
+            assert!(
+                out.contains("topology: 22 block(s), 34 interface(s), 64 boundary face(s), 0 degenerate face(s), 1 component(s), 0 non-conforming contact(s)"),
+                "{out}"
+            );
+        }
     }
     let scenes = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/scenes"));
     for e in std::fs::read_dir(scenes).unwrap() {
@@ -268,4 +279,57 @@ fn render_builds_the_boundary_layer_only_where_it_is_taken() {
         assert!(text.contains("no boundary layer"), "{extra:?}: {text}");
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn info_checks_a_stated_topology_against_the_geometry() {
+    // Two unit cubes side by side along x, written by the core's G+Smo writer; the file states
+    // their interface with v reversed (face map 2: the first face direction flipped), and an interface that is not there.
+    let cube = |x0: f64| {
+        let knots =
+            [0, 1, 2].map(|_| isovox_core::KnotVector::new(vec![0.0, 0.0, 1.0, 1.0], 2).unwrap());
+        let mut c = Vec::new();
+        for k in 0..2 {
+            for j in 0..2 {
+                for i in 0..2 {
+                    c.extend([x0 + i as f64, j as f64, k as f64]);
+                }
+            }
+        }
+        isovox_core::SplineVolume::new(knots, 3, c, None).unwrap()
+    };
+    let xml = isovox_core::formats::gismo::write_gismo([&cube(0.0), &cube(1.0)]);
+    let mp = "<MultiPatch parDim=\"3\">\n<patches type=\"id_range\">0 1</patches>\n<interfaces>0 2 1 1 0 1 2 1 0 1\n0 1 1 2 0 1 2 1 1 1</interfaces>\n</MultiPatch>\n";
+    let lines = xml.lines().count();
+    let text = format!(
+        "<!-- comment first, as in G+Smo's fichera.xml -->\n<?xml version=\"1.0\"?>\n{}",
+        xml.replace("</xml>\n", &format!("{mp}</xml>\n"))
+    );
+    let path = std::env::temp_dir().join(format!("isovox-cli-{}-stated.xml", std::process::id()));
+    std::fs::write(&path, text).unwrap();
+    let (ok, out, err) = isovox(&["info", path.to_str().unwrap()]);
+    std::fs::remove_file(&path).unwrap();
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("topology: 2 block(s), 1 interface(s), 10 boundary face(s)"),
+        "{out}"
+    );
+    // The <MultiPatch> is on line lines + 2 (two lines before the writer's text, whose last
+    // line `</xml>` follows it); the interfaces one and two lines further.
+    let at = lines + 2;
+    assert!(
+        out.contains(&format!("stated topology (line {at}): 2 interface(s), 0 boundary face(s): 2 disagreement(s) with the geometry")),
+        "{out}"
+    );
+    assert!(
+        out.contains(&format!("line {}: stated interface block 0 umax - block 1 umin (face map 2) coincides only under face map 0", at + 2)),
+        "{out}"
+    );
+    assert!(
+        out.contains(&format!(
+            "line {}: stated interface block 0 umin - block 1 umax: the faces do not coincide",
+            at + 3
+        )),
+        "{out}"
+    );
 }

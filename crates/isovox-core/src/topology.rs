@@ -12,13 +12,14 @@
 //! the 8 maps between their unit parameter squares ([`FaceMap`]), within [`Topology::tolerance`]
 //! (relative to the model's size). That is the conforming case of IGA (the blocks share the
 //! face's control net, up to orientation, or a refinement of it). Faces that touch over an area
-//! without such a map (a refined neighbour, a T-junction, a shifted face) keep per-block
+//! without such a map (a neighbour split into smaller blocks, a shifted or differently
+//! parametrised face) keep per-block
 //! handling: each stays a boundary face of its own block, and the pair is reported as a
 //! [`Contact`] so that `isovox info` can say where the model is not conforming.
 //!
-//! Candidates are found through hash grids ([`grid`]), not by sorting along one axis: the faces
-//! of a grid of blocks share their centres' coordinates by the thousand, and a sweep along one
-//! axis then compares each face with every other face of its slice.
+//! Candidates are found through hash grids (the `grid` module), not by sorting along one axis:
+//! the faces of a grid of blocks share their centres' coordinates by the thousand, and a sweep
+//! along one axis then compares each face with every other face of its slice.
 //!
 //! G+Smo files state their interfaces ([`StatedTopology`]); [`Topology::check_stated`] holds
 //! them against the geometry.
@@ -28,7 +29,7 @@ mod grid;
 mod stated;
 
 pub use contacts::Contact;
-pub use stated::{Mismatch, StatedInterface, StatedTopology};
+pub use stated::{Mismatch, StatedBoundary, StatedInterface, StatedTopology};
 
 use crate::model::Model;
 use crate::volume::{Face, SplineSurface};
@@ -89,6 +90,19 @@ impl FaceMap {
             if self.flip[0] { 1.0 - x } else { x },
             if self.flip[1] { 1.0 - y } else { y },
         ]
+    }
+
+    /// The map of a G+Smo interface from face `a` to face `b`: `dir_map[i]` is the parameter
+    /// direction of `b`'s block that direction `i` of `a`'s runs along, `same[i]` whether they
+    /// run the same way (the entries of `a`'s normal direction are not used).
+    pub fn from_gismo(a: Face, b: Face, dir_map: [usize; 3], same: [bool; 3]) -> FaceMap {
+        let [a0, a1] = a.free_axes();
+        let swap = dir_map[a0] != b.free_axes()[0];
+        let (first, second) = if swap { (a1, a0) } else { (a0, a1) };
+        FaceMap {
+            swap,
+            flip: [!same[first], !same[second]],
+        }
     }
 
     /// The inverse map: `m.inverse().apply(m.apply(u)) == u`.

@@ -355,3 +355,315 @@ fn a_grid_of_ten_thousand_blocks() {
     );
     assert!(t.interfaces.iter().all(|f| f.map == FaceMap::IDENTITY));
 }
+
+// ---- G+Smo: stated topology, checked against the geometry ----
+
+use isovox_core::formats::gismo::{read_gismo_full, write_gismo};
+use isovox_core::topology::{Mismatch, StatedTopology};
+use std::path::Path;
+
+/// The volumes of `m` as G+Smo XML (ids 0, 1, ...) with `multipatch` before the end.
+fn gismo_text(m: &Model, multipatch: &str) -> String {
+    let xml = write_gismo(m.blocks.iter().map(|b| &b.geometry));
+    xml.replace("</xml>\n", &format!("{multipatch}</xml>\n"))
+}
+
+fn stated(m: &Model, multipatch: &str) -> StatedTopology {
+    let text = gismo_text(m, multipatch);
+    read_gismo_full(&text, Path::new("inline.xml"))
+        .unwrap()
+        .stated_topology
+        .unwrap()
+}
+
+/// G+Smo's own reading of an interface (`dirMap`, `dirOrientation`), applied to parameters:
+/// whether it sends 7x7 points of `a`'s face to the same world points of `b`'s.
+fn gismo_map_matches(
+    m: &Model,
+    a: FaceRef,
+    b: FaceRef,
+    dir_map: [usize; 3],
+    same: [bool; 3],
+) -> bool {
+    let (ga, gb) = (
+        &m.blocks[a.block as usize].geometry,
+        &m.blocks[b.block as usize].geometry,
+    );
+    let (da, db) = (ga.domain(), gb.domain());
+    let at = |d: (f64, f64), x: f64| d.0 + x * (d.1 - d.0);
+    (0..49).all(|k| {
+        let mut x = [0.0; 3];
+        let [f0, f1] = a.face.free_axes();
+        x[f0] = (k % 7) as f64 / 6.0;
+        x[f1] = (k / 7) as f64 / 6.0;
+        x[a.face.axis()] = if a.face.is_max() { 1.0 } else { 0.0 };
+        let mut y = [0.0; 3];
+        for i in [f0, f1] {
+            y[dir_map[i]] = if same[i] { x[i] } else { 1.0 - x[i] };
+        }
+        y[b.face.axis()] = if b.face.is_max() { 1.0 } else { 0.0 };
+        let pa = ga.point([0, 1, 2].map(|i| at(da[i], x[i])));
+        let pb = gb.point([0, 1, 2].map(|i| at(db[i], y[i])));
+        pa.distance(pb) < 1e-9
+    })
+}
+
+#[test]
+fn stated_interfaces_are_confirmed_exactly_where_gismo_would_glue_the_faces() {
+    for face in Face::ALL {
+        for map in FaceMap::ALL {
+            let m = pair(face, map);
+            let topo = Topology::find(&m);
+            let a = face_ref(0, Face::UMax);
+            let b = face_ref(1, face);
+            // The two ways to map a's free directions (v, w) onto b's, each way round.
+            let [b0, b1] = face.free_axes();
+            let mut confirmed = 0;
+            for (mv, mw) in [(b0, b1), (b1, b0)] {
+                for same in [
+                    [true, true, true],
+                    [true, false, true],
+                    [true, true, false],
+                    [true, false, false],
+                ] {
+                    let dir_map = [face.axis(), mv, mw];
+                    let o = same.map(|s| s as u8);
+                    let mp = format!(
+                        "<MultiPatch parDim=\"3\">\n<patches type=\"id_range\">0 1</patches>\n<interfaces>0 2 1 {}\n{} {} {} {} {} {}</interfaces>\n</MultiPatch>\n",
+                        face as usize + 1,
+                        dir_map[0],
+                        dir_map[1],
+                        dir_map[2],
+                        o[0],
+                        o[1],
+                        o[2]
+                    );
+                    let s = stated(&m, &mp);
+                    assert_eq!((s.interfaces[0].a, s.interfaces[0].b), (a, b));
+                    let mismatches = topo.check_stated(&m, &s);
+                    if gismo_map_matches(&m, a, b, dir_map, same) {
+                        confirmed += 1;
+                        assert_eq!(s.interfaces[0].map, map);
+                        assert!(mismatches.is_empty(), "{face:?} {map:?}: {mismatches:?}");
+                    } else {
+                        assert_eq!(
+                            mismatches,
+                            vec![
+                                // The faces are stated, so the geometric interface is not
+                                // reported again as unstated.
+                                Mismatch::NotConfirmed {
+                                    stated: s.interfaces[0],
+                                    coincide_under: Some(map)
+                                },
+                            ],
+                            "{face:?} {map:?} dirMap {dir_map:?} {same:?}"
+                        );
+                    }
+                }
+            }
+            assert_eq!(confirmed, 1, "{face:?} {map:?}");
+        }
+    }
+}
+
+#[test]
+fn stated_boundary_and_missing_or_false_interfaces_are_mismatches() {
+    let m = model(vec![
+        cube(DVec3::ZERO),
+        cube(DVec3::X),
+        cube(DVec3::new(5.0, 0.0, 0.0)),
+    ]);
+    let topo = Topology::find(&m);
+    let mp = "<MultiPatch parDim=\"3\">
+<patches type=\"id_index\">0 1 2</patches>
+<interfaces>1 2 2 1 0 1 2 1 1 1</interfaces>
+<boundary>0 2
+0 1</boundary>
+</MultiPatch>
+";
+    let s = stated(&m, mp);
+    let lines: Vec<usize> = s.boundary.iter().map(|b| b.line).collect();
+    let found = topo.interfaces[0];
+    assert_eq!(
+        topo.check_stated(&m, &s),
+        vec![
+            Mismatch::NotConfirmed {
+                stated: s.interfaces[0],
+                coincide_under: None
+            },
+            Mismatch::NotStated { interface: found },
+            Mismatch::BoundaryIsInterface {
+                stated: s.boundary[0],
+                interface: found
+            },
+        ]
+    );
+    let base = gismo_text(&m, "").lines().count() - 1;
+    assert_eq!(s.interfaces[0].line, base + 3);
+    assert_eq!(lines, vec![base + 4, base + 5]);
+    let text: Vec<String> = topo
+        .check_stated(&m, &s)
+        .iter()
+        .map(|x| x.to_string())
+        .collect();
+    assert!(
+        text[0].contains("block 1 umax - block 2 umin: the faces do not coincide"),
+        "{text:?}"
+    );
+    assert!(
+        text[2].contains("block 0 umax is stated as boundary"),
+        "{text:?}"
+    );
+}
+
+#[test]
+fn bad_multipatch_indices_are_errors_naming_the_line() {
+    let m = model(vec![cube(DVec3::ZERO), cube(DVec3::X)]);
+    let base = gismo_text(&m, "").lines().count() - 1;
+    let cases = [
+        (
+            "<patches type=\"id_range\">0 3</patches>",
+            2,
+            "id_range 0 3",
+        ),
+        (
+            "<patches type=\"id_index\">0 7</patches>",
+            2,
+            "patch 7 is the id of no <Geometry>",
+        ),
+        (
+            "<patches type=\"id_index\">0 0</patches>",
+            2,
+            "patch 0 is listed twice",
+        ),
+        (
+            "<patches type=\"ids\">0 1</patches>",
+            2,
+            "type 'ids' is not supported",
+        ),
+        (
+            "<patches type=\"id_range\">0 1</patches>\n<interfaces>0 2 4 1 0 1 2 1 1 1</interfaces>",
+            3,
+            "patch 4 is not among the <patches>",
+        ),
+        (
+            "<patches type=\"id_range\">0 1</patches>\n<interfaces>0 7 1 1 0 1 2 1 1 1</interfaces>",
+            3,
+            "side 7 of patch 0",
+        ),
+        (
+            "<patches type=\"id_range\">0 1</patches>\n<interfaces>0 2 1 1 0 1 1 1 1 1</interfaces>",
+            3,
+            "not a permutation",
+        ),
+        (
+            "<patches type=\"id_range\">0 1</patches>\n<interfaces>0 2 1 1 1 0 2 1 1 1</interfaces>",
+            3,
+            "normal direction 0 to 1",
+        ),
+        (
+            "<patches type=\"id_range\">0 1</patches>\n<interfaces>0 2 1 1 0 1 2 1 2 1</interfaces>",
+            3,
+            "dirOrientation 2 is not 0 or 1",
+        ),
+        (
+            "<patches type=\"id_range\">0 1</patches>\n<interfaces>0 2 1 1 0 1 2 1 1 1\n0 2 1 1 0 1</interfaces>",
+            4,
+            "has 6 numbers, expected 10",
+        ),
+        (
+            "<patches type=\"id_range\">0 1</patches>\n<boundary>0 1 1</boundary>",
+            3,
+            "the last patch has no side",
+        ),
+        (
+            "<patches type=\"id_range\">0 1</patches>\n<boundary>0 x</boundary>",
+            3,
+            "'x' is not an integer",
+        ),
+        ("<interfaces/>", 1, "has no <patches> child"),
+    ];
+    for (body, line, what) in cases {
+        let text = gismo_text(
+            &m,
+            &format!("<MultiPatch parDim=\"3\">\n{body}\n</MultiPatch>\n"),
+        );
+        let err = read_gismo_full(&text, Path::new("bad.xml"))
+            .unwrap_err()
+            .to_string();
+        let at = format!("line {}", base + line);
+        assert!(
+            err.contains("bad.xml") && err.contains(&at) && err.contains(what),
+            "{body}: {err} (want {at}, {what})"
+        );
+    }
+    // A surface multipatch is not ours to check: skipped with a warning.
+    let text = gismo_text(
+        &m,
+        "<MultiPatch parDim=\"2\"><patches type=\"id_range\">0 9</patches></MultiPatch>\n",
+    );
+    let f = read_gismo_full(&text, Path::new("surf.xml")).unwrap();
+    assert!(f.stated_topology.is_none());
+    assert!(
+        f.warnings.iter().any(|w| w.contains("parDim=\"2\"")),
+        "{:?}",
+        f.warnings
+    );
+}
+
+#[test]
+fn a_comment_before_the_declaration_reads_and_keeps_its_lines() {
+    let m = model(vec![cube(DVec3::ZERO)]);
+    let xml = write_gismo(m.blocks.iter().map(|b| &b.geometry));
+    let text = format!(
+        "<!-- a volume,\n  written by hand -->\n<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{xml}"
+    );
+    let f = read_gismo_full(&text, Path::new("c.xml")).unwrap();
+    assert_eq!(f.volumes.len(), 1);
+    assert_eq!(f.volumes[0].volume, m.blocks[0].geometry);
+    // <xml> is on line 4, the Geometry on line 5.
+    assert_eq!(f.volumes[0].line, 5);
+    let bad = text.replacen("<coefs geoDim=\"3\">", "<coefs geoDim=\"3\">oops ", 1);
+    let coefs_line = bad.lines().position(|l| l.contains("oops")).unwrap() + 1;
+    let err = read_gismo_full(&bad, Path::new("c.xml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains(&format!("line {coefs_line}")) && err.contains("'oops'"),
+        "{err}"
+    );
+    // Anything but comments before the declaration is still not XML.
+    let junk = format!("junk\n<?xml version=\"1.0\"?>\n{xml}");
+    let err = read_gismo_full(&junk, Path::new("j.xml"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("not well-formed XML"), "{err}");
+}
+
+#[test]
+fn load_model_states_the_topology_in_block_indices() {
+    // A scalar volume first (id 0) so that the geometry blocks (ids 1, 2) are volumes 1 and 2.
+    let field = SplineVolume::new(
+        [0, 1, 2].map(|_| KnotVector::new(vec![0.0, 0.0, 1.0, 1.0], 2).unwrap()),
+        1,
+        vec![0.0; 8],
+        None,
+    )
+    .unwrap();
+    let m = model(vec![cube(DVec3::ZERO), cube(DVec3::X)]);
+    let xml = write_gismo([&field, &m.blocks[0].geometry, &m.blocks[1].geometry]);
+    let mp = "<MultiPatch parDim=\"3\"><patches type=\"id_range\">1 2</patches><interfaces>1 2 2 1 0 1 2 1 1 1</interfaces></MultiPatch>\n";
+    let text = xml.replace("</xml>\n", &format!("{mp}</xml>\n"));
+    let path = std::env::temp_dir().join(format!("isovox-topology-{}.xml", std::process::id()));
+    std::fs::write(&path, text).unwrap();
+    let loaded = isovox_core::load_model(&path, &Default::default());
+    std::fs::remove_file(&path).unwrap();
+    let loaded = loaded.unwrap();
+    let s = loaded.stated_topology.unwrap();
+    assert_eq!(
+        (s.interfaces[0].a, s.interfaces[0].b),
+        (face_ref(0, Face::UMax), face_ref(1, Face::UMin))
+    );
+    let topo = Topology::find(&loaded.model);
+    assert_eq!(topo.check_stated(&loaded.model, &s), vec![]);
+}

@@ -1,10 +1,13 @@
 //! `isovox info`: what a model holds (blocks, degrees, control points, domains, bounding box,
-//! field range).
+//! field range) and its multi-block topology found from the geometry (interfaces, boundary and
+//! degenerate faces, conforming components, non-conforming contacts), with, for a file that
+//! states its topology (G+Smo's `<MultiPatch>`), whether the two agree.
 
 use crate::args::FieldArgs;
 use crate::input;
 use anyhow::{Context, Result};
 use isovox_core::Model;
+use isovox_core::topology::{StatedTopology, Topology};
 use std::fmt::Write as _;
 
 #[derive(clap::Args, Debug)]
@@ -17,11 +20,57 @@ pub struct InfoArgs {
 
 pub fn run(args: &InfoArgs) -> Result<()> {
     let input = &args.input;
-    let (model, warnings) =
-        input::load(input, &args.field).with_context(|| format!("cannot load {input}"))?;
-    input::warn(&warnings);
-    print!("{}", describe(input, &model));
+    let loaded =
+        input::load_full(input, &args.field).with_context(|| format!("cannot load {input}"))?;
+    input::warn(&loaded.warnings);
+    let mut s = describe(input, &loaded.model);
+    describe_topology(&mut s, &loaded.model, loaded.stated_topology.as_ref());
+    print!("{s}");
     Ok(())
+}
+
+/// The topology lines of the report.
+fn describe_topology(s: &mut String, model: &Model, stated: Option<&StatedTopology>) {
+    let topo = Topology::find(model);
+    let _ = writeln!(
+        s,
+        "  topology: {} block(s), {} interface(s), {} boundary face(s), {} degenerate face(s), {} component(s), {} non-conforming contact(s)",
+        model.blocks.len(),
+        topo.interfaces.len(),
+        topo.boundary_faces(),
+        topo.degenerate_faces(),
+        topo.components(),
+        topo.contacts.len()
+    );
+    for c in &topo.contacts {
+        let _ = writeln!(
+            s,
+            "    contact: block {} {} touches block {} {} without a conforming map",
+            c.a.block,
+            c.a.face.name(),
+            c.b.block,
+            c.b.face.name()
+        );
+    }
+    let Some(stated) = stated else {
+        return;
+    };
+    let mismatches = topo.check_stated(model, stated);
+    let _ = writeln!(
+        s,
+        "  stated topology (line {}): {} interface(s), {} boundary face(s): {}",
+        stated.line,
+        stated.interfaces.len(),
+        stated.boundary.len(),
+        if mismatches.is_empty() {
+            "agrees with the geometry".to_string()
+        } else {
+            format!("{} disagreement(s) with the geometry", mismatches.len())
+        }
+    );
+    for m in &mismatches {
+        let _ = writeln!(s, "    {m}");
+    }
 }
 
 /// The `info` report.

@@ -24,11 +24,24 @@
 //! volume. Other geometry types (curves, surfaces, THB-splines) are skipped with a warning.
 //! Errors name the file, the geometry index (counting every `<Geometry>` element in document
 //! order), the XML line and the problem.
+//!
+//! A `<MultiPatch parDim="3">` states which faces are interfaces and which are boundary
+//! ([`multipatch`]); it is read into [`GismoFile::stated_topology`] for a check against the
+//! geometry ([`crate::topology::Topology::check_stated`]).
+//!
+//! Some of G+Smo's own files start with a comment before the `<?xml ...?>` declaration, which
+//! XML forbids (the declaration must come first) and G+Smo's reader accepts. Such a
+//! declaration is blanked out (replaced by spaces, so that lines and columns stay where they
+//! are): without it the file is a comment followed by the document, which is well-formed.
+
+mod multipatch;
 
 use crate::error::{LoadError, Location, SplineError};
 use crate::knots::KnotVector;
+use crate::topology::StatedTopology;
 use crate::volume::{MAX_DIM, SplineVolume, checked_point_count};
 use roxmltree::{Document, Node};
+use std::borrow::Cow;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -37,6 +50,9 @@ use std::path::Path;
 pub struct GismoFile {
     pub volumes: Vec<GismoVolume>,
     pub warnings: Vec<String>,
+    /// The interfaces and boundary of the file's first `<MultiPatch parDim="3">`, with
+    /// [`crate::topology::FaceRef::block`] an index into `volumes`; `None` without one.
+    pub stated_topology: Option<StatedTopology>,
 }
 
 /// One trivariate geometry of a G+Smo file.
@@ -70,7 +86,8 @@ pub fn read_gismo_file(path: &Path) -> Result<GismoFile, LoadError> {
 
 /// Like [`read_gismo`], keeping per-volume details and the warnings.
 pub fn read_gismo_full(text: &str, path: &Path) -> Result<GismoFile, LoadError> {
-    let doc = Document::parse(text).map_err(|e| {
+    let text = without_late_declaration(text);
+    let doc = Document::parse(&text).map_err(|e| {
         let pos = e.pos();
         LoadError::parse(
             path,
@@ -114,7 +131,44 @@ pub fn read_gismo_full(text: &str, path: &Path) -> Result<GismoFile, LoadError> 
             "the file holds no <Geometry> element",
         ));
     }
-    Ok(GismoFile { volumes, warnings })
+    let stated_topology = multipatch::read(&cx, &geometries, &volumes, &mut warnings)?;
+    Ok(GismoFile {
+        volumes,
+        warnings,
+        stated_topology,
+    })
+}
+
+/// `text` with its XML declaration blanked out where comments (or whitespace) precede it;
+/// `text` itself otherwise.
+fn without_late_declaration(text: &str) -> Cow<'_, str> {
+    let mut at = 0;
+    loop {
+        let rest = &text[at..];
+        let skip = rest.len() - rest.trim_start().len();
+        at += skip;
+        if !text[at..].starts_with("<!--") {
+            break;
+        }
+        match text[at + 4..].find("-->") {
+            Some(end) => at += 4 + end + 3,
+            None => return Cow::Borrowed(text),
+        }
+    }
+    let rest = &text[at..];
+    let is_declaration =
+        rest.starts_with("<?xml") && rest[5..].starts_with(|c: char| c.is_whitespace() || c == '?');
+    if at == 0 || !is_declaration {
+        return Cow::Borrowed(text);
+    }
+    let Some(end) = rest.find("?>") else {
+        return Cow::Borrowed(text);
+    };
+    let blank: String = rest[..end + 2]
+        .chars()
+        .map(|c| if c == '\n' { '\n' } else { ' ' })
+        .collect();
+    Cow::Owned(format!("{}{blank}{}", &text[..at], &rest[end + 2..]))
 }
 
 #[derive(Clone, Copy)]

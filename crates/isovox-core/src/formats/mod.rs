@@ -40,6 +40,9 @@ pub struct LoadOptions {
 pub struct Loaded {
     pub model: Model,
     pub warnings: Vec<String>,
+    /// The interfaces and boundary the file states (G+Smo's `<MultiPatch>`), in block indices;
+    /// `None` where the file states none (GoTools and IFEM files never do).
+    pub stated_topology: Option<crate::topology::StatedTopology>,
 }
 
 /// The file kinds [`load_model`] knows, by extension.
@@ -117,7 +120,11 @@ pub fn load_model(path: &Path, opts: &LoadOptions) -> Result<Loaded, LoadError> 
         };
         let (model, w) = ifem::read_ifem_with_warnings(path, &name, opts.level, None)?;
         warnings.extend(w);
-        return Ok(Loaded { model, warnings });
+        return Ok(Loaded {
+            model,
+            warnings,
+            stated_topology: None,
+        });
     }
     if opts.level.is_some() {
         warnings.push(format!(
@@ -125,6 +132,7 @@ pub fn load_model(path: &Path, opts: &LoadOptions) -> Result<Loaded, LoadError> 
             path.display()
         ));
     }
+    let mut stated_topology = None;
     let (geometry, mut fields) = match kind {
         FileKind::G2 => {
             let f = g2::read_g2_file(path)?;
@@ -152,6 +160,9 @@ pub fn load_model(path: &Path, opts: &LoadOptions) -> Result<Loaded, LoadError> 
         _ => {
             let f = gismo::read_gismo_file(path)?;
             warnings.extend(f.warnings);
+            stated_topology = f
+                .stated_topology
+                .and_then(|s| stated_in_blocks(s, &f.volumes, path, &mut warnings));
             let mut geo = Vec::new();
             let mut fld = Vec::new();
             for v in f.volumes {
@@ -250,7 +261,44 @@ pub fn load_model(path: &Path, opts: &LoadOptions) -> Result<Loaded, LoadError> 
     Ok(Loaded {
         model: Model { blocks, field_name },
         warnings,
+        stated_topology,
     })
+}
+
+/// A G+Smo stated topology over the file's volumes, renumbered to the blocks (the dim-3 volumes
+/// in file order); `None`, with a warning, where it names a volume that is no block (a
+/// multipatch of scalar fields).
+fn stated_in_blocks(
+    mut stated: crate::topology::StatedTopology,
+    volumes: &[gismo::GismoVolume],
+    path: &Path,
+    warnings: &mut Vec<String>,
+) -> Option<crate::topology::StatedTopology> {
+    let mut block_of = Vec::with_capacity(volumes.len());
+    let mut next = 0u32;
+    for v in volumes {
+        block_of.push((v.volume.dim() == 3).then(|| {
+            next += 1;
+            next - 1
+        }));
+    }
+    let faces = stated
+        .interfaces
+        .iter_mut()
+        .flat_map(|f| [&mut f.a, &mut f.b])
+        .chain(stated.boundary.iter_mut().map(|b| &mut b.face));
+    for face in faces {
+        let Some(Some(block)) = block_of.get(face.block as usize).copied() else {
+            warnings.push(format!(
+                "{}: line {}: the <MultiPatch> names a volume that is not a geometry block; its topology is not checked",
+                path.display(),
+                stated.line
+            ));
+            return None;
+        };
+        face.block = block;
+    }
+    Some(stated)
 }
 
 /// Reads the dim-1 volumes of a field file (`.g2` or `.xml`), with (volume, object index, line).

@@ -113,6 +113,7 @@ impl ModelSource {
                 Some(model) => Ok(Loaded {
                     model,
                     warnings: Vec::new(),
+                    stated_topology: None,
                 }),
                 None => Err(LoadError::parse(
                     format!("builtin:{name}"),

@@ -1,5 +1,6 @@
 //! Non-conforming contacts: boundary faces that touch over an area without a conforming map (a
-//! refined neighbour, a T-junction, a shifted face).
+//! neighbour split into smaller blocks, a T-junction, a shifted or differently parametrised
+//! face).
 //!
 //! Why: such faces keep per-block handling (each is intersected as a boundary face of its own
 //! block), which is correct but costs what the interfaces save; `isovox info` lists them so that a
