@@ -13,9 +13,9 @@
 //! (relative to the model's size). That is the conforming case of IGA (the blocks share the
 //! face's control net, up to orientation, or a refinement of it). Faces that touch over an area
 //! without such a map (a neighbour split into smaller blocks, a shifted or differently
-//! parametrised face) keep per-block
-//! handling: each stays a boundary face of its own block, and the pair is reported as a
-//! [`Contact`] so that `isovox info` can say where the model is not conforming.
+//! parametrised face) keep per-block handling: each stays a boundary face of its own block, and
+//! the pair is reported as a [`Contact`] so that `isovox info` can say where the model is not
+//! conforming.
 //!
 //! Candidates are found through hash grids (the `grid` module), not by sorting along one axis:
 //! the faces of a grid of blocks share their centres' coordinates by the thousand, and a sweep
