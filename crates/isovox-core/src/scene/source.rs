@@ -114,6 +114,7 @@ impl ModelSource {
                 Ok(model) => Ok(Loaded {
                     model,
                     warnings: Vec::new(),
+                    stated_topology: None,
                 }),
                 Err(e) => Err(LoadError::parse(
                     format!("builtin:{name}"),
