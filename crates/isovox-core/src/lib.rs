@@ -12,6 +12,7 @@
 //!   beside the WGSL module of the same name in `shaders/`).
 //! - [`voxel`]: the CPU twin of the voxelizer and the grid's boundary layer.
 //! - [`gpu_types`]: the plain-data types shared with WGSL.
+//! - [`bvh`]: a bounding-volume hierarchy over boxes (point location, ray queries).
 //! - [`model`]: multi-block models (geometry + scalar field per block) and point location.
 //! - [`formats`]: GoTools `.g2` (read/write), G+Smo XML, IFEM HDF5 results.
 //! - [`scene`]: TOML scene files (model, camera, transfer function, method).
@@ -25,6 +26,7 @@
 
 pub mod bezier;
 pub mod builtin;
+pub mod bvh;
 pub mod empty_space;
 pub mod error;
 pub mod formats;
