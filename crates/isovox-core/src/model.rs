@@ -5,6 +5,7 @@
 //! Real files have left-handed blocks and degenerate corners, so nothing here relies on the sign
 //! of det J or on face orientation.
 
+use crate::bvh::Bvh;
 use crate::error::SplineError;
 use crate::inversion::{InversionOptions, InversionStatus, SeedGrid, invert_seeded};
 use crate::volume::{Aabb, SplineVolume};
@@ -165,12 +166,17 @@ impl Model {
     }
 }
 
-/// Finds the block and parameter of points: per block a seed grid and its bounding box.
+/// Finds the block and parameter of points: per block a seed grid and its bounding box grown by
+/// 1e-9 of the model size, the boxes in a [`Bvh`] so that a point's candidates cost what the
+/// blocks around it cost, not the block count. Candidates are inverted in block order, so the
+/// answers are those of a scan over every block.
 #[derive(Debug)]
 pub struct Locator<'a> {
     model: &'a Model,
     seeds: Vec<SeedGrid>,
     boxes: Vec<Aabb>,
+    /// The hierarchy over `boxes` (`None` past its u32 item limit: then every box is tested).
+    index: Option<Bvh>,
     pub opts: InversionOptions,
     /// How many seeds to try per block before a point counts as outside it.
     pub max_seeds: usize,
@@ -188,6 +194,11 @@ pub struct Located {
 impl<'a> Locator<'a> {
     pub fn new(model: &'a Model) -> Self {
         let size = model.size();
+        let boxes: Vec<Aabb> = model
+            .blocks
+            .iter()
+            .map(|b| b.bbox().expanded(1e-9 * size))
+            .collect();
         Self {
             model,
             seeds: model
@@ -195,69 +206,72 @@ impl<'a> Locator<'a> {
                 .iter()
                 .map(|b| SeedGrid::new(&b.geometry))
                 .collect(),
-            boxes: model
-                .blocks
-                .iter()
-                .map(|b| b.bbox().expanded(1e-9 * size))
-                .collect(),
+            index: Bvh::new(&boxes).ok(),
+            boxes,
             opts: InversionOptions::tight(size),
             max_seeds: 8,
         }
     }
 
+    /// The hierarchy over the blocks' grown boxes (its size for reports).
+    pub fn index(&self) -> Option<&Bvh> {
+        self.index.as_ref()
+    }
+
+    /// The blocks whose grown box contains `x`, in block order.
+    fn candidates(&self, x: DVec3) -> Vec<usize> {
+        let mut c = Vec::new();
+        match &self.index {
+            Some(bvh) => {
+                bvh.point(x, |b| c.push(b as usize));
+                c.sort_unstable();
+            }
+            None => c.extend((0..self.boxes.len()).filter(|&b| self.boxes[b].contains(x))),
+        }
+        c
+    }
+
+    /// Newton in block `b` (from `guess`, then the nearest seeds): `Some` if x lies inside it.
+    fn try_block(&self, b: usize, x: DVec3, guess: Option<[f64; 3]>) -> Option<Located> {
+        let inv = invert_seeded(
+            &self.model.blocks[b].geometry,
+            &self.seeds[b],
+            x,
+            guess,
+            &self.opts,
+            self.max_seeds,
+        );
+        (inv.status == InversionStatus::Inside).then_some(Located {
+            block: b,
+            uvw: inv.uvw,
+            distance: inv.distance,
+            iterations: inv.iterations,
+        })
+    }
+
     /// Every block that contains `x` (a point on a shared face or edge lies in several), with
-    /// its parameter: where a camera inside the model starts its rays' segments.
+    /// its parameter, in block order: where a camera inside the model starts its rays' segments.
     pub fn containing(&self, x: DVec3) -> Vec<Located> {
-        (0..self.model.blocks.len())
-            .filter(|&b| self.boxes[b].contains(x))
-            .filter_map(|b| {
-                let inv = invert_seeded(
-                    &self.model.blocks[b].geometry,
-                    &self.seeds[b],
-                    x,
-                    None,
-                    &self.opts,
-                    self.max_seeds,
-                );
-                (inv.status == InversionStatus::Inside).then_some(Located {
-                    block: b,
-                    uvw: inv.uvw,
-                    distance: inv.distance,
-                    iterations: inv.iterations,
-                })
-            })
+        self.candidates(x)
+            .into_iter()
+            .filter_map(|b| self.try_block(b, x, None))
             .collect()
     }
 
-    /// The block and parameter of `x`, or `None` if x lies in no block. `hint` (block, uvw)
-    /// is tried first (coherent marching along a ray or grid line).
+    /// The block and parameter of `x` (the first block in block order that contains it), or
+    /// `None` if x lies in no block. `hint` (block, uvw) is tried first (coherent marching along
+    /// a ray or grid line).
     pub fn locate(&self, x: DVec3, hint: Option<(usize, [f64; 3])>) -> Option<Located> {
-        let order = hint
-            .map(|h| h.0)
-            .into_iter()
-            .chain((0..self.model.blocks.len()).filter(move |&b| Some(b) != hint.map(|h| h.0)));
-        for b in order {
-            if b >= self.boxes.len() || !self.boxes[b].contains(x) {
-                continue;
-            }
-            let guess = hint.filter(|h| h.0 == b).map(|h| h.1);
-            let inv = invert_seeded(
-                &self.model.blocks[b].geometry,
-                &self.seeds[b],
-                x,
-                guess,
-                &self.opts,
-                self.max_seeds,
-            );
-            if inv.status == InversionStatus::Inside {
-                return Some(Located {
-                    block: b,
-                    uvw: inv.uvw,
-                    distance: inv.distance,
-                    iterations: inv.iterations,
-                });
-            }
+        let cands = self.candidates(x);
+        let hinted = hint.filter(|h| cands.binary_search(&h.0).is_ok());
+        if let Some((b, uvw)) = hinted
+            && let Some(l) = self.try_block(b, x, Some(uvw))
+        {
+            return Some(l);
         }
-        None
+        cands
+            .into_iter()
+            .filter(|&b| Some(b) != hinted.map(|h| h.0))
+            .find_map(|b| self.try_block(b, x, None))
     }
 }

@@ -23,6 +23,7 @@
 //! elements whose control-point bounds contain its voxel centres; every fine voxel then starts from
 //! its coarse voxel's parameter, and falls back to the element centres.
 
+use crate::bvh::Bvh;
 use crate::inversion::{Inversion, InversionOptions, InversionStatus, invert, newton_step};
 use crate::model::Model;
 use crate::volume::Aabb;
@@ -225,15 +226,63 @@ pub fn shown_field_gradient(model: &Model, block: usize, uvw: [f64; 3]) -> (f64,
     }
 }
 
-/// Element candidates for seeding: (block, element bbox, parameter-box centre).
-fn candidates(model: &Model) -> Vec<(usize, Aabb, [f64; 3])> {
-    let mut c = Vec::new();
-    for (bi, b) in model.blocks.iter().enumerate() {
-        for e in b.geometry.elements() {
-            c.push((bi, e.bbox, e.param.map(|(a, b)| 0.5 * (a + b))));
+/// The Bezier elements of every block as seeding candidates (block order, then each block's
+/// element order): per element its block, control-point box and parameter-box centre, with a
+/// [`Bvh`] over the boxes so that a voxel's candidates cost what the elements around it cost.
+/// [`ElementIndex::near`] lists exactly the elements a scan of every box would, in the same
+/// order, so the voxelizer's answers are those of `shaders/voxelize.wgsl`'s scan.
+#[derive(Clone, Debug)]
+pub struct ElementIndex {
+    elements: Vec<(usize, Aabb, [f64; 3])>,
+    /// `None` past the hierarchy's u32 item limit: then every box is tested.
+    bvh: Option<Bvh>,
+}
+
+impl ElementIndex {
+    pub fn new(model: &Model) -> Self {
+        let mut elements = Vec::new();
+        for (bi, b) in model.blocks.iter().enumerate() {
+            for e in b.geometry.elements() {
+                elements.push((bi, e.bbox, e.param.map(|(a, b)| 0.5 * (a + b))));
+            }
+        }
+        let boxes: Vec<Aabb> = elements.iter().map(|e| e.1).collect();
+        Self {
+            bvh: Bvh::new(&boxes).ok(),
+            elements,
         }
     }
-    c
+
+    pub fn len(&self) -> usize {
+        self.elements.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.elements.is_empty()
+    }
+    /// Element `c`: its block, box and parameter-box centre.
+    pub fn element(&self, c: usize) -> (usize, Aabb, [f64; 3]) {
+        self.elements[c]
+    }
+    /// The hierarchy over the element boxes (its size for reports).
+    pub fn bvh(&self) -> Option<&Bvh> {
+        self.bvh.as_ref()
+    }
+
+    /// Into `out` (cleared first), in element order: the elements whose box grown by `margin`
+    /// contains `x` (`bbox.expanded(margin).contains(x)`).
+    pub fn near(&self, x: DVec3, margin: f64, out: &mut Vec<u32>) {
+        out.clear();
+        match &self.bvh {
+            Some(bvh) => {
+                bvh.point_within(x, margin, |c| out.push(c));
+                out.sort_unstable();
+            }
+            None => out.extend(
+                (0..self.elements.len() as u32)
+                    .filter(|&c| self.elements[c as usize].1.expanded(margin).contains(x)),
+            ),
+        }
+    }
 }
 
 /// Result of locating one voxel centre.
@@ -247,34 +296,26 @@ pub struct LocatedVoxel {
     pub runs: u32,
 }
 
-/// Candidate 0 is `seed` (if any), candidate c >= 1 the centre of element c - 1 when its bound,
-/// grown by `reach` (at least the tolerance), contains x; the first Newton run that ends inside
-/// wins, else the run that ended nearest is kept. Twin of `locate_voxel` in
-/// `shaders/voxelize.wgsl`.
+/// Candidate 0 is `seed` (if any), then the centre of each element whose bound, grown by
+/// `reach` (at least the tolerance), contains x, in element order; the first Newton run that
+/// ends inside wins, else the run that ended nearest is kept. Twin of `locate_voxel` in
+/// `shaders/voxelize.wgsl` (which scans every element for the same list).
 fn locate_voxel(
     model: &Model,
-    cands: &[(usize, Aabb, [f64; 3])],
+    cands: &ElementIndex,
     x: DVec3,
     seed: Option<(usize, [f64; 3])>,
     opts: &InversionOptions,
     reach: f64,
 ) -> LocatedVoxel {
     let mut out = LocatedVoxel::default();
-    let margin = reach.max(opts.tol);
-    let first = if seed.is_some() { 0 } else { 1 };
-    for c in first..=cands.len() {
-        let (b, s) = if c == 0 {
-            match seed {
-                Some(p) => p,
-                None => continue,
-            }
-        } else {
-            let (b, bb, centre) = &cands[c - 1];
-            if !bb.expanded(margin).contains(x) {
-                continue;
-            }
-            (*b, *centre)
-        };
+    let mut near = Vec::new();
+    cands.near(x, reach.max(opts.tol), &mut near);
+    let elements = near.iter().map(|&c| {
+        let (b, _, centre) = cands.element(c as usize);
+        (b, centre)
+    });
+    for (b, s) in seed.into_iter().chain(elements) {
         let inv = invert(&model.blocks[b].geometry, x, s, opts);
         out.iterations += inv.iterations;
         out.runs += 1;
@@ -375,7 +416,7 @@ pub fn voxelize_cpu(
         max_halvings: newton.max_halvings,
         stop_at_stationary: true,
     };
-    let cands = candidates(model);
+    let cands = ElementIndex::new(model);
     let coarse = spec.seed_grid();
     let (seeds, _) = par_voxels(&coarse, threads, &|i, j, k, _| {
         locate_voxel(model, &cands, coarse.centre(i, j, k), None, &opts, 0.0).found
