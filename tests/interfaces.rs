@@ -52,7 +52,10 @@ fn a_blocked_beam_renders_as_its_one_block_twin() {
         assert_eq!(f.truncated_pixels, 0, "{name}: truncated rays");
     }
     let de = delta_e_image(&frame_image(&a).to_srgb8(), &frame_image(&b).to_srgb8()).unwrap();
-    eprintln!("128 blocks vs one block: mean dE {:.4}, max {:.3}", de.mean, de.max);
+    eprintln!(
+        "128 blocks vs one block: mean dE {:.4}, max {:.3}",
+        de.mean, de.max
+    );
     assert!(de.passes(1.0, 5.0), "mean {} max {}", de.mean, de.max);
     // The CPU f64 render of the blocked beam with the same (f32-level) settings.
     let tf = scene.transfer_function(blocks.field_range()).unwrap();
@@ -65,7 +68,10 @@ fn a_blocked_beam_renders_as_its_one_block_twin() {
     );
     let cpu = cpu_render(&blocks, &view, &set, &tf, scene.background);
     let de = delta_e_image(&frame_image(&b).to_srgb8(), &cpu.to_srgb8()).unwrap();
-    eprintln!("128 blocks, GPU vs CPU: mean dE {:.4}, max {:.3}", de.mean, de.max);
+    eprintln!(
+        "128 blocks, GPU vs CPU: mean dE {:.4}, max {:.3}",
+        de.mean, de.max
+    );
     assert!(de.passes(1.0, 5.0), "mean {} max {}", de.mean, de.max);
 }
 
@@ -81,6 +87,9 @@ fn boundary_only_and_every_face_give_the_same_image() {
         &frame_image(&boundary).to_srgb8(),
     )
     .unwrap();
-    eprintln!("case D, boundary only vs every face: mean dE {:.4}, max {:.3}", de.mean, de.max);
+    eprintln!(
+        "case D, boundary only vs every face: mean dE {:.4}, max {:.3}",
+        de.mean, de.max
+    );
     assert!(de.passes(1.0, 5.0), "mean {} max {}", de.mean, de.max);
 }

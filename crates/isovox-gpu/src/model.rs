@@ -182,12 +182,7 @@ impl GpuModel {
     fn upload_packed(
         ctx: &GpuContext,
         packed: PackedModel,
-        faces: Option<(
-            PackedFaces,
-            Vec<isovox_core::Aabb>,
-            Vec<bool>,
-            std::sync::Arc<Model>,
-        )>,
+        faces: Option<FacesToUpload>,
     ) -> Result<Self, GpuError> {
         // The control values' rows: `check_bezier_size`, before packing.
         let limit = ctx.limits.max_storage_buffer_binding_size;
@@ -335,6 +330,15 @@ pub(crate) fn texel_texture(
         bytemuck::cast_slice(texels),
     )
 }
+
+/// What [`GpuFaces`] is built from: the packed sub-patches, their world boxes, whether each is an
+/// interface face's, and the model on the CPU.
+type FacesToUpload = (
+    PackedFaces,
+    Vec<isovox_core::Aabb>,
+    Vec<bool>,
+    std::sync::Arc<Model>,
+);
 
 /// WebGPU forbids zero-sized bindings: empty arrays are padded with one zero element.
 fn bytes_or_pad<T: bytemuck::Pod + Default>(v: &[T]) -> Vec<u8> {
