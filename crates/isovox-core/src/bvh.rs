@@ -348,8 +348,11 @@ impl RayFrame {
                 continue;
             }
             let (ta, tb) = ((min[k] - o) * self.inv[k], (max[k] - o) * self.inv[k]);
-            a = a.max(ta.min(tb));
-            b = b.min(ta.max(tb));
+            let (near, far) = if ta < tb { (ta, tb) } else { (tb, ta) };
+            // Plain comparisons (no NaN can arise: finite origin and reciprocal, and boxes
+            // without NaN), cheaper than f64::max's NaN handling.
+            a = if near > a { near } else { a };
+            b = if far < b { far } else { b };
         }
         (a <= b).then_some((a, b))
     }
