@@ -143,6 +143,38 @@ pub struct PatchSet {
     /// The model's interfaces and components (what boundary-only intersection pairs by and the
     /// march crosses).
     pub topology: crate::topology::Topology,
+    /// Which sub-patches a ray can cross ([`PatchSet::candidates`]).
+    pub index: PatchIndex,
+}
+
+/// Bounding-volume hierarchies over the sub-patch boxes, so that a ray tests the boxes along it
+/// rather than every box of the model: one over every sub-patch, one over the boundary faces'
+/// alone (what [`IntersectOptions::boundary_only`] intersects). `None` where a hierarchy could
+/// not be built (more than `u32::MAX` sub-patches): every sub-patch is a candidate.
+#[derive(Clone, Debug)]
+pub struct PatchIndex {
+    pub all: Option<crate::bvh::Bvh>,
+    pub boundary: Option<crate::bvh::Bvh>,
+    /// The sub-patch of each item of `boundary`.
+    pub boundary_patches: Vec<u32>,
+}
+
+impl PatchIndex {
+    fn new(patches: &[FacePatch]) -> PatchIndex {
+        let boundary_patches: Vec<u32> = (0..patches.len() as u32)
+            .filter(|&k| !patches[k as usize].interface)
+            .collect();
+        let boxes: Vec<Aabb> = patches.iter().map(|p| p.bbox).collect();
+        let boundary_boxes: Vec<Aabb> = boundary_patches
+            .iter()
+            .map(|&k| patches[k as usize].bbox)
+            .collect();
+        PatchIndex {
+            all: crate::bvh::Bvh::new(&boxes).ok(),
+            boundary: crate::bvh::Bvh::new(&boundary_boxes).ok(),
+            boundary_patches,
+        }
+    }
 }
 
 // Bezier extraction.
@@ -530,11 +562,44 @@ impl PatchSet {
             faces.push(surfs);
         }
         PatchSet {
+            index: PatchIndex::new(&patches),
             patches,
             faces,
             skipped,
             topology,
         }
+    }
+
+    /// The sub-patches (indices into `patches`, increasing) whose boxes the ray `o + lambda d`,
+    /// `lambda >= near`, may cross, into `out` (cleared first): from the hierarchy of
+    /// [`PatchSet::index`] (the boundary's where `opts.boundary_only`), sorted, so that a ray
+    /// tests its patches in the order a test of every patch would. Interface faces' patches are
+    /// left out where `opts.boundary_only`.
+    pub fn candidates(
+        &self,
+        origin: DVec3,
+        dir: DVec3,
+        opts: &IntersectOptions,
+        out: &mut Vec<u32>,
+    ) {
+        out.clear();
+        let (bvh, ids) = if opts.boundary_only {
+            (&self.index.boundary, Some(&self.index.boundary_patches))
+        } else {
+            (&self.index.all, None)
+        };
+        let Some(bvh) = bvh else {
+            out.extend(
+                (0..self.patches.len() as u32)
+                    .filter(|&k| !(opts.boundary_only && self.patches[k as usize].interface)),
+            );
+            return;
+        };
+        bvh.ray(origin, dir, opts.near, f64::INFINITY, |item, _, _| {
+            out.push(ids.map_or(item, |ids| ids[item as usize]));
+            crate::bvh::RayStep::Continue
+        });
+        out.sort_unstable();
     }
 
     /// The face surface of a patch (always present for a patch of this set).

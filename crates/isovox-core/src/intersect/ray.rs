@@ -369,8 +369,9 @@ pub struct IntersectStats {
 /// [`TANGENT_SEEDS`], keeping any verified root on the element (the second root of a near-tangent
 /// pair may belong to a neighbour whose own seeds all lie on the other side of the fold).
 ///
-/// Brute force over every patch; a BVH over the patch boxes or per-tile patch lists are a later
-/// optimisation that changes which patches are tested, not what a patch test does.
+/// The patches tested are [`PatchSet::candidates`] (a BVH over the patch boxes; the GPU narrows
+/// them to the pixel's screen tile instead): which patches are tested changes, not what a patch
+/// test does.
 pub fn intersect_ray(
     set: &PatchSet,
     origin: DVec3,
@@ -387,8 +388,11 @@ pub fn intersect_ray(
             .iter()
             .map(|s| start_hit(s, key(s.block), origin, dir, opts.near)),
     );
-    for patch in &set.patches {
-        if set.surface(patch).is_none() || (opts.boundary_only && patch.interface) {
+    let mut candidates = Vec::new();
+    set.candidates(origin, dir, opts, &mut candidates);
+    for &k in &candidates {
+        let patch = &set.patches[k as usize];
+        if set.surface(patch).is_none() {
             continue;
         }
         let Some((l_in, l_out)) = patch_interval(patch, origin, dir, opts) else {
