@@ -145,6 +145,9 @@ pub struct PatchSet {
     pub topology: crate::topology::Topology,
     /// Which sub-patches a ray can cross ([`PatchSet::candidates`]).
     pub index: PatchIndex,
+    /// The interface faces have sub-patches too ([`PatchSet::new`]; [`PatchSet::boundary`]:
+    /// not).
+    pub all_faces: bool,
 }
 
 /// Bounding-volume hierarchies over the sub-patch boxes, so that a ray tests the boxes along it
@@ -456,6 +459,23 @@ fn same_surface(a: &SplineSurface, b: &SplineSurface, tol: f64) -> bool {
 impl PatchSet {
     /// Builds the boundary sub-patches of every block of `model`.
     pub fn new(model: &Model, opts: &PatchOptions) -> PatchSet {
+        Self::build(model, opts, true)
+    }
+
+    /// The sub-patches of the boundary faces alone (no interface face's): what pass 1 needs where
+    /// it intersects the boundary alone, a fraction of [`PatchSet::new`]'s for a model of many
+    /// blocks. Such a set intersects as [`IntersectOptions::boundary_only`] whatever the options
+    /// say ([`PatchSet::all_faces`]).
+    pub fn boundary(model: &Model, opts: &PatchOptions) -> PatchSet {
+        Self::build(model, opts, false)
+    }
+
+    /// Whether rays intersecting `self` with `opts` intersect the boundary alone.
+    pub fn boundary_only(&self, opts: &IntersectOptions) -> bool {
+        opts.boundary_only || !self.all_faces
+    }
+
+    fn build(model: &Model, opts: &PatchOptions, all_faces: bool) -> PatchSet {
         let mut patches = Vec::new();
         let mut faces = Vec::with_capacity(model.blocks.len());
         let mut skipped = Vec::new();
@@ -511,6 +531,9 @@ impl PatchSet {
                     topology.kind(bi, f),
                     crate::topology::FaceKind::Interface(_)
                 );
+                if interface && !all_faces {
+                    continue;
+                }
                 let el = [surface.knots()[0].elements(), surface.knots()[1].elements()];
                 for &(tspan, t0, t1) in &el[1] {
                     for &(sspan, s0, s1) in &el[0] {
@@ -562,6 +585,7 @@ impl PatchSet {
             faces.push(surfs);
         }
         PatchSet {
+            all_faces,
             index: PatchIndex::new(&patches),
             patches,
             faces,
@@ -583,7 +607,8 @@ impl PatchSet {
         out: &mut Vec<u32>,
     ) {
         out.clear();
-        let (bvh, ids) = if opts.boundary_only {
+        let boundary_only = self.boundary_only(opts);
+        let (bvh, ids) = if boundary_only {
             (&self.index.boundary, Some(&self.index.boundary_patches))
         } else {
             (&self.index.all, None)
@@ -591,7 +616,7 @@ impl PatchSet {
         let Some(bvh) = bvh else {
             out.extend(
                 (0..self.patches.len() as u32)
-                    .filter(|&k| !(opts.boundary_only && self.patches[k as usize].interface)),
+                    .filter(|&k| !(boundary_only && self.patches[k as usize].interface)),
             );
             return;
         };

@@ -18,6 +18,16 @@ pub struct StartPoint {
 /// The blocks that contain `origin` (f64 inversion, [`crate::model::Locator::containing`]):
 /// once per frame, since every pixel ray starts at the eye.
 pub fn start_points(model: &Model, origin: DVec3) -> Vec<StartPoint> {
+    // An eye outside every block's box (the usual view) needs no locator (its seed grids cost
+    // about what the blocks' elements do).
+    let size = model.size();
+    if !model
+        .blocks
+        .iter()
+        .any(|b| b.bbox().expanded(1e-9 * size).contains(origin))
+    {
+        return Vec::new();
+    }
     crate::model::Locator::new(model)
         .containing(origin)
         .into_iter()
@@ -382,6 +392,10 @@ pub fn intersect_ray(
 ) -> IntersectStats {
     out.clear();
     let mut stats = IntersectStats::default();
+    let opts = &IntersectOptions {
+        boundary_only: set.boundary_only(opts),
+        ..*opts
+    };
     let key = |block: u32| opts.pairing_key(&set.topology, block);
     out.extend(
         starts

@@ -420,7 +420,7 @@ pub fn render_pixel(
     hits.clear();
     segs.clear();
     intersect_ray(patches, origin, dir, iopts, starts, hits);
-    let topology = iopts.boundary_only.then_some(&patches.topology);
+    let topology = patches.boundary_only(iopts).then_some(&patches.topology);
     let pair = pair_segments(hits, segs);
     let mut stats = RayStats {
         unpaired: pair.unpaired,

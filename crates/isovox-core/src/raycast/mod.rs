@@ -344,7 +344,11 @@ pub fn render_cpu(
     background: [f32; 4],
     threads: usize,
 ) -> CpuImage {
-    let patches = PatchSet::new(model, &Default::default());
+    let patches = if iopts.boundary_only {
+        PatchSet::boundary(model, &Default::default())
+    } else {
+        PatchSet::new(model, &Default::default())
+    };
     let starts = start_points(model, view.eye);
     let bricks = frame_bricks(model, set, tf);
     let skip = bricks.as_ref();
