@@ -7,6 +7,11 @@
 //! of pass 1 and of the march (timestamps, where the adapter has them), the frame's overflowed
 //! pixels, unpaired hits and truncated pixels, and the image's dE against the one-block twin.
 //!
+//! Each row also prints the device memory of the model (tables, control values, faces), and the
+//! CPU twin's voxelization of the model (`voxelize_cpu`, 2 threads, a 32x32x128 grid; 16x16x64 in
+//! the smoke run). `ISOVOX_BENCH_BLOCKS_REFERENCE=1` adds the CPU f64 reference (half the step,
+//! 2 threads): its time and the GPU image's dE against it.
+//!
 //! It reports and never fails on the numbers (only on a frame that is not finite or a model
 //! that does not build): it measures what issue 27's targets ask for, whatever they read today.
 //!
@@ -33,6 +38,17 @@ struct Row {
     setup_s: f64,
     frame_s: f64,
     frame: isovox::gpu::Frame,
+    model_bytes: u64,
+    voxelize_s: f64,
+    /// The CPU f64 reference's time and image, where asked for.
+    reference: Option<(f64, isovox_eval::image::RgbaImage)>,
+}
+
+/// What the rows measure besides the frame.
+#[derive(Clone, Copy)]
+struct Extras {
+    voxel_res: [u32; 3],
+    reference: bool,
 }
 
 fn main() {
@@ -50,6 +66,10 @@ fn main() {
         })
         .unwrap_or([128u32, 96]);
     let frames = if small { 1 } else { 5 };
+    let extras = Extras {
+        voxel_res: if small { [16, 16, 64] } else { [32, 32, 128] },
+        reference: std::env::var_os("ISOVOX_BENCH_BLOCKS_REFERENCE").is_some(),
+    };
     let mut shapes = SHAPES.to_vec();
     if large {
         shapes.extend(LARGE_SHAPES);
@@ -58,22 +78,29 @@ fn main() {
         "twisted beam, direct method, {}x{}, median of {frames} frame(s) after one warm-up",
         size[0], size[1]
     );
+    let [vx, vy, vz] = extras.voxel_res;
     println!(
-        "| model | blocks | build | set-up | frame | GPU | pass 1 | march | overflowed px | unpaired | truncated px | dE vs 1 block (max / mean) |"
+        "| model | blocks | build | set-up | frame | GPU | pass 1 | march | overflowed px | unpaired | truncated px | dE vs 1 block (max / mean) | model memory | voxelize {vx}x{vy}x{vz} | CPU reference | dE vs reference (max / mean) |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---|");
     for [nx, ny, nz] in shapes {
         let one = format!("twisted_beam_{nx}x{ny}x{nz}");
-        let twin = render(&ctx, &one, size, frames);
+        let twin = render(&ctx, &one, size, frames, extras);
         print_row(&twin, None);
-        let split = render(&ctx, &format!("{one}_blocks"), size, frames);
+        let split = render(&ctx, &format!("{one}_blocks"), size, frames, extras);
         print_row(&split, Some(&twin.frame));
     }
 }
 
 /// Builds `name`, renders it `frames + 1` times with the direct method, and keeps the median
 /// frame's wall-clock time and the last frame.
-fn render(ctx: &isovox::gpu::GpuContext, name: &str, size: [u32; 2], frames: usize) -> Row {
+fn render(
+    ctx: &isovox::gpu::GpuContext,
+    name: &str,
+    size: [u32; 2],
+    frames: usize,
+    extras: Extras,
+) -> Row {
     let t = Instant::now();
     let model = Arc::new(isovox::core::builtin::resolve(name).expect("the beam builds"));
     let build_s = t.elapsed().as_secs_f64();
@@ -94,13 +121,58 @@ fn render(ctx: &isovox::gpu::GpuContext, name: &str, size: [u32; 2], frames: usi
     }
     times.sort_by(f64::total_cmp);
     assert_eq!(frame.non_finite(), 0, "{name}: non-finite pixels");
+    let spec = isovox::core::voxel::GridSpec::for_model(&model, extras.voxel_res);
+    let t = Instant::now();
+    let grid = isovox::core::voxel::voxelize_cpu(&model, &spec, &Default::default(), 2);
+    let voxelize_s = t.elapsed().as_secs_f64();
+    drop(grid);
+    let reference = extras.reference.then(|| {
+        let march = isovox::core::raycast::MarchSettings::reference(
+            &scene.render,
+            model.size(),
+            0.5 * params.march.step,
+        );
+        let t = Instant::now();
+        let img = isovox::core::raycast::render_cpu(
+            &model,
+            &params.transfer_function,
+            &params.view,
+            &march,
+            &isovox::core::intersect::IntersectOptions::reference(model.size()),
+            params.background,
+            2,
+        );
+        let seconds = t.elapsed().as_secs_f64();
+        let img = RgbaImage {
+            width: img.width,
+            height: img.height,
+            data: img.rgba,
+        };
+        (seconds, img.to_srgb8())
+    });
     Row {
         name: name.into(),
         blocks: model.blocks.len(),
         build_s,
         setup_s,
         frame_s: times[times.len() / 2],
+        model_bytes: renderer.model_device_bytes(),
         frame,
+        voxelize_s,
+        reference,
+    }
+}
+
+/// `max / mean (n px above 5)` of `a` against `b`.
+fn de_text(a: &isovox_eval::image::RgbaImage, b: &isovox_eval::image::RgbaImage) -> String {
+    match delta_e_image(a, b) {
+        Ok(d) => format!(
+            "{:.2} / {:.3} ({} px above 5)",
+            d.max,
+            d.mean,
+            d.count_above(5.0)
+        ),
+        Err(e) => format!("({e})"),
     }
 }
 
@@ -119,19 +191,15 @@ fn print_row(r: &Row, twin: Option<&isovox::gpu::Frame>) {
     let (pass1, march) = r.frame.gpu_passes.map_or(("-".into(), "-".into()), |p| {
         (ms(p.intersections), ms(p.march))
     });
-    let de = twin.map_or("-".into(), |t| {
-        match delta_e_image(&image(&r.frame), &image(t)) {
-            Ok(d) => format!(
-                "{:.2} / {:.3} ({} px above 5)",
-                d.max,
-                d.mean,
-                d.count_above(5.0)
-            ),
-            Err(e) => format!("({e})"),
-        }
-    });
+    let de = twin.map_or("-".into(), |t| de_text(&image(&r.frame), &image(t)));
+    let (reference_s, de_reference) = r
+        .reference
+        .as_ref()
+        .map_or(("-".into(), "-".into()), |(s, img)| {
+            (format!("{s:.1} s"), de_text(&image(&r.frame), img))
+        });
     println!(
-        "| {} | {} | {} | {} | {} | {gpu} | {pass1} | {march} | {} | {} | {} | {de} |",
+        "| {} | {} | {} | {} | {} | {gpu} | {pass1} | {march} | {} | {} | {} | {de} | {:.1} MB | {} | {reference_s} | {de_reference} |",
         r.name,
         r.blocks,
         ms(r.build_s),
@@ -140,5 +208,7 @@ fn print_row(r: &Row, twin: Option<&isovox::gpu::Frame>) {
         r.frame.overflow_pixels,
         r.frame.unpaired,
         r.frame.truncated_pixels,
+        r.model_bytes as f64 / 1e6,
+        ms(r.voxelize_s),
     );
 }

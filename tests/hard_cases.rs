@@ -745,3 +745,125 @@ fn every_shared_file_renders_with_direct_and_hybrid() {
         .collect();
     check_all(&ctx, &cases);
 }
+
+/// Where the f32 pass 1 leaves a hit unpaired (a missed root or a kept near-miss at a grazing
+/// ray), the render facade renders that pixel again with the CPU f64 twin of the direct method:
+/// GoTools' six-cube cross as `isovox render` frames it, 256x192 (on lavapipe 3 such pixels, one
+/// of them at dE 9.6 against the twin unrepaired). Exactly those pixels change, to exactly the
+/// twin's colours, and the image meets the gates against the twin's whole image.
+#[test]
+fn unpaired_pixels_are_rendered_again_by_the_cpu_twin() {
+    use isovox::core::intersect::{IntersectOptions, PatchSet};
+    use isovox::core::raycast::{render_cpu, render_cpu_pixels};
+    use isovox::{RenderParams, Renderer, RendererOptions};
+    use std::sync::Arc;
+    let Some(ctx) = gpu() else { return };
+    let Some(dir) = shared_data() else { return };
+    let path = dir.join("gotools-data__vols.g2");
+    let model = isovox::core::formats::load_model(&path, &Default::default())
+        .unwrap()
+        .model;
+    let scene = Scene::for_model(
+        ModelSource::Builtin {
+            name: "vols".into(),
+        },
+        &model,
+    );
+    let params = RenderParams::from_scene(&scene, &model, [256, 192]).unwrap();
+    let model = Arc::new(model);
+    let frame = |repair_unpaired| {
+        let options = RendererOptions {
+            repair_unpaired,
+            ..Default::default()
+        };
+        let mut r = Renderer::with_options(&ctx, model.clone(), options).unwrap();
+        r.render(&params).unwrap().frame
+    };
+    let (repaired, raw) = (frame(true), frame(false));
+    let pixels = &repaired.unpaired_pixels;
+    eprintln!(
+        "{} unpaired hits in pixels {pixels:?}, {} rendered again",
+        repaired.unpaired, repaired.repaired_pixels
+    );
+    assert_eq!(pixels, &raw.unpaired_pixels);
+    assert_eq!(repaired.repaired_pixels as usize, pixels.len());
+    assert_eq!(raw.repaired_pixels, 0);
+    let iopts = IntersectOptions {
+        boundary_only: true,
+        ..params.intersect
+    };
+    let twin = render_cpu_pixels(
+        &model,
+        &PatchSet::boundary(&model, &Default::default()),
+        &params.transfer_function,
+        &params.view,
+        &params.march,
+        &iopts,
+        params.background,
+        pixels,
+    );
+    for (p, (a, b)) in repaired.rgba.iter().zip(&raw.rgba).enumerate() {
+        match pixels.iter().position(|&q| q as usize == p) {
+            Some(k) => assert_eq!(*a, twin[k].0, "pixel {p}: not the twin's colour"),
+            None => assert_eq!(a, b, "pixel {p} changed without an unpaired hit"),
+        }
+    }
+    // The direct method's own step error at the default step of a file (18 pixels above dE 5
+    // against the reference on the CPU in f64) is not the subject here: gated against the twin.
+    let reference = render_cpu(
+        &model,
+        &params.transfer_function,
+        &params.view,
+        &params.march,
+        &params.intersect,
+        params.background,
+        2,
+    );
+    let image = |rgba: &[[f32; 4]]| {
+        isovox_eval::RgbaImage {
+            width: 256,
+            height: 192,
+            data: rgba.to_vec(),
+        }
+        .to_srgb8()
+    };
+    let reference = image(&reference.rgba);
+    let d = delta_e_image(&image(&repaired.rgba), &reference).unwrap();
+    let before = delta_e_image(&image(&raw.rgba), &reference).unwrap();
+    eprintln!(
+        "against the CPU twin: mean dE {:.4}, max {:.3} ({:.3} unrepaired)",
+        d.mean, d.max, before.max
+    );
+    assert!(d.mean < 1.0 && d.max < 5.0, "mean {} max {}", d.mean, d.max);
+}
+
+/// The CPU twin's pixels one by one are the whole-image render's.
+#[test]
+fn cpu_pixels_are_the_whole_images() {
+    use isovox::core::intersect::{IntersectOptions, PatchSet};
+    use isovox::core::raycast::{MarchSettings, render_cpu, render_cpu_pixels};
+    let model = builtin("twisted_bar");
+    let camera = framing(&model, [0.6, -0.5, -1.0], [0.0, 1.0, 0.0]);
+    let view = View::with_size(&camera, 24, 18);
+    let tf = rainbow(&model);
+    let render = RenderSettings {
+        step: 0.02 * model.size(),
+        standard_length: 0.02 * model.size(),
+        ..Default::default()
+    };
+    let set = MarchSettings::direct(&render, model.size());
+    let iopts = IntersectOptions::reference(model.size());
+    let bg = [1.0, 1.0, 1.0, 1.0];
+    let whole = render_cpu(&model, &tf, &view, &set, &iopts, bg, 2);
+    let pixels: Vec<u32> = (0..24 * 18).step_by(5).collect();
+    let patches = PatchSet::boundary(&model, &Default::default());
+    let some = render_cpu_pixels(&model, &patches, &tf, &view, &set, &iopts, bg, &pixels);
+    for (&p, (c, s)) in pixels.iter().zip(&some) {
+        assert_eq!(*c, whole.rgba[p as usize], "pixel {p}");
+        assert_eq!(*s, whole.stats[p as usize], "pixel {p}");
+    }
+    assert!(
+        some.iter().any(|(c, _)| c[3] > 0.0),
+        "no pixel shows the model"
+    );
+}

@@ -403,7 +403,7 @@ fn per_block_criterion_decisions_match_the_per_sample_test() {
     let view = View::with_size(&scene.camera, 48, 36);
     let res = [112, 56, 80];
     let spec = GridSpec::for_model(s.model(), res);
-    let faces = s.renderer.gpu_model().faces.as_ref().unwrap();
+    let faces = s.renderer.grid_model().unwrap().faces.as_ref().unwrap();
     let m = Method::HybridDirectThin;
     // Mixed for the frame, so the frame is no specialised method.
     assert_eq!(m.plan(faces.radius_bounds(&view), &spec).0, m);

@@ -119,7 +119,22 @@ impl GpuFaces {
     }
 }
 
+impl GpuFaces {
+    /// Device memory of the faces: the sub-patch texels.
+    pub fn device_bytes(&self) -> u64 {
+        texture_bytes(&self._texture)
+    }
+}
+
 impl GpuModel {
+    /// Device memory of the model and its faces (buffers and textures as allocated).
+    pub fn device_bytes(&self) -> u64 {
+        let buffers: u64 = self._buffers.iter().map(|b| b.size()).sum();
+        buffers
+            + texture_bytes(&self._coef_texture)
+            + self.faces.as_ref().map_or(0, GpuFaces::device_bytes)
+    }
+
     /// Pipeline-overridable constants that specialise the spline kernels for this model
     /// (`shaders/spline.wgsl`): per direction the orders every geometry map
     /// (`GEOMETRY_ORDER_U/V/W`) and every field (`FIELD_ORDER_U/V/W`) is elevated to in the
@@ -162,21 +177,36 @@ impl GpuModel {
     ) -> Result<Self, GpuError> {
         check_bezier_size(ctx, model)?;
         let packed = PackedModel::with_topology(model, &patches.topology);
-        let faces = PackedFaces::new(patches, packed.origin);
-        let uploaded: Vec<_> = patches
-            .patches
-            .iter()
-            .filter(|p| {
-                patches
-                    .faces
-                    .get(p.block as usize)
-                    .is_some_and(|fs| fs[p.face as usize].is_some())
-            })
-            .collect();
-        let boxes = uploaded.iter().map(|p| p.bbox).collect();
-        let interface = uploaded.iter().map(|p| p.interface).collect();
+        let (faces, boxes, interface) = faces_to_upload(patches, packed.origin);
         let cpu = std::sync::Arc::new(model.clone());
         Self::upload_packed(ctx, packed, Some((faces, boxes, interface, cpu)))
+    }
+
+    /// The same model on the device (its buffers shared, not copied) with the sub-patches of
+    /// `patches` (of the same model) as its faces: a second face set for the pipelines that need
+    /// other faces than the first.
+    pub fn with_faces(&self, ctx: &GpuContext, patches: &PatchSet) -> Result<Self, GpuError> {
+        let Some(own) = &self.faces else {
+            return Err(GpuError::Internal {
+                what: "uploading a second face set".into(),
+                message: "the model was uploaded without faces".into(),
+            });
+        };
+        let (faces, boxes, interface) = faces_to_upload(patches, self.packed.origin);
+        Ok(Self {
+            packed: self.packed.clone(),
+            layout: self.layout.clone(),
+            bind_group: self.bind_group.clone(),
+            faces: Some(upload_faces(
+                ctx,
+                faces,
+                boxes,
+                interface,
+                own.model.clone(),
+            )?),
+            _buffers: self._buffers.clone(),
+            _coef_texture: self._coef_texture.clone(),
+        })
     }
 
     fn upload_packed(
@@ -331,6 +361,12 @@ pub(crate) fn texel_texture(
     )
 }
 
+/// The bytes of a `Rgba32Uint` [`texel_texture`] (16 a texel).
+fn texture_bytes(t: &wgpu::Texture) -> u64 {
+    let e = t.size();
+    16 * e.width as u64 * e.height as u64 * e.depth_or_array_layers as u64
+}
+
 /// What [`GpuFaces`] is built from: the packed sub-patches, their world boxes, whether each is an
 /// interface face's, and the model on the CPU.
 type FacesToUpload = (
@@ -339,6 +375,28 @@ type FacesToUpload = (
     Vec<bool>,
     std::sync::Arc<Model>,
 );
+
+/// The packed sub-patches of `patches` with, per uploaded sub-patch, its world box and whether
+/// its face is an interface.
+fn faces_to_upload(
+    patches: &PatchSet,
+    origin: glam::DVec3,
+) -> (PackedFaces, Vec<isovox_core::Aabb>, Vec<bool>) {
+    let faces = PackedFaces::new(patches, origin);
+    let uploaded: Vec<_> = patches
+        .patches
+        .iter()
+        .filter(|p| {
+            patches
+                .faces
+                .get(p.block as usize)
+                .is_some_and(|fs| fs[p.face as usize].is_some())
+        })
+        .collect();
+    let boxes = uploaded.iter().map(|p| p.bbox).collect();
+    let interface = uploaded.iter().map(|p| p.interface).collect();
+    (faces, boxes, interface)
+}
 
 /// WebGPU forbids zero-sized bindings: empty arrays are padded with one zero element.
 fn bytes_or_pad<T: bytemuck::Pod + Default>(v: &[T]) -> Vec<u8> {

@@ -30,7 +30,7 @@
 //! ```
 
 use crate::device::{GpuContext, GpuError};
-use crate::model::GpuModel;
+use crate::model::{GpuFaces, GpuModel};
 use crate::raycast::{Frame, Raycaster, f32_settings};
 use crate::voxelize::{GridCache, VoxelSource, Voxelizer};
 use isovox_core::Model;
@@ -219,6 +219,9 @@ pub struct RendererOptions {
     pub specialise: bool,
     /// Interpolate the grid by hand even where the sampler could (the fallback path).
     pub manual_filtering: bool,
+    /// Render the pixels with an unpaired hit again with the CPU f64 twin of the direct method
+    /// ([`Frame::repaired_pixels`]; off: the ray-caster's image as it is).
+    pub repair_unpaired: bool,
 }
 
 impl Default for RendererOptions {
@@ -228,6 +231,7 @@ impl Default for RendererOptions {
             voxel_source: None,
             specialise: true,
             manual_filtering: false,
+            repair_unpaired: true,
         }
     }
 }
@@ -237,8 +241,17 @@ impl Default for RendererOptions {
 pub struct Renderer {
     ctx: GpuContext,
     model: Arc<Model>,
+    /// The model with its boundary faces alone (no interface's): what the direct method
+    /// intersects.
     gpu_model: GpuModel,
     raycaster: Raycaster,
+    /// The grid methods' faces, every face of every block (their segments end at every face),
+    /// and their pipelines: built on the first grid frame of a model with interfaces (without,
+    /// `gpu_model`'s faces are all its faces).
+    every_face: Option<(GpuModel, Raycaster)>,
+    /// The boundary faces' sub-patches on the CPU, for the pixels rendered again on the CPU.
+    cpu_patches: PatchSet,
+    options: RendererOptions,
     /// Built on the first frame that needs a grid.
     voxelizer: Option<Voxelizer>,
     grids: GridCache,
@@ -256,22 +269,66 @@ impl Renderer {
         model: Arc<Model>,
         options: RendererOptions,
     ) -> Result<Self, GpuError> {
-        let patches = PatchSet::new(&model, &Default::default());
+        let patches = PatchSet::boundary(&model, &Default::default());
         let gpu_model = GpuModel::upload_with_faces(ctx, &model, &patches)?;
-        let patch_cache = options.patch_cache.unwrap_or(ctx.caches_patches());
-        let mut raycaster = Raycaster::with_patch_cache(ctx, &gpu_model, patch_cache)?;
-        raycaster.specialise = options.specialise;
-        raycaster.manual_filtering = options.manual_filtering;
+        let cpu_patches = patches;
+        let raycaster = Self::raycaster_for(ctx, &gpu_model, &options)?;
         let source = options
             .voxel_source
+            .clone()
             .unwrap_or_else(|| VoxelSource::auto(ctx, model.clone()));
+        let every_face = None;
         Ok(Self {
             ctx: ctx.clone(),
             model,
             gpu_model,
             raycaster,
+            every_face,
+            cpu_patches,
+            options,
             voxelizer: None,
             grids: GridCache::with_source(source),
+        })
+    }
+
+    fn raycaster_for(
+        ctx: &GpuContext,
+        gpu_model: &GpuModel,
+        options: &RendererOptions,
+    ) -> Result<Raycaster, GpuError> {
+        let patch_cache = options.patch_cache.unwrap_or(ctx.caches_patches());
+        let mut raycaster = Raycaster::with_patch_cache(ctx, gpu_model, patch_cache)?;
+        raycaster.specialise = options.specialise;
+        raycaster.manual_filtering = options.manual_filtering;
+        Ok(raycaster)
+    }
+
+    /// Builds the faces and pipelines of every face of every block, once, where the model has
+    /// interfaces (without, the boundary faces are every face).
+    fn build_every_face(&mut self) -> Result<(), GpuError> {
+        if self.model_has_interfaces() && self.every_face.is_none() {
+            let patches = PatchSet::new(&self.model, &Default::default());
+            let gpu_model = self.gpu_model.with_faces(&self.ctx, &patches)?;
+            let raycaster = Self::raycaster_for(&self.ctx, &gpu_model, &self.options)?;
+            self.every_face = Some((gpu_model, raycaster));
+        }
+        Ok(())
+    }
+
+    /// The faces and pipelines for every face of every block where `every` (built by
+    /// [`Self::build_every_face`]), the boundary faces alone otherwise.
+    fn faces(&self, every: bool) -> (&GpuModel, &Raycaster) {
+        match &self.every_face {
+            Some((g, r)) if every => (g, r),
+            _ => (&self.gpu_model, &self.raycaster),
+        }
+    }
+
+    fn model_has_interfaces(&self) -> bool {
+        self.gpu_model.packed.blocks.iter().any(|b| {
+            b.topology[..6]
+                .iter()
+                .any(|&n| n != isovox_core::gpu_types::NO_NEIGHBOUR)
         })
     }
 
@@ -281,8 +338,47 @@ impl Renderer {
     }
 
     /// Renders one frame, calling `progress` with the stage and its done fraction (after each
-    /// slab of a voxelization, after each band of the ray-casting).
+    /// slab of a voxelization, after each band of the ray-casting). Where pass 1 left a hit
+    /// unpaired, that pixel is rendered again on the CPU ([`RendererOptions::repair_unpaired`]).
     pub fn render_with_progress(
+        &mut self,
+        params: &RenderParams,
+        progress: &mut dyn FnMut(Stage, f32),
+    ) -> Result<Rendered, GpuError> {
+        let mut rendered = self.render_on_device(params, progress)?;
+        if self.options.repair_unpaired {
+            self.repair_unpaired(params, &mut rendered.frame);
+        }
+        Ok(rendered)
+    }
+
+    /// The pixels with an unpaired hit, rendered with the CPU f64 twin of the direct method
+    /// over the boundary faces: the f32 pass 1 misses a root or keeps a near-miss at a few
+    /// grazing rays a frame, and a wrongly paired segment can show the volume where there is
+    /// none. The twin agrees with the GPU's direct method within f32 rounding elsewhere.
+    fn repair_unpaired(&self, params: &RenderParams, frame: &mut Frame) {
+        let pixels = &frame.unpaired_pixels;
+        let iopts = IntersectOptions {
+            boundary_only: true,
+            ..params.intersect
+        };
+        let colours = isovox_core::raycast::render_cpu_pixels(
+            &self.model,
+            &self.cpu_patches,
+            &params.transfer_function,
+            &params.view,
+            &params.march,
+            &iopts,
+            params.background,
+            pixels,
+        );
+        for (&p, (c, _)) in pixels.iter().zip(colours) {
+            frame.rgba[p as usize] = c;
+        }
+        frame.repaired_pixels = pixels.len() as u32;
+    }
+
+    fn render_on_device(
         &mut self,
         params: &RenderParams,
         progress: &mut dyn FnMut(Stage, f32),
@@ -290,14 +386,22 @@ impl Renderer {
         let size = self.model.size();
         let (set, iopts) = f32_settings(&params.march, &params.intersect, size);
         let tf = &params.transfer_function;
+        if params.method.samples_grid() {
+            self.build_every_face()?;
+        }
         let plan = match params.method.samples_grid().then(|| self.plan(params)) {
             Some(plan) if plan.levels > 0 => plan,
             // A spline-only method, or a criterion that never holds: the direct method's
             // kernel, image for image.
             other => {
-                let frame = self.raycaster.render_with_progress(
+                // Every face where the options ask for the per-block intersections.
+                if !iopts.boundary_only {
+                    self.build_every_face()?;
+                }
+                let (gpu_model, raycaster) = self.faces(!iopts.boundary_only);
+                let frame = raycaster.render_with_progress(
                     &self.ctx,
-                    &self.gpu_model,
+                    gpu_model,
                     &params.view,
                     &set,
                     &iopts,
@@ -348,9 +452,13 @@ impl Renderer {
             stats: grid.stats,
         };
         // The requested method: the ray-caster specialises it by the same policy.
-        let frame = self.raycaster.render_grid(
+        let (gpu_model, raycaster) = match &self.every_face {
+            Some((g, r)) => (g, r),
+            None => (&self.gpu_model, &self.raycaster),
+        };
+        let frame = raycaster.render_grid(
             &self.ctx,
-            &self.gpu_model,
+            gpu_model,
             grid,
             params.method,
             &params.view,
@@ -374,7 +482,8 @@ impl Renderer {
         let base = GridSpec::for_model(&self.model, params.grid.resolution);
         let spec = m.grid_spec(&base, params.grid.boundary_layer);
         let radius = self
-            .gpu_model
+            .faces(true)
+            .0
             .faces
             .as_ref()
             .map_or((0.0, 0.0), |f| f.radius_bounds(&params.view));
@@ -414,6 +523,22 @@ impl Renderer {
         &self.gpu_model
     }
 
+    /// The model on the device with every face of every block, as the grid methods intersect it
+    /// (built on the first call or grid frame; the same as [`Self::gpu_model`] for a model
+    /// without interfaces).
+    pub fn grid_model(&mut self) -> Result<&GpuModel, GpuError> {
+        self.build_every_face()?;
+        Ok(self.faces(true).0)
+    }
+
+    /// Device memory of the model: its tables and control values, the boundary faces, and every
+    /// face where a grid frame built them (the per-frame buffers, which follow the image size,
+    /// are not counted).
+    pub fn model_device_bytes(&self) -> u64 {
+        let every = self.every_face.as_ref().and_then(|(g, _)| g.faces.as_ref());
+        self.gpu_model.device_bytes() + every.map_or(0, GpuFaces::device_bytes)
+    }
+
     /// The ray-casting pipelines (for what the facade does not cover).
     pub fn raycaster(&self) -> &Raycaster {
         &self.raycaster
@@ -436,12 +561,20 @@ impl Renderer {
 
     /// [`RendererOptions::specialise`] from the next frame on.
     pub fn set_specialise(&mut self, on: bool) {
+        self.options.specialise = on;
         self.raycaster.specialise = on;
+        if let Some((_, r)) = &mut self.every_face {
+            r.specialise = on;
+        }
     }
 
     /// [`RendererOptions::manual_filtering`] from the next frame on.
     pub fn set_manual_filtering(&mut self, on: bool) {
+        self.options.manual_filtering = on;
         self.raycaster.manual_filtering = on;
+        if let Some((_, r)) = &mut self.every_face {
+            r.manual_filtering = on;
+        }
     }
 }
 

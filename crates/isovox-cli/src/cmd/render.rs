@@ -84,6 +84,8 @@ struct RenderOutput {
     stats: Vec<[u32; 4]>,
     overflow: usize,
     unpaired: u32,
+    /// Pixels with an unpaired hit that the facade rendered again on the CPU.
+    repaired: u32,
     device: String,
     /// The report's tail: the grid, the criterion, skipping, pre-integration.
     notes: String,
@@ -234,6 +236,7 @@ fn render_on_cpu(job: &Job) -> RenderOutput {
         stats,
         overflow: 0,
         unpaired,
+        repaired: 0,
         device: format!("CPU f64, {threads} threads"),
         notes: String::new(),
     }
@@ -270,6 +273,7 @@ fn render_on_gpu(args: &RenderArgs, job: &Job) -> Result<RenderOutput> {
         stats: frame.stats.clone(),
         overflow: frame.overflow_pixels as usize,
         unpaired: frame.unpaired,
+        repaired: frame.repaired_pixels,
         device: ctx.describe(),
         notes,
     })
@@ -432,7 +436,7 @@ fn write_and_report(args: &RenderArgs, job: &Job, r: &RenderOutput, seconds: f64
         samples_image(w, h, stats, max_s).write_png(p)?;
     }
     println!(
-        "{}: {w}x{h}, {} (step {:.5}), {seconds:.2} s on {}; samples per ray max {max_s}, mean {mean_s:.1}; spline {spline}, grid {gridn} samples ({:.1}% grid); {non_finite} non-finite pixels; {} overflowed pixels; {} unpaired hits; {capped} capped rays{}",
+        "{}: {w}x{h}, {} (step {:.5}), {seconds:.2} s on {}; samples per ray max {max_s}, mean {mean_s:.1}; spline {spline}, grid {gridn} samples ({:.1}% grid); {non_finite} non-finite pixels; {} overflowed pixels; {} unpaired hits{}; {capped} capped rays{}",
         args.output.display(),
         job.params.method.name(),
         job.params.march.step,
@@ -440,6 +444,14 @@ fn write_and_report(args: &RenderArgs, job: &Job, r: &RenderOutput, seconds: f64
         grid_percent(stats),
         r.overflow,
         r.unpaired,
+        if r.repaired > 0 {
+            format!(
+                " ({} pixels rendered again by the CPU f64 twin)",
+                r.repaired
+            )
+        } else {
+            String::new()
+        },
         r.notes,
     );
     Ok(())

@@ -363,6 +363,53 @@ pub fn render_cpu(
     })
 }
 
+/// The pixels `pixels` (indices `px + width * py` into `view`'s image) rendered on the CPU with
+/// the direct method (f64), over the sub-patches `patches` of `model`: what [`render_cpu`] gives
+/// those pixels when `patches` is the set it builds. The GPU frame's fallback for the pixels
+/// whose f32 pass 1 left a hit unpaired.
+#[allow(clippy::too_many_arguments)]
+pub fn render_cpu_pixels(
+    model: &Model,
+    patches: &PatchSet,
+    tf: &TransferFunction,
+    view: &View,
+    set: &MarchSettings,
+    iopts: &IntersectOptions,
+    background: [f32; 4],
+    pixels: &[u32],
+) -> Vec<([f32; 4], RayStats)> {
+    if pixels.is_empty() {
+        return Vec::new();
+    }
+    let starts = start_points(model, view.eye);
+    let bricks = frame_bricks(model, set, tf);
+    let table = set
+        .pre_integrated()
+        .then(|| PreIntegrated::for_settings(tf, set, 1));
+    let mut scratch = (Vec::new(), Vec::new());
+    pixels
+        .iter()
+        .map(|&p| {
+            let (px, py) = (p % view.width, p / view.width);
+            render_pixel(
+                model,
+                patches,
+                tf,
+                view,
+                px,
+                py,
+                set,
+                iopts,
+                background,
+                &starts,
+                bricks.as_ref(),
+                table.as_ref(),
+                &mut scratch,
+            )
+        })
+        .collect()
+}
+
 /// The image of `view` with each pixel from `pixel(px, py, scratch)`, its rows dealt round-robin
 /// over `threads` threads, each with its own hit and segment lists.
 pub(crate) fn render_rows(

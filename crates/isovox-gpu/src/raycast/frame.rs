@@ -16,8 +16,15 @@ pub struct Frame {
     pub stats: Vec<[u32; 4]>,
     /// Pixels whose hits overflowed the per-pixel list, and the hits lost.
     pub overflow_pixels: u32,
-    /// Hits that could not be paired (grazing rays), summed over the image.
+    /// Hits that pass 1 could not pair (f32 near-misses and missed roots at grazing rays),
+    /// summed over the image.
     pub unpaired: u32,
+    /// The pixels (`x + width * y`) with an unpaired hit, in order.
+    pub unpaired_pixels: Vec<u32>,
+    /// Of [`Self::unpaired_pixels`], those the render facade rendered again with the CPU f64
+    /// twin of the direct method (`isovox_core::raycast::render_cpu_pixels`) and replaced; 0
+    /// straight from the ray-caster.
+    pub repaired_pixels: u32,
     /// Pixels where a kernel's loop ended for none of its own reasons: the driver's loop limit
     /// cut it (lavapipe, [`GpuContext::loop_iteration_limit`]). 0 unless a chunk estimate is
     /// wrong; never a silent wrong image.
@@ -107,6 +114,7 @@ pub(super) struct Readback {
     pub stats: Vec<[u32; 4]>,
     pub overflow_pixels: u32,
     pub unpaired: u32,
+    pub unpaired_pixels: Vec<u32>,
     pub truncated_pixels: u32,
 }
 
@@ -132,6 +140,11 @@ pub(super) fn read_back(
         .filter(|i| i.overflow > 0 || i.lost & !TRUNCATED > 0)
         .count() as u32;
     let unpaired = info.iter().map(|i| i.unpaired).sum();
+    let unpaired_pixels = (0u32..)
+        .zip(&info)
+        .filter(|(_, i)| i.unpaired > 0)
+        .map(|(p, _)| p)
+        .collect();
     let truncated_pixels = info
         .iter()
         .zip(&stats)
@@ -146,6 +159,7 @@ pub(super) fn read_back(
         stats,
         overflow_pixels,
         unpaired,
+        unpaired_pixels,
         truncated_pixels,
     })
 }

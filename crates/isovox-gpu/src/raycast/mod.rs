@@ -511,6 +511,8 @@ fn frame_of(
         stats: results.stats,
         overflow_pixels: results.overflow_pixels,
         unpaired: results.unpaired,
+        unpaired_pixels: results.unpaired_pixels,
+        repaired_pixels: 0,
         truncated_pixels: results.truncated_pixels,
         seconds: start.elapsed().as_secs_f64(),
         gpu_seconds: gpu_passes.map(|p| p.total()),
