@@ -5,7 +5,8 @@
 //! intersections with every block's faces, the per-pixel hit lists (overflowed pixels), the
 //! pairing of hits (unpaired hits). Each row prints the wall-clock frame (median), the GPU time
 //! of pass 1 and of the march (timestamps, where the adapter has them), the frame's overflowed
-//! pixels, unpaired hits and truncated pixels, and the image's dE against the one-block twin.
+//! pixels, unpaired hits, the pixels rendered again by the CPU twin for either, truncated pixels,
+//! and the image's dE against the one-block twin.
 //!
 //! Each row also prints the device memory of the model (tables, control values, faces), and the
 //! CPU twin's voxelization of the model (`voxelize_cpu`, 2 threads, a 32x32x128 grid; 16x16x64 in
@@ -18,7 +19,8 @@
 //! `cargo bench --bench blocks` renders 16, 128 and 1024 blocks (and their one-block twins) at
 //! 128x96, 5 frames each; `ISOVOX_BENCH_BLOCKS_LARGE=1` adds 2048 (8x8x32) and 10,000
 //! (10x10x100) blocks; `ISOVOX_BENCH_SIZE=640x480` sets the image size; `ISOVOX_BENCH_SMALL=1`
-//! (CI's smoke run, through `cargo test --benches`) times one frame per model.
+//! (CI's smoke run, through `cargo test --benches`) times one frame per model;
+//! `ISOVOX_BENCH_FRAMES=N` N frames.
 
 use isovox::core::scene::{Method, ModelSource, Scene};
 use isovox::{RenderParams, Renderer};
@@ -65,7 +67,10 @@ fn main() {
             Some([w.parse().ok()?, h.parse().ok()?])
         })
         .unwrap_or([128u32, 96]);
-    let frames = if small { 1 } else { 5 };
+    let frames = std::env::var("ISOVOX_BENCH_FRAMES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(if small { 1 } else { 5 });
     let extras = Extras {
         voxel_res: if small { [16, 16, 64] } else { [32, 32, 128] },
         reference: std::env::var_os("ISOVOX_BENCH_BLOCKS_REFERENCE").is_some(),
@@ -80,9 +85,9 @@ fn main() {
     );
     let [vx, vy, vz] = extras.voxel_res;
     println!(
-        "| model | blocks | build | set-up | frame | GPU | pass 1 | march | overflowed px | unpaired | truncated px | dE vs 1 block (max / mean) | model memory | voxelize {vx}x{vy}x{vz} | CPU reference | dE vs reference (max / mean) |"
+        "| model | blocks | build | set-up | frame | GPU | pass 1 | march | overflowed px | unpaired | rendered again | truncated px | dE vs 1 block (max / mean) | model memory | voxelize {vx}x{vy}x{vz} | CPU reference | dE vs reference (max / mean) |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---|");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---|");
     for [nx, ny, nz] in shapes {
         let one = format!("twisted_beam_{nx}x{ny}x{nz}");
         let twin = render(&ctx, &one, size, frames, extras);
@@ -199,7 +204,7 @@ fn print_row(r: &Row, twin: Option<&isovox::gpu::Frame>) {
             (format!("{s:.1} s"), de_text(&image(&r.frame), img))
         });
     println!(
-        "| {} | {} | {} | {} | {} | {gpu} | {pass1} | {march} | {} | {} | {} | {de} | {:.1} MB | {} | {reference_s} | {de_reference} |",
+        "| {} | {} | {} | {} | {} | {gpu} | {pass1} | {march} | {} | {} | {} | {} | {de} | {:.1} MB | {} | {reference_s} | {de_reference} |",
         r.name,
         r.blocks,
         ms(r.build_s),
@@ -207,6 +212,7 @@ fn print_row(r: &Row, twin: Option<&isovox::gpu::Frame>) {
         ms(r.frame_s),
         r.frame.overflow_pixels,
         r.frame.unpaired,
+        r.frame.repaired_pixels,
         r.frame.truncated_pixels,
         r.model_bytes as f64 / 1e6,
         ms(r.voxelize_s),

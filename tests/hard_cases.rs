@@ -752,7 +752,7 @@ fn every_shared_file_renders_with_direct_and_hybrid() {
 /// of them at dE 9.6 against the twin unrepaired). Exactly those pixels change, to exactly the
 /// twin's colours, and the image meets the gates against the twin's whole image.
 #[test]
-fn unpaired_pixels_are_rendered_again_by_the_cpu_twin() {
+fn unpaired_hits_are_rendered_again_by_the_cpu_twin() {
     use isovox::core::intersect::{IntersectOptions, PatchSet};
     use isovox::core::raycast::{render_cpu, render_cpu_pixels};
     use isovox::{RenderParams, Renderer, RendererOptions};
@@ -771,21 +771,21 @@ fn unpaired_pixels_are_rendered_again_by_the_cpu_twin() {
     );
     let params = RenderParams::from_scene(&scene, &model, [256, 192]).unwrap();
     let model = Arc::new(model);
-    let frame = |repair_unpaired| {
+    let frame = |cpu_fallback| {
         let options = RendererOptions {
-            repair_unpaired,
+            cpu_fallback,
             ..Default::default()
         };
         let mut r = Renderer::with_options(&ctx, model.clone(), options).unwrap();
         r.render(&params).unwrap().frame
     };
     let (repaired, raw) = (frame(true), frame(false));
-    let pixels = &repaired.unpaired_pixels;
+    let pixels = &repaired.suspect_pixels;
     eprintln!(
         "{} unpaired hits in pixels {pixels:?}, {} rendered again",
         repaired.unpaired, repaired.repaired_pixels
     );
-    assert_eq!(pixels, &raw.unpaired_pixels);
+    assert_eq!(pixels, &raw.suspect_pixels);
     assert_eq!(repaired.repaired_pixels as usize, pixels.len());
     assert_eq!(raw.repaired_pixels, 0);
     let iopts = IntersectOptions {
@@ -866,4 +866,78 @@ fn cpu_pixels_are_the_whole_images() {
         some.iter().any(|(c, _)| c[3] > 0.0),
         "no pixel shows the model"
     );
+}
+
+/// A ray through more blocks than the GPU's per-pixel lists hold (20 separate slabs along the
+/// view axis: 40 hits, 20 segments) loses segments on the GPU, counted; the facade renders
+/// those pixels again with the CPU twin, whose lists grow, and the image meets the gates against
+/// the twin's, where the GPU's own does not.
+#[test]
+fn a_full_hit_list_is_rendered_again_by_the_cpu_twin() {
+    use isovox::core::raycast::render_cpu;
+    use isovox::{RenderParams, Renderer, RendererOptions};
+    use std::sync::Arc;
+    let Some(ctx) = gpu() else { return };
+    let slabs = Model {
+        blocks: (0..20)
+            .map(|i| {
+                let z = i as f64 * 0.1;
+                box_block(
+                    &format!("slab {i}"),
+                    DVec3::new(0.0, 0.0, z),
+                    DVec3::new(0.5, 0.5, z + 0.05),
+                    FLAT,
+                    0.05 * i as f64,
+                )
+            })
+            .collect(),
+        field_name: None,
+    };
+    let camera = looking([0.25, 0.25, 3.5], [0.25, 0.25, 1.0], [0.0, 1.0, 0.0], 1.0);
+    let case = Case::new("20 slabs", slabs, camera);
+    let view = View::with_size(&case.camera, 33, 25);
+    let set = MarchSettings::direct(&case.render, case.model.size());
+    let params = RenderParams::new(&case.model, view, set, case.tf.clone(), [1.0; 4]);
+    let model = Arc::new(case.model.clone());
+    let frame = |cpu_fallback| {
+        let options = RendererOptions {
+            cpu_fallback,
+            ..Default::default()
+        };
+        let mut r = Renderer::with_options(&ctx, model.clone(), options).unwrap();
+        r.render(&params).unwrap().frame
+    };
+    let (repaired, raw) = (frame(true), frame(false));
+    eprintln!(
+        "{} overflowed pixels, {} rendered again",
+        raw.overflow_pixels, repaired.repaired_pixels
+    );
+    assert!(raw.overflow_pixels > 0, "the lists held every hit");
+    assert_eq!(repaired.repaired_pixels, raw.overflow_pixels);
+    let twin = render_cpu(
+        &model,
+        &params.transfer_function,
+        &params.view,
+        &params.march,
+        &params.intersect,
+        params.background,
+        2,
+    );
+    let image = |rgba: &[[f32; 4]]| {
+        isovox_eval::RgbaImage {
+            width: view.width,
+            height: view.height,
+            data: rgba.to_vec(),
+        }
+        .to_srgb8()
+    };
+    let twin = image(&twin.rgba);
+    let d = delta_e_image(&image(&repaired.rgba), &twin).unwrap();
+    let before = delta_e_image(&image(&raw.rgba), &twin).unwrap();
+    eprintln!(
+        "against the CPU twin: mean dE {:.4}, max {:.3}; the GPU alone: mean {:.4}, max {:.3}",
+        d.mean, d.max, before.mean, before.max
+    );
+    assert!(d.mean < 1.0 && d.max < 5.0, "mean {} max {}", d.mean, d.max);
+    assert!(before.max > 5.0, "losing segments changed no pixel visibly");
 }

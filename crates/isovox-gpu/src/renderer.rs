@@ -219,9 +219,9 @@ pub struct RendererOptions {
     pub specialise: bool,
     /// Interpolate the grid by hand even where the sampler could (the fallback path).
     pub manual_filtering: bool,
-    /// Render the pixels with an unpaired hit again with the CPU f64 twin of the direct method
-    /// ([`Frame::repaired_pixels`]; off: the ray-caster's image as it is).
-    pub repair_unpaired: bool,
+    /// Render the pixels with an unpaired hit or a full hit list again with the CPU f64 twin of
+    /// the direct method ([`Frame::repaired_pixels`]; off: the ray-caster's image as it is).
+    pub cpu_fallback: bool,
 }
 
 impl Default for RendererOptions {
@@ -231,7 +231,7 @@ impl Default for RendererOptions {
             voxel_source: None,
             specialise: true,
             manual_filtering: false,
-            repair_unpaired: true,
+            cpu_fallback: true,
         }
     }
 }
@@ -339,25 +339,28 @@ impl Renderer {
 
     /// Renders one frame, calling `progress` with the stage and its done fraction (after each
     /// slab of a voxelization, after each band of the ray-casting). Where pass 1 left a hit
-    /// unpaired, that pixel is rendered again on the CPU ([`RendererOptions::repair_unpaired`]).
+    /// unpaired or ran out of room for a pixel's hits or segments, that pixel is rendered again
+    /// on the CPU ([`RendererOptions::cpu_fallback`]).
     pub fn render_with_progress(
         &mut self,
         params: &RenderParams,
         progress: &mut dyn FnMut(Stage, f32),
     ) -> Result<Rendered, GpuError> {
         let mut rendered = self.render_on_device(params, progress)?;
-        if self.options.repair_unpaired {
-            self.repair_unpaired(params, &mut rendered.frame);
+        if self.options.cpu_fallback {
+            self.render_suspects_on_cpu(params, &mut rendered.frame);
         }
         Ok(rendered)
     }
 
-    /// The pixels with an unpaired hit, rendered with the CPU f64 twin of the direct method
-    /// over the boundary faces: the f32 pass 1 misses a root or keeps a near-miss at a few
-    /// grazing rays a frame, and a wrongly paired segment can show the volume where there is
-    /// none. The twin agrees with the GPU's direct method within f32 rounding elsewhere.
-    fn repair_unpaired(&self, params: &RenderParams, frame: &mut Frame) {
-        let pixels = &frame.unpaired_pixels;
+    /// The suspect pixels ([`Frame::suspect_pixels`]), rendered with the CPU f64 twin of the
+    /// direct method over the boundary faces: the f32 pass 1 misses a root or keeps a near-miss
+    /// at a few grazing rays a frame, and a wrongly paired segment can show the volume where
+    /// there is none; a ray through more blocks than the fixed per-pixel lists hold loses
+    /// segments, where the twin's lists grow. The twin agrees with the GPU's direct method
+    /// within f32 rounding elsewhere.
+    fn render_suspects_on_cpu(&self, params: &RenderParams, frame: &mut Frame) {
+        let pixels = &frame.suspect_pixels;
         let iopts = IntersectOptions {
             boundary_only: true,
             ..params.intersect

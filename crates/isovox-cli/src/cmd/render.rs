@@ -84,7 +84,7 @@ struct RenderOutput {
     stats: Vec<[u32; 4]>,
     overflow: usize,
     unpaired: u32,
-    /// Pixels with an unpaired hit that the facade rendered again on the CPU.
+    /// Pixels with an unpaired hit or a full hit list that the facade rendered again on the CPU.
     repaired: u32,
     device: String,
     /// The report's tail: the grid, the criterion, skipping, pre-integration.

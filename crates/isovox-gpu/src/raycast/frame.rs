@@ -19,11 +19,12 @@ pub struct Frame {
     /// Hits that pass 1 could not pair (f32 near-misses and missed roots at grazing rays),
     /// summed over the image.
     pub unpaired: u32,
-    /// The pixels (`x + width * y`) with an unpaired hit, in order.
-    pub unpaired_pixels: Vec<u32>,
-    /// Of [`Self::unpaired_pixels`], those the render facade rendered again with the CPU f64
-    /// twin of the direct method (`isovox_core::raycast::render_cpu_pixels`) and replaced; 0
-    /// straight from the ray-caster.
+    /// The pixels (`x + width * y`, in order) whose pass 1 left a hit unpaired or lost hits or
+    /// segments past the per-pixel lists' capacity: their colour may be wrong.
+    pub suspect_pixels: Vec<u32>,
+    /// Of [`Self::suspect_pixels`], those the render facade rendered again with the CPU f64
+    /// twin of the direct method (`isovox_core::raycast::render_cpu_pixels`, no capacity) and
+    /// replaced; 0 straight from the ray-caster.
     pub repaired_pixels: u32,
     /// Pixels where a kernel's loop ended for none of its own reasons: the driver's loop limit
     /// cut it (lavapipe, [`GpuContext::loop_iteration_limit`]). 0 unless a chunk estimate is
@@ -114,7 +115,7 @@ pub(super) struct Readback {
     pub stats: Vec<[u32; 4]>,
     pub overflow_pixels: u32,
     pub unpaired: u32,
-    pub unpaired_pixels: Vec<u32>,
+    pub suspect_pixels: Vec<u32>,
     pub truncated_pixels: u32,
 }
 
@@ -140,9 +141,9 @@ pub(super) fn read_back(
         .filter(|i| i.overflow > 0 || i.lost & !TRUNCATED > 0)
         .count() as u32;
     let unpaired = info.iter().map(|i| i.unpaired).sum();
-    let unpaired_pixels = (0u32..)
+    let suspect_pixels = (0u32..)
         .zip(&info)
-        .filter(|(_, i)| i.unpaired > 0)
+        .filter(|(_, i)| i.unpaired > 0 || i.overflow > 0 || i.lost & !TRUNCATED > 0)
         .map(|(p, _)| p)
         .collect();
     let truncated_pixels = info
@@ -159,7 +160,7 @@ pub(super) fn read_back(
         stats,
         overflow_pixels,
         unpaired,
-        unpaired_pixels,
+        suspect_pixels,
         truncated_pixels,
     })
 }

@@ -511,7 +511,7 @@ fn frame_of(
         stats: results.stats,
         overflow_pixels: results.overflow_pixels,
         unpaired: results.unpaired,
-        unpaired_pixels: results.unpaired_pixels,
+        suspect_pixels: results.suspect_pixels,
         repaired_pixels: 0,
         truncated_pixels: results.truncated_pixels,
         seconds: start.elapsed().as_secs_f64(),
