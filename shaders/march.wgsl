@@ -70,22 +70,32 @@ override BOUNDARY_POINTS_ONLY: bool = false;
 // march.rs `MAX_CROSSINGS`: interfaces a sample may cross from the previous one.
 const MAX_CROSSINGS: u32 = 64u;
 
-// march.rs `exit_face`: the lowest-numbered interface face of block `b` that the parameter `uvw`
-// lies on (clamped by Newton), 6 for none. Straight-line code: every loop turn counts towards
-// lavapipe's loop limit.
-fn exit_face(b: u32, uvw: vec3<f32>) -> u32 {
+// march.rs `exit_face`: the interface face of block `b` that the parameter `uvw` lies on
+// (clamped by Newton) and that the unclamped Newton step `step` leaves most steeply, relative to
+// the domain's extent (ties: the lowest-numbered), never the face `entered` the sample came in
+// by; 6 for none. Straight-line code: every loop turn counts towards lavapipe's loop limit.
+fn exit_face(b: u32, uvw: vec3<f32>, step: vec3<f32>, entered: u32) -> u32 {
     let t = blocks[b].topology;
     let s = blocks[b].geometry;
     let lo = vec3<f32>(domain_lo(s, 0u), domain_lo(s, 1u), domain_lo(s, 2u));
     let hi = vec3<f32>(domain_hi(s, 0u), domain_hi(s, 1u), domain_hi(s, 2u));
-    var f = 6u;
-    f = select(f, 5u, uvw.z >= hi.z && t[5] != NO_NEIGHBOUR);
-    f = select(f, 4u, uvw.z <= lo.z && t[4] != NO_NEIGHBOUR);
-    f = select(f, 3u, uvw.y >= hi.y && t[3] != NO_NEIGHBOUR);
-    f = select(f, 2u, uvw.y <= lo.y && t[2] != NO_NEIGHBOUR);
-    f = select(f, 1u, uvw.x >= hi.x && t[1] != NO_NEIGHBOUR);
-    f = select(f, 0u, uvw.x <= lo.x && t[0] != NO_NEIGHBOUR);
-    return f;
+    let rel = step / (hi - lo);
+    // (face, its outward step) of the steepest exit so far.
+    var best = vec2<f32>(6.0, 0.0);
+    best = exit_candidate(best, 0u, uvw.x <= lo.x, -rel.x, t[0], entered);
+    best = exit_candidate(best, 1u, uvw.x >= hi.x, rel.x, t[1], entered);
+    best = exit_candidate(best, 2u, uvw.y <= lo.y, -rel.y, t[2], entered);
+    best = exit_candidate(best, 3u, uvw.y >= hi.y, rel.y, t[3], entered);
+    best = exit_candidate(best, 4u, uvw.z <= lo.z, -rel.z, t[4], entered);
+    best = exit_candidate(best, 5u, uvw.z >= hi.z, rel.z, t[5], entered);
+    return u32(best.x);
+}
+
+// One face of `exit_face`: face `f` replaces `best` where the parameter is on it, it is an
+// interface other than `entered` and the step leaves it more steeply.
+fn exit_candidate(best: vec2<f32>, f: u32, on: bool, outward: f32, code: u32, entered: u32) -> vec2<f32> {
+    let take = on && f != entered && outward > best.y && code != NO_NEIGHBOUR;
+    return select(best, vec2<f32>(f32(f), outward), take);
 }
 
 // The free axes of face `f` (volume.rs `Face::free_axes`).
@@ -199,6 +209,8 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     // this loop for the same sample), and in this chunk (they count towards its budget).
     var crossings = 0u;
     var turns = 0u;
+    // The face of `b` the current sample came in by (6: none), never its way out.
+    var entered = 6u;
     // One flat loop, one sample an iteration, with one spline site (Newton, or no iteration at a
     // segment's in and out points) and one grid site: lavapipe runs every instruction of the
     // body for every iteration, so each extra call site would cost every sample.
@@ -361,10 +373,16 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 }
                 // Ended on an interface face: the same sample again in the neighbour, from the
                 // face point (march.rs `sample_across`).
-                if mp.boundary_only != 0u && (!boundary || (first && cut_in)) && crossings < MAX_CROSSINGS {
-                    let f = exit_face(b, field_p);
+                // `&`, not `&&`: a branch on the uniform alone would be specialised per dispatch
+                // by lavapipe (tests/shaders.rs).
+                if (mp.boundary_only != 0u) & (!boundary || (first && cut_in)) & (crossings < MAX_CROSSINGS) {
+                    // march.rs `NewtonSample::step`: where the sample was going.
+                    let j = inv.jac;
+                    let step = inverse3(j, determinant(j)) * (g - inv.point);
+                    let f = exit_face(b, field_p, step, entered);
                     if f < 6u {
                         p = across_param(b, f, field_p);
+                        entered = (blocks[b].topology[f] >> 3u) & 7u;
                         b = blocks[b].topology[f] >> 6u;
                         crossings += 1u;
                         turns += 1u;
@@ -372,6 +390,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                     }
                 }
                 crossings = 0u;
+                entered = 6u;
             }
             if BOUNDARY_POINTS_ONLY {
                 s = select(s_in, s_out, spline_out);

@@ -93,3 +93,40 @@ fn boundary_only_and_every_face_give_the_same_image() {
     );
     assert!(de.passes(1.0, 5.0), "mean {} max {}", de.mean, de.max);
 }
+
+/// Set-up follows the boundary: the 128-block beam uploads exactly the sub-patches of its
+/// one-block twin (its boundary faces are the twin's, element by element) until a grid frame
+/// asks for every face, which adds them as a second face set without a second copy of the model.
+#[test]
+fn the_direct_method_uploads_the_boundary_faces_alone() {
+    use isovox::core::scene::Method;
+    let Some(gpu) = Gpu::new() else { return };
+    let one = isovox::core::builtin::resolve("twisted_beam_4x4x8").unwrap();
+    let blocks = isovox::core::builtin::resolve("twisted_beam_4x4x8_blocks").unwrap();
+    let sub_patches = |r: &Renderer| r.gpu_model().faces.as_ref().unwrap().packed.patches.len();
+    let twin = Renderer::new(&gpu.ctx, Arc::new(one)).unwrap();
+    let mut split = Renderer::new(&gpu.ctx, Arc::new(blocks.clone())).unwrap();
+    assert_eq!(sub_patches(&split), sub_patches(&twin));
+    let direct = split.model_device_bytes();
+    let (scene, _, _) = scene("twisted_bar.toml");
+    let params = RenderParams::from_scene(&scene, &blocks, [32, 24])
+        .unwrap()
+        .with_method(Method::ThinBoundaryAccurate)
+        .with_grid_resolution([8, 8, 16]);
+    split.render(&params).unwrap();
+    let every = split.grid_model().unwrap();
+    let every_faces = every.faces.as_ref().unwrap();
+    let (all_faces, every_face_bytes) =
+        (every_faces.packed.patches.len(), every_faces.device_bytes());
+    let after = split.model_device_bytes();
+    eprintln!(
+        "128 blocks: {} boundary sub-patches, {all_faces} in all; model memory {direct} bytes for the direct method, {after} after a grid frame",
+        sub_patches(&split),
+    );
+    assert!(all_faces > sub_patches(&split));
+    assert_eq!(
+        after,
+        direct + every_face_bytes,
+        "the second face set copied more than its faces"
+    );
+}

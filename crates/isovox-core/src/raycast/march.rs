@@ -104,6 +104,9 @@ pub struct NewtonSample {
     pub converged: bool,
     /// `|g - phi|` at Newton's last iterate.
     pub distance: f64,
+    /// The unclamped Newton step from the last iterate towards `g`, `J^-1 (g - phi)` (zero where
+    /// the Jacobian is singular): which way a sample stopped on a face was going.
+    pub step: [f64; 3],
 }
 
 /// Newton for one ray sample: from `seed`, towards `g`, with the direct method's three stops
@@ -143,6 +146,7 @@ pub fn sample_newton(
     } else {
         (inv.uvw, inv.point, inv.uvw)
     };
+    let step = inv.jac.inverse() * (g - inv.point);
     NewtonSample {
         field,
         point,
@@ -150,6 +154,11 @@ pub fn sample_newton(
         next_seed,
         converged,
         distance: inv.distance,
+        step: if step.is_finite() {
+            step.to_array()
+        } else {
+            [0.0; 3]
+        },
     }
 }
 
@@ -158,22 +167,43 @@ pub fn sample_newton(
 /// block by block along the segment).
 pub const MAX_CROSSINGS: u32 = 64;
 
-/// The interface face of `block` that the sample's parameter `uvw` lies on (the
-/// lowest-numbered one at an edge or corner), if any. Newton clamps to the domain, so a sample
-/// of a point beyond an interface stops on it: unconverged, or converged within the pixel
-/// frustum of a point just across (and then refined onto the face). A boundary face is passed
-/// over: at an edge of the boundary and an interface the sample left through the interface.
-pub fn exit_face(model: &Model, topology: &Topology, block: usize, uvw: [f64; 3]) -> Option<Face> {
+/// The interface face of `block` that the sample's parameter `uvw` lies on and that the sample
+/// left through, if any. Newton clamps to the domain, so a sample of a point beyond an interface
+/// stops on it: unconverged, or converged within the pixel frustum of a point just across (and
+/// then refined onto the face). At an edge or corner `uvw` lies on several faces; the sample left
+/// through the one its unclamped Newton step `step` ([`NewtonSample::step`]) leaves most steeply, relative to the domain's extent (ties: the lowest-numbered), never
+/// back through the face it came in by (`entered`): at the edge of four blocks the lowest face
+/// alone would hand the sample back and forth between two of them. A face the step does not
+/// leave is no exit (the point is on it or inside), nor is a boundary face.
+pub fn exit_face(
+    model: &Model,
+    topology: &Topology,
+    block: usize,
+    uvw: [f64; 3],
+    step: [f64; 3],
+    entered: Option<Face>,
+) -> Option<Face> {
     let dom = model.blocks[block].geometry.domain();
-    Face::ALL.into_iter().find(|f| {
+    let mut exit = None;
+    let mut steepest = 0.0;
+    for f in Face::ALL {
         let (lo, hi) = dom[f.axis()];
-        let at = if f.is_max() {
-            uvw[f.axis()] >= hi
+        let (at, outward) = if f.is_max() {
+            (uvw[f.axis()] >= hi, step[f.axis()])
         } else {
-            uvw[f.axis()] <= lo
+            (uvw[f.axis()] <= lo, -step[f.axis()])
         };
-        at && topology.neighbour(block as u32, *f).is_some()
-    })
+        let outward = outward / (hi - lo);
+        if at
+            && Some(f) != entered
+            && outward > steepest
+            && topology.neighbour(block as u32, f).is_some()
+        {
+            exit = Some(f);
+            steepest = outward;
+        }
+    }
+    exit
 }
 
 /// [`sample_newton`] in the union of a conforming component's blocks: where the sample ends on
@@ -199,13 +229,15 @@ pub fn sample_across(
     let Some(topo) = topology else {
         return ns;
     };
+    let mut entered = None;
     for _ in 0..MAX_CROSSINGS {
-        let Some(face) = exit_face(model, topo, *block, ns.field) else {
+        let Some(face) = exit_face(model, topo, *block, ns.field, ns.step, entered) else {
             break;
         };
         let Some((next, uvw)) = topo.across(model, *block as u32, face, ns.field) else {
             break;
         };
+        entered = topo.neighbour(*block as u32, face).map(|(o, _)| o.face);
         *block = next as usize;
         ns = sample_newton(model, *block, g, uvw, iters, tol, frustum, ahead);
     }
