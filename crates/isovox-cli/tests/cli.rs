@@ -60,6 +60,13 @@ fn info_on_every_shared_file() {
             "topology: {blocks} block(s), {interfaces} interface(s), {boundary} boundary face(s), 0 degenerate face(s), 1 component(s), 0 non-conforming contact(s)"
         );
         assert!(out.contains(&topology), "{file}: {out}");
+        // The point-location hierarchy holds every block.
+        let index = format!("spatial index, blocks (with their seed grids): {blocks} item(s)");
+        assert!(out.contains(&index), "{file}: {out}");
+        assert!(
+            out.contains("spatial index, boundary sub-patches"),
+            "{file}: {out}"
+        );
     }
     let h5 = dir.join("ifem__Field3D-1P.hdf5");
     let (ok, _, err) = isovox(&["info", h5.to_str().unwrap()]);

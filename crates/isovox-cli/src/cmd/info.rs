@@ -25,8 +25,49 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     input::warn(&loaded.warnings);
     let mut s = describe(input, &loaded.model);
     describe_topology(&mut s, &loaded.model, loaded.stated_topology.as_ref());
+    describe_index(&mut s, &loaded.model);
     print!("{s}");
     Ok(())
+}
+
+/// The spatial index lines: the hierarchies over the boundary faces' sub-patches (pass 1) and
+/// over the blocks (point location), their size and build time.
+fn describe_index(s: &mut String, model: &Model) {
+    let t = std::time::Instant::now();
+    let patches = isovox_core::intersect::PatchSet::boundary(model, &Default::default());
+    let faces_s = t.elapsed().as_secs_f64();
+    let t = std::time::Instant::now();
+    let locator = isovox_core::model::Locator::new(model);
+    let blocks_s = t.elapsed().as_secs_f64();
+    let line = |what: &str, bvh: Option<&isovox_core::bvh::Bvh>, seconds: f64| match bvh {
+        Some(b) => {
+            let st = b.stats();
+            format!(
+                "  spatial index, {what}: {} item(s), {} node(s), {} leaves, depth {}, {:.1} KB ({:.2} s to build)",
+                st.items,
+                st.nodes,
+                st.leaves,
+                st.depth,
+                st.bytes as f64 / 1e3,
+                seconds
+            )
+        }
+        None => format!("  spatial index, {what}: none (every item is tested)"),
+    };
+    let _ = writeln!(
+        s,
+        "{}",
+        line(
+            "boundary sub-patches (with building them)",
+            patches.index.boundary.as_ref(),
+            faces_s
+        )
+    );
+    let _ = writeln!(
+        s,
+        "{}",
+        line("blocks (with their seed grids)", locator.index(), blocks_s)
+    );
 }
 
 /// The topology lines of the report.

@@ -446,7 +446,7 @@ fn write_and_report(args: &RenderArgs, job: &Job, r: &RenderOutput, seconds: f64
         r.unpaired,
         if r.repaired > 0 {
             format!(
-                " ({} pixels rendered again by the CPU f64 twin)",
+                "; {} pixels with an unpaired hit or a full hit list rendered again by the CPU f64 twin",
                 r.repaired
             )
         } else {
