@@ -414,20 +414,37 @@ fn shared_faces_and_many_intersections_along_a_ray() {
     for (c, out) in cases.iter().zip(check_all(&ctx, &cases)) {
         assert!(out.direct.max_samples() > 0, "{}: nothing rendered", c.name);
     }
-    // The centre ray of the stack passes all 12 blocks: check its hits on the CPU exactly.
+    // The centre ray of the stack passes all 12 blocks: check its hits on the CPU exactly. The
+    // slabs' fields jump at every shared face (a different offset each), so on the boundary
+    // alone as with every face those faces are intersected: 24 hits in 12 segments, each within
+    // its slab.
     let patches = isovox::core::intersect::PatchSet::new(&stack, &Default::default());
-    let mut hits = Vec::new();
-    let mut segs = Vec::new();
-    isovox::core::intersect::intersect_ray(
-        &patches,
-        DVec3::new(0.25, 0.25, 2.0),
-        DVec3::NEG_Z,
-        &isovox::core::intersect::IntersectOptions::reference(stack.size()),
-        &[],
-        &mut hits,
-    );
-    let pair = isovox::core::intersect::pair_segments(&hits, &mut segs);
-    assert_eq!((hits.len(), segs.len(), pair.unpaired), (24, 12, 0));
+    for boundary_only in [false, true] {
+        let mut hits = Vec::new();
+        let mut segs = Vec::new();
+        let opts = isovox::core::intersect::IntersectOptions {
+            boundary_only,
+            ..isovox::core::intersect::IntersectOptions::reference(stack.size())
+        };
+        isovox::core::intersect::intersect_ray(
+            &patches,
+            DVec3::new(0.25, 0.25, 2.0),
+            DVec3::NEG_Z,
+            &opts,
+            &[],
+            &mut hits,
+        );
+        let pair = isovox::core::intersect::pair_segments(&hits, &mut segs);
+        let got = (hits.len(), segs.len(), pair.unpaired);
+        assert_eq!(got, (24, 12, 0), "boundary_only {boundary_only}");
+        for (k, s) in segs.iter().enumerate() {
+            // Slab 11 - k, from z = 0.1 (12 - k) down to 0.1 (11 - k), from the eye at z = 2.
+            let (z_in, z_out) = (0.1 * (12 - k) as f64, 0.1 * (11 - k) as f64);
+            assert_eq!((s.block, s.block_out), (11 - k as u32, 11 - k as u32));
+            assert!((s.lambda_in - (2.0 - z_in)).abs() < 1e-9, "{s:?}");
+            assert!((s.lambda_out - (2.0 - z_out)).abs() < 1e-9, "{s:?}");
+        }
+    }
 }
 
 #[test]

@@ -35,16 +35,17 @@ fn shared_data() -> Option<PathBuf> {
 fn info_on_every_shared_file() {
     let Some(dir) = shared_data() else { return };
     // (file, blocks, total control points), from ../shared/data/SOURCES.md; (interfaces,
-    // boundary faces), counted by the core's topology test.
+    // boundary faces, components), counted by the core's topology test (an interface the shown
+    // parameter w jumps across splits a component).
     let expect = [
-        ("gotools-data__two_vols.g2", 2, 16, (1, 10)),
-        ("gotools-data__vols.g2", 6, 48, (5, 26)),
-        ("ifem-elasticity__annulus3D.g2", 1, 20, (0, 6)),
-        ("ifem-elasticity__cylinder.g2", 1, 630, (1, 4)),
-        ("ifem__3d_uneven.g2", 2, 126, (1, 10)),
-        ("ifem__backstep-4.g2", 4, 32, (3, 18)),
+        ("gotools-data__two_vols.g2", 2, 16, (1, 10, 1)),
+        ("gotools-data__vols.g2", 6, 48, (5, 26, 2)),
+        ("ifem-elasticity__annulus3D.g2", 1, 20, (0, 6, 1)),
+        ("ifem-elasticity__cylinder.g2", 1, 630, (1, 4, 1)),
+        ("ifem__3d_uneven.g2", 2, 126, (1, 10, 2)),
+        ("ifem__backstep-4.g2", 4, 32, (3, 18, 2)),
     ];
-    for (file, blocks, ctrl, (interfaces, boundary)) in expect {
+    for (file, blocks, ctrl, (interfaces, boundary, components)) in expect {
         let path = dir.join(file);
         let (ok, out, err) = isovox(&["info", path.to_str().unwrap()]);
         assert!(ok, "{file}: {err}");
@@ -57,9 +58,14 @@ fn info_on_every_shared_file() {
             "{out}"
         );
         let topology = format!(
-            "topology: {blocks} block(s), {interfaces} interface(s), {boundary} boundary face(s), 0 degenerate face(s), 1 component(s), 0 non-conforming contact(s)"
+            "topology: {blocks} block(s), {interfaces} interface(s), {boundary} boundary face(s), 0 degenerate face(s), {components} component(s), 0 non-conforming contact(s)"
         );
         assert!(out.contains(&topology), "{file}: {out}");
+        assert_eq!(
+            out.contains("the shown field jumps across 1 of the interfaces"),
+            components == 2,
+            "{file}: {out}"
+        );
         // The point-location hierarchy holds every block.
         let index = format!("spatial index, blocks (with their seed grids): {blocks} item(s)");
         assert!(out.contains(&index), "{file}: {out}");

@@ -17,6 +17,11 @@
 //! the pair is reported as a [`Contact`] so that `isovox info` can say where the model is not
 //! conforming.
 //!
+//! A segment runs on across an interface only where the shown field is continuous there
+//! ([`Interface::field_continuous`]): where it jumps, the jump must be at a segment's end (the
+//! field sampled on each side of it), not between two samples, so such an interface stays a
+//! boundary face of both blocks for pass 1 and splits the component.
+//!
 //! Candidates are found through hash grids (the `grid` module), not by sorting along one axis:
 //! the faces of a grid of blocks share their centres' coordinates by the thousand, and a sweep
 //! along one axis then compares each face with every other face of its slice.
@@ -131,7 +136,16 @@ pub struct Interface {
     pub a: FaceRef,
     pub b: FaceRef,
     pub map: FaceMap,
+    /// The shown field agrees on both sides ([`FIELD_MATCH_REL`]): the march crosses it and a
+    /// segment runs on. Where it jumps (a model without a field shows each block's parameter
+    /// `w`; results of separate analyses), the face stays a boundary of both blocks for pass 1,
+    /// so that the jump is at a segment's end, as the field is sampled at it.
+    pub field_continuous: bool,
 }
+
+/// Largest difference of the shown field across an interface, relative to the larger of the
+/// field's range and its magnitude there, that still counts as continuous.
+pub const FIELD_MATCH_REL: f64 = 1e-6;
 
 /// What a face is, topologically.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -243,6 +257,7 @@ impl Topology {
                     a: samples[i].at,
                     b: samples[j].at,
                     map,
+                    field_continuous: true,
                 });
                 break;
             }
@@ -252,6 +267,15 @@ impl Topology {
         for (k, f) in topo.interfaces.iter().enumerate() {
             topo.faces[f.a.block as usize][f.a.face as usize] = FaceKind::Interface(k as u32);
             topo.faces[f.b.block as usize][f.b.face as usize] = FaceKind::Interface(k as u32);
+        }
+        let span = model.field_range().map_or(1.0, |(lo, hi)| hi - lo);
+        let continuous: Vec<bool> = topo
+            .interfaces
+            .iter()
+            .map(|f| field_matches(model, &topo, f, span))
+            .collect();
+        for (f, c) in topo.interfaces.iter_mut().zip(continuous) {
+            f.field_continuous = c;
         }
         topo.component = components(model.blocks.len(), &topo.interfaces);
         let boundary: Vec<&FaceSamples> = samples
@@ -271,18 +295,23 @@ impl Topology {
             .map_or(FaceKind::Boundary, |f| f[face as usize])
     }
 
-    /// Whether pass 1 intersects `face` of `block`.
+    /// Whether `face` of `block` is on the model's boundary.
     pub fn is_boundary(&self, block: u32, face: Face) -> bool {
         self.kind(block, face) == FaceKind::Boundary
     }
 
     /// The face across the interface at `face` of `block`, and the map from this side's unit face
-    /// parameter to the other's; `None` at a boundary or degenerate face.
+    /// parameter to the other's, where a segment runs on across it (the field continuous there,
+    /// [`Interface::field_continuous`]); `None` at a boundary or degenerate face, or where the
+    /// field jumps: pass 1 intersects such a face.
     pub fn neighbour(&self, block: u32, face: Face) -> Option<(FaceRef, FaceMap)> {
         let FaceKind::Interface(k) = self.kind(block, face) else {
             return None;
         };
         let f = &self.interfaces[k as usize];
+        if !f.field_continuous {
+            return None;
+        }
         let here = FaceRef { block, face };
         if f.a == here {
             Some((f.b, f.map))
@@ -459,7 +488,36 @@ fn coincide_between_samples(a: &SplineSurface, b: &SplineSurface, map: FaceMap, 
     })
 }
 
-/// Per block the smallest block index of its component under `interfaces` (union-find).
+/// Whether the shown field ([`crate::voxel::shown_field`]) agrees on both sides of `f` at the
+/// face sample grid, within [`FIELD_MATCH_REL`] of the larger of `span` (the field's range) and
+/// the values.
+fn field_matches(model: &Model, topo: &Topology, f: &Interface, span: f64) -> bool {
+    let dom = model.blocks[f.a.block as usize].geometry.domain();
+    let pairs: Vec<(f64, f64)> = (0..MATCH_SAMPLES * MATCH_SAMPLES)
+        .filter_map(|i| {
+            let unit = sample_unit(i);
+            let mut uvw = [0.0; 3];
+            for (k, a) in f.a.face.free_axes().into_iter().enumerate() {
+                let (lo, hi) = dom[a];
+                uvw[a] = lo + unit[k] * (hi - lo);
+            }
+            let (lo, hi) = dom[f.a.face.axis()];
+            uvw[f.a.face.axis()] = if f.a.face.is_max() { hi } else { lo };
+            let (other, there) = topo.across(model, f.a.block, f.a.face, uvw)?;
+            Some((
+                crate::voxel::shown_field(model, f.a.block as usize, uvw),
+                crate::voxel::shown_field(model, other as usize, there),
+            ))
+        })
+        .collect();
+    pairs.iter().all(|&(x, y)| {
+        let scale = span.max(x.abs()).max(y.abs()).max(f64::MIN_POSITIVE);
+        (x - y).abs() <= FIELD_MATCH_REL * scale
+    })
+}
+
+/// Per block the smallest block index of its component under `interfaces` (union-find): the
+/// blocks a segment runs through (interfaces the field is continuous across).
 fn components(n: usize, interfaces: &[Interface]) -> Vec<u32> {
     let mut parent: Vec<u32> = (0..n as u32).collect();
     fn root(parent: &mut [u32], mut x: u32) -> u32 {
@@ -470,7 +528,7 @@ fn components(n: usize, interfaces: &[Interface]) -> Vec<u32> {
         }
         x
     }
-    for f in interfaces {
+    for f in interfaces.iter().filter(|f| f.field_continuous) {
         let (ra, rb) = (root(&mut parent, f.a.block), root(&mut parent, f.b.block));
         let (lo, hi) = (ra.min(rb), ra.max(rb));
         parent[hi as usize] = lo;

@@ -7,7 +7,7 @@
 mod common;
 
 use glam::DVec3;
-use isovox_core::topology::{Contact, FaceKind, FaceMap, FaceRef, Interface, Topology};
+use isovox_core::topology::{Contact, FaceKind, FaceMap, FaceRef, Topology};
 use isovox_core::{Block, Face, KnotVector, Model, SplineVolume};
 
 /// A trilinear block with the 8 corners `corner(i, j, k)` (`i, j, k` in {0, 1}) on the
@@ -26,15 +26,23 @@ fn trilinear(dom: [(f64, f64); 3], corner: impl Fn(usize, usize, usize) -> DVec3
     SplineVolume::new(knots, 3, coefs, None).unwrap()
 }
 
+/// The blocks `volumes`, each with the field `x` (the geometry's first coordinate, on its own
+/// basis): continuous wherever two faces conform, so every interface is one the segments run on
+/// across ([`isovox_core::topology::Interface::field_continuous`]).
 fn model(volumes: Vec<SplineVolume>) -> Model {
     let blocks = volumes
         .into_iter()
         .enumerate()
-        .map(|(i, v)| Block::new(format!("block {i}"), v, None).unwrap())
+        .map(|(i, v)| {
+            let x: Vec<f64> = v.coefs().iter().step_by(3).copied().collect();
+            let field =
+                SplineVolume::new(v.knots().clone(), 1, x, v.weights().map(<[f64]>::to_vec));
+            Block::new(format!("block {i}"), v, Some(field.unwrap())).unwrap()
+        })
         .collect();
     Model {
         blocks,
-        field_name: None,
+        field_name: Some("x".into()),
     }
 }
 
@@ -92,8 +100,11 @@ fn every_face_pair_and_orientation_is_found_with_its_map() {
             };
             let b = FaceRef { block: 1, face };
             assert_eq!(
-                topo.interfaces,
-                vec![Interface { a, b, map }],
+                topo.interfaces
+                    .iter()
+                    .map(|f| (f.a, f.b, f.map))
+                    .collect::<Vec<_>>(),
+                vec![(a, b, map)],
                 "block 1's {} under map {}",
                 face.name(),
                 map.code()
@@ -211,12 +222,15 @@ fn a_refined_neighbour_is_two_contacts_and_its_halves_conform() {
     let m = model(vec![cube(DVec3::ZERO), half(0.0), half(0.5)]);
     let topo = Topology::find(&m);
     assert_eq!(
-        topo.interfaces,
-        vec![Interface {
-            a: face_ref(1, Face::VMax),
-            b: face_ref(2, Face::VMin),
-            map: FaceMap::IDENTITY
-        }]
+        topo.interfaces
+            .iter()
+            .map(|f| (f.a, f.b, f.map))
+            .collect::<Vec<_>>(),
+        vec![(
+            face_ref(1, Face::VMax),
+            face_ref(2, Face::VMin),
+            FaceMap::IDENTITY
+        )]
     );
     assert!(topo.is_boundary(0, Face::UMax));
     assert_eq!(topo.component, vec![0, 1, 1]);
@@ -244,12 +258,15 @@ fn a_neighbour_with_an_inserted_knot_conforms() {
     let m = model(vec![cube(DVec3::ZERO), b]);
     let topo = Topology::find(&m);
     assert_eq!(
-        topo.interfaces,
-        vec![Interface {
-            a: face_ref(0, Face::UMax),
-            b: face_ref(1, Face::UMin),
-            map: FaceMap::IDENTITY
-        }]
+        topo.interfaces
+            .iter()
+            .map(|f| (f.a, f.b, f.map))
+            .collect::<Vec<_>>(),
+        vec![(
+            face_ref(0, Face::UMax),
+            face_ref(1, Face::UMin),
+            FaceMap::IDENTITY
+        )]
     );
     assert!(topo.contacts.is_empty());
 }
@@ -299,18 +316,33 @@ fn real_files_have_their_interfaces() {
     let Some(dir) = common::data_dir() else {
         return;
     };
-    let expected: [(&str, Counts); 6] = [
-        ("gotools-data__two_vols.g2", (2, 1, 10, 0, 1)),
-        ("gotools-data__vols.g2", (6, 5, 26, 0, 1)),
-        ("ifem__backstep-4.g2", (4, 3, 18, 0, 1)),
-        ("ifem__3d_uneven.g2", (2, 1, 10, 0, 1)),
-        ("ifem-elasticity__cylinder.g2", (1, 1, 4, 0, 1)),
-        ("ifem-elasticity__annulus3D.g2", (1, 0, 6, 0, 1)),
+    // No file has a field, so each block shows its parameter w: it jumps (0 to 1) across an
+    // interface between a w = min and a w = max face, which then splits the components.
+    let expected: [(&str, Counts, usize); 6] = [
+        ("gotools-data__two_vols.g2", (2, 1, 10, 0, 1), 0),
+        ("gotools-data__vols.g2", (6, 5, 26, 0, 2), 1),
+        ("ifem__backstep-4.g2", (4, 3, 18, 0, 2), 1),
+        ("ifem__3d_uneven.g2", (2, 1, 10, 0, 2), 1),
+        ("ifem-elasticity__cylinder.g2", (1, 1, 4, 0, 1), 0),
+        ("ifem-elasticity__annulus3D.g2", (1, 0, 6, 0, 1), 0),
     ];
-    for (file, want) in expected {
+    for (file, want, jumps) in expected {
         let loaded = isovox_core::load_model(&dir.join(file), &Default::default()).unwrap();
         let (c, t) = counts(&loaded.model);
         assert_eq!(c, want, "{file}");
+        let found = t.interfaces.iter().filter(|f| !f.field_continuous).count();
+        assert_eq!(
+            found, jumps,
+            "{file}: interfaces the shown field jumps across"
+        );
+        for f in t.interfaces.iter().filter(|f| !f.field_continuous) {
+            assert_eq!(
+                t.neighbour(f.a.block, f.a.face),
+                None,
+                "{file}: crossed a jump"
+            );
+            assert!(!t.is_boundary(f.a.block, f.a.face));
+        }
         assert!(t.contacts.is_empty(), "{file}: {:?}", t.contacts);
         if file.contains("cylinder") {
             let seam = t.interfaces[0];

@@ -83,6 +83,17 @@ fn describe_topology(s: &mut String, model: &Model, stated: Option<&StatedTopolo
         topo.components(),
         topo.contacts.len()
     );
+    let jumps = topo
+        .interfaces
+        .iter()
+        .filter(|f| !f.field_continuous)
+        .count();
+    if jumps > 0 {
+        let _ = writeln!(
+            s,
+            "    the shown field jumps across {jumps} of the interfaces: they stay boundaries of both blocks for the ray-caster"
+        );
+    }
     for c in &topo.contacts {
         let _ = writeln!(
             s,

@@ -527,10 +527,9 @@ impl PatchSet {
                 let dom = surface.domain();
                 let (a0, a1) = vdom[f.axis()];
                 let fixed = if f.is_max() { a1 } else { a0 };
-                let interface = matches!(
-                    topology.kind(bi, f),
-                    crate::topology::FaceKind::Interface(_)
-                );
+                // A face the segments run on across (an interface the field is continuous
+                // across); where the field jumps the face stays a boundary for pass 1.
+                let interface = topology.neighbour(bi, f).is_some();
                 if interface && !all_faces {
                     continue;
                 }
