@@ -1,6 +1,6 @@
 //! Fuzzing the scene TOML parser and the IFEM HDF5 reader: mutated, truncated and random input
 //! never panics, never hangs, and every error names the file and says something; plus the
-//! hand-made scene cases that `tests/scene.rs` does not already cover, with their exact text.
+//! hand-made scene cases that `tests/scene*.rs` do not already cover, with their exact text.
 //! (`tests/malformed.rs` fuzzes the `.g2` and G+Smo readers.)
 #![allow(clippy::unwrap_used)]
 
@@ -177,7 +177,7 @@ proptest! {
     }
 }
 
-// ---- Hand-made scene cases (those `tests/scene.rs` lacks) ----
+// ---- Hand-made scene cases (those `tests/scene*.rs` lack) ----
 
 const BASE: &str = r#"[model]
 builtin = "twisted_bar"
