@@ -295,6 +295,73 @@ fn box_block(name: &str, lo: DVec3, hi: DVec3, w: [[f64; 3]; 3], offset: f64) ->
 
 const FLAT: [[f64; 3]; 3] = [[1.0; 3]; 3];
 
+/// `n` slabs `[0, 0.5]^2 x [z, z + thickness]`, `z = 0.1 i`, along z, the field of slab `i`
+/// offset by `thickness * i` (so it jumps at every face two slabs share).
+fn slab_stack(n: usize, thickness: f64) -> Model {
+    Model {
+        blocks: (0..n)
+            .map(|i| {
+                let z = i as f64 * 0.1;
+                box_block(
+                    &format!("slab {i}"),
+                    DVec3::new(0.0, 0.0, z),
+                    DVec3::new(0.5, 0.5, z + thickness),
+                    FLAT,
+                    thickness * i as f64,
+                )
+            })
+            .collect(),
+        field_name: None,
+    }
+}
+
+/// One frame of `params` through the render facade with the CPU fallback on and off, and the
+/// CPU twin's whole image of it (the direct method in f64, same settings), as sRGB.
+struct FallbackFrames {
+    repaired: Frame,
+    raw: Frame,
+    twin: isovox_eval::image::RgbaImage,
+}
+
+fn fallback_frames(
+    ctx: &GpuContext,
+    model: &std::sync::Arc<Model>,
+    params: &isovox::RenderParams,
+) -> FallbackFrames {
+    let frame = |cpu_fallback| {
+        let options = isovox::RendererOptions {
+            cpu_fallback,
+            ..Default::default()
+        };
+        let mut r = isovox::Renderer::with_options(ctx, model.clone(), options).unwrap();
+        r.render(params).unwrap().frame
+    };
+    let twin = isovox::core::raycast::render_cpu(
+        model,
+        &params.transfer_function,
+        &params.view,
+        &params.march,
+        &params.intersect,
+        params.background,
+        2,
+    );
+    FallbackFrames {
+        repaired: frame(true),
+        raw: frame(false),
+        twin: srgb(&params.view, &twin.rgba),
+    }
+}
+
+/// Linear RGBA of `view`'s size as sRGB 8-bit.
+fn srgb(view: &View, rgba: &[[f32; 4]]) -> isovox_eval::image::RgbaImage {
+    isovox_eval::RgbaImage {
+        width: view.width,
+        height: view.height,
+        data: rgba.to_vec(),
+    }
+    .to_srgb8()
+}
+
 fn unit_box() -> Model {
     Model {
         blocks: vec![box_block("box", DVec3::ZERO, DVec3::ONE, FLAT, 0.0)],
@@ -384,21 +451,7 @@ fn shared_faces_and_many_intersections_along_a_ray() {
     let part = builtin("multi_block_part");
     // 12 blocks stacked along z, each sharing its faces with the next: 24 hits along a ray
     // (pairs at equal depth from two blocks), 12 segments.
-    let stack = Model {
-        blocks: (0..12)
-            .map(|i| {
-                let z = i as f64 * 0.1;
-                box_block(
-                    &format!("slab {i}"),
-                    DVec3::new(0.0, 0.0, z),
-                    DVec3::new(0.5, 0.5, z + 0.1),
-                    FLAT,
-                    0.1 * i as f64,
-                )
-            })
-            .collect(),
-        field_name: None,
-    };
+    let stack = slab_stack(12, 0.1);
     let cases = [
         Case::new(
             "multi-block part (shared faces)",
@@ -765,15 +818,13 @@ fn every_shared_file_renders_with_direct_and_hybrid() {
 
 /// Where the f32 pass 1 leaves a hit unpaired (a missed root or a kept near-miss at a grazing
 /// ray), the render facade renders that pixel again with the CPU f64 twin of the direct method:
-/// GoTools' six-cube cross as `isovox render` frames it, 256x192 (on lavapipe 3 such pixels, one
-/// of them at dE 9.6 against the twin unrepaired). Exactly those pixels change, to exactly the
-/// twin's colours, and the image meets the gates against the twin's whole image.
+/// GoTools' six-cube cross as `isovox render` frames it, 256x192 (on lavapipe 3 such pixels).
+/// Exactly those pixels change, to exactly the twin's colours, and the image meets the gates
+/// against the twin's whole image.
 #[test]
 fn unpaired_hits_are_rendered_again_by_the_cpu_twin() {
     use isovox::core::intersect::{IntersectOptions, PatchSet};
-    use isovox::core::raycast::{render_cpu, render_cpu_pixels};
-    use isovox::{RenderParams, Renderer, RendererOptions};
-    use std::sync::Arc;
+    use isovox::core::raycast::render_cpu_pixels;
     let Some(ctx) = gpu() else { return };
     let Some(dir) = shared_data() else { return };
     let path = dir.join("gotools-data__vols.g2");
@@ -786,17 +837,13 @@ fn unpaired_hits_are_rendered_again_by_the_cpu_twin() {
         },
         &model,
     );
-    let params = RenderParams::from_scene(&scene, &model, [256, 192]).unwrap();
-    let model = Arc::new(model);
-    let frame = |cpu_fallback| {
-        let options = RendererOptions {
-            cpu_fallback,
-            ..Default::default()
-        };
-        let mut r = Renderer::with_options(&ctx, model.clone(), options).unwrap();
-        r.render(&params).unwrap().frame
-    };
-    let (repaired, raw) = (frame(true), frame(false));
+    let params = isovox::RenderParams::from_scene(&scene, &model, [256, 192]).unwrap();
+    let model = std::sync::Arc::new(model);
+    let FallbackFrames {
+        repaired,
+        raw,
+        twin,
+    } = fallback_frames(&ctx, &model, &params);
     let pixels = &repaired.suspect_pixels;
     eprintln!(
         "{} unpaired hits in pixels {pixels:?}, {} rendered again",
@@ -809,7 +856,7 @@ fn unpaired_hits_are_rendered_again_by_the_cpu_twin() {
         boundary_only: true,
         ..params.intersect
     };
-    let twin = render_cpu_pixels(
+    let twin_pixels = render_cpu_pixels(
         &model,
         &PatchSet::boundary(&model, &Default::default()),
         &params.transfer_function,
@@ -821,32 +868,14 @@ fn unpaired_hits_are_rendered_again_by_the_cpu_twin() {
     );
     for (p, (a, b)) in repaired.rgba.iter().zip(&raw.rgba).enumerate() {
         match pixels.iter().position(|&q| q as usize == p) {
-            Some(k) => assert_eq!(*a, twin[k].0, "pixel {p}: not the twin's colour"),
+            Some(k) => assert_eq!(*a, twin_pixels[k].0, "pixel {p}: not the twin's colour"),
             None => assert_eq!(a, b, "pixel {p} changed without an unpaired hit"),
         }
     }
     // The direct method's own step error at the default step of a file (18 pixels above dE 5
     // against the reference on the CPU in f64) is not the subject here: gated against the twin.
-    let reference = render_cpu(
-        &model,
-        &params.transfer_function,
-        &params.view,
-        &params.march,
-        &params.intersect,
-        params.background,
-        2,
-    );
-    let image = |rgba: &[[f32; 4]]| {
-        isovox_eval::RgbaImage {
-            width: 256,
-            height: 192,
-            data: rgba.to_vec(),
-        }
-        .to_srgb8()
-    };
-    let reference = image(&reference.rgba);
-    let d = delta_e_image(&image(&repaired.rgba), &reference).unwrap();
-    let before = delta_e_image(&image(&raw.rgba), &reference).unwrap();
+    let d = delta_e_image(&srgb(&params.view, &repaired.rgba), &twin).unwrap();
+    let before = delta_e_image(&srgb(&params.view, &raw.rgba), &twin).unwrap();
     eprintln!(
         "against the CPU twin: mean dE {:.4}, max {:.3} ({:.3} unrepaired)",
         d.mean, d.max, before.max
@@ -891,66 +920,27 @@ fn cpu_pixels_are_the_whole_images() {
 /// the twin's, where the GPU's own does not.
 #[test]
 fn a_full_hit_list_is_rendered_again_by_the_cpu_twin() {
-    use isovox::core::raycast::render_cpu;
-    use isovox::{RenderParams, Renderer, RendererOptions};
-    use std::sync::Arc;
     let Some(ctx) = gpu() else { return };
-    let slabs = Model {
-        blocks: (0..20)
-            .map(|i| {
-                let z = i as f64 * 0.1;
-                box_block(
-                    &format!("slab {i}"),
-                    DVec3::new(0.0, 0.0, z),
-                    DVec3::new(0.5, 0.5, z + 0.05),
-                    FLAT,
-                    0.05 * i as f64,
-                )
-            })
-            .collect(),
-        field_name: None,
-    };
+    let slabs = slab_stack(20, 0.05);
     let camera = looking([0.25, 0.25, 3.5], [0.25, 0.25, 1.0], [0.0, 1.0, 0.0], 1.0);
     let case = Case::new("20 slabs", slabs, camera);
     let view = View::with_size(&case.camera, 33, 25);
     let set = MarchSettings::direct(&case.render, case.model.size());
-    let params = RenderParams::new(&case.model, view, set, case.tf.clone(), [1.0; 4]);
-    let model = Arc::new(case.model.clone());
-    let frame = |cpu_fallback| {
-        let options = RendererOptions {
-            cpu_fallback,
-            ..Default::default()
-        };
-        let mut r = Renderer::with_options(&ctx, model.clone(), options).unwrap();
-        r.render(&params).unwrap().frame
-    };
-    let (repaired, raw) = (frame(true), frame(false));
+    let params = isovox::RenderParams::new(&case.model, view, set, case.tf.clone(), [1.0; 4]);
+    let model = std::sync::Arc::new(case.model.clone());
+    let FallbackFrames {
+        repaired,
+        raw,
+        twin,
+    } = fallback_frames(&ctx, &model, &params);
     eprintln!(
         "{} overflowed pixels, {} rendered again",
         raw.overflow_pixels, repaired.repaired_pixels
     );
     assert!(raw.overflow_pixels > 0, "the lists held every hit");
     assert_eq!(repaired.repaired_pixels, raw.overflow_pixels);
-    let twin = render_cpu(
-        &model,
-        &params.transfer_function,
-        &params.view,
-        &params.march,
-        &params.intersect,
-        params.background,
-        2,
-    );
-    let image = |rgba: &[[f32; 4]]| {
-        isovox_eval::RgbaImage {
-            width: view.width,
-            height: view.height,
-            data: rgba.to_vec(),
-        }
-        .to_srgb8()
-    };
-    let twin = image(&twin.rgba);
-    let d = delta_e_image(&image(&repaired.rgba), &twin).unwrap();
-    let before = delta_e_image(&image(&raw.rgba), &twin).unwrap();
+    let d = delta_e_image(&srgb(&view, &repaired.rgba), &twin).unwrap();
+    let before = delta_e_image(&srgb(&view, &raw.rgba), &twin).unwrap();
     eprintln!(
         "against the CPU twin: mean dE {:.4}, max {:.3}; the GPU alone: mean {:.4}, max {:.3}",
         d.mean, d.max, before.mean, before.max
