@@ -1,7 +1,9 @@
 //! Frame time of every method on each of the thesis' four cases at the scene's sampling distance
 //! (0.008, the row of figures 5.5 and 5.7), of three methods on case D's hot spots with and
 //! without empty-space skipping, and of two on case C at step 0.004 with adaptive supersampling
-//! and with pre-integration, on the adapter `GpuContext` picks. Criterion times
+//! and with pre-integration, and of the direct method with isosurfaces and slices (an opaque
+//! isosurface alone, and with a faint volume, two isosurfaces and a slice) on the twisted bar
+//! and case D's part, on the adapter `GpuContext` picks. Criterion times
 //! the whole frame (set-up, both passes, readback); the GPU time by timestamps of one frame is
 //! printed beside it, with the samples per ray and the grid share.
 //!
@@ -71,6 +73,42 @@ fn frames(c: &mut Criterion) {
     let methods = vec![Method::Direct, Method::ThickBoundaryAccurate];
     scenes.push(("case_c_adaptive".into(), adaptive, methods.clone()));
     scenes.push(("case_c_pre_integrated".into(), pre, methods));
+    // Isosurfaces and slices (the direct method draws them): an opaque isosurface alone (the
+    // volume transparent) on the twisted bar and on case D's part, against the volume's frame
+    // at the same step (case A's and case D's rows above, and the default scene's), and the
+    // scenes with a faint volume, two isosurfaces and a slice.
+    let bar = isovox::core::scene::Scene::default_scene();
+    scenes.push(("twisted_bar".into(), bar.clone(), vec![Method::Direct]));
+    let (_, _, d) = isovox::core::scene::case("d").expect("embedded case D");
+    for (stem, scene, value) in [("twisted_bar", &bar, 55.0), ("case_d", &d, 105.0)] {
+        let mut alone = scene.clone();
+        alone.transfer_function = isovox::core::scene::TransferFunctionSpec::Points {
+            points: vec![[0.0, 0.5, 0.5, 0.5, 0.0], [1.0, 0.5, 0.5, 0.5, 0.0]],
+            domain: isovox::core::scene::TfDomain::Normalized,
+            range: None,
+        };
+        alone.render.isosurfaces = vec![isovox::core::scene::Isosurface::at(value)];
+        scenes.push((
+            format!("{stem}_isosurface_alone"),
+            alone,
+            vec![Method::Direct],
+        ));
+    }
+    for (stem, text, path) in [
+        (
+            "twisted_bar_surfaces",
+            include_str!("../assets/scenes/twisted_bar_surfaces.toml"),
+            "assets/scenes/twisted_bar_surfaces.toml",
+        ),
+        (
+            "case_d_surfaces",
+            include_str!("../assets/scenes/case_d_surfaces.toml"),
+            "assets/scenes/case_d_surfaces.toml",
+        ),
+    ] {
+        let scene = isovox::core::scene::Scene::from_str(text, path).expect("the surfaces scene");
+        scenes.push((stem.into(), scene, vec![Method::Direct]));
+    }
     for (stem, scene, methods) in scenes {
         let model = Arc::new(scene.load_model().expect("built-in model").model);
         let tf = scene

@@ -37,6 +37,21 @@ fn composite(acc: Accum, c: vec4<f32>, ds: f32) -> Accum {
     return out;
 }
 
+// composite.rs `Accum::add_surface`: a surface of lit colour `rgb` and opacity `opacity` over the
+// ray so far; one that carries the opacity to mp.early_alpha ends the ray as a sample does.
+fn composite_surface(acc: Accum, rgb: vec3<f32>, opacity: f32) -> Accum {
+    var w = (1.0 - acc.alpha) * clamp(opacity, 0.0, 1.0);
+    var out: Accum;
+    if acc.alpha + w >= mp.early_alpha {
+        w = 1.0 - acc.alpha;
+        out.alpha = 1.0;
+    } else {
+        out.alpha = acc.alpha + w;
+    }
+    out.rgb = acc.rgb + w * rgb;
+    return out;
+}
+
 // raycast.rs `sub_steps`: mp.supersampling + 1, or with adaptive supersampling (ADAPTIVE_SUPERSAMPLING,
 // set by the host for adaptive and pre-integrated frames; mp.feature_size = the transfer function's
 // feature size) more where that keeps the scalar's change per sub-step within it.

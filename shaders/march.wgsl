@@ -10,6 +10,7 @@
 //#import empty_space
 //#import grid_sample
 //#import lod
+//#import surfaces
 
 // A ray's marching state between chunks. The march kernel runs in chunks of `mp.chunk_samples`
 // samples per ray, resumed from here, because lavapipe ends every loop of an invocation after 65535
@@ -41,6 +42,12 @@ struct MarchState {
     slope_prev: f32,
     // the block the last spline sample was taken in (segments cross interfaces)
     block: u32,
+    // isosurfaces and slices: the previous sample's world gradient, distance from its segment's
+    // start, parameter and block (surfaces.rs `Probe`)
+    grad_prev: vec3<f32>,
+    t_prev: f32,
+    param_prev: vec3<f32>,
+    block_prev: u32,
 }
 
 @group(1) @binding(9) var<storage, read_write> march_state: array<MarchState>;
@@ -129,6 +136,18 @@ fn across_param(b: u32, f: u32, uvw: vec3<f32>) -> vec3<f32> {
     return out;
 }
 
+// march.rs `Compositor::between`: the volume from probe `a` to probe `b`, as between two samples.
+fn composite_probes(acc: Accum, a: Probe, b: Probe) -> Accum {
+    let ds = length_of(b.x - a.x);
+    if PRE_INTEGRATED {
+        let next = composite_segment(acc, preintegrated(a.s, b.s), 0.5 * (a.light + b.light), ds);
+        if next.alpha < mp.early_alpha {
+            return next;
+        }
+    }
+    return composite_interval(acc, a.s, b.s, a.slope, b.slope, a.light, b.light, ds);
+}
+
 @compute @workgroup_size(16, 16)
 fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
     let gid = tile_pixel(wg.x, lid.xy);
@@ -172,6 +191,28 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     var light_prev = st.light_prev;
     var slope_prev = st.slope_prev;
     var have_prev = st.have_prev != 0.0;
+    // Isosurfaces and slices (the direct method): the interval's start `pa`, the bracket's end
+    // `pe` and the sample that ends the interval `pc` (surfaces.rs `composite_isosurfaces`).
+    let surfaces = METHOD == M_DIRECT && (ISOSURFACES > 0u || SLICES > 0u);
+    var pa = Probe(st.x_prev, st.t_prev, st.grad_prev, st.s_prev, st.param_prev, st.slope_prev, st.light_prev, st.block_prev);
+    var pe = pa;
+    var pc = pa;
+    // The interval's first sample and where the volume's compositing stands in it.
+    var pstart = pa;
+    var pv = pa;
+    // The next sample's seed after `pc` (probes start from pc's parameter).
+    var pc_seed = vec3<f32>(0.0);
+    // A probe is pending at `probe_t`; `at_end`: pe is pc; probes of this interval.
+    var refining = false;
+    // The next turn makes moves alone (no sample, no probe).
+    var deciding = false;
+    var probe_t = 0.0;
+    var at_end = true;
+    var probes = 0u;
+    // pc lies on slice `on_slice` (MAX_SLICES: none), pc is the segment's last sample.
+    var on_slice = MAX_SLICES;
+    var slice_t = 0.0;
+    var pc_last = false;
     // The block the march is in (handed over across interfaces) and the one the segment leaves.
     var b = st.block;
     var b_out = 0u;
@@ -222,7 +263,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             capped = 1u;
             break;
         }
-        if samples + turns >= budget && crossings == 0u {
+        if samples + turns >= budget && crossings == 0u && !refining {
             paused = true;
             break;
         }
@@ -254,8 +295,25 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         }
         let first = i == 0u;
         let along = f32(i) * step;
-        let last = !first && along >= span.y - span.x;
-        let g = view.eye + (span.x + min(along, span.y - span.x)) * d;
+        var last = !first && along >= span.y - span.x;
+        var t = min(along, span.y - span.x);
+        if surfaces && refining {
+            t = probe_t;
+            last = false;
+        } else if surfaces && SLICES > 0u && !first {
+            // A slice before this sample: the sample moves onto it (the ray ends there); found
+            // once per sample, not again on its crossings.
+            if crossings == 0u {
+                let sl = slice_ahead(view.eye, d, span.x + pa.t, span.x + t, pa.t == 0.0);
+                on_slice = u32(sl.y);
+                slice_t = sl.x - span.x;
+            }
+            if on_slice < MAX_SLICES {
+                t = slice_t;
+                last = false;
+            }
+        }
+        let g = view.eye + (span.x + t) * d;
         // Which source this sample uses: 0 = spline (Newton), l >= 1 = grid level l - 1.
         var use_level = 0u;
         if first {
@@ -285,10 +343,14 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         var light = vec2<f32>(1.0, 0.0);
         // The field's derivative along the ray (HERMITE).
         var slope = 0.0;
+        // The field's world gradient (isosurfaces; SHADING and HERMITE use it too).
+        var grad = vec3<f32>(0.0);
+        // The parameter whose field the sample shows (isosurfaces: a probe's seed).
+        var sample_p = p;
         var valid = true;
         // (Never for the voxelized method: with METHOD a constant its kernel then carries no
         // spline code, whose texel fetches would cost it even untaken.)
-        var spline = !voxelized && (boundary || use_level == 0u);
+        var spline = !voxelized && (boundary || use_level == 0u) && !deciding;
         // Thick: a spline sample where the grid has no data.
         var fallback = false;
         if METHOD != M_DIRECT && !spline {
@@ -337,6 +399,10 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 frustum = 0.0;
             } else if boundary {
                 iters = 0u;
+            } else if surfaces && (refining || on_slice < MAX_SLICES) {
+                // A probe or a slice: the field exactly there (no frustum stop).
+                iters = CUT_NEWTON_ITERS;
+                frustum = 0.0;
             }
             let seed = select(p, uvw_out, spline_out);
             if spline_out {
@@ -394,10 +460,10 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             }
             if BOUNDARY_POINTS_ONLY {
                 s = select(s_in, s_out, spline_out);
-            } else if SHADING || HERMITE {
+            } else if SHADING || HERMITE || ISOSURFACES > 0u {
                 let fg = shown_field_grad(blocks[b], field_p);
                 s = fg.x;
-                let grad = world_gradient(jac, fg.yzw);
+                grad = world_gradient(jac, fg.yzw);
                 if SHADING {
                     light = light_of(grad, d);
                 }
@@ -405,15 +471,93 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             } else {
                 s = shown_field(blocks[b], field_p);
             }
+            sample_p = field_p;
             spline_samples += 1u;
             after_grid = false;
         }
-        if HERMITE && !(abs(slope) < 3.4e38) {
+        if (HERMITE || surfaces) && !(abs(slope) < 3.4e38) {
             // A singular Jacobian's overflow: no slope rather than a non-finite scalar.
             slope = 0.0;
         }
-        samples += 1u;
-        if valid {
+        if deciding {
+            turns += 1u;
+        } else {
+            samples += 1u;
+        }
+        if surfaces && !first {
+            let m = Probe(x, t, grad, s, sample_p, slope, light, b);
+            if deciding {
+                // A turn of moves alone, after a surface.
+                deciding = false;
+                refining = false;
+            } else if refining {
+                // The probe: the bracket's end where the volume before it holds a surface, else
+                // the interval's start, the volume up to it composited.
+                refining = false;
+                if decide(pa, m, surface_tolerance(pixel_radius(pa.x), span.x + pa.t)).kind == STEP_VOLUME {
+                    pa = m;
+                } else {
+                    pe = m;
+                    at_end = false;
+                }
+            } else {
+                pc = m;
+                pstart = pa;
+                pv = pa;
+                pc_seed = p;
+                pc_last = last;
+                pe = pc;
+                at_end = true;
+                probes = 0u;
+            }
+            // The refinement's moves up to its next probe, a surface, or the interval's end; one
+            // compositing a turn (a surface's turn is followed by one of moves alone).
+            var mv = Step(STEP_VOLUME, 0u, 0.0);
+            loop {
+                if ISOSURFACES > 0u && probes < MAX_PROBES {
+                    mv = decide(pa, pe, surface_tolerance(pixel_radius(pa.x), span.x + pa.t));
+                }
+                if mv.kind != STEP_VOLUME || at_end {
+                    break;
+                }
+                pa = pe;
+                pe = pc;
+                at_end = true;
+            }
+            if mv.kind == STEP_PROBE {
+                probes += 1u;
+                probe_t = mv.t;
+                refining = true;
+                p = pc.param;
+                b = pc.block;
+                continue;
+            }
+            if mv.kind == STEP_SURFACE {
+                let e = surface_point(pa, pe, mv.t, view.isosurfaces[mv.iso].value);
+                let at = volume_point(pstart, pc, mv.t);
+                acc = composite_probes(acc, pv, at);
+                pv = at;
+                acc = composite_surface(acc, surface_color(isosurface_rgb(mv.iso), e.grad, d), view.isosurfaces[mv.iso].color.a);
+                pa = e;
+                refining = true;
+                deciding = true;
+                continue;
+            }
+            acc = composite_probes(acc, pv, pc);
+            // The interval is done: pc is the previous sample, its seed the next one's.
+            p = pc_seed;
+            b = pc.block;
+            if on_slice < MAX_SLICES {
+                let sl = view.slices[on_slice];
+                acc = composite_surface(acc, surface_color(transfer(pc.s).rgb, sl.normal, d), 1.0);
+            }
+            pa = pc;
+            x_prev = pc.x;
+            s_prev = pc.s;
+            light_prev = pc.light;
+            slope_prev = pc.slope;
+            last = pc_last;
+        } else if valid {
             if have_prev {
                 let ds = length_of(x - x_prev);
                 if PRE_INTEGRATED {
@@ -435,6 +579,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             light_prev = light;
             slope_prev = slope;
             have_prev = true;
+            pa = Probe(x, t, grad, s, sample_p, slope, light, b);
         }
         if last {
             seg += 1u;
@@ -475,6 +620,10 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         light_prev,
         slope_prev,
         b,
+        pa.grad,
+        pa.t,
+        pa.param,
+        pa.block,
     );
     if paused {
         atomicAdd(&active_rays, 1u);

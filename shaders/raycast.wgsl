@@ -39,6 +39,8 @@ const MAX_SEGMENTS: u32 = 16u;
 // Blocks the eye can lie in at once (a corner shared by 8 blocks).
 const MAX_STARTS: u32 = 8u;
 const MAX_CLIP_PLANES: u32 = 6u;
+const MAX_ISOSURFACES: u32 = 8u;
+const MAX_SLICES: u32 = 6u;
 
 // intersect.rs `StartPoint`: the eye inside a block.
 struct StartPoint {
@@ -51,6 +53,14 @@ struct StartPoint {
 struct ClipPlane {
     normal: vec3<f32>,
     offset: f32,
+}
+
+// An isosurface (surfaces.rs `IsoSurface`): colour and opacity, value, 1 in from_tf where the
+// colour is the transfer function's at the value.
+struct IsoSurface {
+    color: vec4<f32>,
+    value: f32,
+    from_tf: f32,
 }
 
 struct ViewParams {
@@ -79,6 +89,10 @@ struct ViewParams {
     anchor_distance: f32,
     // The first CLIP_PLANES are used.
     clip: array<ClipPlane, MAX_CLIP_PLANES>,
+    // The first ISOSURFACES are used.
+    isosurfaces: array<IsoSurface, MAX_ISOSURFACES>,
+    // The first SLICES are used: the planes dot(normal, x) = offset.
+    slices: array<ClipPlane, MAX_SLICES>,
 }
 
 struct MarchParams {

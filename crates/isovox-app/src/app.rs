@@ -445,6 +445,8 @@ impl IsovoxApp {
                     && k.background == r.background
                     && k.settings.step == r.settings.step
                     && k.settings.clip_planes == r.settings.clip_planes
+                    && k.settings.isosurfaces == r.settings.isosurfaces
+                    && k.settings.slices == r.settings.slices
                     && k.settings.shading == r.settings.shading
             }
             _ => false,

@@ -1,6 +1,10 @@
 //! The transfer-function editor: RGBA control points over the field range, a histogram of the
 //! field behind them, presets, load/save, and a colour-bar legend over a checkerboard.
 //!
+//! The histogram is where a user sees which values the field takes, so the isosurfaces are
+//! marked on it (a line at each level) and added from it: a click on empty space picks a value,
+//! and "Add isosurface here" puts one at it.
+//!
 //! The points are kept normalized (value 0 = the range's low end, 1 = its high end), as the
 //! presets are, so that switching presets or models keeps the points meaningful; the scene
 //! stores them with their range, which is exactly what [`TransferFunctionSpec::resolve`]
@@ -8,7 +12,9 @@
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
 use isovox_core::Model;
-use isovox_core::scene::{TfDomain, TransferFunction, TransferFunctionSpec};
+use isovox_core::scene::{
+    Isosurface, MAX_ISOSURFACES, TfDomain, TransferFunction, TransferFunctionSpec,
+};
 use serde::{Deserialize, Serialize};
 
 /// Errors of transfer-function files.
@@ -44,6 +50,11 @@ pub struct TfEditor {
     pub selected: Option<usize>,
     /// Field histogram over `range` (counts per bin), see [`histogram`].
     pub histogram: Vec<u32>,
+    /// The normalized value last clicked on the histogram away from the points (for an
+    /// isosurface there), see [`TfEditor::picked_value`].
+    pub picked: Option<f64>,
+    /// Where the plot was painted last (the UI tests click on it).
+    pub plot_rect: Option<Rect>,
 }
 
 /// Bins of the histogram.
@@ -96,6 +107,8 @@ impl TfEditor {
             range,
             preset,
             selected: None,
+            picked: None,
+            plot_rect: None,
         }
     }
 
@@ -162,6 +175,27 @@ impl TfEditor {
             self.selected = None;
             self.edited();
         }
+    }
+
+    /// The function's RGBA at field value `value` (clamped to the ends of the range).
+    pub fn eval(&self, value: f64) -> [f32; 4] {
+        self.eval_normalized(self.normalize(value))
+    }
+
+    /// Field value `value` on the normalized axis (0 = the range's low end, 1 = its high end).
+    pub fn normalize(&self, value: f64) -> f64 {
+        let (lo, hi) = self.range;
+        if hi > lo {
+            (value - lo) / (hi - lo)
+        } else {
+            0.0
+        }
+    }
+
+    /// The value picked on the histogram, in field units.
+    pub fn picked_value(&self) -> Option<f64> {
+        let (lo, hi) = self.range;
+        self.picked.map(|t| lo + t * (hi - lo))
     }
 
     /// Linear interpolation of the normalized points.
@@ -247,9 +281,11 @@ impl TfEditor {
         Ok(())
     }
 
-    /// The editor widget: histogram, alpha curve and draggable points over the colour bar.
-    /// Returns true if the function changed.
-    pub fn ui(&mut self, ui: &mut egui::Ui) -> bool {
+    /// The editor widget: histogram with the isosurfaces' levels, alpha curve and draggable
+    /// points over the colour bar; an isosurface can be added at a value picked on it. Returns
+    /// true if the function changed (the isosurfaces are the caller's render settings, whose
+    /// change the request shows).
+    pub fn ui(&mut self, ui: &mut egui::Ui, isosurfaces: &mut Vec<Isosurface>) -> bool {
         let mut changed = false;
         let width = ui.available_width().max(120.0);
         let (response, painter) =
@@ -257,6 +293,7 @@ impl TfEditor {
         let rect = response.rect;
         let plot = Rect::from_min_max(rect.min, Pos2::new(rect.max.x, rect.max.y - 18.0));
         let bar = Rect::from_min_max(Pos2::new(rect.min.x, rect.max.y - 14.0), rect.max);
+        self.plot_rect = Some(plot);
         painter.rect_filled(plot, 0.0, ui.visuals().extreme_bg_color);
         // Histogram (log counts), grey.
         let max = self.histogram.iter().copied().max().unwrap_or(0).max(1) as f32;
@@ -278,6 +315,37 @@ impl TfEditor {
             );
         }
         colour_bar(&painter, bar, |t| self.eval_normalized(t as f64));
+        // The isosurfaces' levels: a line each in its colour (the function's where it has
+        // none) over a dark one, so that a pale colour shows on the grey bins.
+        let x_of = |t: f64| plot.min.x + plot.width() * t as f32;
+        for s in isosurfaces.iter() {
+            let t = self.normalize(s.value);
+            if !(0.0..=1.0).contains(&t) {
+                continue;
+            }
+            let c = s.color.unwrap_or_else(|| {
+                let c = self.eval(s.value);
+                [c[0], c[1], c[2]]
+            });
+            let c = egui::Rgba::from_rgb(c[0], c[1], c[2]);
+            let line = [
+                Pos2::new(x_of(t), plot.min.y),
+                Pos2::new(x_of(t), plot.max.y),
+            ];
+            painter.line_segment(line, Stroke::new(3.0, Color32::from_gray(20)));
+            painter.line_segment(line, Stroke::new(1.5, Color32::from(c)));
+        }
+        if let Some(t) = self.picked {
+            painter.add(egui::Shape::dashed_line(
+                &[
+                    Pos2::new(x_of(t), plot.min.y),
+                    Pos2::new(x_of(t), plot.max.y),
+                ],
+                Stroke::new(1.0, ui.visuals().text_color()),
+                4.0,
+                3.0,
+            ));
+        }
         let to_screen = |p: &[f64; 5]| {
             Pos2::new(
                 plot.min.x + plot.width() * p[0] as f32,
@@ -320,13 +388,19 @@ impl TfEditor {
             self.edited();
             changed = true;
         }
+        // A click selects the point under it; away from the points it picks that value (for
+        // an isosurface) and ends the point's editing, whose row the picked value takes.
         if response.clicked()
             && let Some(pos) = pointer
         {
-            self.selected = curve
-                .iter()
-                .position(|c| c.distance(pos) < 8.0)
-                .or(self.selected);
+            match curve.iter().position(|c| c.distance(pos) < 8.0) {
+                Some(i) => self.selected = Some(i),
+                None => {
+                    let t = ((pos.x - plot.min.x) / plot.width()) as f64;
+                    self.picked = Some(t.clamp(0.0, 1.0));
+                    self.selected = None;
+                }
+            }
         }
         if response.double_clicked()
             && let Some(pos) = pointer
@@ -363,15 +437,38 @@ impl TfEditor {
                 ui.label(format!("{:.4e}", self.range.1));
             });
         });
-        changed |= self.selected_point_ui(ui);
+        changed |= self.selected_point_ui(ui, isosurfaces);
         changed
     }
 
-    /// Numeric editing of the selected point.
-    fn selected_point_ui(&mut self, ui: &mut egui::Ui) -> bool {
+    /// Numeric editing of the selected point; without one, the picked value and adding an
+    /// isosurface there.
+    fn selected_point_ui(&mut self, ui: &mut egui::Ui, isosurfaces: &mut Vec<Isosurface>) -> bool {
         let mut changed = false;
         let Some(i) = self.selected.filter(|i| *i < self.points.len()) else {
-            ui.weak("Click a point to edit it; double-click to add, right-click to remove.");
+            match self.picked_value() {
+                Some(v) => {
+                    ui.horizontal(|ui| {
+                        ui.label(format!("picked {v:.4e}"));
+                        let room = isosurfaces.len() < MAX_ISOSURFACES;
+                        if ui
+                            .add_enabled(room, egui::Button::new("Add isosurface here"))
+                            .clicked()
+                        {
+                            isosurfaces.push(Isosurface::at(v));
+                        }
+                        if ui.button("Clear").clicked() {
+                            self.picked = None;
+                        }
+                    });
+                }
+                None => {
+                    ui.weak(
+                        "Click a point to edit it, elsewhere to pick a value; double-click to \
+                         add, right-click to remove.",
+                    );
+                }
+            }
             return false;
         };
         let n = self.points.len();
@@ -540,6 +637,21 @@ mod tests {
         assert!(e.resolve().is_ok());
         e.remove_point(i);
         assert_eq!(e.points.len(), n);
+    }
+
+    #[test]
+    fn field_values_map_onto_the_normalized_axis() {
+        let mut e = editor();
+        let (lo, hi) = e.range;
+        assert_eq!(e.normalize(lo), 0.0);
+        assert_eq!(e.normalize(hi), 1.0);
+        assert_eq!(e.eval(lo), e.eval_normalized(0.0));
+        assert_eq!(e.eval(0.5 * (lo + hi)), e.eval_normalized(0.5));
+        assert_eq!(e.picked_value(), None);
+        e.picked = Some(0.25);
+        let v = e.picked_value().unwrap();
+        assert!((v - (lo + 0.25 * (hi - lo))).abs() <= 1e-12 * hi.abs().max(1.0));
+        assert!((e.normalize(v) - 0.25).abs() < 1e-12);
     }
 
     #[test]

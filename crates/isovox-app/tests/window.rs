@@ -396,6 +396,121 @@ fn clipping_plane_and_shading_through_the_widgets() {
 }
 
 #[test]
+fn isosurfaces_and_slices_through_the_widgets() {
+    if !have_gpu() {
+        return;
+    }
+    let mut h = harness();
+    let (lo, hi) = h.state().doc.tf.range;
+    // The left panel scrolls: the buttons below its fold are clicked as a screen reader does.
+    h.get_by_label("Add isosurface").click_accesskit();
+    settle(&mut h);
+    let shown = h.state().view.shown.as_ref().unwrap();
+    let surfaces = &shown.request.settings.isosurfaces;
+    assert_eq!(
+        surfaces.len(),
+        1,
+        "the frame was not rendered with the isosurface"
+    );
+    // Nothing picked on the histogram: at the middle of the transfer function's range, in its
+    // colour, opaque.
+    assert_eq!(
+        surfaces[0],
+        isovox_core::scene::Isosurface::at(0.5 * (lo + hi))
+    );
+    assert_eq!(shown.frame.non_finite(), 0);
+    // A colour of its own, starting from the transfer function's there.
+    h.get_by_label("transfer function's colour")
+        .click_accesskit();
+    settle(&mut h);
+    let app = h.state();
+    let c = app.doc.tf.eval(0.5 * (lo + hi));
+    assert_eq!(
+        app.view
+            .shown
+            .as_ref()
+            .unwrap()
+            .request
+            .settings
+            .isosurfaces[0]
+            .color,
+        Some([c[0], c[1], c[2]])
+    );
+    // The slider, not the number box beside it that the slider's label also names.
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, "opacity")
+        .set_value_accesskit(0.5);
+    settle(&mut h);
+    assert_eq!(
+        h.state()
+            .view
+            .shown
+            .as_ref()
+            .unwrap()
+            .request
+            .settings
+            .isosurfaces[0]
+            .opacity,
+        0.5
+    );
+    // A value picked on the histogram (a click away from the points), then one there.
+    let plot = h.state().doc.tf.plot_rect.unwrap();
+    let at = egui::pos2(plot.min.x + 0.25 * plot.width(), plot.min.y + 4.0);
+    h.hover_at(at);
+    h.run_steps(1);
+    h.drag_at(at);
+    h.run_steps(1);
+    h.drop_at(at);
+    h.run_steps(2);
+    let picked = h.state().doc.tf.picked_value().expect("a value was picked");
+    assert!(
+        (picked - (lo + 0.25 * (hi - lo))).abs() < 0.02 * (hi - lo),
+        "{picked}"
+    );
+    h.get_by_label("Add isosurface here").click();
+    settle(&mut h);
+    let surfaces = &h
+        .state()
+        .view
+        .shown
+        .as_ref()
+        .unwrap()
+        .request
+        .settings
+        .isosurfaces;
+    assert_eq!(surfaces.len(), 2);
+    assert_eq!(surfaces[1], isovox_core::scene::Isosurface::at(picked));
+    // A slice: through the model's centre, across the view direction.
+    h.get_by_label("Add slice").click_accesskit();
+    settle(&mut h);
+    let app = h.state();
+    let shown = app.view.shown.as_ref().unwrap();
+    let slices = &shown.request.settings.slices;
+    assert_eq!(slices.len(), 1, "the frame was not rendered with the slice");
+    let c = app.doc.model.model.bbox().center();
+    assert!((glam::DVec3::from_array(slices[0].origin) - c).length() < 1e-12);
+    let cam = &app.doc.camera;
+    let view = (glam::DVec3::from_array(cam.target) - glam::DVec3::from_array(cam.eye)).normalize();
+    assert!((glam::DVec3::from_array(slices[0].normal) - view).length() < 1e-12);
+    assert_eq!(shown.frame.non_finite(), 0);
+    // Both are part of the saved scene, which reads back the same.
+    let scene = app.current_scene();
+    assert_eq!(scene.render.isosurfaces.len(), 2);
+    assert_eq!(scene.render.slices.len(), 1);
+    let again = isovox_core::scene::Scene::from_str(&scene.to_toml(), "view.toml").unwrap();
+    assert_eq!(again.render, scene.render);
+    // Removed again, one after the other (the isosurfaces' and the slice's buttons).
+    for left in (0..3).rev() {
+        h.query_all_by_label("Remove")
+            .next()
+            .expect("a Remove button")
+            .click_accesskit();
+        settle(&mut h);
+        let r = &h.state().view.shown.as_ref().unwrap().request.settings;
+        assert_eq!(r.isosurfaces.len() + r.slices.len(), left);
+    }
+}
+
+#[test]
 fn a_hybrid_whose_criterion_never_holds_builds_no_grid() {
     if !have_gpu() {
         return;

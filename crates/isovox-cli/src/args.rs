@@ -2,7 +2,9 @@
 //! own struct, and the parsers of their values: one help text and one parser per flag, however
 //! many subcommands take it.
 
-use isovox_core::scene::{ClipPlane, Method, RenderSettings, ScalarInterpolation};
+use isovox_core::scene::{
+    ClipPlane, Isosurface, Method, RenderSettings, ScalarInterpolation, Slice,
+};
 use std::path::PathBuf;
 
 /// Where a model file's scalar field comes from, when it is not in the geometry file.
@@ -115,9 +117,9 @@ pub fn parse_interpolation(s: &str) -> Result<ScalarInterpolation, String> {
     })
 }
 
-pub fn parse_clip(s: &str) -> Result<ClipPlane, String> {
-    let v: Vec<f64> = s
-        .split(',')
+/// Comma-separated finite numbers (a plane, an isosurface).
+fn numbers(s: &str) -> Result<Vec<f64>, String> {
+    s.split(',')
         .map(|t| {
             t.trim()
                 .parse::<f64>()
@@ -125,7 +127,12 @@ pub fn parse_clip(s: &str) -> Result<ClipPlane, String> {
                 .filter(|x| x.is_finite())
                 .ok_or_else(|| format!("'{t}' is not a finite number"))
         })
-        .collect::<Result<_, _>>()?;
+        .collect()
+}
+
+/// A plane `OX,OY,OZ,NX,NY,NZ` (origin, nonzero normal), as `--clip` and `--slice` take it.
+fn parse_plane(s: &str) -> Result<([f64; 3], [f64; 3]), String> {
+    let v = numbers(s)?;
     let [ox, oy, oz, nx, ny, nz] = v[..] else {
         return Err(format!(
             "'{s}' is not OX,OY,OZ,NX,NY,NZ (six numbers: the plane's origin and normal)"
@@ -134,10 +141,42 @@ pub fn parse_clip(s: &str) -> Result<ClipPlane, String> {
     if [nx, ny, nz] == [0.0; 3] {
         return Err(format!("'{s}': the normal is zero"));
     }
-    Ok(ClipPlane {
-        origin: [ox, oy, oz],
-        normal: [nx, ny, nz],
-    })
+    Ok(([ox, oy, oz], [nx, ny, nz]))
+}
+
+pub fn parse_clip(s: &str) -> Result<ClipPlane, String> {
+    let (origin, normal) = parse_plane(s)?;
+    Ok(ClipPlane { origin, normal })
+}
+
+pub fn parse_slice(s: &str) -> Result<Slice, String> {
+    let (origin, normal) = parse_plane(s)?;
+    Ok(Slice { origin, normal })
+}
+
+/// `VALUE` (the transfer function's colour, opaque) or `VALUE,R,G,B,A` (linear RGB and
+/// opacity, each in [0, 1]), the checks of the scene's `[[render.isosurface]]`.
+pub fn parse_isosurface(s: &str) -> Result<Isosurface, String> {
+    let v = numbers(s)?;
+    match v[..] {
+        [value] => Ok(Isosurface::at(value)),
+        [value, r, g, b, a] => {
+            for (name, x) in [("R", r), ("G", g), ("B", b), ("A", a)] {
+                if !(0.0..=1.0).contains(&x) {
+                    return Err(format!("'{s}': {name} {x} is outside [0, 1]"));
+                }
+            }
+            Ok(Isosurface {
+                value,
+                color: Some([r as f32, g as f32, b as f32]),
+                opacity: a as f32,
+            })
+        }
+        _ => Err(format!(
+            "'{s}' is not VALUE or VALUE,R,G,B,A (the level alone, in the transfer function's \
+             colour and opaque; or the level, a colour and an opacity, each in [0, 1])"
+        )),
+    }
 }
 
 pub fn parse_size(s: &str) -> Result<[u32; 2], String> {

@@ -577,3 +577,111 @@ fn bad_clipping_planes() {
         &["pre-integration needs linear interpolation"],
     );
 }
+
+/// `--isosurface` and `--slice`: a bad value is a usage error (exit status 2, as for every flag
+/// clap rejects) that says what the flag expects; too many in all is an error of the run (exit
+/// status 1) before any GPU work. `--help` lists both.
+#[test]
+fn bad_isosurfaces_and_slices() {
+    let f = Files::new("iso");
+    let png = f.path("x.png");
+    let render = |extra: &[&str], code: i32, parts: &[&str]| {
+        let mut a = vec![
+            "render",
+            "builtin:twisted_bar",
+            "--size",
+            "8x6",
+            "-o",
+            png.as_str(),
+        ];
+        a.extend_from_slice(extra);
+        let out = Command::new(env!("CARGO_BIN_EXE_isovox"))
+            .args(&a)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(code), "{a:?}:\n{err}");
+        assert!(!err.contains("panicked"), "{a:?} panicked:\n{err}");
+        for p in parts {
+            assert!(err.contains(p), "{a:?}: stderr lacks {p:?}:\n{err}");
+        }
+    };
+    render(
+        &["--isosurface", "1,2"],
+        2,
+        &[
+            "'1,2' for '--isosurface <VALUE[,R,G,B,A]>'",
+            "'1,2' is not VALUE or VALUE,R,G,B,A",
+        ],
+    );
+    render(
+        &["--isosurface", "0.5,1,0,0,1,1"],
+        2,
+        &["is not VALUE or VALUE,R,G,B,A"],
+    );
+    render(
+        &["--isosurface", "0.5,1,2,0,1"],
+        2,
+        &["'0.5,1,2,0,1': G 2 is outside [0, 1]"],
+    );
+    render(
+        &["--isosurface", "0.5,1,0,0,-0.5"],
+        2,
+        &["'0.5,1,0,0,-0.5': A -0.5 is outside [0, 1]"],
+    );
+    render(
+        &["--isosurface", "nan"],
+        2,
+        &["'nan' is not a finite number"],
+    );
+    render(
+        &["--isosurface", "high"],
+        2,
+        &["'high' is not a finite number"],
+    );
+    render(&["--isosurface", ""], 2, &["'' is not a finite number"]);
+    render(
+        &["--slice", "1,2,3"],
+        2,
+        &[
+            "'1,2,3' for '--slice <OX,OY,OZ,NX,NY,NZ>'",
+            "'1,2,3' is not OX,OY,OZ,NX,NY,NZ (six numbers",
+        ],
+    );
+    render(
+        &["--slice", "0,0,0,0,0,0"],
+        2,
+        &["'0,0,0,0,0,0': the normal is zero"],
+    );
+    render(
+        &["--slice", "-1,0,0,inf,0,1"],
+        2,
+        &["'inf' is not a finite number"],
+    );
+    let mut nine = Vec::new();
+    for _ in 0..9 {
+        nine.extend_from_slice(&["--isosurface", "-0.5"]);
+    }
+    render(
+        &nine,
+        1,
+        &["--isosurface: 9 isosurfaces (0 in the scene, 9 given); at most 8 are supported"],
+    );
+    let mut seven = Vec::new();
+    for _ in 0..7 {
+        seven.extend_from_slice(&["--slice", "0,0,0,0,0,1"]);
+    }
+    render(
+        &seven,
+        1,
+        &["--slice: 7 slices (0 in the scene, 7 given); at most 6 are supported"],
+    );
+    let (ok, help, err) = isovox_env(&["render", "--help"], &[]);
+    assert!(ok, "{err}");
+    for p in [
+        "--isosurface <VALUE[,R,G,B,A]>",
+        "--slice <OX,OY,OZ,NX,NY,NZ>",
+    ] {
+        assert!(help.contains(p), "render --help lacks {p:?}:\n{help}");
+    }
+}

@@ -1,6 +1,6 @@
 //! Scene files: every committed scene parses and validates, `to_toml` round-trips, defaults,
 //! model paths, the default and fitted scenes, methods, built-in and file models, clipping
-//! planes, shading and scalar interpolation.
+//! planes, shading, isosurfaces and slices, and scalar interpolation.
 #![allow(clippy::unwrap_used)]
 
 use glam::DVec3;
@@ -485,6 +485,73 @@ fn clip_planes_and_shading_parse_round_trip_and_fail_by_key() {
         &shading("glossy", "1.0"),
         "render.shading.glossy",
         "unknown field `glossy`",
+    );
+}
+
+/// Isosurfaces (`[[render.isosurface]]`) and slices (`[[render.slice]]`): parsed with their
+/// defaults (the transfer function's colour, opaque), round-tripped through `to_toml`, and not
+/// written where there are none. Their errors are in `scene_errors.rs`.
+#[test]
+fn isosurfaces_and_slices_parse_and_round_trip() {
+    use isovox_core::scene::{Isosurface, Slice};
+    let text = with_render_tables(
+        "[[render.isosurface]]\nvalue = 0.25\ncolor = [1.0, 0.5, 0.0]\nopacity = 0.4\n\n\
+         [[render.isosurface]]\nvalue = -3.5e2\n\n\
+         [[render.slice]]\norigin = [0.0, 0.1, 0.0]\nnormal = [0.0, 2.0, 0.0]\n",
+    );
+    let s = parse(&text).expect("parses");
+    assert_eq!(
+        s.render.isosurfaces,
+        [
+            Isosurface {
+                value: 0.25,
+                color: Some([1.0, 0.5, 0.0]),
+                opacity: 0.4,
+            },
+            Isosurface::at(-350.0),
+        ]
+    );
+    assert_eq!(
+        s.render.slices,
+        [Slice {
+            origin: [0.0, 0.1, 0.0],
+            normal: [0.0, 2.0, 0.0],
+        }]
+    );
+    let (n, c) = s.render.slices[0].unit();
+    assert!((n - DVec3::Y).length() < 1e-15 && (c - 0.1).abs() < 1e-15);
+    // The other settings are untouched by the new tables.
+    let base = parse(BASE).unwrap();
+    assert_eq!(
+        RenderSettings {
+            isosurfaces: Vec::new(),
+            slices: Vec::new(),
+            ..s.render.clone()
+        },
+        base.render
+    );
+    let written = s.to_toml();
+    assert_eq!(parse(&written).expect("round trip"), s, "{written}");
+    // The defaults are left out: the second isosurface is its value alone.
+    assert_eq!(
+        written.matches("[[render.isosurface]]").count(),
+        2,
+        "{written}"
+    );
+    assert_eq!(written.matches("opacity").count(), 1, "{written}");
+    assert_eq!(written.matches("color").count(), 1, "{written}");
+    assert_eq!(written.matches("[[render.slice]]").count(), 1, "{written}");
+    // Without them: none, and nothing written.
+    assert!(base.render.isosurfaces.is_empty() && base.render.slices.is_empty());
+    let plain = base.to_toml();
+    assert!(
+        !plain.contains("isosurface") && !plain.contains("slice"),
+        "{plain}"
+    );
+    let default = Scene::default_scene().to_toml();
+    assert!(
+        !default.contains("isosurface") && !default.contains("slice"),
+        "{default}"
     );
 }
 

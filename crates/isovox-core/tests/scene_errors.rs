@@ -371,3 +371,111 @@ fn semantic_errors_name_their_path() {
         "{err}"
     );
 }
+
+/// Isosurfaces and slices: every bad value named by its key path, with what is wrong; too many
+/// of them; an unknown key in their tables.
+#[test]
+fn isosurface_and_slice_errors_name_their_path() {
+    let iso = |body: &str| {
+        with_render_tables(&format!(
+            "[[render.isosurface]]\nvalue = 0.5\n\n[[render.isosurface]]\nvalue = 0.6\n\n\
+             [[render.isosurface]]\n{body}\n"
+        ))
+    };
+    for (body, key, fragment) in [
+        (
+            "value = nan",
+            "render.isosurface[2].value",
+            "NaN is not finite",
+        ),
+        (
+            "value = inf",
+            "render.isosurface[2].value",
+            "inf is not finite",
+        ),
+        (
+            "value = 0.5\ncolor = [0.0, 1.5, 0.0]",
+            "render.isosurface[2].color[1]",
+            "colour channel 1.5 is outside [0, 1]",
+        ),
+        (
+            "value = 0.5\ncolor = [0.0, 0.0, nan]",
+            "render.isosurface[2].color[2]",
+            "colour channel NaN is outside [0, 1]",
+        ),
+        (
+            "value = 0.5\nopacity = 1.5",
+            "render.isosurface[2].opacity",
+            "opacity 1.5 is outside [0, 1]",
+        ),
+        (
+            "value = 0.5\nopacity = -0.1",
+            "render.isosurface[2].opacity",
+            "opacity -0.1 is outside [0, 1]",
+        ),
+        (
+            "value = 0.5\nopacity = nan",
+            "render.isosurface[2].opacity",
+            "opacity NaN is outside [0, 1]",
+        ),
+        (
+            "value = 0.5\ncolour = [1.0, 0.0, 0.0]",
+            "render.isosurface[2].colour",
+            "unknown field `colour`",
+        ),
+        (
+            "opacity = 0.5",
+            "render.isosurface[2]",
+            "missing field `value`",
+        ),
+        (
+            "value = 0.5\ncolor = [1.0, 0.0]",
+            "render.isosurface[2].color",
+            "invalid length",
+        ),
+    ] {
+        expect_error(&iso(body), key, fragment);
+    }
+    let nine: String = (0..9)
+        .map(|k| format!("[[render.isosurface]]\nvalue = {k}.0\n"))
+        .collect();
+    expect_error(
+        &with_render_tables(&nine),
+        "render.isosurface",
+        "9 isosurfaces; at most 8 are supported",
+    );
+
+    let slice = |o: &str, n: &str| {
+        with_render_tables(&format!("[[render.slice]]\norigin = {o}\nnormal = {n}\n"))
+    };
+    expect_error(
+        &slice("[0.0, 0.0, 0.0]", "[0.0, 0.0, 0.0]"),
+        "render.slice[0].normal",
+        "the normal is zero",
+    );
+    expect_error(
+        &slice("[0.0, 0.0, 0.0]", "[0.0, -inf, 1.0]"),
+        "render.slice[0].normal[1]",
+        "-inf is not finite",
+    );
+    expect_error(
+        &slice("[0.0, 0.0, nan]", "[0.0, 0.0, 1.0]"),
+        "render.slice[0].origin[2]",
+        "NaN is not finite",
+    );
+    expect_error(
+        &with_render_tables(
+            "[[render.slice]]\norigin = [0.0, 0.0, 0.0]\nnormal = [1.0, 0.0, 0.0]\nthickness = 1.0\n",
+        ),
+        "render.slice[0].thickness",
+        "unknown field `thickness`",
+    );
+    let seven: String = (0..7)
+        .map(|_| "[[render.slice]]\norigin = [0.0, 0.0, 0.0]\nnormal = [1.0, 0.0, 0.0]\n")
+        .collect();
+    expect_error(
+        &with_render_tables(&seven),
+        "render.slice",
+        "7 slices; at most 6 are supported",
+    );
+}

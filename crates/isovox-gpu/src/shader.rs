@@ -25,6 +25,7 @@ pub const MODULES: &[(&str, &str)] = &[
     ),
     ("shading", include_str!("../../../shaders/shading.wgsl")),
     ("composite", include_str!("../../../shaders/composite.wgsl")),
+    ("surfaces", include_str!("../../../shaders/surfaces.wgsl")),
     (
         "preintegration",
         include_str!("../../../shaders/preintegration.wgsl"),
@@ -138,6 +139,12 @@ pub fn shared_constants() -> Vec<(&'static str, SharedValue)> {
             "MAX_CLIP_PLANES",
             U32(isovox_core::scene::MAX_CLIP_PLANES as u32),
         ),
+        (
+            "MAX_ISOSURFACES",
+            U32(isovox_core::scene::MAX_ISOSURFACES as u32),
+        ),
+        ("MAX_SLICES", U32(isovox_core::scene::MAX_SLICES as u32)),
+        ("MAX_PROBES", U32(raycast::surfaces::MAX_PROBES)),
         ("TILE", U32(raycast::TILE)),
         ("STATS_TRUNCATED", U32(crate::raycast::params::TRUNCATED)),
         ("CUT_NEWTON_ITERS", U32(raycast::CUT_NEWTON_ITERS)),

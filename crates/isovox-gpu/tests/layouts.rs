@@ -22,6 +22,10 @@ const WGSL_ONLY: &[&str] = &[
     "MS_CAPPED",
     "MS_DONE",
     "MS_AFTER_GRID",
+    // surfaces.wgsl's kinds of `Step` (an enum in surfaces.rs).
+    "STEP_VOLUME",
+    "STEP_SURFACE",
+    "STEP_PROBE",
 ];
 
 fn parse(name: &str) -> (String, naga::Module) {

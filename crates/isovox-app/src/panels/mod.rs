@@ -1,6 +1,6 @@
 //! The window's panels, one module each: the top bar (view modes, the reference), the left
-//! panel's sections (model, camera, sampling, voxel grid, effects, saving), the bottom panel's
-//! transfer function and status, the messages and the central view.
+//! panel's sections (model, camera, sampling, voxel grid, effects, isosurfaces and slices,
+//! saving), the bottom panel's transfer function and status, the messages and the central view.
 //!
 //! A panel that edits one part of the state takes that part; one that opens files, saves or
 //! sends requests is a method of [`IsovoxApp`].
@@ -15,6 +15,7 @@ pub mod model;
 pub mod sampling;
 pub mod save;
 pub mod status;
+pub mod surfaces;
 pub mod top_bar;
 pub mod transfer;
 pub mod view;
@@ -31,6 +32,8 @@ impl IsovoxApp {
         grid::ui(ui, &mut self.doc, self.render.grid_info.as_ref());
         effects::shading_ui(ui, &mut self.doc.settings);
         effects::clip_planes_ui(ui, &mut self.doc);
+        surfaces::isosurfaces_ui(ui, &mut self.doc);
+        surfaces::slices_ui(ui, &mut self.doc);
         ui.horizontal(|ui| {
             labelled(
                 ui,
@@ -53,7 +56,13 @@ impl IsovoxApp {
             let tf_width = (ui.available_width() * 0.55).max(200.0);
             ui.vertical(|ui| {
                 ui.set_width(tf_width);
-                transfer::ui(ui, &mut self.doc.tf, &mut self.files, &mut self.messages);
+                transfer::ui(
+                    ui,
+                    &mut self.doc.tf,
+                    &mut self.doc.settings.isosurfaces,
+                    &mut self.files,
+                    &mut self.messages,
+                );
             });
             ui.separator();
             ui.vertical(|ui| {

@@ -1,11 +1,19 @@
 //! The transfer-function row: preset, file (load, save) and the editor itself
-//! ([`crate::transfer::TfEditor::ui`]).
+//! ([`crate::transfer::TfEditor::ui`]), which marks the isosurfaces on its histogram and adds
+//! them from it.
 
 use crate::state::{Files, Messages};
 use crate::transfer::TfEditor;
+use isovox_core::scene::Isosurface;
 use std::path::PathBuf;
 
-pub fn ui(ui: &mut egui::Ui, tf: &mut TfEditor, files: &mut Files, messages: &mut Messages) {
+pub fn ui(
+    ui: &mut egui::Ui,
+    tf: &mut TfEditor,
+    isosurfaces: &mut Vec<Isosurface>,
+    files: &mut Files,
+    messages: &mut Messages,
+) {
     ui.horizontal(|ui| {
         ui.strong("Transfer function");
         egui::ComboBox::from_id_salt("tf-preset")
@@ -35,5 +43,5 @@ pub fn ui(ui: &mut egui::Ui, tf: &mut TfEditor, files: &mut Files, messages: &mu
             }
         }
     });
-    tf.ui(ui);
+    tf.ui(ui, isosurfaces);
 }

@@ -1,14 +1,18 @@
 //! `isovox render`: one image of a scene (or of a model file, with a fitted camera and the
 //! default transfer function), on the GPU or with the CPU f64 reference.
 
-use crate::args::{EffectArgs, FieldArgs, ImageArgs, parse_clip, parse_method};
+use crate::args::{
+    EffectArgs, FieldArgs, ImageArgs, parse_clip, parse_isosurface, parse_method, parse_slice,
+};
 use crate::input::{self, DEFAULT_SCENE};
 use crate::output::{self, grid_percent, hybrid_ratio_image, samples_image};
 use anyhow::{Context, Result, bail};
 use isovox_core::Model;
 use isovox_core::intersect::IntersectOptions;
 use isovox_core::raycast::{MarchSettings, View, render_cpu};
-use isovox_core::scene::{ClipPlane, MAX_CLIP_PLANES, Method, Scene};
+use isovox_core::scene::{
+    ClipPlane, Isosurface, MAX_CLIP_PLANES, MAX_ISOSURFACES, MAX_SLICES, Method, Scene, Slice,
+};
 use isovox_gpu::raycast::Frame;
 use isovox_gpu::voxelize::VoxelSource;
 use isovox_gpu::{GpuContext, GridRequest, RenderParams, Rendered, Renderer, Stage};
@@ -37,6 +41,26 @@ pub struct RenderArgs {
     /// normal N points to; added to the scene's, repeatable (at most 6 in all).
     #[arg(long = "clip", value_parser = parse_clip, allow_hyphen_values = true)]
     pub clip: Vec<ClipPlane>,
+    /// An isosurface at the field value VALUE, in the transfer function's colour there and
+    /// opaque; with R,G,B,A (each in [0, 1]): in linear RGB R,G,B with opacity A. Added to the
+    /// scene's `[[render.isosurface]]`, repeatable (at most 8 in all).
+    #[arg(
+        long = "isosurface",
+        value_name = "VALUE[,R,G,B,A]",
+        value_parser = parse_isosurface,
+        allow_hyphen_values = true
+    )]
+    pub isosurfaces: Vec<Isosurface>,
+    /// A slice `OX,OY,OZ,NX,NY,NZ`: the plane through the origin O with normal N, drawn opaque
+    /// in the transfer function's colours where it cuts the model. Added to the scene's
+    /// `[[render.slice]]`, repeatable (at most 6 in all).
+    #[arg(
+        long = "slice",
+        value_name = "OX,OY,OZ,NX,NY,NZ",
+        value_parser = parse_slice,
+        allow_hyphen_values = true
+    )]
+    pub slices: Vec<Slice>,
     /// Local illumination from the field's gradient (headlight; the scene's
     /// `[render.shading]` if it has one, else ambient 0.3, diffuse 0.7, specular 0.3,
     /// shininess 24).
@@ -163,25 +187,51 @@ fn prepare(args: &RenderArgs) -> Result<Job> {
     })
 }
 
-/// The scene's render settings with the clipping, shading and effect flags applied.
+/// The scene's render settings with the clipping, isosurface, slice, shading and effect flags
+/// applied.
 fn apply_flags(args: &RenderArgs, scene: &mut Scene) -> Result<()> {
-    if !args.clip.is_empty() {
-        let given = scene.render.clip_planes.len();
-        scene.render.clip_planes.extend(args.clip.iter().copied());
-        if scene.render.clip_planes.len() > MAX_CLIP_PLANES {
-            bail!(
-                "--clip: {} clipping planes ({given} in the scene, {} given); at most {} are supported",
-                scene.render.clip_planes.len(),
-                args.clip.len(),
-                MAX_CLIP_PLANES
-            );
-        }
-    }
+    let r = &mut scene.render;
+    append(
+        "--clip",
+        "clipping planes",
+        &mut r.clip_planes,
+        &args.clip,
+        MAX_CLIP_PLANES,
+    )?;
+    append(
+        "--isosurface",
+        "isosurfaces",
+        &mut r.isosurfaces,
+        &args.isosurfaces,
+        MAX_ISOSURFACES,
+    )?;
+    append("--slice", "slices", &mut r.slices, &args.slices, MAX_SLICES)?;
     if args.shading && scene.render.shading.is_none() {
         scene.render.shading = Some(Default::default());
     }
     if let Err(e) = args.effects.apply(&mut scene.render) {
         bail!("{e}; drop --pre-integration or use --interpolation linear");
+    }
+    Ok(())
+}
+
+/// Appends the `flag`'s values to the scene's list; fails where they make more than `max`
+/// (the ray-caster's view parameters hold that many), saying how many came from where.
+fn append<T: Copy>(
+    flag: &str,
+    what: &str,
+    list: &mut Vec<T>,
+    given: &[T],
+    max: usize,
+) -> Result<()> {
+    let in_scene = list.len();
+    list.extend_from_slice(given);
+    if list.len() > max {
+        bail!(
+            "{flag}: {} {what} ({in_scene} in the scene, {} given); at most {max} are supported",
+            list.len(),
+            given.len()
+        );
     }
     Ok(())
 }

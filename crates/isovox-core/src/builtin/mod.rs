@@ -45,6 +45,7 @@ use std::f64::consts::{FRAC_1_SQRT_2, PI};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+pub mod analytic;
 mod assets;
 pub mod dmath;
 mod greville;

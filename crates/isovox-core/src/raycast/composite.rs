@@ -37,6 +37,8 @@ pub struct Accum {
     pub alpha: f64,
     /// The opacity at which the ray stops (`early_alpha`; 1: only at an opaque sample).
     pub limit: f64,
+    /// The first isosurface the ray composited, where it met one.
+    pub first_surface: Option<super::surfaces::SurfaceHit>,
 }
 
 impl Accum {
@@ -46,6 +48,7 @@ impl Accum {
             rgb: [0.0; 3],
             alpha: 0.0,
             limit,
+            first_surface: None,
         }
     }
 
@@ -105,6 +108,22 @@ impl Accum {
             };
             let lt = light.map(|[a, b]| [a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f]);
             self.add(tf.eval(s), lt, sub, l);
+        }
+    }
+
+    /// Composites a surface (an isosurface or a slice) of lit colour `rgb` and opacity
+    /// `opacity` over the ray so far; one that carries the opacity to the limit ends the ray as
+    /// a sample does. Twin of `composite_surface` in composite.wgsl.
+    pub fn add_surface(&mut self, rgb: [f64; 3], opacity: f64) {
+        let mut w = (1.0 - self.alpha) * opacity.clamp(0.0, 1.0);
+        if self.alpha + w >= self.limit {
+            w = 1.0 - self.alpha;
+            self.alpha = 1.0;
+        } else {
+            self.alpha += w;
+        }
+        for (c, v) in self.rgb.iter_mut().zip(rgb) {
+            *c += w * v;
         }
     }
 

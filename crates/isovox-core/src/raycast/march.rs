@@ -8,6 +8,10 @@
 use super::clip::clip_span;
 use super::composite::Accum;
 use super::shading::{light_of, world_gradient};
+use super::surfaces::{
+    MAX_PROBES, Probe, Step, SurfaceHit, decide, element_field_bounds, slice_ahead, surface_color,
+    surface_tolerance,
+};
 use super::{MarchSettings, View};
 use crate::empty_space::EmptyBricks;
 use crate::intersect::{
@@ -23,17 +27,19 @@ use crate::voxel::shown_field;
 use glam::DVec3;
 
 /// What a sample gives the compositing: the field value, its lighting (`[1, 0]`, unlit, without
-/// shading) and the field's derivative along the ray (0 unless the interpolation is Hermite).
+/// shading), the field's derivative along the ray (where the gradient was evaluated, else 0) and
+/// its world gradient (isosurfaces: their normal; else zero where not evaluated).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct FieldSample {
     s: f64,
     light: [f64; 2],
     slope: f64,
+    grad: DVec3,
 }
 
-/// The spline sample at parameter `p` of `block`: the gradient only where shading or Hermite
-/// interpolation needs it, through the map's Jacobian `jac` (Newton's, where a Newton run gave
-/// the sample; `None`: the Jacobian at `p`).
+/// The spline sample at parameter `p` of `block`: the gradient only where shading, Hermite
+/// interpolation or isosurfaces need it, through the map's Jacobian `jac` (Newton's, where a
+/// Newton run gave the sample; `None`: the Jacobian at `p`).
 fn field_sample(
     model: &Model,
     block: usize,
@@ -43,11 +49,12 @@ fn field_sample(
     set: &MarchSettings,
 ) -> FieldSample {
     let hermite = set.interpolation == ScalarInterpolation::CubicHermite;
-    if set.shading.is_none() && !hermite {
+    if set.shading.is_none() && !hermite && set.surfaces.iso_count == 0 {
         return FieldSample {
             s: shown_field(model, block, p),
             light: [1.0, 0.0],
             slope: 0.0,
+            grad: DVec3::ZERO,
         };
     }
     let (s, g) = crate::voxel::shown_field_gradient(model, block, p);
@@ -60,11 +67,8 @@ fn field_sample(
             .shading
             .map_or([1.0, 0.0], |sh| light_of(&sh, grad, dir)),
         // A singular Jacobian's overflow: no slope rather than a non-finite scalar.
-        slope: if hermite && slope.is_finite() {
-            slope
-        } else {
-            0.0
-        },
+        slope: if slope.is_finite() { slope } else { 0.0 },
+        grad,
     }
 }
 
@@ -305,7 +309,6 @@ pub fn march_segment(
         let geo = &model.blocks[b].geometry;
         (seg.uvw_in, geo.point(seg.uvw_in), seg.uvw_in)
     };
-    let shading = set.shading.is_some();
     let hermite = set.interpolation == ScalarInterpolation::CubicHermite;
     // Adaptive supersampling's sub-step, once per segment (0: the fixed count).
     let delta = if set.adaptive_supersampling {
@@ -314,6 +317,8 @@ pub fn march_segment(
         0.0
     };
     let mut prev = field_sample(model, b, p, None, dir, set);
+    let p_in = p;
+    let mut cur_param = p;
     p = seed;
     stats.samples += 1;
     stats.spline_samples += 1;
@@ -352,14 +357,45 @@ pub fn march_segment(
             .max(i + 1),
         None => i + 1,
     };
+    let comp = Compositor {
+        model,
+        tf,
+        set,
+        pre,
+        delta,
+    };
+    // Isosurfaces and slices: the previous sample as the refinement sees it (its distance from
+    // the segment's start, its parameter and block).
+    let surfaces = &set.surfaces;
+    let mut a = Probe {
+        t: 0.0,
+        x: x_prev,
+        s: prev.s,
+        grad: prev.grad,
+        slope: prev.slope,
+        light: prev.light,
+        param: p_in,
+        block: b,
+    };
     let mut i = next(0, g_in);
     loop {
         if acc.alpha >= set.early_alpha {
             return;
         }
         let along = i as f64 * set.step;
-        let last = along >= length;
-        let g = g_in + along.min(length) * dir;
+        let mut last = along >= length;
+        let mut t = along.min(length);
+        // A slice before this sample: the sample moves onto it (the ray ends there).
+        let slice = if surfaces.slice_count > 0 {
+            slice_ahead(surfaces, view.eye, dir, l_in + a.t, l_in + t, a.t == 0.0)
+        } else {
+            None
+        };
+        if let Some((l, _)) = slice {
+            t = l - l_in;
+            last = false;
+        }
+        let g = g_in + t * dir;
         let (x, cur) = if last && !cut_out {
             // The out point: the hit (interactive; march.wgsl alike), or phi of its parameter.
             let x = if set.frustum_stop {
@@ -367,12 +403,15 @@ pub fn march_segment(
             } else {
                 model.blocks[b_out].geometry.point(seg.uvw_out)
             };
+            b = b_out;
+            p = seg.uvw_out;
             (x, field_sample(model, b_out, seg.uvw_out, None, dir, set))
         } else {
-            let frustum = if set.frustum_stop {
-                view.pixel_radius(g)
-            } else {
-                0.0
+            // On a slice, the field exactly there (no frustum stop, as at a cut face).
+            let (iters, frustum) = match slice {
+                Some(_) => (CUT_NEWTON_ITERS, 0.0),
+                None if set.frustum_stop => (set.newton_iters, view.pixel_radius(g)),
+                None => (set.newton_iters, 0.0),
             };
             let ns = sample_across(
                 model,
@@ -380,12 +419,13 @@ pub fn march_segment(
                 &mut b,
                 g,
                 p,
-                set.newton_iters,
+                iters,
                 set.newton_tol,
                 frustum,
                 set.step * dir,
             );
             p = ns.next_seed;
+            cur_param = ns.field;
             (
                 ns.point,
                 field_sample(model, b, ns.field, Some(ns.jac), dir, set),
@@ -393,8 +433,74 @@ pub fn march_segment(
         };
         stats.samples += 1;
         stats.spline_samples += 1;
-        let ds = (x - x_prev).length();
-        let looked_up = pre.is_some_and(|table| {
+        let c = Probe {
+            t,
+            x,
+            s: cur.s,
+            grad: cur.grad,
+            slope: cur.slope,
+            light: cur.light,
+            param: if last && !cut_out {
+                seg.uvw_out
+            } else {
+                cur_param
+            },
+            block: b,
+        };
+        if surfaces.iso_count > 0 {
+            let mut probe = |t: f64, stats: &mut RayStats| {
+                stats.samples += 1;
+                stats.spline_samples += 1;
+                probe_at(model, topology, g_in, dir, t, &c, set)
+            };
+            composite_isosurfaces(&comp, view, l_in, dir, a, c, acc, &mut probe, stats);
+        } else {
+            comp.interval(acc, &prev, &cur, (x - x_prev).length());
+        }
+        if let Some((_, k)) = slice {
+            let n = surfaces.slices[k];
+            let rgb = tf.eval(cur.s);
+            let lit = surface_color(
+                &surfaces.shading,
+                [rgb[0], rgb[1], rgb[2]],
+                DVec3::new(n[0], n[1], n[2]),
+                dir,
+            );
+            acc.add_surface(lit, 1.0);
+            return;
+        }
+        if last {
+            return;
+        }
+        if stats.samples >= set.max_samples {
+            stats.capped = true;
+            return;
+        }
+        x_prev = x;
+        prev = cur;
+        a = c;
+        i = next(i, g);
+    }
+}
+
+/// How the march composites an interval: the transfer function, the settings, the
+/// pre-integrated table where the frame uses one, the adaptive sub-step.
+struct Compositor<'a> {
+    model: &'a Model,
+    tf: &'a TransferFunction,
+    set: &'a MarchSettings,
+    pre: Option<&'a PreIntegrated>,
+    delta: f64,
+}
+
+impl Compositor<'_> {
+    /// The interval from `prev` to `cur`, `ds` long: one pre-integrated lookup (the interval
+    /// where the ray stops supersampled), or sub-steps.
+    fn interval(&self, acc: &mut Accum, prev: &FieldSample, cur: &FieldSample, ds: f64) {
+        let set = self.set;
+        let shading = set.shading.is_some();
+        let hermite = set.interpolation == ScalarInterpolation::CubicHermite;
+        let looked_up = self.pre.is_some_and(|table| {
             acc.add_segment(
                 table.lookup(prev.s, cur.s),
                 shading.then(|| {
@@ -407,31 +513,201 @@ pub fn march_segment(
         });
         if !looked_up {
             acc.add_interval(
-                tf,
+                self.tf,
                 prev.s,
                 cur.s,
                 hermite.then_some([prev.slope, cur.slope]),
                 shading.then_some([prev.light, cur.light]),
                 ds,
                 set.supersampling,
-                delta,
+                self.delta,
                 set.standard_length,
             );
         }
-        if last {
+    }
+
+    /// Whether the field's Bezier bounds on the element of `a` or of `b` hold `v`
+    /// ([`element_field_bounds`]): an interval without them cannot hold a root.
+    fn may_hold(&self, v: f64, a: &Probe, b: &Probe) -> bool {
+        [a, b].iter().any(|p| {
+            let (lo, hi) = element_field_bounds(self.model, p.block, p.param);
+            v >= lo && v <= hi
+        })
+    }
+
+    /// [`Compositor::interval`] between two probes.
+    fn between(&self, acc: &mut Accum, a: &Probe, b: &Probe) {
+        let fs = |p: &Probe| FieldSample {
+            s: p.s,
+            light: p.light,
+            slope: p.slope,
+            grad: p.grad,
+        };
+        self.interval(acc, &fs(a), &fs(b), (b.x - a.x).length());
+    }
+}
+
+/// The ray at `t` from the segment's start `g_in` as a refinement probe: Newton to the
+/// tolerance with no frustum stop, from the parameter of the sample `c` that ends the interval
+/// (across interfaces as a sample). march.wgsl: the same probe, a turn of the march loop.
+fn probe_at(
+    model: &Model,
+    topology: Option<&Topology>,
+    g_in: DVec3,
+    dir: DVec3,
+    t: f64,
+    c: &Probe,
+    set: &MarchSettings,
+) -> Probe {
+    let g = g_in + t * dir;
+    let mut block = c.block;
+    let ns = sample_across(
+        model,
+        topology,
+        &mut block,
+        g,
+        c.param,
+        CUT_NEWTON_ITERS,
+        set.newton_tol,
+        0.0,
+        DVec3::ZERO,
+    );
+    let fs = field_sample(model, block, ns.field, Some(ns.jac), dir, set);
+    Probe {
+        t,
+        x: ns.point,
+        s: fs.s,
+        grad: fs.grad,
+        slope: fs.slope,
+        light: fs.light,
+        param: ns.field,
+        block,
+    }
+}
+
+/// The interval from the sample `a` to the sample `c` with its isosurfaces: [`decide`] moves
+/// the bracket `[a, b]` towards the first surface (or a pair of roots) by probes, and each
+/// surface found is composited where it lies, after the volume up to it. The volume is the
+/// interval's own, split at the surfaces (its scalar, lighting and point interpolated linearly
+/// between `a` and `c` there): probes place surfaces, never change the volume, so an interval
+/// without a surface composites as it does without isosurfaces. At most [`MAX_PROBES`] probes an
+/// interval. march.wgsl: the same moves, each probe a turn of the march loop.
+#[allow(clippy::too_many_arguments)]
+fn composite_isosurfaces(
+    comp: &Compositor,
+    view: &View,
+    l_in: f64,
+    dir: DVec3,
+    mut a: Probe,
+    c: Probe,
+    acc: &mut Accum,
+    probe: &mut dyn FnMut(f64, &mut RayStats) -> Probe,
+    stats: &mut RayStats,
+) {
+    let set = comp.set;
+    let surfaces = &set.surfaces;
+    let iso = surfaces.isosurfaces();
+    // Where the volume's compositing stands.
+    let start = a;
+    let mut vol = a;
+    let mut b = c;
+    let mut at_end = true;
+    let mut probes = 0;
+    loop {
+        if acc.alpha >= set.early_alpha {
             return;
         }
-        if stats.samples >= set.max_samples {
-            stats.capped = true;
-            return;
+        let tol = surface_tolerance(view.pixel_radius(a.x), l_in + a.t);
+        let step = if probes < MAX_PROBES {
+            decide(iso, &a, &b, tol, |v| comp.may_hold(v, &a, &b))
+        } else {
+            Step::Volume
+        };
+        match step {
+            Step::Volume => {
+                if at_end {
+                    comp.between(acc, &vol, &c);
+                    return;
+                }
+                a = b;
+                b = c;
+                at_end = true;
+            }
+            Step::Surface { iso: k, t } => {
+                let e = surface_point(&a, &b, t, iso[k].value);
+                let at = volume_point(&start, &c, t);
+                comp.between(acc, &vol, &at);
+                vol = at;
+                let s = &iso[k];
+                let rgb = s.color.unwrap_or_else(|| {
+                    let c = comp.tf.eval(s.value);
+                    [c[0], c[1], c[2]]
+                });
+                acc.add_surface(
+                    surface_color(&surfaces.shading, rgb, e.grad, dir),
+                    s.opacity,
+                );
+                acc.first_surface.get_or_insert(SurfaceHit {
+                    lambda: l_in + e.t,
+                    normal: e.grad,
+                    iso: k,
+                });
+                a = e;
+            }
+            Step::Probe { t } => {
+                probes += 1;
+                let m = probe(t, stats);
+                if decide(iso, &a, &m, tol, |v| comp.may_hold(v, &a, &m)) == Step::Volume {
+                    a = m;
+                } else {
+                    b = m;
+                    at_end = false;
+                }
+            }
         }
-        x_prev = x;
-        prev = cur;
-        i = next(i, g);
+    }
+}
+
+/// The interval from `a` to `c` at `t` as the volume sees it: scalar, lighting, slope and
+/// point interpolated linearly.
+fn volume_point(a: &Probe, c: &Probe, t: f64) -> Probe {
+    let w = c.t - a.t;
+    let f = if w > 0.0 {
+        ((t - a.t) / w).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let lerp = |x: f64, y: f64| x + f * (y - x);
+    Probe {
+        t,
+        x: a.x + f * (c.x - a.x),
+        s: lerp(a.s, c.s),
+        slope: lerp(a.slope, c.slope),
+        light: [lerp(a.light[0], c.light[0]), lerp(a.light[1], c.light[1])],
+        ..*a
+    }
+}
+
+/// The point of isosurface value `v` at `t` between `a` and `b`: its point interpolated, its
+/// gradient, lighting, parameter and block those of the nearer end.
+fn surface_point(a: &Probe, b: &Probe, t: f64, v: f64) -> Probe {
+    let w = b.t - a.t;
+    let f = if w > 0.0 {
+        ((t - a.t) / w).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let near = if f < 0.5 { a } else { b };
+    Probe {
+        t,
+        x: a.x + f * (b.x - a.x),
+        s: v,
+        ..*near
     }
 }
 
 /// Renders one pixel with the direct method (f64): its colour over `background` and statistics.
+#[allow(clippy::too_many_arguments)]
 pub fn render_pixel(
     model: &Model,
     patches: &PatchSet,
@@ -447,6 +723,60 @@ pub fn render_pixel(
     pre: Option<&PreIntegrated>,
     scratch: &mut (Vec<Hit>, Vec<Segment>),
 ) -> ([f32; 4], RayStats) {
+    let (acc, stats) = march_pixel(
+        model, patches, tf, view, px, py, set, iopts, starts, skip, pre, scratch,
+    );
+    (acc.over(background), stats)
+}
+
+/// The first isosurface the direct method (f64) meets at pixel `(px, py)`, if any: where the
+/// rendered surface lies, for tests against a closed form.
+#[allow(clippy::too_many_arguments)]
+pub fn first_isosurface(
+    model: &Model,
+    patches: &PatchSet,
+    tf: &TransferFunction,
+    view: &View,
+    px: u32,
+    py: u32,
+    set: &MarchSettings,
+    iopts: &IntersectOptions,
+) -> Option<SurfaceHit> {
+    let starts = crate::intersect::start_points(model, view.eye);
+    let mut scratch = (Vec::new(), Vec::new());
+    let (acc, _) = march_pixel(
+        model,
+        patches,
+        tf,
+        view,
+        px,
+        py,
+        set,
+        iopts,
+        &starts,
+        None,
+        None,
+        &mut scratch,
+    );
+    acc.first_surface
+}
+
+/// The accumulation of one pixel's ray and its statistics.
+#[allow(clippy::too_many_arguments)]
+fn march_pixel(
+    model: &Model,
+    patches: &PatchSet,
+    tf: &TransferFunction,
+    view: &View,
+    px: u32,
+    py: u32,
+    set: &MarchSettings,
+    iopts: &IntersectOptions,
+    starts: &[StartPoint],
+    skip: Option<&EmptyBricks>,
+    pre: Option<&PreIntegrated>,
+    scratch: &mut (Vec<Hit>, Vec<Segment>),
+) -> (Accum, RayStats) {
     let (origin, dir) = view.ray(px, py);
     let (hits, segs) = scratch;
     hits.clear();
@@ -467,5 +797,5 @@ pub fn render_pixel(
             model, tf, view, dir, seg, topology, set, skip, pre, &mut acc, &mut stats,
         );
     }
-    (acc.over(background), stats)
+    (acc, stats)
 }

@@ -42,6 +42,7 @@ pub mod grid_sample;
 pub mod interpolation;
 pub mod march;
 pub mod shading;
+pub mod surfaces;
 
 pub use clip::{Clip, clip_span};
 pub use composite::{ADAPTIVE_MAX_STEPS, Accum, sub_steps};
@@ -49,7 +50,8 @@ pub use grid_march::{GridFrame, render_cpu_grid, render_pixel_grid};
 pub use grid_sample::{GRID_VALID, GridLevels};
 pub use interpolation::cubic_hermite;
 pub use march::{
-    CUT_NEWTON_ITERS, NewtonSample, RayStats, march_segment, render_pixel, sample_newton,
+    CUT_NEWTON_ITERS, NewtonSample, RayStats, first_isosurface, march_segment, render_pixel,
+    sample_newton,
 };
 /// The lighting of a sample, [`light_of`] (its WGSL twin's name).
 pub use shading::light_of as light;
@@ -262,6 +264,8 @@ pub struct MarchSettings {
     /// Composite each interval by a lookup in the pre-integrated table
     /// ([`crate::preintegration`]) instead of sub-steps (linear interpolation only).
     pub pre_integration: bool,
+    /// The scene's isosurfaces and slices (the direct method draws them).
+    pub surfaces: surfaces::Surfaces,
 }
 
 impl MarchSettings {
@@ -288,6 +292,7 @@ impl MarchSettings {
             interpolation: r.interpolation,
             empty_space_skipping: r.empty_space_skipping,
             pre_integration: r.pre_integration && r.interpolation == ScalarInterpolation::Linear,
+            surfaces: surfaces::Surfaces::new(r),
         }
     }
 
@@ -312,6 +317,7 @@ impl MarchSettings {
             empty_space_skipping: false,
             // The reference supersamples (40 sub-steps at half the smallest step).
             pre_integration: false,
+            surfaces: surfaces::Surfaces::new(r),
         }
     }
 }

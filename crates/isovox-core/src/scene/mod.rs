@@ -59,7 +59,8 @@ mod validate;
 pub use camera::{Camera, DEFAULT_RESOLUTION};
 pub use method::Method;
 pub use settings::{
-    ClipPlane, MAX_CLIP_PLANES, RenderSettings, ScalarInterpolation, Shading, VoxelResolution,
+    ClipPlane, Isosurface, MAX_CLIP_PLANES, MAX_ISOSURFACES, MAX_SLICES, RenderSettings,
+    ScalarInterpolation, Shading, Slice, VoxelResolution,
 };
 pub use source::ModelSource;
 pub use transfer::{

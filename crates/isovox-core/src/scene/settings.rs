@@ -28,7 +28,68 @@ impl ClipPlane {
     }
 }
 
-/// so the spacing follows the bounding box) or `[nx, ny, nz]`.
+/// The most isosurfaces a scene may have (the ray-caster's view parameters hold this many).
+pub const MAX_ISOSURFACES: usize = 8;
+/// The most slices a scene may have.
+pub const MAX_SLICES: usize = 6;
+
+/// An isosurface of the shown field (`[[render.isosurface]]`): the level set `rho = value`
+/// (field units), found exactly on the spline along every ray, shaded with the field's gradient
+/// (a headlight, two-sided) and composited in depth order with the volume.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Isosurface {
+    pub value: f64,
+    /// Linear RGB in [0, 1]; by default the transfer function's colour at `value`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub color: Option<[f32; 3]>,
+    /// In [0, 1] (default 1: opaque).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub opacity: f32,
+}
+
+impl Isosurface {
+    /// An opaque isosurface at `value` in the transfer function's colour.
+    pub fn at(value: f64) -> Self {
+        Self {
+            value,
+            color: None,
+            opacity: 1.0,
+        }
+    }
+}
+
+fn one() -> f32 {
+    1.0
+}
+
+fn is_one(x: &f32) -> bool {
+    *x == 1.0
+}
+
+/// A slice (`[[render.slice]]`, ParaView's Slice): the plane through `origin` (world
+/// coordinates) with normal `normal`, drawn opaque where it cuts the model, in the transfer
+/// function's colour of the field there (the colour map, not the opacity).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Slice {
+    pub origin: [f64; 3],
+    /// Any length but zero.
+    pub normal: [f64; 3],
+}
+
+impl Slice {
+    /// The unit normal `n` and offset `c` of the plane `dot(n, x) = c`.
+    pub fn unit(&self) -> (DVec3, f64) {
+        ClipPlane {
+            origin: self.origin,
+            normal: self.normal,
+        }
+        .unit()
+    }
+}
+
+/// The voxel grid's resolution: `N` voxels along every axis, or `[nx, ny, nz]`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(untagged, expecting = "a voxel count N or [nx, ny, nz]")]
 pub enum VoxelResolution {
@@ -82,6 +143,13 @@ pub struct RenderSettings {
     /// face shows the field inside. None by default (and then no clipping code runs).
     #[serde(rename = "clip_plane", skip_serializing_if = "Vec::is_empty")]
     pub clip_planes: Vec<ClipPlane>,
+    /// Isosurfaces (`[[render.isosurface]]`, at most [`MAX_ISOSURFACES`]); none by default (and
+    /// then no isosurface code runs).
+    #[serde(rename = "isosurface", skip_serializing_if = "Vec::is_empty")]
+    pub isosurfaces: Vec<Isosurface>,
+    /// Slices (`[[render.slice]]`, at most [`MAX_SLICES`]); none by default.
+    #[serde(rename = "slice", skip_serializing_if = "Vec::is_empty")]
+    pub slices: Vec<Slice>,
     /// Local illumination from the field's gradient (`[render.shading]`); off by default (and
     /// then no shading code runs).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -190,6 +258,8 @@ impl Default for RenderSettings {
             voxel_resolution: VoxelResolution::default(),
             standard_length: 0.008,
             clip_planes: Vec::new(),
+            isosurfaces: Vec::new(),
+            slices: Vec::new(),
             shading: None,
             interpolation: ScalarInterpolation::Linear,
             empty_space_skipping: true,

@@ -2,8 +2,8 @@
 //! problem it finds.
 
 use super::{
-    MAX_CLIP_PLANES, ModelSource, ScalarInterpolation, Scene, TfDomain, TransferFunctionSpec,
-    VoxelResolution, preset, preset_names,
+    MAX_CLIP_PLANES, MAX_ISOSURFACES, MAX_SLICES, ModelSource, ScalarInterpolation, Scene,
+    TfDomain, TransferFunctionSpec, VoxelResolution, preset, preset_names,
 };
 use crate::builtin;
 
@@ -52,6 +52,8 @@ impl Scene {
         self.validate_transfer_function()?;
         self.validate_render()?;
         self.validate_clip_planes()?;
+        self.validate_isosurfaces()?;
+        self.validate_slices()?;
         self.validate_shading()
     }
 
@@ -98,6 +100,71 @@ impl Scene {
             check(
                 c.normal.iter().any(|x| *x != 0.0),
                 format!("render.clip_plane[{k}].normal"),
+                || "the normal is zero".into(),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Isosurfaces: how many (the ray-caster's view parameters hold [`MAX_ISOSURFACES`]), a
+    /// finite level, and colour and opacity in [0, 1] (the compositing assumes both).
+    fn validate_isosurfaces(&self) -> Result<(), ValidationError> {
+        let surfaces = &self.render.isosurfaces;
+        check(
+            surfaces.len() <= MAX_ISOSURFACES,
+            "render.isosurface",
+            || {
+                format!(
+                    "{} isosurfaces; at most {MAX_ISOSURFACES} are supported",
+                    surfaces.len()
+                )
+            },
+        )?;
+        for (k, s) in surfaces.iter().enumerate() {
+            check(
+                s.value.is_finite(),
+                format!("render.isosurface[{k}].value"),
+                || format!("{} is not finite", s.value),
+            )?;
+            for (i, c) in s.color.iter().flatten().enumerate() {
+                check(
+                    c.is_finite() && (0.0..=1.0).contains(c),
+                    format!("render.isosurface[{k}].color[{i}]"),
+                    || format!("colour channel {c} is outside [0, 1]"),
+                )?;
+            }
+            check(
+                s.opacity.is_finite() && (0.0..=1.0).contains(&s.opacity),
+                format!("render.isosurface[{k}].opacity"),
+                || format!("opacity {} is outside [0, 1]", s.opacity),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Slices: how many (at most [`MAX_SLICES`]), a finite origin and a finite nonzero normal,
+    /// as the clipping planes.
+    fn validate_slices(&self) -> Result<(), ValidationError> {
+        let slices = &self.render.slices;
+        check(slices.len() <= MAX_SLICES, "render.slice", || {
+            format!(
+                "{} slices; at most {MAX_SLICES} are supported",
+                slices.len()
+            )
+        })?;
+        for (k, s) in slices.iter().enumerate() {
+            for (key, v) in [("origin", s.origin), ("normal", s.normal)] {
+                for (i, x) in v.iter().enumerate() {
+                    check(
+                        x.is_finite(),
+                        format!("render.slice[{k}].{key}[{i}]"),
+                        || format!("{x} is not finite"),
+                    )?;
+                }
+            }
+            check(
+                s.normal.iter().any(|x| *x != 0.0),
+                format!("render.slice[{k}].normal"),
                 || "the normal is zero".into(),
             )?;
         }

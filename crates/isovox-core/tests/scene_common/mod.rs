@@ -61,6 +61,12 @@ pub fn variant(from: &str, to: &str) -> String {
     BASE.replacen(from, to, 1)
 }
 
+/// `BASE` with `tables` after its `[render]` table (its last): sub-tables of `render`, such as
+/// `[[render.isosurface]]`, need no place of their own in it.
+pub fn with_render_tables(tables: &str) -> String {
+    format!("{BASE}\n{tables}")
+}
+
 /// Parses `text`, expects a parse error at `key` whose message contains `fragment`.
 pub fn expect_error(text: &str, key: &str, fragment: &str) -> String {
     let err = parse(text).expect_err(&format!("expected an error at {key}"));

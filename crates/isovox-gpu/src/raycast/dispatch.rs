@@ -72,10 +72,13 @@ pub fn chunk_samples(
     } else {
         0
     };
+    // Probes of isosurfaces and samples on slices run Newton to the tolerance.
+    let surfaces = !set.surfaces.is_empty();
     let newton = match method {
         Some(Method::Voxelized) => None,
         _ if boundary_points_only => None,
         Some(Method::ThinBoundaryAccurate) => Some(cut),
+        _ if surfaces => Some(set.newton_iters.max(isovox_core::raycast::CUT_NEWTON_ITERS)),
         _ => Some(set.newton_iters),
     };
     let evals = newton.map_or(0, |iters| iters + 6 + shading);
@@ -85,13 +88,22 @@ pub fn chunk_samples(
     } else {
         0
     };
-    let per_sample = SAMPLE_FIXED_LOOPS + sub_steps + skipping + evals * eval;
+    // The refinement's moves after a sample: the crossing tests over the isosurfaces and the
+    // field's Bezier bounds on two elements.
+    let refinement = if set.surfaces.iso_count > 0 {
+        4 * isovox_core::scene::MAX_ISOSURFACES as u32 + 2 * (o * o * o + 16)
+    } else {
+        0
+    };
+    let per_sample = SAMPLE_FIXED_LOOPS + sub_steps + skipping + evals * eval + refinement;
     // Pre-integrated: the interval where the ray stops is supersampled, once per ray.
     let once = if set.pre_integrated() {
         isovox_core::raycast::ADAPTIVE_MAX_STEPS
     } else {
         0
     };
+    // A chunk pauses between intervals, never inside a refinement: one interval's probes run
+    // past the budget, into the half of the limit it leaves.
     ((CHUNK_LOOP_BUDGET - once) / per_sample.max(1)).clamp(1, set.max_samples.max(1))
 }
 

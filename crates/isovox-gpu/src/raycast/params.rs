@@ -7,7 +7,7 @@ use isovox_core::gpu_struct;
 use isovox_core::intersect::IntersectOptions;
 use isovox_core::preintegration::PreIntegrated;
 use isovox_core::raycast::{MarchSettings, View};
-use isovox_core::scene::{MAX_CLIP_PLANES, TransferFunction};
+use isovox_core::scene::{MAX_CLIP_PLANES, MAX_ISOSURFACES, MAX_SLICES, TransferFunction};
 
 use super::MAX_STARTS;
 
@@ -25,6 +25,17 @@ gpu_struct! {
     pub struct ClipPlane as "ClipPlane" {
         pub normal: [f32; 3],
         pub offset: f32,
+    }
+}
+
+gpu_struct! {
+    /// An isosurface (surfaces.rs `IsoSurface`): its colour and opacity, its value, and 1 in
+    /// `from_tf` where the colour is the transfer function's at the value.
+    pub struct IsoSurfaceParams as "IsoSurface" {
+        pub color: [f32; 4],
+        pub value: f32,
+        pub from_tf: f32,
+        pub _pad: [f32; 2],
     }
 }
 
@@ -58,6 +69,10 @@ gpu_struct! {
         pub anchor_distance: f32,
         /// The first `CLIP_PLANES` are used.
         pub clip: [ClipPlane; MAX_CLIP_PLANES],
+        /// The first `ISOSURFACES` are used.
+        pub isosurfaces: [IsoSurfaceParams; MAX_ISOSURFACES],
+        /// The first `SLICES` are used: the planes `dot(normal, x) = offset`.
+        pub slices: [ClipPlane; MAX_SLICES],
     }
 }
 
@@ -168,6 +183,10 @@ gpu_struct! {
         pub light_prev: [f32; 2],
         pub slope_prev: f32,
         pub block: u32,
+        pub grad_prev: [f32; 3],
+        pub t_prev: f32,
+        pub param_prev: [f32; 3],
+        pub block_prev: u32,
     }
 }
 
@@ -196,6 +215,7 @@ pub fn shared_layouts() -> Vec<isovox_core::gpu_types::GpuLayout> {
     vec![
         StartPoint::layout(),
         ClipPlane::layout(),
+        IsoSurfaceParams::layout(),
         ViewParams::layout(),
         MarchParams::layout(),
         GpuSegment::layout(),
@@ -245,16 +265,31 @@ impl ViewParams {
             starts: start_points,
             anchor: v3(view.eye - o + l * view.forward),
             anchor_distance: l as f32,
-            clip: std::array::from_fn(|k| {
-                let [x, y, z, c] = set.clip.planes[k];
-                let n = DVec3::new(x, y, z);
-                ClipPlane {
-                    normal: v3(n),
-                    offset: (c - n.dot(o)) as f32,
+            clip: std::array::from_fn(|k| local_plane(set.clip.planes[k], o)),
+            isosurfaces: std::array::from_fn(|k| {
+                let iso = &set.surfaces.iso[k];
+                let rgb = iso.color.unwrap_or([0.0; 3]);
+                IsoSurfaceParams {
+                    color: [rgb[0], rgb[1], rgb[2], iso.opacity as f32],
+                    value: iso.value as f32,
+                    from_tf: if iso.color.is_none() { 1.0 } else { 0.0 },
+                    _pad: [0.0; 2],
                 }
             }),
+            slices: std::array::from_fn(|k| local_plane(set.surfaces.slices[k], o)),
             ..Default::default()
         }
+    }
+}
+
+/// The plane `[n.x, n.y, n.z, c]` (`dot(n, x) = c`, world coordinates) in the coordinates
+/// rebased by `origin`.
+fn local_plane(plane: [f64; 4], origin: DVec3) -> ClipPlane {
+    let [x, y, z, c] = plane;
+    let n = DVec3::new(x, y, z);
+    ClipPlane {
+        normal: [n.x as f32, n.y as f32, n.z as f32],
+        offset: (c - n.dot(origin)) as f32,
     }
 }
 
@@ -283,7 +318,10 @@ impl MarchParams {
         pre: Option<&PreIntegrated>,
     ) -> Self {
         let (lo, hi) = tf.domain();
-        let shade = set.shading;
+        // Isosurfaces and slices are lit with the scene's shading or the default.
+        let shade = set
+            .shading
+            .or((!set.surfaces.is_empty()).then_some(set.surfaces.shading));
         let bricks_lo = bricks.map_or([0.0; 3], |b| {
             let lo = b.lo - origin;
             [lo.x as f32, lo.y as f32, lo.z as f32]

@@ -31,6 +31,9 @@ pub(super) struct MarchVariant {
     /// `ADAPTIVE_SUPERSAMPLING`: adaptive supersampling, or pre-integration (which supersamples
     /// the interval where a ray stops).
     adaptive: bool,
+    /// `ISOSURFACES`, `SLICES`.
+    isosurfaces: u32,
+    slices: u32,
 }
 
 impl MarchVariant {
@@ -112,6 +115,8 @@ impl Raycaster {
             skip_empty,
             pre_integrated: set.pre_integrated(),
             adaptive: set.adaptive_supersampling || set.pre_integrated(),
+            isosurfaces: set.surfaces.iso_count,
+            slices: set.surfaces.slice_count,
         };
         if let Some(p) = map.get(&key) {
             return Ok((p.clone(), key));
@@ -126,6 +131,8 @@ impl Raycaster {
         constants.push(("SKIP_EMPTY", key.skip_empty as u32 as f64));
         constants.push(("PRE_INTEGRATED", key.pre_integrated as u32 as f64));
         constants.push(("ADAPTIVE_SUPERSAMPLING", key.adaptive as u32 as f64));
+        constants.push(("ISOSURFACES", key.isosurfaces as f64));
+        constants.push(("SLICES", key.slices as f64));
         let boundary_points_only = key.boundary_points_only();
         constants.push(("BOUNDARY_POINTS_ONLY", boundary_points_only as u32 as f64));
         let p = self.pipeline(ctx, "march_pixels", &self.grid_pipeline_layout, &constants)?;
