@@ -138,6 +138,9 @@ fn across_param(b: u32, f: u32, uvw: vec3<f32>) -> vec3<f32> {
 
 // march.rs `Compositor::between`: the volume from probe `a` to probe `b`, as between two samples.
 fn composite_probes(acc: Accum, a: Probe, b: Probe) -> Accum {
+    if TRANSPARENT_VOLUME {
+        return acc;
+    }
     let ds = length_of(b.x - a.x);
     if PRE_INTEGRATED {
         let next = composite_segment(acc, preintegrated(a.s, b.s), 0.5 * (a.light + b.light), ds);
@@ -399,8 +402,11 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 frustum = 0.0;
             } else if boundary {
                 iters = 0u;
-            } else if surfaces && (refining || on_slice < MAX_SLICES) {
-                // A probe or a slice: the field exactly there (no frustum stop).
+            } else if surfaces && refining {
+                // A probe: the field exactly there (no frustum stop), from a seed within a step.
+                frustum = 0.0;
+            } else if surfaces && on_slice < MAX_SLICES {
+                // A slice: the field exactly there, as at a cut face.
                 iters = CUT_NEWTON_ITERS;
                 frustum = 0.0;
             }
@@ -486,19 +492,25 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         }
         if surfaces && !first {
             let m = Probe(x, t, grad, s, sample_p, slope, light, b);
+            // The refinement's next move, and whether the probe below decided it already.
+            var mv = Step(STEP_VOLUME, 0u, 0.0);
+            var decided = false;
             if deciding {
                 // A turn of moves alone, after a surface.
                 deciding = false;
                 refining = false;
             } else if refining {
-                // The probe: the bracket's end where the volume before it holds a surface, else
-                // the interval's start, the volume up to it composited.
+                // The probe: the bracket's end where the part before it holds a surface (or a
+                // pair of roots), else the bracket's start. That move is the next one's decision.
                 refining = false;
-                if decide(pa, m, surface_tolerance(pixel_radius(pa.x), span.x + pa.t)).kind == STEP_VOLUME {
+                let here = decide(pa, m, surface_tolerance(pixel_radius(pa.x), span.x + pa.t));
+                if here.kind == STEP_VOLUME {
                     pa = m;
                 } else {
                     pe = m;
                     at_end = false;
+                    mv = here;
+                    decided = true;
                 }
             } else {
                 pc = m;
@@ -512,11 +524,13 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             }
             // The refinement's moves up to its next probe, a surface, or the interval's end; one
             // compositing a turn (a surface's turn is followed by one of moves alone).
-            var mv = Step(STEP_VOLUME, 0u, 0.0);
             loop {
-                if ISOSURFACES > 0u && probes < MAX_PROBES {
+                if !(ISOSURFACES > 0u && probes < MAX_PROBES) {
+                    mv = Step(STEP_VOLUME, 0u, 0.0);
+                } else if !decided {
                     mv = decide(pa, pe, surface_tolerance(pixel_radius(pa.x), span.x + pa.t));
                 }
+                decided = false;
                 if mv.kind != STEP_VOLUME || at_end {
                     break;
                 }

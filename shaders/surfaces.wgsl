@@ -10,6 +10,9 @@
 // Isosurfaces and slices in use (surfaces.rs `Surfaces`): 0 and 0 remove all their code.
 override ISOSURFACES: u32 = 0u;
 override SLICES: u32 = 0u;
+// With surfaces: the transfer function is transparent everywhere, so the volume composites
+// nothing and its sub-steps are left out (march.rs `Compositor::interval`).
+override TRANSPARENT_VOLUME: bool = false;
 
 // surfaces.rs `Probe`: a point of the ray as the refinement knows it.
 struct Probe {

@@ -363,6 +363,7 @@ pub fn march_segment(
         set,
         pre,
         delta,
+        transparent_volume: !set.surfaces.is_empty() && tf.is_transparent(),
     };
     // Isosurfaces and slices: the previous sample as the refinement sees it (its distance from
     // the segment's start, its parameter and block).
@@ -491,13 +492,19 @@ struct Compositor<'a> {
     set: &'a MarchSettings,
     pre: Option<&'a PreIntegrated>,
     delta: f64,
+    /// Surfaces over a transparent transfer function: the volume composites nothing.
+    transparent_volume: bool,
 }
 
 impl Compositor<'_> {
     /// The interval from `prev` to `cur`, `ds` long: one pre-integrated lookup (the interval
-    /// where the ray stops supersampled), or sub-steps.
+    /// where the ray stops supersampled), or sub-steps; nothing where the frame draws surfaces
+    /// over a transparent volume (whose sub-steps would add exactly nothing).
     fn interval(&self, acc: &mut Accum, prev: &FieldSample, cur: &FieldSample, ds: f64) {
         let set = self.set;
+        if self.transparent_volume {
+            return;
+        }
         let shading = set.shading.is_some();
         let hermite = set.interpolation == ScalarInterpolation::CubicHermite;
         let looked_up = self.pre.is_some_and(|table| {
@@ -548,8 +555,9 @@ impl Compositor<'_> {
 }
 
 /// The ray at `t` from the segment's start `g_in` as a refinement probe: Newton to the
-/// tolerance with no frustum stop, from the parameter of the sample `c` that ends the interval
-/// (across interfaces as a sample). march.wgsl: the same probe, a turn of the march loop.
+/// tolerance with no frustum stop (the sample's iteration cap: the seed is within a step), from
+/// the parameter of the sample `c` that ends the interval (across interfaces as a sample).
+/// march.wgsl: the same probe, a turn of the march loop.
 fn probe_at(
     model: &Model,
     topology: Option<&Topology>,
@@ -567,7 +575,7 @@ fn probe_at(
         &mut block,
         g,
         c.param,
-        CUT_NEWTON_ITERS,
+        set.newton_iters,
         set.newton_tol,
         0.0,
         DVec3::ZERO,

@@ -387,6 +387,13 @@ impl TransferFunction {
         &self.points
     }
 
+    /// Whether every point is transparent (then the function is transparent everywhere: it
+    /// interpolates its points linearly): a volume with it composites nothing, so a frame
+    /// whose isosurfaces or slices are all it shows skips the volume's compositing.
+    pub fn is_transparent(&self) -> bool {
+        self.points().iter().all(|p| p.rgba[3] <= 0.0)
+    }
+
     /// The smallest gap between two points with different values over [`FEATURE_SUB_STEPS`]:
     /// a scalar that moves by at most this between two sub-steps resolves every linear piece
     /// of the function (adaptive supersampling's sub-step; the right-endpoint sum of the

@@ -72,13 +72,10 @@ pub fn chunk_samples(
     } else {
         0
     };
-    // Probes of isosurfaces and samples on slices run Newton to the tolerance.
-    let surfaces = !set.surfaces.is_empty();
     let newton = match method {
         Some(Method::Voxelized) => None,
         _ if boundary_points_only => None,
         Some(Method::ThinBoundaryAccurate) => Some(cut),
-        _ if surfaces => Some(set.newton_iters.max(isovox_core::raycast::CUT_NEWTON_ITERS)),
         _ => Some(set.newton_iters),
     };
     let evals = newton.map_or(0, |iters| iters + 6 + shading);
@@ -96,9 +93,15 @@ pub fn chunk_samples(
         0
     };
     let per_sample = SAMPLE_FIXED_LOOPS + sub_steps + skipping + evals * eval + refinement;
-    // Pre-integrated: the interval where the ray stops is supersampled, once per ray.
+    // Pre-integrated: the interval where the ray stops is supersampled, once per ray. A slice's
+    // sample (where the ray ends) runs Newton as at a cut face. (An isosurface's probes are
+    // samples of the budget, with the samples' iteration cap.)
     let once = if set.pre_integrated() {
         isovox_core::raycast::ADAPTIVE_MAX_STEPS
+    } else {
+        0
+    } + if set.surfaces.slice_count > 0 {
+        isovox_core::raycast::CUT_NEWTON_ITERS * eval
     } else {
         0
     };

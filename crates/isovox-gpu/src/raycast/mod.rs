@@ -431,8 +431,13 @@ impl Raycaster {
         // Empty-space skipping where the scene asks for it and the transfer function makes any
         // brick transparent (the bounds are built once, the flags per frame).
         let bricks = self.empty_bricks(&faces.model, set, tf);
-        let (march, variant) =
-            self.march_pipeline(ctx, grid.map(|g| g.1), set, bricks.is_some())?;
+        let (march, variant) = self.march_pipeline(
+            ctx,
+            grid.map(|g| g.1),
+            set,
+            bricks.is_some(),
+            tf.is_transparent(),
+        )?;
         let boundary_points_only = variant.boundary_points_only();
         let fields = boundary_points_only
             .then(|| self.segment_fields_pipeline(ctx))

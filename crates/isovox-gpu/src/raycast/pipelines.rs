@@ -34,6 +34,8 @@ pub(super) struct MarchVariant {
     /// `ISOSURFACES`, `SLICES`.
     isosurfaces: u32,
     slices: u32,
+    /// `TRANSPARENT_VOLUME`: surfaces over a transparent volume, which composites nothing.
+    transparent_volume: bool,
 }
 
 impl MarchVariant {
@@ -90,13 +92,15 @@ pub(super) fn grid_layout(ctx: &GpuContext) -> wgpu::BindGroupLayout {
 
 impl Raycaster {
     /// The `march_pixels` pipeline for `method` (`None`: the direct method) and the settings'
-    /// effects, and its variant.
+    /// effects (`transparent_volume`: the transfer function is transparent everywhere), and its
+    /// variant.
     pub(super) fn march_pipeline(
         &self,
         ctx: &GpuContext,
         method: Option<Method>,
         set: &MarchSettings,
         skip_empty: bool,
+        transparent_volume: bool,
     ) -> Result<(wgpu::ComputePipeline, MarchVariant), GpuError> {
         let method = method.map_or(0, kernel_id);
         let mut map = self
@@ -117,6 +121,7 @@ impl Raycaster {
             adaptive: set.adaptive_supersampling || set.pre_integrated(),
             isosurfaces: set.surfaces.iso_count,
             slices: set.surfaces.slice_count,
+            transparent_volume: transparent_volume && !set.surfaces.is_empty(),
         };
         if let Some(p) = map.get(&key) {
             return Ok((p.clone(), key));
@@ -133,6 +138,7 @@ impl Raycaster {
         constants.push(("ADAPTIVE_SUPERSAMPLING", key.adaptive as u32 as f64));
         constants.push(("ISOSURFACES", key.isosurfaces as f64));
         constants.push(("SLICES", key.slices as f64));
+        constants.push(("TRANSPARENT_VOLUME", key.transparent_volume as u32 as f64));
         let boundary_points_only = key.boundary_points_only();
         constants.push(("BOUNDARY_POINTS_ONLY", boundary_points_only as u32 as f64));
         let p = self.pipeline(ctx, "march_pixels", &self.grid_pipeline_layout, &constants)?;
