@@ -178,7 +178,7 @@ fn surface_point(a: Probe, b: Probe, t: f32, v: f32) -> Probe {
     return e;
 }
 
-// march.rs `volume_point`: the interval from `a` to `c` at `t` as the volume sees it.
+// surfaces.rs `volume_point`: the interval from `a` to `c` at `t` as the volume sees it.
 fn volume_point(a: Probe, c: Probe, t: f32) -> Probe {
     let w = c.t - a.t;
     let f = select(0.0, clamp((t - a.t) / w, 0.0, 1.0), w > 0.0);

@@ -768,33 +768,10 @@ fn steps_larger_than_the_model_and_1e_5_of_it() {
     assert_eq!(thin_samples, gpu_samples, "thin: samples per ray");
 }
 
-/// `../shared/data` beside the repository: `None` (with a message) where it is absent, a failure
-/// where CI is set.
-fn shared_data() -> Option<std::path::PathBuf> {
-    let dir = repo().join("../shared/data");
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "CI is set but {} is missing",
-        dir.display()
-    );
-    eprintln!("skipped: {} is absent", dir.display());
-    None
-}
-
 #[test]
 fn every_shared_file_renders_with_direct_and_hybrid() {
     let Some(ctx) = gpu() else { return };
-    let Some(dir) = shared_data() else { return };
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| matches!(p.extension().and_then(|e| e.to_str()), Some("g2" | "hdf5")))
-        .collect();
-    files.sort();
-    assert!(files.len() >= 7, "{files:?}");
+    let Some(files) = shared_files() else { return };
     let cases: Vec<Case> = files
         .iter()
         .map(|p| {

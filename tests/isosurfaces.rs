@@ -198,29 +198,6 @@ fn every_shared_file_with_isosurfaces_and_a_slice_meets_the_gates() {
     }
 }
 
-/// The `.g2` and `.hdf5` files of `../shared/data`; `None` (with a message) where it is absent,
-/// a failure where CI is set.
-fn shared_files() -> Option<Vec<std::path::PathBuf>> {
-    let dir = repo().join("../shared/data");
-    if !dir.is_dir() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI is set but {} is missing",
-            dir.display()
-        );
-        eprintln!("skipped: {} is absent", dir.display());
-        return None;
-    }
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| matches!(p.extension().and_then(|e| e.to_str()), Some("g2" | "hdf5")))
-        .collect();
-    files.sort();
-    assert!(files.len() >= 7, "{files:?}");
-    Some(files)
-}
-
 /// The pixels of `frame` that are not the background.
 fn covered(rgba: &[[f32; 4]], background: [f32; 4]) -> usize {
     rgba.iter().filter(|c| **c != background).count()

@@ -18,6 +18,35 @@ pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// `../shared/data` beside the repository: `None` (with a message) where it is absent, a failure
+/// where CI is set.
+pub fn shared_data() -> Option<PathBuf> {
+    let dir = repo().join("../shared/data");
+    if dir.is_dir() {
+        return Some(dir);
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "CI is set but {} is missing",
+        dir.display()
+    );
+    eprintln!("skipped: {} is absent", dir.display());
+    None
+}
+
+/// The `.g2` and `.hdf5` files of `../shared/data` ([`shared_data`]).
+pub fn shared_files() -> Option<Vec<PathBuf>> {
+    let dir = shared_data()?;
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| matches!(p.extension().and_then(|e| e.to_str()), Some("g2" | "hdf5")))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 7, "{files:?}");
+    Some(files)
+}
+
 /// A scene from `assets/scenes`, its model and transfer function.
 pub fn scene(name: &str) -> (Scene, Model, TransferFunction) {
     let s = Scene::load(repo().join("assets/scenes").join(name)).unwrap();

@@ -10,7 +10,7 @@ use super::composite::Accum;
 use super::shading::{light_of, world_gradient};
 use super::surfaces::{
     MAX_PROBES, Probe, Step, SurfaceHit, decide, element_field_bounds, slice_ahead, surface_color,
-    surface_tolerance,
+    surface_point, surface_tolerance, volume_point,
 };
 use super::{MarchSettings, View};
 use crate::empty_space::EmptyBricks;
@@ -673,44 +673,6 @@ fn composite_isosurfaces(
                 }
             }
         }
-    }
-}
-
-/// The interval from `a` to `c` at `t` as the volume sees it: scalar, lighting, slope and
-/// point interpolated linearly.
-fn volume_point(a: &Probe, c: &Probe, t: f64) -> Probe {
-    let w = c.t - a.t;
-    let f = if w > 0.0 {
-        ((t - a.t) / w).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let lerp = |x: f64, y: f64| x + f * (y - x);
-    Probe {
-        t,
-        x: a.x + f * (c.x - a.x),
-        s: lerp(a.s, c.s),
-        slope: lerp(a.slope, c.slope),
-        light: [lerp(a.light[0], c.light[0]), lerp(a.light[1], c.light[1])],
-        ..*a
-    }
-}
-
-/// The point of isosurface value `v` at `t` between `a` and `b`: its point interpolated, its
-/// gradient, lighting, parameter and block those of the nearer end.
-fn surface_point(a: &Probe, b: &Probe, t: f64, v: f64) -> Probe {
-    let w = b.t - a.t;
-    let f = if w > 0.0 {
-        ((t - a.t) / w).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let near = if f < 0.5 { a } else { b };
-    Probe {
-        t,
-        x: a.x + f * (b.x - a.x),
-        s: v,
-        ..*near
     }
 }
 

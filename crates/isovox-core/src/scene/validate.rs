@@ -80,30 +80,18 @@ impl Scene {
     }
 
     fn validate_clip_planes(&self) -> Result<(), ValidationError> {
-        let planes = &self.render.clip_planes;
-        check(planes.len() <= MAX_CLIP_PLANES, "render.clip_plane", || {
-            format!(
-                "{} clipping planes; at most {MAX_CLIP_PLANES} are supported",
-                planes.len()
-            )
-        })?;
-        for (k, c) in planes.iter().enumerate() {
-            for (key, v) in [("origin", c.origin), ("normal", c.normal)] {
-                for (i, x) in v.iter().enumerate() {
-                    check(
-                        x.is_finite(),
-                        format!("render.clip_plane[{k}].{key}[{i}]"),
-                        || format!("{x} is not finite"),
-                    )?;
-                }
-            }
-            check(
-                c.normal.iter().any(|x| *x != 0.0),
-                format!("render.clip_plane[{k}].normal"),
-                || "the normal is zero".into(),
-            )?;
-        }
-        Ok(())
+        let planes: Vec<_> = self
+            .render
+            .clip_planes
+            .iter()
+            .map(|c| (c.origin, c.normal))
+            .collect();
+        validate_planes(
+            &planes,
+            "render.clip_plane",
+            "clipping planes",
+            MAX_CLIP_PLANES,
+        )
     }
 
     /// Isosurfaces: how many (the ray-caster's view parameters hold [`MAX_ISOSURFACES`]), a
@@ -145,30 +133,13 @@ impl Scene {
     /// Slices: how many (at most [`MAX_SLICES`]), a finite origin and a finite nonzero normal,
     /// as the clipping planes.
     fn validate_slices(&self) -> Result<(), ValidationError> {
-        let slices = &self.render.slices;
-        check(slices.len() <= MAX_SLICES, "render.slice", || {
-            format!(
-                "{} slices; at most {MAX_SLICES} are supported",
-                slices.len()
-            )
-        })?;
-        for (k, s) in slices.iter().enumerate() {
-            for (key, v) in [("origin", s.origin), ("normal", s.normal)] {
-                for (i, x) in v.iter().enumerate() {
-                    check(
-                        x.is_finite(),
-                        format!("render.slice[{k}].{key}[{i}]"),
-                        || format!("{x} is not finite"),
-                    )?;
-                }
-            }
-            check(
-                s.normal.iter().any(|x| *x != 0.0),
-                format!("render.slice[{k}].normal"),
-                || "the normal is zero".into(),
-            )?;
-        }
-        Ok(())
+        let planes: Vec<_> = self
+            .render
+            .slices
+            .iter()
+            .map(|s| (s.origin, s.normal))
+            .collect();
+        validate_planes(&planes, "render.slice", "slices", MAX_SLICES)
     }
 
     fn validate_model(&self) -> Result<(), ValidationError> {
@@ -407,4 +378,32 @@ impl Scene {
             },
         )
     }
+}
+
+/// Planes `(origin, normal)` at `key` (`render.clip_plane`, `render.slice`): at most `max` (the
+/// ray-caster's view parameters hold that many `what`), finite coordinates, a nonzero normal.
+fn validate_planes(
+    planes: &[([f64; 3], [f64; 3])],
+    key: &str,
+    what: &str,
+    max: usize,
+) -> Result<(), ValidationError> {
+    check(planes.len() <= max, key, || {
+        format!("{} {what}; at most {max} are supported", planes.len())
+    })?;
+    for (k, (origin, normal)) in planes.iter().enumerate() {
+        for (name, v) in [("origin", origin), ("normal", normal)] {
+            for (i, x) in v.iter().enumerate() {
+                check(x.is_finite(), format!("{key}[{k}].{name}[{i}]"), || {
+                    format!("{x} is not finite")
+                })?;
+            }
+        }
+        check(
+            normal.iter().any(|x| *x != 0.0),
+            format!("{key}[{k}].normal"),
+            || "the normal is zero".into(),
+        )?;
+    }
+    Ok(())
 }
