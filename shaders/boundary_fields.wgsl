@@ -1,4 +1,5 @@
 //#import spline
+//#import derived
 //#import raycast
 
 // `segment_fields`: the shown field at every segment's in and out points (GpuSegment field_in,

@@ -1,6 +1,7 @@
 // The march loop per segment, `march_pixels`: every method's samples front to back, in chunks.
 
 //#import spline
+//#import derived
 //#import raycast
 //#import clip
 //#import interpolation
@@ -58,6 +59,8 @@ struct MarchState {
 const MS_CAPPED: u32 = 1u;
 const MS_DONE: u32 = 2u;
 const MS_AFTER_GRID: u32 = 4u;
+// Bits 8 and up: the source of the previous sample (`Probe::level`).
+const MS_LEVEL_SHIFT: u32 = 8u;
 
 // The state a chunk starts from: the last chunk's; the host clears the buffer at the start of
 // a frame, and a zero state is a ray before its first sample.
@@ -194,10 +197,10 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     var light_prev = st.light_prev;
     var slope_prev = st.slope_prev;
     var have_prev = st.have_prev != 0.0;
-    // Isosurfaces and slices (the direct method): the interval's start `pa`, the bracket's end
-    // `pe` and the sample that ends the interval `pc` (surfaces.rs `composite_isosurfaces`).
-    let surfaces = METHOD == M_DIRECT && (ISOSURFACES > 0u || SLICES > 0u);
-    var pa = Probe(st.x_prev, st.t_prev, st.grad_prev, st.s_prev, st.param_prev, st.slope_prev, st.light_prev, st.block_prev);
+    // Isosurfaces and slices: the interval's start `pa`, the bracket's end `pe` and the sample
+    // that ends the interval `pc` (march.rs `composite_isosurfaces`).
+    let surfaces = ISOSURFACES > 0u || SLICES > 0u;
+    var pa = Probe(st.x_prev, st.t_prev, st.grad_prev, st.s_prev, st.param_prev, st.slope_prev, st.light_prev, st.block_prev, st.flags >> MS_LEVEL_SHIFT);
     var pe = pa;
     var pc = pa;
     // The interval's first sample and where the volume's compositing stands in it.
@@ -215,6 +218,8 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     // pc lies on slice `on_slice` (MAX_SLICES: none), pc is the segment's last sample.
     var on_slice = MAX_SLICES;
     var slice_t = 0.0;
+    // A slice whose sample had no grid data: the next one is searched beyond it (a distance).
+    var slice_after = -3.4e38;
     var pc_last = false;
     // The block the march is in (handed over across interfaces) and the one the segment leaves.
     var b = st.block;
@@ -275,6 +280,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 // The grid box has no in point from the spline: start at its first sample.
                 span = box;
                 have_prev = false;
+                slice_after = -3.4e38;
                 i = 1u;
             } else {
                 let sg = segments[slot * MAX_SEGMENTS + seg];
@@ -288,6 +294,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 s_in = sg.field_in;
                 s_out = sg.field_out;
                 have_prev = false;
+                slice_after = -3.4e38;
                 after_grid = false;
                 if CLIP_PLANES > 0u && !(span.x <= span.y) {
                     // Clipped away.
@@ -307,7 +314,15 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             // A slice before this sample: the sample moves onto it (the ray ends there); found
             // once per sample, not again on its crossings.
             if crossings == 0u {
-                let sl = slice_ahead(view.eye, d, span.x + pa.t, span.x + t, pa.t == 0.0);
+                // grid_march.rs `grid_slice_ahead`.
+                let a_t = select(0.0, pa.t, have_prev);
+                var l0 = span.x + a_t;
+                var closed = a_t == 0.0;
+                if slice_after >= l0 {
+                    l0 = slice_after;
+                    closed = false;
+                }
+                let sl = slice_ahead(view.eye, d, l0, span.x + t, closed, mp.newton_tol);
                 on_slice = u32(sl.y);
                 slice_t = sl.x - span.x;
             }
@@ -321,6 +336,9 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         var use_level = 0u;
         if first {
             use_level = 0u;
+        } else if surfaces && refining {
+            // A probe samples the source of the sample that ends its interval.
+            use_level = pc.level;
         } else if METHOD == M_HYBRID_THIN || METHOD == M_HYBRID_THICK || METHOD == M_HYBRID_VOXELIZED {
             if level == 0u {
                 // Per block where its bounds decide it, else per sample.
@@ -356,7 +374,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         var spline = !voxelized && (boundary || use_level == 0u) && !deciding;
         // Thick: a spline sample where the grid has no data.
         var fallback = false;
-        if METHOD != M_DIRECT && !spline {
+        if METHOD != M_DIRECT && !spline && !deciding {
             var gs = grid_sample(g, use_level - 1u);
             // The hierarchy: a coarse sample that touches the boundary is invalid; finer levels
             // are tried before the spline (they are pixel-accurate here as well).
@@ -368,17 +386,18 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             }
             if gs.y > 0.0 {
                 s = gs.x;
-                if SHADING || HERMITE {
-                    let grad = grid_gradient(g, gs.x, use_level - 1u);
+                if SHADING || HERMITE || ISOSURFACES > 0u {
+                    grad = grid_gradient(g, gs.x, use_level - 1u);
                     if SHADING {
                         light = light_of(grad, d);
                     }
                     slope = dot(grad, d);
                 }
                 grid_samples += 1u;
-                after_grid = true;
+                // (A probe leaves the ray's state alone: grid_march.rs `grid_probe`.)
+                after_grid = after_grid || !refining;
                 max_level = max(max_level, use_level);
-            } else if METHOD == M_THICK || METHOD == M_HYBRID_THICK || METHOD == M_LOD {
+            } else if (METHOD == M_THICK || METHOD == M_HYBRID_THICK || METHOD == M_LOD) && !refining {
                 spline = true;
                 fallback = true;
             } else {
@@ -479,7 +498,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             }
             sample_p = field_p;
             spline_samples += 1u;
-            after_grid = false;
+            after_grid = after_grid && refining;
         }
         if (HERMITE || surfaces) && !(abs(slope) < 3.4e38) {
             // A singular Jacobian's overflow: no slope rather than a non-finite scalar.
@@ -490,28 +509,31 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         } else {
             samples += 1u;
         }
-        if surfaces && !first {
-            let m = Probe(x, t, grad, s, sample_p, slope, light, b);
-            // The refinement's next move, and whether the probe below decided it already.
+        if surfaces && !valid && !refining && on_slice < MAX_SLICES {
+            // No grid data on the slice here: the same sample again, the slice passed
+            // (grid_march.rs `march_ray`).
+            slice_after = span.x + t;
+            on_slice = MAX_SLICES;
+            continue;
+        }
+        if surfaces && have_prev && (valid || refining) {
+            var m = Probe(x, t, grad, s, sample_p, slope, light, b, select(use_level, 0u, spline));
+            if !valid {
+                // A grid probe without data: the interval's linear interpolation
+                // (grid_march.rs `grid_probe`).
+                m = volume_point(pstart, pc, t);
+            }
+            // The refinement's next move; `probed`: its first decision is the probe's, between
+            // pa and m (one site of `decide` in the kernel).
             var mv = Step(STEP_VOLUME, 0u, 0.0);
-            var decided = false;
+            var probed = false;
             if deciding {
                 // A turn of moves alone, after a surface.
                 deciding = false;
                 refining = false;
             } else if refining {
-                // The probe: the bracket's end where the part before it holds a surface (or a
-                // pair of roots), else the bracket's start. That move is the next one's decision.
                 refining = false;
-                let here = decide(pa, m, surface_tolerance(pixel_radius(pa.x), span.x + pa.t));
-                if here.kind == STEP_VOLUME {
-                    pa = m;
-                } else {
-                    pe = m;
-                    at_end = false;
-                    mv = here;
-                    decided = true;
-                }
+                probed = true;
             } else {
                 pc = m;
                 pstart = pa;
@@ -525,12 +547,29 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             // The refinement's moves up to its next probe, a surface, or the interval's end; one
             // compositing a turn (a surface's turn is followed by one of moves alone).
             loop {
-                if !(ISOSURFACES > 0u && probes < MAX_PROBES) {
-                    mv = Step(STEP_VOLUME, 0u, 0.0);
-                } else if !decided {
-                    mv = decide(pa, pe, surface_tolerance(pixel_radius(pa.x), span.x + pa.t));
+                var q = pe;
+                if probed {
+                    q = m;
                 }
-                decided = false;
+                if ISOSURFACES > 0u && (probed || probes < MAX_PROBES) {
+                    mv = decide(pa, q, surface_tolerance(pixel_radius(pa.x), span.x + pa.t));
+                } else {
+                    mv = Step(STEP_VOLUME, 0u, 0.0);
+                }
+                if probed {
+                    // The probe: the bracket's end where the part before it holds a surface (or
+                    // a pair of roots), else the bracket's start.
+                    probed = false;
+                    if mv.kind == STEP_VOLUME {
+                        pa = m;
+                        continue;
+                    }
+                    pe = m;
+                    at_end = false;
+                    if probes >= MAX_PROBES {
+                        mv = Step(STEP_VOLUME, 0u, 0.0);
+                    }
+                }
                 if mv.kind != STEP_VOLUME || at_end {
                     break;
                 }
@@ -593,7 +632,12 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             light_prev = light;
             slope_prev = slope;
             have_prev = true;
-            pa = Probe(x, t, grad, s, sample_p, slope, light, b);
+            pa = Probe(x, t, grad, s, sample_p, slope, light, b, select(use_level, 0u, spline));
+            if surfaces && on_slice < MAX_SLICES {
+                // The ray's first sample lies on a slice (the voxelized method's, in the grid box).
+                let sl = view.slices[on_slice];
+                acc = composite_surface(acc, surface_color(transfer(s).rgb, sl.normal, d), 1.0);
+            }
         }
         if last {
             seg += 1u;
@@ -615,7 +659,8 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
             i = next;
         }
     }
-    let flags = capped | select(MS_DONE, 0u, paused) | select(0u, MS_AFTER_GRID, after_grid);
+    let flags = capped | select(MS_DONE, 0u, paused) | select(0u, MS_AFTER_GRID, after_grid)
+        | (pa.level << MS_LEVEL_SHIFT);
     march_state[slot] = MarchState(
         acc.rgb,
         acc.alpha,

@@ -19,6 +19,9 @@ override GEOMETRY_ORDER_W: u32 = 4u;
 override FIELD_ORDER_U: u32 = 4u;
 override FIELD_ORDER_V: u32 = 4u;
 override FIELD_ORDER_W: u32 = 4u;
+// The derived field the model shows (derived.rs `DerivedField::kernel_id`; 0: its field), a
+// model constant beside the orders; shown_field (derived.wgsl) reads it.
+override DERIVED: u32 = 0u;
 
 fn geometry_orders() -> vec3<u32> {
     return vec3<u32>(GEOMETRY_ORDER_U, GEOMETRY_ORDER_V, GEOMETRY_ORDER_W);
@@ -325,26 +328,4 @@ fn refine_parameter(s: SplineDesc, x: vec3<f32>, ahead: vec3<f32>, inv: Inversio
     let d = newton_step(inv.jac, x - inv.point, all_free);
     let a = d + newton_step(inv.jac, ahead, all_free);
     return Refined(clamp_param(s, inv.uvw + d), clamp_param(s, inv.uvw + a));
-}
-
-// voxel.rs `shown_field`: the field a block shows at uvw: its field, or the parameter w
-// normalised to its domain (the voxelizer and the ray-caster alike).
-fn shown_field(b: Block, uvw: vec3<f32>) -> f32 {
-    if b.field.n.w > 0u {
-        return spline_eval(b.field, uvw, field_orders()).value.x;
-    }
-    let lo = domain_lo(b.geometry, 2u);
-    let hi = domain_hi(b.geometry, 2u);
-    return (uvw.z - lo) / (hi - lo);
-}
-
-// voxel.rs `shown_field_gradient`: the shown field and its parameter gradient (yzw).
-fn shown_field_grad(b: Block, uvw: vec3<f32>) -> vec4<f32> {
-    if b.field.n.w > 0u {
-        let e = spline_eval(b.field, uvw, field_orders());
-        return vec4<f32>(e.value.x, e.du.x, e.dv.x, e.dw.x);
-    }
-    let lo = domain_lo(b.geometry, 2u);
-    let hi = domain_hi(b.geometry, 2u);
-    return vec4<f32>((uvw.z - lo) / (hi - lo), 0.0, 0.0, 1.0 / (hi - lo));
 }

@@ -24,6 +24,7 @@ struct Probe {
     slope: f32,
     light: vec2<f32>,
     block: u32,
+    level: u32,
 }
 
 // surfaces.rs `Step`: the kind (STEP_*), the isosurface, the ray distance.
@@ -63,6 +64,10 @@ fn surface_tolerance(radius: f32, lambda: f32) -> f32 {
 // surfaces.rs `element_field_bounds`: the range of the shown field's Bezier control values on
 // the element of block `b` holding `uvw`.
 fn element_field_bounds(b: u32, uvw_in: vec3<f32>) -> vec2<f32> {
+    if DERIVED != 0u {
+        // No control values bound a derived field.
+        return vec2<f32>(-3.4e38, 3.4e38);
+    }
     let blk = blocks[b];
     if blk.field.n.w == 0u {
         let s = blk.geometry;
@@ -86,7 +91,15 @@ fn element_field_bounds(b: u32, uvw_in: vec3<f32>) -> vec2<f32> {
     return r;
 }
 
-// surfaces.rs `Compositor::may_hold`.
+// march.rs `Compositor::may_hold`: the element's bounds at a spline probe; a grid probe has none.
+fn probe_field_bounds(p: Probe) -> vec2<f32> {
+    if p.level > 0u {
+        return vec2<f32>(-3.4e38, 3.4e38);
+    }
+    return element_field_bounds(p.block, p.param);
+}
+
+// march.rs `Compositor::may_hold`.
 fn may_hold(v: f32, ba: vec2<f32>, bb: vec2<f32>) -> bool {
     return (v >= ba.x && v <= ba.y) || (v >= bb.x && v <= bb.y);
 }
@@ -120,8 +133,9 @@ fn decide(a: Probe, b: Probe, tol: f32) -> Step {
             return Step(STEP_SURFACE, k, tb);
         }
         let t = select(tb, ta, abs(a.s - v) <= abs(b.s - v));
-        let inside = t > a.t + 0.05 * w && t < b.t - 0.05 * w;
-        return Step(STEP_PROBE, k, select(a.t + 0.5 * w, t, inside));
+        let inside = t > a.t && t < b.t;
+        // Half the tolerance off the ends (w > tol): each probe shrinks the bracket.
+        return Step(STEP_PROBE, k, select(a.t + 0.5 * w, clamp(t, a.t + 0.5 * tol, b.t - 0.5 * tol), inside));
     }
     if w > tol {
         var turning = false;
@@ -129,8 +143,18 @@ fn decide(a: Probe, b: Probe, tol: f32) -> Step {
             turning = turning || turns_towards(view.isosurfaces[j].value, a, b);
         }
         if turning {
-            let ba = element_field_bounds(a.block, a.param);
-            let bb = element_field_bounds(b.block, b.param);
+            // One site of the bounds' loop over an element's control values, for both ends.
+            var ba = vec2<f32>(0.0);
+            var bb = vec2<f32>(0.0);
+            for (var k = 0u; k < 2u; k++) {
+                var p = a;
+                if k == 1u {
+                    p = b;
+                }
+                let r = probe_field_bounds(p);
+                ba = select(ba, r, k == 0u);
+                bb = select(bb, r, k == 1u);
+            }
             for (var j = 0u; j < ISOSURFACES; j++) {
                 let v = view.isosurfaces[j].value;
                 if turns_towards(v, a, b) && may_hold(v, ba, bb) {
@@ -143,18 +167,21 @@ fn decide(a: Probe, b: Probe, tol: f32) -> Step {
 }
 
 // surfaces.rs `slice_ahead`: the first slice the ray meets with lambda in (l0, l1] ([l0, l1]
-// where `closed`), as (lambda, k); k = MAX_SLICES for none.
-fn slice_ahead(o: vec3<f32>, d: vec3<f32>, l0: f32, l1: f32, closed: bool) -> vec2<f32> {
+// where `closed`), both ends with the hits' slack `tol`, as (lambda clamped to the interval, k);
+// k = MAX_SLICES for none.
+fn slice_ahead(o: vec3<f32>, d: vec3<f32>, l0: f32, l1: f32, closed: bool, tol: f32) -> vec2<f32> {
+    let eps = max(tol, 2e-6 * abs(l1));
     var best = vec2<f32>(0.0, f32(MAX_SLICES));
     for (var k = 0u; k < SLICES; k++) {
         let pl = view.slices[k];
         let den = dot(pl.normal, d);
-        let l = (pl.offset - dot(pl.normal, o)) / den;
-        let after = select(l > l0, l >= l0, closed);
-        if den != 0.0 && after && l <= l1 && (best.y == f32(MAX_SLICES) || l < best.x) {
+        let l = (pl.offset - dot(pl.normal, o)) / select(1.0, den, den != 0.0);
+        let after = select(l > l0, l >= l0 - eps, closed);
+        if den != 0.0 && after && l <= l1 + eps && (best.y == f32(MAX_SLICES) || l < best.x) {
             best = vec2<f32>(l, f32(k));
         }
     }
+    best.x = clamp(best.x, l0, l1);
     return best;
 }
 

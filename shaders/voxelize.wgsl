@@ -14,6 +14,7 @@
 // but a loop around Newton inside a loop over voxels miscompiles on lavapipe/LLVM 15.)
 
 //#import spline
+//#import derived
 
 struct VoxelParams {
     // model-local min corner of the grid being written (fine grid, or coarse grid in pass 1)

@@ -13,6 +13,8 @@
 //!   everywhere) at 64x48 on a 48x48x64 grid (V_d 0.0177, between the pixel radii of case A's
 //!   near and far faces, below every radius of case B), every grid method.
 //! - Case B at 32x24 for the hierarchy: radii above mip 1's diagonal, so both sides climb to it.
+//! - Cases A and B with two isosurfaces and a slice, every grid method: the surfaces found and
+//!   refined on the grid where the method samples it, alike on both sides.
 //! - The grid probe: the GPU sampler's trilinear interpolation against the CPU's at points of
 //!   every level.
 #![allow(clippy::unwrap_used)]
@@ -22,7 +24,7 @@ use isovox::core::intersect::{IntersectOptions, PatchSet};
 use isovox::core::raycast::{
     CpuImage, GRID_VALID, GridLevels, MarchSettings, View, render_cpu_grid,
 };
-use isovox::core::scene::{Method, Scene, TransferFunction};
+use isovox::core::scene::{Isosurface, Method, Scene, Slice, TransferFunction};
 use isovox::core::voxel::{CpuGrid, GridSpec, VoxelNewton, voxelize_cpu};
 use isovox::gpu::raycast::{Frame, Raycaster, f32_settings};
 use isovox::gpu::voxelize::{VoxelGrid, VoxelizeOptions, Voxelizer};
@@ -243,6 +245,69 @@ fn grid_methods_agree_with_the_cpu_twin() {
                 cpu[1] > 0,
                 m != Method::Voxelized,
                 "{name} {m:?}: spline samples"
+            );
+        }
+    }
+}
+
+/// Two isosurfaces at 35% and 70% of the field's range (the first translucent in its own
+/// colour, the second opaque in the transfer function's) and a tilted slice through the model's
+/// centre across its length.
+fn with_surfaces(scene: &Scene, model: &Model) -> Scene {
+    let (lo, hi) = model.field_range().unwrap_or((0.0, 1.0));
+    let mut s = scene.clone();
+    s.render.isosurfaces = vec![
+        Isosurface {
+            value: lo + 0.35 * (hi - lo),
+            color: Some([1.0, 0.55, 0.1]),
+            opacity: 0.5,
+        },
+        Isosurface::at(lo + 0.7 * (hi - lo)),
+    ];
+    let c = model.bbox().center();
+    s.render.slices = vec![Slice {
+        origin: [c.x, c.y, c.z + 0.2],
+        normal: [0.3, 0.3, 1.3],
+    }];
+    // Skipping is off with surfaces.
+    s.render.empty_space_skipping = false;
+    s.validate().unwrap();
+    s
+}
+
+#[test]
+fn grid_methods_draw_isosurfaces_and_slices_as_the_cpu_twin() {
+    let Some(ctx) = context() else { return };
+    // Crossings are found on the method's samples and refined on the source of the interval's
+    // end (the grid's trilinear field, or the spline), alike on both sides. Measured on
+    // lavapipe: mean dE at most 0.0004, max 0.56, no pixel over dE 1, the same sample counts.
+    let gates = Gates {
+        mean: 0.01,
+        max: 1.0,
+        over_one: 0,
+    };
+    for name in ["case_a_switchover.toml", "case_b_far.toml"] {
+        let (scene, model, tf) = load(name);
+        let s = with_surfaces(&scene, &model);
+        let view = View::with_size(&s.camera, 64, 48);
+        let mut twin = Twin::new(&ctx, model);
+        for m in ALL_GRID {
+            let p = twin.render(&s, &tf, &view, m);
+            check(&format!("{name} with surfaces"), m, &p, &gates);
+            let plain = twin.render(&scene, &tf, &view, m);
+            // The surfaces show in a good part of the model's pixels.
+            let covered = plain
+                .cpu
+                .stats
+                .iter()
+                .filter(|s| s.grid_samples > 0)
+                .count();
+            let changed = (p.cpu.rgba.iter().zip(&plain.cpu.rgba))
+                .filter(|(a, b)| a != b)
+                .count();
+            assert!(
+                changed * 4 > covered,
+                "{name} {m:?}: {changed} of the model's {covered} pixels show the surfaces"
             );
         }
     }

@@ -312,6 +312,7 @@ fn slab_stack(n: usize, thickness: f64) -> Model {
             })
             .collect(),
         field_name: None,
+        derived: None,
     }
 }
 
@@ -366,6 +367,7 @@ fn unit_box() -> Model {
     Model {
         blocks: vec![box_block("box", DVec3::ZERO, DVec3::ONE, FLAT, 0.0)],
         field_name: None,
+        derived: None,
     }
 }
 
@@ -390,6 +392,7 @@ fn degenerate_thin_c0_rational_and_left_handed_blocks() {
             0.0,
         )],
         field_name: None,
+        derived: None,
     };
     let cases = [
         Case::new(

@@ -10,8 +10,10 @@
 //!   the CPU reference;
 //! - the analytic sphere of `builtin::analytic` so small that both of a ray's crossings fall
 //!   within one step: the GPU finds it in the same pixels as the CPU twin;
-//! - an isosurface and a slice that no ray meets leave the image bit for bit;
-//! - a grid method refuses them with a message that says which method draws them.
+//! - a slice on a boundary face (the twisted bar's ends) drawn alike by the GPU and the twin;
+//! - an isosurface and a slice that no ray meets leave the image bit for bit.
+//!
+//! The grid methods' surfaces are held to their CPU twin in tests/grid_twin.rs.
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -20,7 +22,7 @@ use common::*;
 use glam::DVec3;
 use isovox::core::Model;
 use isovox::core::raycast::{MarchSettings, View};
-use isovox::core::scene::{Camera, Isosurface, Method, Scene, Slice, TransferFunction};
+use isovox::core::scene::{Camera, Isosurface, Scene, Slice, TransferFunction};
 use isovox::gpu::GpuError;
 use isovox::gpu::raycast::Frame;
 use isovox::{RenderParams, Renderer};
@@ -165,6 +167,27 @@ fn the_twisted_bar_with_isosurfaces_and_a_slice_meets_the_gates_against_the_refe
 }
 
 #[test]
+fn a_slice_on_a_boundary_face_is_drawn_alike_on_both_sides() {
+    let Some(gpu) = Gpu::new() else {
+        panic!("no GPU adapter");
+    };
+    // The twisted bar's end faces at z = -0.5 and 0.5, and an interior plane: a slice on a face
+    // lies in the segments that face ends on either side of the hit's rounding.
+    let (scene, model, tf) = scene("twisted_bar.toml");
+    let view = View::with_size(&scene.camera, 64, 48);
+    for z in [-0.5, 0.5, 0.3] {
+        let mut s = scene.clone();
+        s.render.empty_space_skipping = false;
+        s.render.slices = vec![Slice {
+            origin: [0.0, 0.0, z],
+            normal: [0.0, 0.0, 1.0],
+        }];
+        let de = against_twin(&gpu, &model, &view, &tf, &s, &format!("slice at z = {z}"));
+        assert!(de.max < 1.0, "slice at z = {z}: max dE {:.3}", de.max);
+    }
+}
+
+#[test]
 fn every_shared_file_with_isosurfaces_and_a_slice_meets_the_gates() {
     let Some(gpu) = Gpu::new() else {
         panic!("no GPU adapter");
@@ -280,26 +303,4 @@ fn surfaces_no_ray_meets_leave_the_image_bit_for_bit() {
         .count();
     eprintln!("{changed} pixels change with the isosurfaces and the slice");
     assert!(changed > 300, "{changed} pixels changed");
-}
-
-#[test]
-fn a_grid_method_refuses_isosurfaces_and_says_which_method_draws_them() {
-    let Some(gpu) = Gpu::new() else {
-        panic!("no GPU adapter");
-    };
-    let (scene, model, _) = scene("twisted_bar.toml");
-    let mut s = with_surfaces(&scene, &model, false);
-    s.render.method = Method::ThickBoundaryAccurate;
-    s.render.voxel_resolution = isovox::core::scene::VoxelResolution::Uniform(32);
-    match frame(&gpu, &model, &s) {
-        Err(e @ GpuError::Unsupported(_)) => {
-            let msg = e.to_string();
-            eprintln!("{msg}");
-            assert!(
-                msg.contains("direct method") && msg.contains("thick"),
-                "{msg}"
-            );
-        }
-        other => panic!("expected a refusal, got {:?}", other.map(|f| f.width)),
-    }
 }

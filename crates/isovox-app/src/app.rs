@@ -10,9 +10,11 @@
 //!
 //! The state is split by concern ([`crate::state`]); the panels are in [`crate::panels`].
 
+use crate::displacement::DisplacementControls;
 use crate::error::{SaveError, TransferFunctionError};
 use crate::loading::{self, OpenError, Opened};
 use crate::reference::{ReferenceJob, ReferenceKey};
+use crate::time_series::TimeSeries;
 use crate::transfer::TfEditor;
 use crate::worker::{RenderRequest, RenderWorker, SharedModel, WorkerEvent};
 use isovox_core::scene::{RenderSettings, Scene, VoxelResolution};
@@ -61,6 +63,10 @@ pub struct IsovoxApp {
     pub view: ViewState,
     pub render: RenderState,
     pub delta_e: DeltaEView,
+    /// The time levels of an IFEM result's field (the Model panel's slider).
+    pub series: TimeSeries,
+    /// The displacement of the shape (the Model panel's vector field and scale).
+    pub displacement: DisplacementControls,
     script: Option<Script>,
     pub exit: ExitReport,
 }
@@ -129,6 +135,8 @@ impl IsovoxApp {
         source: String,
     ) -> Self {
         let tf = TfEditor::new(&opened.scene.transfer_function, &opened.model);
+        let series = TimeSeries::of(&opened.scene);
+        let displacement = DisplacementControls::of(&opened.scene, &opened.model);
         Self {
             egui_ctx,
             worker,
@@ -153,6 +161,8 @@ impl IsovoxApp {
             view: ViewState::new(DEFAULT_RENDER_SCALE),
             render: RenderState::default(),
             delta_e: DeltaEView::default(),
+            series,
+            displacement,
             script: None,
             exit: ExitReport::default(),
         }
@@ -187,6 +197,8 @@ impl IsovoxApp {
         doc.tf = TfEditor::new(&opened.scene.transfer_function, &opened.model);
         doc.camera = opened.scene.camera.clone();
         doc.settings = interactive_settings(&opened.scene.render, &mut opened.warnings);
+        self.series = TimeSeries::of(&opened.scene);
+        self.displacement = DisplacementControls::of(&opened.scene, &opened.model);
         doc.scene = opened.scene;
         self.messages.warnings = opened.warnings;
         doc.model = Arc::new(SharedModel {
@@ -199,14 +211,18 @@ impl IsovoxApp {
         self.render.grid_info = None;
     }
 
-    /// Whether the worker has delivered every request sent and no reference is computing.
+    /// Whether the worker has delivered every request sent, no reference is computing and no
+    /// time level is loading.
     pub fn is_idle(&self) -> bool {
-        self.render.is_idle() && self.delta_e.job.is_none()
+        self.render.is_idle() && self.delta_e.job.is_none() && !self.series.is_loading()
     }
 
     /// Blocks until the worker has answered every request sent so far (and a reference in
     /// flight is done), applying the results. For tests and scripts: deterministic frames.
     pub fn wait_idle(&mut self) {
+        if let Some(level) = self.series.wait() {
+            self.apply_level(level);
+        }
         while !self.render.is_idle() {
             match self
                 .worker
@@ -321,7 +337,12 @@ impl IsovoxApp {
             id: 0,
             model: doc.model.clone(),
             camera,
-            settings: doc.settings.clone(),
+            // The legend is painted over the frame, not rendered: turning it on or off sends
+            // nothing to the worker.
+            settings: RenderSettings {
+                legend: false,
+                ..doc.settings.clone()
+            },
             lod_levels: doc.lod_levels,
             tf,
             background: doc.scene.background,
@@ -456,6 +477,7 @@ impl IsovoxApp {
     /// The whole UI for one pass.
     pub fn show(&mut self, ui: &mut egui::Ui) {
         self.poll_worker();
+        self.update_series(ui.input(|i| i.time));
         self.handle_dropped_files(ui.ctx());
         egui::Panel::top("isovox-top").show(ui, |ui| self.top_bar(ui));
         egui::Panel::left("isovox-left")

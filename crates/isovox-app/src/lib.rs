@@ -12,6 +12,8 @@
 //! - [`camera`]: orbit, pan, zoom and fit on the scene's camera;
 //! - [`transfer`]: the transfer-function editor, histogram and colour bar;
 //! - [`loading`]: opening scenes and model files as the CLI does;
+//! - [`displacement`]: the deformed shape `phi + s u` of a vector field, exact on the spline;
+//! - [`time_series`]: an IFEM result's time levels, read in the background, with playback;
 //! - [`reference`]: the CPU f64 reference image for the dE view, in the background.
 //!
 //! [`run`] opens the window; without a display it fails with [`RunError::NoDisplay`], whose
@@ -19,12 +21,15 @@
 
 pub mod app;
 pub mod camera;
+pub mod displacement;
 mod display;
 pub mod error;
+pub mod legend;
 pub mod loading;
 pub mod panels;
 pub mod reference;
 pub mod state;
+pub mod time_series;
 pub mod transfer;
 pub mod worker;
 

@@ -102,6 +102,7 @@ pub fn open(path: &Path, field: Option<&str>) -> Result<Opened, OpenError> {
         field_path: None,
         field_name: field.map(str::to_string),
         level: None,
+        displacement: None,
     };
     // The CLI's fitted camera and step for a model file.
     let scene = Scene::for_model(source, &model);
@@ -139,11 +140,13 @@ pub fn portable_scene(scene: &Scene) -> Scene {
             field_path,
             field_name,
             level,
+            displacement,
         } => ModelSource::File {
             path: std::path::absolute(&path).unwrap_or(path),
             field_path: field_path.map(|p| std::path::absolute(&p).unwrap_or(p)),
             field_name,
             level,
+            displacement,
         },
         builtin => builtin,
     };

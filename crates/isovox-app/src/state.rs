@@ -131,6 +131,8 @@ pub struct ViewState {
     pub timing_rect: Option<Rect>,
     /// Where the volume view was painted.
     pub view_rect: Option<Rect>,
+    /// Where the colour legend was painted over the view (none while it is off).
+    pub legend: Option<crate::legend::PaintedLegend>,
 }
 
 impl ViewState {
@@ -145,6 +147,7 @@ impl ViewState {
             last_interaction: f64::NEG_INFINITY,
             timing_rect: None,
             view_rect: None,
+            legend: None,
         }
     }
 }

@@ -527,3 +527,72 @@ fn a_hybrid_whose_criterion_never_holds_builds_no_grid() {
     assert!(app.render.grid_info.is_none(), "a grid was built");
     assert_eq!(shown.frame.rgba, direct.rgba);
 }
+
+/// The colour legend: its checkbox paints it over the view's right edge without rendering a new
+/// frame, nothing else in the view changes, the bar's ends are the transfer function's colours
+/// at the ends of its range, and the saved scene carries `render.legend`.
+#[test]
+fn the_legend_checkbox_paints_the_legend_over_the_view() {
+    if !have_gpu() {
+        return;
+    }
+    let mut h = harness();
+    assert!(h.state().view.legend.is_none());
+    let id = h.state().view.shown.as_ref().unwrap().request.id;
+    let before = h.render().unwrap();
+    // Below the left panel's fold, as a screen reader clicks it.
+    h.get_by_label("colour legend").click_accesskit();
+    settle(&mut h);
+    let app = h.state();
+    assert!(app.doc.settings.legend);
+    let shown = app.view.shown.as_ref().unwrap();
+    assert_eq!(
+        shown.request.id, id,
+        "turning the legend on rendered a new frame"
+    );
+    let painted = app.view.legend.expect("the legend was painted");
+    let view = app.view.view_rect.unwrap();
+    assert!(
+        view.contains_rect(painted.panel) && painted.panel.min.x > view.center().x,
+        "{painted:?} in {view:?}"
+    );
+    let tf = shown.request.tf.clone();
+    let after = h.render().unwrap();
+    let around = painted.panel.expand(2.0);
+    let mut changed = 0;
+    for y in view.min.y.ceil() as u32..view.max.y.floor() as u32 {
+        for x in view.min.x.ceil() as u32..view.max.x.floor() as u32 {
+            let (p, q) = (before.get_pixel(x, y), after.get_pixel(x, y));
+            if around.contains(egui::pos2(x as f32 + 0.5, y as f32 + 0.5)) {
+                changed += usize::from(p != q);
+            } else {
+                assert_eq!(p, q, "view pixel ({x}, {y}) outside the legend changed");
+            }
+        }
+    }
+    let area = (painted.panel.width() * painted.panel.height()) as usize;
+    assert!(
+        changed > area / 5,
+        "{changed} of {area} legend pixels changed"
+    );
+    // The bar's top row at the range's high end, its bottom row at the low end.
+    let (lo, hi) = tf.domain();
+    let bar = painted.bar;
+    let x = bar.center().x as u32;
+    for (y, value) in [(bar.min.y, hi), (bar.max.y - 1.0, lo)] {
+        let c = tf.eval(value);
+        let want = isovox_eval::legend::srgb8([c[0], c[1], c[2]]);
+        let got = after.get_pixel(x, y as u32).0;
+        let close = got[..3].iter().zip(want).all(|(g, w)| g.abs_diff(w) <= 2);
+        assert!(
+            close,
+            "bar at y {y}: {got:?}, the colour at {value} is {want:?}"
+        );
+    }
+    // The saved scene turns it on; turned off, it is gone.
+    let scene = h.state().current_scene();
+    assert!(scene.render.legend && scene.to_toml().contains("legend = true"));
+    h.get_by_label("colour legend").click_accesskit();
+    settle(&mut h);
+    assert!(h.state().view.legend.is_none() && !h.state().current_scene().render.legend);
+}

@@ -3,7 +3,8 @@
 //! many subcommands take it.
 
 use isovox_core::scene::{
-    ClipPlane, Isosurface, Method, RenderSettings, ScalarInterpolation, Slice,
+    ClipPlane, Isosurface, MAX_ISOSURFACES, MAX_SLICES, Method, RenderSettings,
+    ScalarInterpolation, Slice,
 };
 use std::path::PathBuf;
 
@@ -20,6 +21,15 @@ pub struct FieldArgs {
     /// Time level in an IFEM HDF5 file (default: the first).
     #[arg(long)]
     pub level: Option<usize>,
+    /// Show the deformed shape phi + S u, exactly on the spline: u is a vector field of an IFEM
+    /// HDF5 result (NAME, 3 components, e.g. "u") or three scalar fields (X,Y,Z), at the
+    /// shown field's level; S is `--displacement-scale`. A scene's `model.displacement`.
+    #[arg(long, value_name = "NAME[,NAME,NAME]")]
+    pub displacement: Option<String>,
+    /// The scale S of `--displacement` (default 1; with a scene, replaces its
+    /// `model.displacement_scale`).
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    pub displacement_scale: Option<f64>,
 }
 
 /// The image size and the voxel grid of a render.
@@ -95,6 +105,73 @@ impl std::fmt::Display for PreIntegrationNeedsLinear {
 }
 
 impl std::error::Error for PreIntegrationNeedsLinear {}
+
+/// The isosurfaces and slices a run adds to its scene (`render`, and every case of `sweep`).
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct SurfaceArgs {
+    /// An isosurface at the field value VALUE, in the transfer function's colour there and
+    /// opaque; with R,G,B,A (each in [0, 1]): in linear RGB R,G,B with opacity A. Added to the
+    /// scene's `[[render.isosurface]]`, repeatable (at most 8 in all).
+    #[arg(
+        long = "isosurface",
+        value_name = "VALUE[,R,G,B,A]",
+        value_parser = parse_isosurface,
+        allow_hyphen_values = true
+    )]
+    pub isosurfaces: Vec<Isosurface>,
+    /// A slice `OX,OY,OZ,NX,NY,NZ`: the plane through the origin O with normal N, drawn opaque
+    /// in the transfer function's colours where it cuts the model. Added to the scene's
+    /// `[[render.slice]]`, repeatable (at most 6 in all).
+    #[arg(
+        long = "slice",
+        value_name = "OX,OY,OZ,NX,NY,NZ",
+        value_parser = parse_slice,
+        allow_hyphen_values = true
+    )]
+    pub slices: Vec<Slice>,
+}
+
+impl SurfaceArgs {
+    /// Appends the flags' surfaces to the scene's; fails where they make more than the
+    /// ray-caster holds.
+    pub fn apply(&self, render: &mut RenderSettings) -> anyhow::Result<()> {
+        append(
+            "--isosurface",
+            "isosurfaces",
+            &mut render.isosurfaces,
+            &self.isosurfaces,
+            MAX_ISOSURFACES,
+        )?;
+        append(
+            "--slice",
+            "slices",
+            &mut render.slices,
+            &self.slices,
+            MAX_SLICES,
+        )
+    }
+}
+
+/// Appends the `flag`'s values to the scene's list; fails where they make more than `max`
+/// (the ray-caster's view parameters hold that many), saying how many came from where.
+pub fn append<T: Copy>(
+    flag: &str,
+    what: &str,
+    list: &mut Vec<T>,
+    given: &[T],
+    max: usize,
+) -> anyhow::Result<()> {
+    let in_scene = list.len();
+    list.extend_from_slice(given);
+    if list.len() > max {
+        anyhow::bail!(
+            "{flag}: {} {what} ({in_scene} in the scene, {} given); at most {max} are supported",
+            list.len(),
+            given.len()
+        );
+    }
+    Ok(())
+}
 
 /// A grid resolution from the command line.
 #[derive(Clone, Copy, Debug)]

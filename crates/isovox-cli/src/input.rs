@@ -3,6 +3,7 @@
 
 use crate::args::{FieldArgs, Resolution};
 use anyhow::{Result, bail};
+use isovox_core::deform::{Displacement, DisplacementFields};
 use isovox_core::formats::{self, LoadOptions};
 use isovox_core::scene::{ModelSource, Scene, TransferFunction};
 use isovox_core::voxel::GridSpec;
@@ -20,6 +21,11 @@ pub fn load(input: &str, field: &FieldArgs) -> Result<(Model, Vec<String>)> {
 /// [`load`], keeping what the file states besides the model (its stated topology).
 pub fn load_full(input: &str, field: &FieldArgs) -> Result<Loaded> {
     if let Some(name) = input.strip_prefix("builtin:") {
+        if field.displacement.is_some() || field.displacement_scale.is_some() {
+            bail!(
+                "{input}: a built-in model carries no vector field; --displacement needs an IFEM HDF5 result"
+            );
+        }
         return Ok(Loaded {
             model: isovox_core::builtin::resolve(name)?,
             warnings: Vec::new(),
@@ -28,7 +34,9 @@ pub fn load_full(input: &str, field: &FieldArgs) -> Result<Loaded> {
     }
     let path = PathBuf::from(input);
     if path.extension().is_some_and(|e| e == "toml") {
-        return Ok(Scene::load(&path)?.load_model()?);
+        let mut scene = Scene::load(&path)?;
+        displace_scene(input, &mut scene, field)?;
+        return Ok(scene.load_model()?);
     }
     if path.extension().is_some_and(|e| e == "hdf5" || e == "h5") && field.field.is_none() {
         let fields = formats::ifem::list_fields(&path)?;
@@ -47,8 +55,56 @@ pub fn load_full(input: &str, field: &FieldArgs) -> Result<Loaded> {
             field_path: field.field_file.clone(),
             field_name: field.field.clone(),
             level: field.level,
+            displacement: displacement(field)?,
         },
     )?)
+}
+
+/// The displacement the flags ask for: `--displacement NAME[,NAME,NAME]` at
+/// `--displacement-scale S` (default 1), or none.
+pub fn displacement(field: &FieldArgs) -> Result<Option<Displacement>> {
+    let scale = field.displacement_scale.unwrap_or(1.0);
+    if !scale.is_finite() {
+        bail!("--displacement-scale: {scale} is not finite");
+    }
+    match &field.displacement {
+        Some(name) if name.is_empty() => bail!("--displacement: the field name is empty"),
+        Some(name) => Ok(Some(Displacement {
+            fields: DisplacementFields::Named(name.clone()),
+            scale,
+        })),
+        None if field.displacement_scale.is_some() => {
+            bail!(
+                "--displacement-scale needs --displacement NAME (the field that displaces the geometry)"
+            )
+        }
+        None => Ok(None),
+    }
+}
+
+/// A scene's displacement replaced by the flags': `--displacement` (with its scale), or
+/// `--displacement-scale` alone for the scene's own displacement.
+fn displace_scene(input: &str, scene: &mut Scene, field: &FieldArgs) -> Result<()> {
+    if field.displacement.is_none() && field.displacement_scale.is_none() {
+        return Ok(());
+    }
+    let ModelSource::File { displacement, .. } = &mut scene.model else {
+        bail!(
+            "{input}: the scene's model is a built-in, which carries no vector field for --displacement"
+        );
+    };
+    match (self::displacement(field), displacement.as_mut()) {
+        (Ok(Some(d)), _) => *displacement = Some(d),
+        (Err(_), Some(d)) if field.displacement.is_none() => {
+            d.scale = field.displacement_scale.unwrap_or(d.scale);
+            if !d.scale.is_finite() {
+                bail!("--displacement-scale: {} is not finite", d.scale);
+            }
+        }
+        (Err(e), _) => return Err(e),
+        (Ok(None), _) => {}
+    }
+    Ok(())
 }
 
 /// A scene for `input`: the embedded default scene, the scene file itself, or a model with a
@@ -56,12 +112,14 @@ pub fn load_full(input: &str, field: &FieldArgs) -> Result<Loaded> {
 /// ([`Scene::for_model`]).
 pub fn scene_for(input: &str, field: &FieldArgs) -> Result<(Scene, Model, Vec<String>)> {
     if input == DEFAULT_SCENE {
-        let scene = Scene::default_scene();
+        let mut scene = Scene::default_scene();
+        displace_scene(input, &mut scene, field)?;
         let loaded = scene.load_model()?;
         return Ok((scene, loaded.model, loaded.warnings));
     }
     if input.ends_with(".toml") {
-        let scene = Scene::load(input)?;
+        let mut scene = Scene::load(input)?;
+        displace_scene(input, &mut scene, field)?;
         let loaded = scene.load_model()?;
         return Ok((scene, loaded.model, loaded.warnings));
     }
@@ -82,6 +140,7 @@ fn model_source(input: &str, field: &FieldArgs) -> ModelSource {
             field_path: field.field_file.clone(),
             field_name: field.field.clone(),
             level: field.level,
+            displacement: displacement(field).ok().flatten(),
         },
     }
 }

@@ -38,11 +38,17 @@ enum Command {
     /// What accuracy costs in time: per case a reference, then every method at halving sampling
     /// distances with max/mean #S, dE and frame time; tables (Markdown, CSV), images and plots.
     /// The effect flags apply to the rows; the reference keeps its linear scalar and 40
-    /// supersampling steps at its fine step, and takes every sample.
+    /// supersampling steps at its fine step, and takes every sample. Isosurfaces and slices
+    /// are drawn by every method's rows and the reference alike; the grid methods draw them on
+    /// the grid's trilinear field where they sample the grid.
     Sweep(cmd::sweep::SweepArgs),
     /// Ray-cast a scene (or a model file, with a fitted camera and a default transfer function)
     /// on the GPU and write the image.
     Render(cmd::render::RenderArgs),
+    /// The frames of a video: one PNG per time level of an IFEM result (`--levels`) or per
+    /// step of an orbit of the camera (`--orbit N`), in one colour range, with `frames.txt`
+    /// and the `ffmpeg` line that joins them.
+    Animate(cmd::animate::AnimateArgs),
     /// Write a built-in model (also a parametrised one, e.g. `twisted_beam_8x8x32_blocks`) as
     /// GoTools `.g2` files: the geometry and, beside it, the field.
     Generate(cmd::generate::GenerateArgs),
@@ -56,6 +62,7 @@ fn main() -> std::process::ExitCode {
         Command::Diff(a) => cmd::diff::run(&a),
         Command::Sweep(a) => cmd::sweep::run(&a),
         Command::Render(a) => cmd::render::run(&a),
+        Command::Animate(a) => cmd::animate::run(&a),
         Command::Generate(a) => cmd::generate::run(&a),
     };
     match result {

@@ -1,7 +1,11 @@
-//! What commands write besides their colour image: progress bars, and the per-pixel statistics
-//! as grey images (hybrid ratio, samples per pixel).
+//! What commands write besides their colour image: progress bars, the per-pixel statistics
+//! as grey images (hybrid ratio, samples per pixel), and the colour legend burnt into a PNG.
 
+use isovox_core::Model;
+use isovox_core::scene::TransferFunction;
 use isovox_eval::RgbaImage;
+use isovox_eval::legend::{Legend, burn_legend, field_title};
+use std::path::Path;
 
 /// A progress bar over 0..=1000 (a fraction times 1000) labelled `what`.
 pub fn progress_bar(what: &str) -> indicatif::ProgressBar {
@@ -50,4 +54,30 @@ pub fn sample_counts(stats: &[[u32; 4]]) -> (u64, u64) {
     let spline: u64 = stats.iter().map(|s| s[1] as u64).sum();
     let grid: u64 = stats.iter().map(|s| s[2] as u64).sum();
     (spline, grid)
+}
+
+/// Writes `image` as PNG with the colour legend of `tf` over its domain burnt in, on a panel of
+/// the scene's `background`, titled with `model`'s field. Where the image is too small for a
+/// legend, says so and writes the image without one.
+pub fn write_png_with_legend(
+    image: &RgbaImage,
+    model: &Model,
+    tf: &TransferFunction,
+    background: [f32; 4],
+    path: &Path,
+) -> anyhow::Result<()> {
+    let title = field_title(model.field_name.as_deref(), model.has_field());
+    let legend = Legend::new(title, tf.domain(), |v| tf.eval(v));
+    let mut png = RgbaImage::from_data(image.width, image.height, image.data.clone())?.to_srgb8();
+    let [r, g, b, _] = background;
+    if burn_legend(&mut png, &legend, [r, g, b])?.is_none() {
+        eprintln!(
+            "warning: --legend: a {}x{} image is too small for the legend; {} has none",
+            image.width,
+            image.height,
+            path.display()
+        );
+    }
+    isovox_eval::write_png8(&png, path)?;
+    Ok(())
 }

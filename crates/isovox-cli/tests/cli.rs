@@ -242,6 +242,84 @@ fn sweep_quick_writes_tables_plots_and_images() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// `isovox sweep --isosurface` on case A at 32x24, 2 rows, with the direct method and two grid
+/// methods: every method has its rows, with finite dE against a reference that draws the
+/// isosurface too (it differs from the volume's reference), the direct rows meet the gates, and
+/// the table, CSV and summary name the isosurface; a run without it names none.
+#[test]
+fn sweep_with_an_isosurface_times_every_method() {
+    let out = std::env::temp_dir().join(format!("isovox-cli-{}-sweep-iso", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = out.to_str().unwrap();
+    let quick = ["sweep", "a", "--quick", "--size", "32x24", "-o", o];
+    let methods = ["direct", "voxelized", "thick_boundary_accurate"];
+    let (ok, stdout, err) = isovox(
+        &[
+            &quick[..],
+            &["--isosurface", "55", "--methods", &methods.join(",")],
+        ]
+        .concat(),
+    );
+    assert!(ok, "{err}");
+    let csv = std::fs::read_to_string(out.join("case_a_switchover.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 2 * methods.len(), "{csv}");
+    for m in methods {
+        assert_eq!(rows.iter().filter(|f| f[1] == m).count(), 2, "{m}: {csv}");
+    }
+    for f in &rows {
+        let (de_max, de_mean): (f64, f64) = (f[6].parse().unwrap(), f[7].parse().unwrap());
+        assert!(de_max.is_finite() && de_mean.is_finite(), "{csv}");
+        if f[1] == "direct" {
+            assert!(de_max < 5.0 && de_mean < 1.0, "{csv}");
+        }
+        assert_eq!((f[14], f[18]), ("0", "isosurface 55 (opaque)"), "{csv}");
+    }
+    let md = std::fs::read_to_string(out.join("case_a_switchover.md")).unwrap();
+    for part in [
+        "Surfaces: every frame and the reference draw isosurface 55 (opaque).",
+        "### direct, with isosurface 55 (opaque)",
+        "### voxelized, with isosurface 55 (opaque)",
+        "### thick_boundary_accurate, with isosurface 55 (opaque)",
+    ] {
+        assert!(
+            md.contains(part) && stdout.contains(part),
+            "lacks {part:?}:\n{md}"
+        );
+    }
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(summary.contains("draw isosurface 55 (opaque)"), "{summary}");
+    for m in methods {
+        assert!(summary.contains(&format!("| {m} |")), "{m}: {summary}");
+    }
+    let with_iso = out.join("with_isosurface.png");
+    std::fs::rename(out.join("case_a_switchover/reference.png"), &with_iso).unwrap();
+    let (ok, _, err) = isovox(&[&quick[..], &["--methods", "direct"]].concat());
+    assert!(ok, "{err}");
+    let csv = std::fs::read_to_string(out.join("case_a_switchover.csv")).unwrap();
+    assert!(csv.lines().skip(1).all(|l| l.ends_with(",none")), "{csv}");
+    let md = std::fs::read_to_string(out.join("case_a_switchover.md")).unwrap();
+    assert!(!md.contains("Surfaces:") && !md.contains(", with "), "{md}");
+    let volume = out.join("case_a_switchover/reference.png");
+    let diff = out.join("diff.png");
+    let (ok, text, err) = isovox(&[
+        "diff",
+        with_iso.to_str().unwrap(),
+        volume.to_str().unwrap(),
+        "-o",
+        diff.to_str().unwrap(),
+    ]);
+    assert!(
+        ok && text.contains(": fail"),
+        "the references agree: {text}{err}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn sweep_rejects_bad_arguments() {
     let o = std::env::temp_dir().join(format!("isovox-cli-{}-sweep-bad", std::process::id()));
@@ -257,6 +335,17 @@ fn sweep_rejects_bad_arguments() {
     assert!(!ok && err.contains("--frames"), "{err}");
     let (ok, _, err) = isovox(&["sweep", "missing.toml", "-o", o]);
     assert!(!ok && err.contains("missing.toml"), "{err}");
+    let (ok, _, err) = isovox(&["sweep", "a", "--transparent-volume", "-o", o]);
+    assert!(
+        !ok && err
+            .contains("--transparent-volume: case case_a_switchover draws no isosurface or slice"),
+        "{err}"
+    );
+    let (ok, _, err) = isovox(&["sweep", "a", "--isosurface", "55,1,0", "-o", o]);
+    assert!(
+        !ok && err.contains("'55,1,0' for '--isosurface <VALUE[,R,G,B,A]>'"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(o);
 }
 

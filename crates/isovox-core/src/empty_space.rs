@@ -164,7 +164,8 @@ impl FieldRanges {
 /// Whether a frame of `model` with `set` and `tf` skips at all: the settings ask for it with
 /// linear interpolation, `tf` is transparent over an interval of the field's values (else no
 /// bounds are built), the frame has no isosurface or slice (either can lie in a brick the volume
-/// leaves empty), and jumps pay at the step. The one decision of the CPU twin and the GPU.
+/// leaves empty), the model shows its own field (the bricks' bounds are its control values'; a
+/// derived field has none), and jumps pay at the step. The one decision of the CPU twin and the GPU.
 pub fn skipping_wanted(
     model: &Model,
     set: &crate::raycast::MarchSettings,
@@ -173,6 +174,7 @@ pub fn skipping_wanted(
     let (lo, hi) = model.field_range().unwrap_or((0.0, 1.0));
     set.empty_space_skipping
         && set.surfaces.is_empty()
+        && model.derived.is_none()
         && set.interpolation == crate::scene::ScalarInterpolation::Linear
         && transparent_within(tf, lo, hi)
         && jumps_pay(brick_size(model), set.step)

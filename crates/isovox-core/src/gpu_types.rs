@@ -162,6 +162,9 @@ pub struct PackedModel {
     pub elements: Vec<GpuElement>,
     /// World position of the GPU's coordinate origin.
     pub origin: DVec3,
+    /// The derived field the model shows (the WGSL override `DERIVED`:
+    /// [`crate::derived::DerivedField::kernel_id`], 0 for the field itself).
+    pub derived: u32,
 }
 
 impl PackedModel {
@@ -183,6 +186,7 @@ impl PackedModel {
             origin,
             geometry_order,
             field_order,
+            derived: model.derived.map_or(0, |d| d.field.kernel_id()),
             ..Default::default()
         };
         for b in &model.blocks {

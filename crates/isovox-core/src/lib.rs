@@ -13,6 +13,8 @@
 //! - [`voxel`]: the CPU twin of the voxelizer and the grid's boundary layer.
 //! - [`gpu_types`]: the plain-data types shared with WGSL.
 //! - [`bvh`]: a bounding-volume hierarchy over boxes (point location, ray queries).
+//! - [`deform`]: the deformed shape `phi + s u` of a displacement, exact on the spline, and its
+//!   folding check.
 //! - [`model`]: multi-block models (geometry + scalar field per block) and point location.
 //! - [`formats`]: GoTools `.g2` (read/write), G+Smo XML, IFEM HDF5 results.
 //! - [`scene`]: TOML scene files (model, camera, transfer function, method).
@@ -28,6 +30,8 @@
 pub mod bezier;
 pub mod builtin;
 pub mod bvh;
+pub mod deform;
+pub mod derived;
 pub mod empty_space;
 pub mod error;
 pub mod formats;

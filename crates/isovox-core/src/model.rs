@@ -6,6 +6,7 @@
 //! of det J or on face orientation.
 
 use crate::bvh::Bvh;
+use crate::derived::{Derived, DerivedField, derived_range};
 use crate::error::SplineError;
 use crate::inversion::{InversionOptions, InversionStatus, SeedGrid, invert_seeded};
 use crate::volume::{Aabb, SplineVolume};
@@ -104,6 +105,9 @@ pub struct Model {
     pub blocks: Vec<Block>,
     /// Name of the field (e.g. "von Mises stress"), if the model has one.
     pub field_name: Option<String>,
+    /// The field derived from the splines that the model shows instead of its own
+    /// ([`Model::with_derived`]), with its sampled range.
+    pub derived: Option<Derived>,
 }
 
 impl Model {
@@ -116,8 +120,12 @@ impl Model {
     pub fn size(&self) -> f64 {
         self.bbox().diagonal()
     }
-    /// Union of the block field ranges, or `None` if no block has a field.
+    /// The shown field's range: the derived field's, else the union of the block field ranges,
+    /// or `None` if no block has a field.
     pub fn field_range(&self) -> Option<(f64, f64)> {
+        if let Some(d) = &self.derived {
+            return Some(d.range);
+        }
         self.blocks
             .iter()
             .filter_map(|b| b.field_range)
@@ -125,6 +133,34 @@ impl Model {
     }
     pub fn has_field(&self) -> bool {
         self.blocks.iter().any(|b| b.field.is_some())
+    }
+
+    /// The model showing the derived field `d` (`None`: its own field again), with the range
+    /// sampled. A derived field of the field needs one on every block.
+    pub fn with_derived(mut self, d: Option<DerivedField>) -> Result<Model, SplineError> {
+        if let Some(f) = d.filter(|f| f.needs_field())
+            && let Some(b) = self.blocks.iter().find(|b| b.field.is_none())
+        {
+            return Err(SplineError::Other(format!(
+                "the derived field {} needs a field, and block '{}' has none",
+                f.name(),
+                b.name
+            )));
+        }
+        self.derived = None;
+        self.derived = d.map(|field| Derived {
+            field,
+            range: derived_range(&self, field),
+        });
+        Ok(self)
+    }
+
+    /// What the model shows: the derived field's label, else the field's name.
+    pub fn shown_name(&self) -> Option<String> {
+        match &self.derived {
+            Some(d) => Some(d.field.label(self.field_name.as_deref())),
+            None => self.field_name.clone(),
+        }
     }
     pub fn num_control_points(&self) -> usize {
         self.blocks.iter().map(|b| b.geometry.num_ctrl()).sum()
@@ -159,10 +195,12 @@ impl Model {
                 Block::new(b.name.clone(), geometry, b.field.clone())
             })
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(Model {
+        Model {
             blocks,
             field_name: self.field_name.clone(),
-        })
+            derived: None,
+        }
+        .with_derived(self.derived.map(|d| d.field))
     }
 }
 

@@ -219,10 +219,12 @@ pub fn split_model(model: &Model, k: usize) -> Result<Model, SplineError> {
     for b in &model.blocks {
         blocks.extend(split_block(b, k)?);
     }
-    Ok(Model {
+    Model {
         blocks,
         field_name: model.field_name.clone(),
-    })
+        derived: None,
+    }
+    .with_derived(model.derived.map(|d| d.field))
 }
 
 /// The number of blocks [`split_model`] makes of `model`.

@@ -24,6 +24,7 @@
 //! its coarse voxel's parameter, and falls back to the element centres.
 
 use crate::bvh::Bvh;
+use crate::derived::{derived_gradient, derived_value};
 use crate::inversion::{Inversion, InversionOptions, InversionStatus, invert, newton_step};
 use crate::model::Model;
 use crate::volume::Aabb;
@@ -195,10 +196,14 @@ pub struct CpuGrid {
     pub stats: VoxelStats,
 }
 
-/// The field value a block shows at `uvw`: its field, or (no field) the parameter w normalised to
-/// its domain, so a model without results still shows its parametrisation.
+/// The field value a block shows at `uvw`: the model's derived field, else its field, or (no
+/// field) the parameter w normalised to its domain, so a model without results still shows its
+/// parametrisation.
 pub fn shown_field(model: &Model, block: usize, uvw: [f64; 3]) -> f64 {
     let b = &model.blocks[block];
+    if let Some(d) = &model.derived {
+        return derived_value(b, d.field, uvw);
+    }
     match &b.field {
         Some(f) => f.eval_scalar(uvw),
         None => {
@@ -211,6 +216,9 @@ pub fn shown_field(model: &Model, block: usize, uvw: [f64; 3]) -> f64 {
 /// [`shown_field`] and its gradient in the parameters, `d rho / d(u, v, w)`.
 pub fn shown_field_gradient(model: &Model, block: usize, uvw: [f64; 3]) -> (f64, DVec3) {
     let b = &model.blocks[block];
+    if let Some(d) = &model.derived {
+        return derived_gradient(b, d.field, uvw);
+    }
     match &b.field {
         Some(f) => {
             let d = f.eval_d1(uvw);

@@ -35,6 +35,7 @@ fn cube_model() -> Model {
     Model {
         blocks: vec![box_block("cube", DVec3::ZERO, DVec3::ONE)],
         field_name: None,
+        derived: None,
     }
 }
 
@@ -175,6 +176,7 @@ fn two_boxes_sharing_a_face_meet_exactly() {
             box_block("b", DVec3::new(1.0, 0.0, 0.0), DVec3::new(2.0, 1.0, 1.0)),
         ],
         field_name: None,
+        derived: None,
     };
     let s = setup_model(model);
     let mut rng = Rng(9);
@@ -210,6 +212,7 @@ fn two_boxes_sharing_a_face_are_one_segment_through_the_union() {
             box_block("b", DVec3::new(1.0, 0.0, 0.0), DVec3::new(2.0, 1.0, 1.0)),
         ],
         field_name: None,
+        derived: None,
     };
     let set = PatchSet::new(&model, &PatchOptions::default());
     assert_eq!(set.topology.interfaces.len(), 1);
@@ -356,6 +359,7 @@ fn left_handed_block_matches_its_mirror() {
     let rh = setup_model(Model {
         blocks: vec![Block::new("mirror", m, None).unwrap()],
         field_name: None,
+        derived: None,
     });
     let mut rng = Rng(13);
     for _ in 0..300 {

@@ -1,6 +1,6 @@
 //! Scene files: every committed scene parses and validates, `to_toml` round-trips, defaults,
 //! model paths, the default and fitted scenes, methods, built-in and file models, clipping
-//! planes, shading, isosurfaces and slices, and scalar interpolation.
+//! planes, shading, isosurfaces and slices, scalar interpolation and the colour legend.
 #![allow(clippy::unwrap_used)]
 
 use glam::DVec3;
@@ -265,6 +265,7 @@ fn for_model_fits_the_camera_and_scales_the_step_to_the_model() {
         field_path: Some("part.field.g2".into()),
         field_name: None,
         level: Some(2),
+        displacement: None,
     };
     let s = Scene::for_model(source.clone(), &part);
     s.validate().expect("valid");
@@ -576,5 +577,41 @@ fn scalar_interpolation_parses_and_fails_by_key() {
         ),
         "render.interpolation",
         "unknown variant `cubic`, expected `linear` or `cubic_hermite`",
+    );
+}
+
+/// The colour legend (`render.legend`): off unless asked, round-tripped, written only when on
+/// (so that scene files and the sweep's reference keys stay as they were), and a value that is
+/// no boolean named by its key.
+#[test]
+fn the_legend_parses_round_trips_and_fails_by_key() {
+    let base = parse(BASE).unwrap();
+    assert!(!base.render.legend);
+    assert!(!base.to_toml().contains("legend"), "{}", base.to_toml());
+    assert!(!Scene::default_scene().to_toml().contains("legend"));
+    let text = variant(
+        "standard_length = 0.008\n",
+        "standard_length = 0.008\nlegend = true\n",
+    );
+    let s = parse(&text).expect("parses");
+    assert!(s.render.legend);
+    let written = s.to_toml();
+    assert_eq!(written.matches("legend = true").count(), 1, "{written}");
+    assert_eq!(parse(&written).expect("round trip"), s);
+    // Nothing else changes with it.
+    assert_eq!(
+        RenderSettings {
+            legend: false,
+            ..s.render.clone()
+        },
+        base.render
+    );
+    expect_error(
+        &variant(
+            "standard_length = 0.008\n",
+            "standard_length = 0.008\nlegend = \"yes\"\n",
+        ),
+        "render.legend",
+        "invalid type: string \"yes\", expected a boolean",
     );
 }

@@ -63,4 +63,10 @@ pub enum EvalError {
         /// What went wrong.
         message: String,
     },
+    /// The legend's text could not be drawn (its embedded font did not load).
+    #[error("legend text: {message}")]
+    Font {
+        /// What went wrong.
+        message: String,
+    },
 }

@@ -9,13 +9,16 @@
 //!   variance, the thesis' colour-coded dE map (table 3.1) and its gates
 //!   ([`MEAN_GATE`], [`MAX_GATE`]);
 //! - [`compare_to_reference`]: a reference-image check for tests with a bless switch;
-//! - [`sweep`] and [`plot`]: the accuracy/time sweep's tables, summary and plots.
+//! - [`sweep`] and [`plot`]: the accuracy/time sweep's tables, summary and plots;
+//! - [`legend`]: the colour legend (scalar bar) of a rendering: nice ticks, the transfer
+//!   function's colours along its range, and the legend burnt into a PNG.
 
 pub mod ciede2000;
 pub mod color;
 mod compare;
 mod delta;
 mod error;
+pub mod legend;
 pub mod plot;
 mod raster;
 pub mod sweep;

@@ -1,6 +1,7 @@
 //! The sweep's plots as PNG (plotters' bitmap back end, text in egui's embedded Ubuntu font so no
 //! system font is needed): max and mean dE against sampling distance per method (thesis figure
-//! 5.8) and dE against frame time (the accuracy/time frontier), with the gates drawn.
+//! 5.8) and dE against frame time (the accuracy/time frontier), with the gates drawn; a line
+//! under the title names the surfaces the frames drew, if any.
 
 use crate::delta::{MAX_GATE, MEAN_GATE};
 use crate::error::EvalError;
@@ -25,7 +26,9 @@ const PALETTE: [RGBColor; 10] = [
 /// The smallest dE a log axis shows (a dE of 0 is drawn there).
 const DE_FLOOR: f64 = 1e-3;
 
-fn register_font() {
+/// Registers egui's embedded Ubuntu font as plotters' `sans-serif` (once), so that plots and
+/// the legend need no system font.
+pub(crate) fn register_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         // Registration only fails on a malformed font; the embedded one is not.
@@ -88,9 +91,14 @@ fn plot_two_panels(case: &CaseSweep, path: &Path, x_axis: XAxis) -> Result<(), E
         XAxis::Step => format!("{}: dE against sampling distance", case.case),
         XAxis::FrameMs => format!("{}: dE against frame time ({})", case.case, case.adapter),
     };
-    let root = root
+    let mut root = root
         .titled(&title, ("sans-serif", 22))
         .map_err(|e| plot_error(path, e))?;
+    if let Some(d) = &case.surfaces {
+        root = root
+            .titled(&format!("with {d}"), ("sans-serif", 15))
+            .map_err(|e| plot_error(path, e))?;
+    }
     let panels = root.split_evenly((1, 2));
     let methods = case.methods();
     for (panel, (label, gate, is_max)) in panels

@@ -110,7 +110,7 @@ impl RgbaImage {
         let mut raw = Vec::with_capacity(self.data.len() * 4);
         for p in &self.data {
             for c in &p[..3] {
-                raw.push(quantize(linear_to_srgb(f64::from(clamp01(*c)))));
+                raw.push(encode_srgb8(*c));
             }
             raw.push(quantize(f64::from(clamp01(p[3]))));
         }
@@ -262,6 +262,11 @@ fn pixel_count(width: u32, height: u32) -> usize {
 /// Clamp to [0, 1] with NaN -> 0.
 fn clamp01(c: f32) -> f32 {
     if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) }
+}
+
+/// One linear channel as [`RgbaImage::to_srgb8`] encodes it (clamped, sRGB, rounded).
+pub(crate) fn encode_srgb8(c: f32) -> u8 {
+    quantize(linear_to_srgb(f64::from(clamp01(c))))
 }
 
 fn quantize(v: f64) -> u8 {

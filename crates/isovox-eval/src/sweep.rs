@@ -107,6 +107,10 @@ pub struct CaseSweep {
     pub frames: u32,
     /// Free-form lines on the set-up (grid, reference, voxelizer, times).
     pub setup: Vec<String>,
+    /// What the frames draw besides the volume (isosurfaces, slices), in words; `None` for the
+    /// volume alone. Every table, the CSV and the plots carry it, so a run with surfaces is
+    /// never read as a volume-only one.
+    pub surfaces: Option<String>,
     /// The rows, grouped by method in the order they were run.
     pub rows: Vec<SweepRow>,
 }
@@ -121,6 +125,13 @@ impl CaseSweep {
             }
         }
         out
+    }
+    /// `text` followed by ", with SURFACES" where the frames draw surfaces (headings, titles).
+    pub fn with_surfaces(&self, text: &str) -> String {
+        match &self.surfaces {
+            Some(d) => format!("{text}, with {d}"),
+            None => text.to_string(),
+        }
     }
     /// The rows of `method`, in sweep order.
     pub fn rows_of<'a, 'm>(&'a self, method: &'m str) -> impl Iterator<Item = &'a SweepRow> + 'm
@@ -158,6 +169,9 @@ impl CaseSweep {
                 ", wall time (the adapter has no timestamps)"
             }
         );
+        if let Some(d) = &self.surfaces {
+            let _ = writeln!(s, "Surfaces: every frame and the reference draw {d}.");
+        }
         for l in &self.setup {
             let _ = writeln!(s, "- {l}");
         }
@@ -167,7 +181,7 @@ impl CaseSweep {
             100.0 * OUTLIER_SHARE
         );
         for m in self.methods() {
-            let _ = writeln!(s, "### {m}\n");
+            let _ = writeln!(s, "### {}\n", self.with_surfaces(m));
             let _ = writeln!(
                 s,
                 "| step | max #S | mean #S | grid | max dE | mean dE | var dE | dE > 5 | frame ms | boundary ms | wall ms | FPS | gates |"
@@ -217,15 +231,16 @@ impl CaseSweep {
     }
 
     /// The rows as CSV (one header line; times in seconds; empty `gpu_s` and `boundary_s`
-    /// without timestamps).
+    /// without timestamps; `surfaces` is `none` for the volume alone).
     pub fn csv(&self) -> String {
         let mut s = String::from(
-            "case,method,step,max_samples,mean_samples,grid_share,de_max,de_mean,de_var,de_above_max,pixels,gpu_s,wall_s,capped,non_finite,passes,passes_with_outliers,boundary_s\n",
+            "case,method,step,max_samples,mean_samples,grid_share,de_max,de_mean,de_var,de_above_max,pixels,gpu_s,wall_s,capped,non_finite,passes,passes_with_outliers,boundary_s,surfaces\n",
         );
+        let surfaces = csv_field(self.surfaces.as_deref().unwrap_or("none"));
         for r in &self.rows {
             let _ = writeln!(
                 s,
-                "{},{},{},{},{:.4},{:.6},{:.6},{:.6},{:.6},{},{},{},{:.6},{},{},{},{},{}",
+                "{},{},{},{},{:.4},{:.6},{:.6},{:.6},{:.6},{},{},{},{:.6},{},{},{},{},{},{surfaces}",
                 self.case,
                 r.method,
                 r.step,
@@ -248,6 +263,15 @@ impl CaseSweep {
             );
         }
         s
+    }
+}
+
+/// A CSV field: quoted (inner quotes doubled) where it holds a comma or a quote.
+fn csv_field(text: &str) -> String {
+    if text.contains([',', '"', '\n']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_string()
     }
 }
 
@@ -331,6 +355,18 @@ pub fn boundary_bounds(cases: &[CaseSweep], gate: Gate) -> Vec<BoundaryBound> {
             })
         })
         .collect()
+}
+
+/// What the summary's cases drew besides the volume, one line each (empty for a volume-only
+/// run): the head of the summary, once above its tables.
+pub fn surfaces_markdown(cases: &[CaseSweep]) -> String {
+    let mut s = String::new();
+    for c in cases {
+        if let Some(d) = &c.surfaces {
+            let _ = writeln!(s, "- {}: every frame and the reference draw {d}", c.case);
+        }
+    }
+    s
 }
 
 /// The summary as a Markdown table under `gate`: methods as rows, cases as columns, each cell

@@ -3,6 +3,7 @@
 
 use isovox_eval::sweep::{
     CaseSweep, Gate, SweepRow, boundary_bounds, fmt_step, summary, summary_markdown,
+    surfaces_markdown,
 };
 
 fn row(method: &str, step: f64, de_max: f64, de_mean: f64, seconds: f64) -> SweepRow {
@@ -38,6 +39,7 @@ fn case() -> CaseSweep {
         size: [64, 48],
         frames: 3,
         setup: vec!["grid: none".into()],
+        surfaces: None,
         rows: vec![
             row("direct", 0.008, 9.0, 0.9, 0.2),
             row("direct", 0.004, 4.0, 0.5, 0.4),
@@ -119,8 +121,19 @@ fn markdown_and_csv_have_one_line_per_row() {
     assert_eq!(lines.len(), 1 + c.rows.len());
     let header = lines[0].split(',').count();
     assert!(lines.iter().all(|l| l.split(',').count() == header));
-    assert!(lines[2].ends_with(",true,true,0.040000"), "{}", lines[2]);
-    assert!(lines[1].ends_with(",false,true,0.020000"), "{}", lines[1]);
+    assert!(lines[0].ends_with(",boundary_s,surfaces"), "{}", lines[0]);
+    assert!(
+        lines[2].ends_with(",true,true,0.040000,none"),
+        "{}",
+        lines[2]
+    );
+    assert!(
+        lines[1].ends_with(",false,true,0.020000,none"),
+        "{}",
+        lines[1]
+    );
+    assert!(!md.contains("Surfaces:") && !md.contains(", with "), "{md}");
+    assert!(surfaces_markdown(std::slice::from_ref(&c)).is_empty());
     let sm = summary_markdown(std::slice::from_ref(&c), Gate::Strict);
     assert!(
         sm.contains("| hybrid_direct_thin | 100.0 @ 0.004 (4.0x) |"),
@@ -144,6 +157,55 @@ fn markdown_and_csv_have_one_line_per_row() {
     assert_eq!(fmt_step(0.128), "0.128");
     assert_eq!(fmt_step(0.0005), "0.0005");
     assert_eq!(fmt_step(1.0), "1.0");
+}
+
+/// A case with surfaces says so in its head line, every method's heading, every CSV row (quoted
+/// where the words hold a comma), the plots and the summary's head; every method keeps its rows
+/// and its summary cell.
+#[test]
+fn surfaces_are_named_everywhere() {
+    let mut c = case();
+    c.surfaces = Some("isosurface 55 (RGB 1 0 0, opacity 0.5); the volume transparent".into());
+    let md = c.markdown();
+    for part in [
+        "Surfaces: every frame and the reference draw isosurface 55 (RGB 1 0 0, opacity 0.5); the volume transparent.",
+        "### direct, with isosurface 55 (RGB 1 0 0, opacity 0.5); the volume transparent\n",
+        "### hybrid_direct_thin, with isosurface 55 (RGB 1 0 0, opacity 0.5); the volume transparent\n",
+    ] {
+        assert!(md.contains(part), "lacks {part:?}:\n{md}");
+    }
+    assert_eq!(md.matches("### ").count(), 2, "{md}");
+    let csv = c.csv();
+    assert_eq!(csv.lines().count(), 1 + c.rows.len());
+    assert!(
+        csv.lines()
+            .skip(1)
+            .all(|l| l
+                .ends_with(",\"isosurface 55 (RGB 1 0 0, opacity 0.5); the volume transparent\"")),
+        "{csv}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    isovox_eval::plot::plot_de_vs_step(&c, dir.path().join("step.png")).unwrap();
+    isovox_eval::plot::plot_de_vs_time(&c, dir.path().join("time.png")).unwrap();
+    c.surfaces = Some("a, b \"c\"".into());
+    assert!(
+        c.csv()
+            .lines()
+            .nth(1)
+            .unwrap()
+            .ends_with(",\"a, b \"\"c\"\"\"")
+    );
+    let head = surfaces_markdown(std::slice::from_ref(&c));
+    assert_eq!(
+        head, "- case_x: every frame and the reference draw a, b \"c\"\n",
+        "{head}"
+    );
+    let sm = summary_markdown(&[c], Gate::Strict);
+    assert!(sm.contains("| direct | 400.0 @ 0.004 (1.0x) |"), "{sm}");
+    assert!(
+        sm.contains("| hybrid_direct_thin | 100.0 @ 0.004 (4.0x) |"),
+        "{sm}"
+    );
 }
 
 #[test]

@@ -43,9 +43,6 @@ pub enum GpuError {
     Readback { what: String, message: String },
     #[error(transparent)]
     Shader(#[from] crate::shader::ShaderError),
-    /// A combination of settings the renderer does not draw (named in the message).
-    #[error("{0}")]
-    Unsupported(String),
 }
 
 /// The text of [`GpuError::Limit`], in the unit of the limit.

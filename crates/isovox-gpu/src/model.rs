@@ -138,7 +138,8 @@ impl GpuModel {
     /// Pipeline-overridable constants that specialise the spline kernels for this model
     /// (`shaders/spline.wgsl`): per direction the orders every geometry map
     /// (`GEOMETRY_ORDER_U/V/W`) and every field (`FIELD_ORDER_U/V/W`) is elevated to in the
-    /// packed Bezier form, the trip counts of the two evaluations' loops.
+    /// packed Bezier form, the trip counts of the two evaluations' loops; and the derived field
+    /// the model shows (`DERIVED`, `shaders/derived.wgsl`).
     pub fn constants(&self) -> Vec<(&'static str, f64)> {
         let [gu, gv, gw] = self.packed.geometry_order;
         let [fu, fv, fw] = self.packed.field_order;
@@ -149,6 +150,7 @@ impl GpuModel {
             ("FIELD_ORDER_U", fu as f64),
             ("FIELD_ORDER_V", fv as f64),
             ("FIELD_ORDER_W", fw as f64),
+            ("DERIVED", self.packed.derived as f64),
         ]
     }
 

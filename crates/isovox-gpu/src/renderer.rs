@@ -420,13 +420,6 @@ impl Renderer {
                 });
             }
         };
-        if !params.march.surfaces.is_empty() {
-            return Err(GpuError::Unsupported(format!(
-                "isosurfaces and slices are drawn by the direct method; the {} method samples a \
-                 voxel grid in this frame (render with --method direct)",
-                plan.method.name()
-            )));
-        }
         let criterion = Some(plan.criterion);
         let voxelizer = match self.voxelizer.take() {
             Some(v) => v,

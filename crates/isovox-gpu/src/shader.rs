@@ -9,6 +9,7 @@
 pub const MODULES: &[(&str, &str)] = &[
     ("model", include_str!("../../../shaders/model.wgsl")),
     ("spline", include_str!("../../../shaders/spline.wgsl")),
+    ("derived", include_str!("../../../shaders/derived.wgsl")),
     ("faces", include_str!("../../../shaders/faces.wgsl")),
     ("eval", include_str!("../../../shaders/eval.wgsl")),
     ("voxelize", include_str!("../../../shaders/voxelize.wgsl")),

@@ -10,6 +10,7 @@
 
 mod common;
 
+use isovox_core::derived::DerivedField;
 use isovox_core::voxel::{GridSpec, VoxelNewton, downsample, voxelize_cpu};
 use isovox_gpu::device::test_context;
 use isovox_gpu::voxelize::{VoxelizeOptions, Voxelizer};
@@ -17,6 +18,13 @@ use isovox_gpu::{GpuError, GpuModel};
 
 /// The boundary layer's GPU-vs-CPU gate, as a fraction of the field range.
 const LAYER_TOL: f64 = 1e-3;
+
+/// The same for a derived field, of the range or the value there, whichever is larger (a layer
+/// can leave the range): its layer extrapolates a central-difference gradient from the boundary
+/// point the f32 and f64 Newton runs find, and a gradient magnitude varies fast there (measured:
+/// 5e-3 at the part's inner corner; 2e-3 for the twisted bar's scaled Jacobian, whose range is
+/// narrow).
+const DERIVED_LAYER_TOL: f64 = 1e-2;
 
 fn idx(i: u32, j: u32, k: u32, r: [u32; 3]) -> usize {
     (i + r[0] * (j + r[1] * k)) as usize
@@ -65,10 +73,26 @@ fn gpu_grid_matches_cpu_voxelization() {
             .into_iter()
             .filter(|(n, _)| n.contains("cylinder.g2") || n.contains("3d_uneven")),
     );
+    // Derived fields: computed from the splines at each voxel on both sides (the boundary
+    // layer's gradient by central differences).
+    for (name, d) in [
+        ("twisted_bar", DerivedField::ScaledJacobian),
+        ("collapsed_cylinder", DerivedField::DetJacobian),
+        ("multi_block_part", DerivedField::GradientMagnitude),
+    ] {
+        let model = isovox_core::builtin::by_name(name).unwrap();
+        let model = model.with_derived(Some(d)).unwrap();
+        models.push((format!("{name}, {}", d.name()), model));
+    }
     for ((name, model), layer) in models.iter().flat_map(|m| [(m, false), (m, true)]) {
         let name = format!("{name}{}", if layer { " (boundary layer)" } else { "" });
         let gm = GpuModel::upload(&ctx, model).unwrap();
         let vox = Voxelizer::new(&ctx, &gm).unwrap();
+        let layer_tol = if model.derived.is_some() {
+            DERIVED_LAYER_TOL
+        } else {
+            LAYER_TOL
+        };
         let spec = GridSpec::for_model(model, [40, 36, 32]).with_boundary_layer(layer);
         let newton = VoxelNewton::default();
         let grid = vox
@@ -110,10 +134,16 @@ fn gpu_grid_matches_cpu_voxelization() {
                             "{name}: validity differs away from the boundary at ({i},{j},{k}): GPU {g:?} CPU {c:?}"
                         );
                     } else if cpu_valid[n] && inside.data[n][1] < 0.5 {
-                        let e = (g[0] as f64 - c[0] as f64).abs() / range;
+                        // (A derived field's layer can leave its range: measured against the
+                        // value there too.)
+                        let scale = match model.derived {
+                            Some(_) => range.max(c[0].abs() as f64),
+                            None => range,
+                        };
+                        let e = (g[0] as f64 - c[0] as f64).abs() / scale;
                         worst_layer = worst_layer.max(e);
                         assert!(
-                            e <= LAYER_TOL,
+                            e <= layer_tol,
                             "{name}: boundary layer at ({i},{j},{k}) GPU {} CPU {} ({e:e} of the range)",
                             g[0],
                             c[0]

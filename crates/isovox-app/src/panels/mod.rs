@@ -8,8 +8,10 @@
 use crate::app::IsovoxApp;
 
 pub mod camera;
+pub mod displacement;
 pub mod effects;
 pub mod grid;
+pub mod levels;
 pub mod messages;
 pub mod model;
 pub mod sampling;
@@ -34,6 +36,12 @@ impl IsovoxApp {
         effects::clip_planes_ui(ui, &mut self.doc);
         surfaces::isosurfaces_ui(ui, &mut self.doc);
         surfaces::slices_ui(ui, &mut self.doc);
+        ui.checkbox(&mut self.doc.settings.legend, "colour legend")
+            .on_hover_text(
+                "The transfer function's colours over its range, with ticks, the field's name \
+                 and the opacity, at the view's right edge (the scene's render.legend; \
+                 isovox render draws it into the PNG)",
+            );
         ui.horizontal(|ui| {
             labelled(
                 ui,

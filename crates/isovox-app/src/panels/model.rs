@@ -1,5 +1,6 @@
-//! The model section: what is open, a path to open (typed, dropped or picked), the IFEM field
-//! choice, recent files and the default scene.
+//! The model section: what is open (with an IFEM result's time levels, [`super::levels`], and
+//! its displacement, [`super::displacement`]), a path to open (typed, dropped or picked), the IFEM field choice, recent files and the default
+//! scene.
 
 use super::labelled;
 use crate::app::IsovoxApp;
@@ -21,6 +22,8 @@ impl IsovoxApp {
                 "none (parameter w)"
             })
         ));
+        self.levels_ui(ui);
+        self.displacement_ui(ui);
         ui.horizontal(|ui| {
             let edit = labelled(
                 ui,

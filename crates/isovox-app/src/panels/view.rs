@@ -1,7 +1,8 @@
 //! The central view: mouse and keys move the camera, the panel's size sets the render size,
-//! and the view's texture is painted over it.
+//! and the view's texture is painted over it, with the colour legend where it is on.
 
 use crate::app::IsovoxApp;
+use crate::state::ViewMode;
 use egui::{Color32, Rect, Sense};
 
 impl IsovoxApp {
@@ -117,10 +118,12 @@ impl IsovoxApp {
         moved
     }
 
-    /// The frame (or "rendering..." before the first) over the view's background.
+    /// The frame (or "rendering..." before the first) over the view's background, and the colour
+    /// legend over the frame where it is on.
     fn paint_view(&mut self, ui: &egui::Ui, rect: Rect) {
         let painter = ui.painter_at(rect);
         painter.rect_filled(rect, 0.0, Color32::from_gray(30));
+        self.view.legend = None;
         if let Some(tex) = self.view_texture() {
             painter.image(
                 tex.id(),
@@ -128,6 +131,7 @@ impl IsovoxApp {
                 Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
                 Color32::WHITE,
             );
+            self.paint_legend(&painter, rect);
         } else {
             painter.text(
                 rect.center(),
@@ -137,5 +141,20 @@ impl IsovoxApp {
                 Color32::LIGHT_GRAY,
             );
         }
+    }
+
+    /// The legend of the frame shown, in the colour view only (the other views' colours are no
+    /// transfer function's).
+    fn paint_legend(&mut self, painter: &egui::Painter, rect: Rect) {
+        if !self.doc.settings.legend || self.view.mode != ViewMode::Colour {
+            return;
+        }
+        let Some(shown) = &self.view.shown else {
+            return;
+        };
+        let request = &shown.request;
+        let legend = crate::legend::legend_of(request);
+        let [r, g, b, _] = request.background;
+        self.view.legend = crate::legend::paint(painter, rect, &legend, [r, g, b]);
     }
 }

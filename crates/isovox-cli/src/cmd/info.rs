@@ -1,7 +1,9 @@
 //! `isovox info`: what a model holds (blocks, degrees, control points, domains, bounding box,
 //! field range) and its multi-block topology found from the geometry (interfaces, boundary and
 //! degenerate faces, conforming components, non-conforming contacts), with, for a file that
-//! states its topology (G+Smo's `<MultiPatch>`), whether the two agree.
+//! states its topology (G+Smo's `<MultiPatch>`), whether the two agree. For an IFEM result,
+//! the vector fields that `--displacement` takes; with `--displacement`, the deformed shape's
+//! bounding box beside the undeformed one.
 
 use crate::args::FieldArgs;
 use crate::input;
@@ -24,10 +26,86 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         input::load_full(input, &args.field).with_context(|| format!("cannot load {input}"))?;
     input::warn(&loaded.warnings);
     let mut s = describe(input, &loaded.model);
+    describe_displacement(&mut s, input, &args.field, &loaded.model)?;
     describe_topology(&mut s, &loaded.model, loaded.stated_topology.as_ref());
     describe_index(&mut s, &loaded.model);
     print!("{s}");
     Ok(())
+}
+
+/// The vector fields of an IFEM result and, with `--displacement`, the deformed shape's
+/// bounding box, the undeformed one's and the largest displacement.
+fn describe_displacement(
+    s: &mut String,
+    input: &str,
+    field: &FieldArgs,
+    model: &Model,
+) -> Result<()> {
+    let path = std::path::Path::new(input);
+    let is_ifem = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("hdf5") || e.eq_ignore_ascii_case("h5"));
+    if is_ifem {
+        let vectors: Vec<String> = isovox_core::formats::ifem::list_fields(path)?
+            .iter()
+            .filter(|f| f.components == 3)
+            .map(|f| f.to_string())
+            .collect();
+        let _ = writeln!(
+            s,
+            "  vector fields (--displacement NAME, or three scalar fields X,Y,Z): {}",
+            if vectors.is_empty() {
+                "none".to_string()
+            } else {
+                vectors.join(", ")
+            }
+        );
+    }
+    let Some(d) = input::displacement(field)? else {
+        return Ok(());
+    };
+    let undeformed = FieldArgs {
+        displacement: None,
+        displacement_scale: None,
+        ..field.clone()
+    };
+    let before = if input.ends_with(".toml") {
+        let mut scene = isovox_core::scene::Scene::load(input)?;
+        if let isovox_core::scene::ModelSource::File { displacement, .. } = &mut scene.model {
+            *displacement = None;
+        }
+        scene.load_model()?.model.bbox()
+    } else {
+        input::load(input, &undeformed)?.0.bbox()
+    };
+    let largest = if is_ifem {
+        let (u, _) = isovox_core::formats::ifem::read_displacement(path, &d.fields, field.level)?;
+        let u: Vec<_> = u.into_iter().map(|p| p.1).collect();
+        format!(
+            ", largest |u| {:.6e}",
+            isovox_core::deform::max_magnitude(&u)
+        )
+    } else {
+        String::new()
+    };
+    let after = model.bbox();
+    let _ = writeln!(
+        s,
+        "  displaced by {} at scale {}: bounding box {} (undeformed {}){largest}",
+        d.fields,
+        d.scale,
+        box_text(&after),
+        box_text(&before)
+    );
+    Ok(())
+}
+
+/// `[x0, x1] x [y0, y1] x [z0, z1]`.
+fn box_text(b: &isovox_core::Aabb) -> String {
+    format!(
+        "[{:.6}, {:.6}] x [{:.6}, {:.6}] x [{:.6}, {:.6}]",
+        b.min.x, b.max.x, b.min.y, b.max.y, b.min.z, b.max.z
+    )
 }
 
 /// The spatial index lines: the hierarchies over the boundary faces' sub-patches (pass 1) and

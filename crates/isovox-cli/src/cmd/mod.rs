@@ -1,5 +1,6 @@
 //! One module per subcommand: its clap `Args` and its `run`.
 
+pub mod animate;
 pub mod diff;
 pub mod generate;
 pub mod info;

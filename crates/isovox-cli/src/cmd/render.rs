@@ -2,7 +2,7 @@
 //! default transfer function), on the GPU or with the CPU f64 reference.
 
 use crate::args::{
-    EffectArgs, FieldArgs, ImageArgs, parse_clip, parse_isosurface, parse_method, parse_slice,
+    EffectArgs, FieldArgs, ImageArgs, SurfaceArgs, append, parse_clip, parse_method,
 };
 use crate::input::{self, DEFAULT_SCENE};
 use crate::output::{self, grid_percent, hybrid_ratio_image, samples_image};
@@ -10,9 +10,7 @@ use anyhow::{Context, Result, bail};
 use isovox_core::Model;
 use isovox_core::intersect::IntersectOptions;
 use isovox_core::raycast::{MarchSettings, View, render_cpu};
-use isovox_core::scene::{
-    ClipPlane, Isosurface, MAX_CLIP_PLANES, MAX_ISOSURFACES, MAX_SLICES, Method, Scene, Slice,
-};
+use isovox_core::scene::{ClipPlane, MAX_CLIP_PLANES, Method, Scene};
 use isovox_gpu::raycast::Frame;
 use isovox_gpu::voxelize::VoxelSource;
 use isovox_gpu::{GpuContext, GridRequest, RenderParams, Rendered, Renderer, Stage};
@@ -41,26 +39,8 @@ pub struct RenderArgs {
     /// normal N points to; added to the scene's, repeatable (at most 6 in all).
     #[arg(long = "clip", value_parser = parse_clip, allow_hyphen_values = true)]
     pub clip: Vec<ClipPlane>,
-    /// An isosurface at the field value VALUE, in the transfer function's colour there and
-    /// opaque; with R,G,B,A (each in [0, 1]): in linear RGB R,G,B with opacity A. Added to the
-    /// scene's `[[render.isosurface]]`, repeatable (at most 8 in all).
-    #[arg(
-        long = "isosurface",
-        value_name = "VALUE[,R,G,B,A]",
-        value_parser = parse_isosurface,
-        allow_hyphen_values = true
-    )]
-    pub isosurfaces: Vec<Isosurface>,
-    /// A slice `OX,OY,OZ,NX,NY,NZ`: the plane through the origin O with normal N, drawn opaque
-    /// in the transfer function's colours where it cuts the model. Added to the scene's
-    /// `[[render.slice]]`, repeatable (at most 6 in all).
-    #[arg(
-        long = "slice",
-        value_name = "OX,OY,OZ,NX,NY,NZ",
-        value_parser = parse_slice,
-        allow_hyphen_values = true
-    )]
-    pub slices: Vec<Slice>,
+    #[command(flatten)]
+    pub surfaces: SurfaceArgs,
     /// Local illumination from the field's gradient (headlight; the scene's
     /// `[render.shading]` if it has one, else ambient 0.3, diffuse 0.7, specular 0.3,
     /// shininess 24).
@@ -77,6 +57,12 @@ pub struct RenderArgs {
     /// Also write linear float RGBA as OpenEXR.
     #[arg(long)]
     pub exr: Option<PathBuf>,
+    /// Burn a colour legend into the PNG (the EXR stays data): a vertical bar at the image's
+    /// right edge, the transfer function's colours from its low end (bottom) to its high end
+    /// (top), with the field's name, nice ticks and, in a thin strip on its left, the opacity
+    /// (the scene's `render.legend = true`).
+    #[arg(long)]
+    pub legend: bool,
     /// Render on the CPU with the f64 reference implementation instead of the GPU.
     #[arg(long)]
     pub cpu: bool,
@@ -99,6 +85,8 @@ const MIN_GPU_STEP: f64 = 1e-6;
 struct Job {
     model: Arc<Model>,
     params: RenderParams,
+    /// Burn the colour legend into the PNG.
+    legend: bool,
 }
 
 /// A rendered image with its per-pixel statistics and what the report says about it.
@@ -172,6 +160,7 @@ fn prepare(args: &RenderArgs) -> Result<Job> {
     };
     Ok(Job {
         model: Arc::new(model),
+        legend: scene.render.legend,
         params: RenderParams {
             view,
             method,
@@ -187,8 +176,8 @@ fn prepare(args: &RenderArgs) -> Result<Job> {
     })
 }
 
-/// The scene's render settings with the clipping, isosurface, slice, shading and effect flags
-/// applied.
+/// The scene's render settings with the clipping, isosurface, slice, shading, effect and
+/// legend flags applied.
 fn apply_flags(args: &RenderArgs, scene: &mut Scene) -> Result<()> {
     let r = &mut scene.render;
     append(
@@ -198,40 +187,13 @@ fn apply_flags(args: &RenderArgs, scene: &mut Scene) -> Result<()> {
         &args.clip,
         MAX_CLIP_PLANES,
     )?;
-    append(
-        "--isosurface",
-        "isosurfaces",
-        &mut r.isosurfaces,
-        &args.isosurfaces,
-        MAX_ISOSURFACES,
-    )?;
-    append("--slice", "slices", &mut r.slices, &args.slices, MAX_SLICES)?;
+    args.surfaces.apply(r)?;
+    r.legend |= args.legend;
     if args.shading && scene.render.shading.is_none() {
         scene.render.shading = Some(Default::default());
     }
     if let Err(e) = args.effects.apply(&mut scene.render) {
         bail!("{e}; drop --pre-integration or use --interpolation linear");
-    }
-    Ok(())
-}
-
-/// Appends the `flag`'s values to the scene's list; fails where they make more than `max`
-/// (the ray-caster's view parameters hold that many), saying how many came from where.
-fn append<T: Copy>(
-    flag: &str,
-    what: &str,
-    list: &mut Vec<T>,
-    given: &[T],
-    max: usize,
-) -> Result<()> {
-    let in_scene = list.len();
-    list.extend_from_slice(given);
-    if list.len() > max {
-        bail!(
-            "{flag}: {} {what} ({in_scene} in the scene, {} given); at most {max} are supported",
-            list.len(),
-            given.len()
-        );
     }
     Ok(())
 }
@@ -309,6 +271,7 @@ fn render_on_gpu(args: &RenderArgs, job: &Job) -> Result<RenderOutput> {
         first
     };
     notes.push_str(&criterion_note(&job.params, &last));
+    notes.push_str(&surfaces_note(&job.params, &last));
     let frame = &last.frame;
     notes.push_str(&frame_notes(frame, pre_integrated));
     if frame.truncated_pixels > 0 {
@@ -331,12 +294,12 @@ fn render_on_gpu(args: &RenderArgs, job: &Job) -> Result<RenderOutput> {
 
 /// The progress bars of a frame: voxelizing (where a grid is built), then ray-casting.
 #[derive(Default)]
-struct StageBars {
+pub(crate) struct StageBars {
     bar: Option<(Stage, indicatif::ProgressBar)>,
 }
 
 impl StageBars {
-    fn set(&mut self, stage: Stage, fraction: f32) {
+    pub(crate) fn set(&mut self, stage: Stage, fraction: f32) {
         if self.bar.as_ref().is_none_or(|(s, _)| *s != stage) {
             self.finish();
             let what = match stage {
@@ -350,7 +313,7 @@ impl StageBars {
         }
     }
 
-    fn finish(&mut self) {
+    pub(crate) fn finish(&mut self) {
         if let Some((_, bar)) = self.bar.take() {
             bar.finish_and_clear();
         }
@@ -402,6 +365,23 @@ fn criterion_note(params: &RenderParams, rendered: &Rendered) -> String {
             }
         ),
         _ => String::new(),
+    }
+}
+
+/// Where a frame with isosurfaces or slices sampled a grid: which field they show there.
+fn surfaces_note(params: &RenderParams, rendered: &Rendered) -> String {
+    if params.march.surfaces.is_empty() || rendered.grid.is_none() {
+        return String::new();
+    }
+    match rendered.method {
+        Method::Voxelized => {
+            "; isosurfaces and slices of the grid's trilinear field, not the spline's".to_string()
+        }
+        m => format!(
+            "; isosurfaces and slices on the spline where {} samples it, of the grid's trilinear \
+             field where it samples the grid",
+            m.name()
+        ),
     }
 }
 
@@ -470,7 +450,18 @@ fn write_and_report(args: &RenderArgs, job: &Job, r: &RenderOutput, seconds: f64
         data: r.rgba.clone(),
     };
     let non_finite = image.non_finite_count();
-    image.write_png(&args.output)?;
+    if job.legend {
+        let p = &job.params;
+        output::write_png_with_legend(
+            &image,
+            &job.model,
+            &p.transfer_function,
+            p.background,
+            &args.output,
+        )?;
+    } else {
+        image.write_png(&args.output)?;
+    }
     if let Some(e) = &args.exr {
         image.write_exr(e)?;
     }

@@ -5,14 +5,21 @@
 //! method rows of halving sampling distance with max/mean #S, dE against the reference and the
 //! median frame time (GPU timestamps where the adapter has them, and wall time). One voxel grid
 //! per model serves every grid method and every case on that model.
+//!
+//! `--isosurface` and `--slice` add surfaces to every case (the reference draws them too) and
+//! every method draws them: the direct method on the spline, the grid methods on the source
+//! they sample (the grid's trilinear field where they sample the grid, the spline where they
+//! sample it); the tables, CSV and plots name the surfaces.
 
-use crate::args::{EffectArgs, ImageArgs, Resolution, parse_method};
+use crate::args::{EffectArgs, ImageArgs, Resolution, SurfaceArgs, parse_method};
 use crate::input;
 use crate::output::{hybrid_ratio_image, progress_bar, sample_counts};
 use anyhow::{Context, Result, bail};
 use isovox_core::intersect::IntersectOptions;
 use isovox_core::raycast::{MarchSettings, REFERENCE_SUPERSAMPLING, View, render_cpu};
-use isovox_core::scene::{Method, ModelSource, Scene, TransferFunction};
+use isovox_core::scene::{
+    Method, ModelSource, RenderSettings, Scene, TfDomain, TransferFunction, TransferFunctionSpec,
+};
 use isovox_eval::image::RgbaImage as Srgb8Image;
 use isovox_eval::sweep::{CaseSweep, SweepRow, fmt_step};
 use isovox_eval::{RgbaImage, delta_e_image};
@@ -61,6 +68,15 @@ pub struct SweepArgs {
     /// and 40 sub-steps at its fine step, and takes every sample).
     #[command(flatten)]
     pub effects: EffectArgs,
+    /// Isosurfaces and slices added to every case's scene (and its reference). Every method
+    /// draws them; the grid methods on the grid's trilinear field where they sample the grid.
+    #[command(flatten)]
+    pub surfaces: SurfaceArgs,
+    /// Every case's transfer function fully transparent (as the benches'
+    /// `*_isosurface_alone`): the frames draw the surfaces alone, which times an isosurface
+    /// without the volume. Needs a surface in every case.
+    #[arg(long)]
+    pub transparent_volume: bool,
     /// A smoke run for CI: 64x48, 2 rows (2x and 1x the scene's step), 1 frame, a 48-voxel grid
     /// (size, rows and grid unless given).
     #[arg(long)]
@@ -74,11 +90,12 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     })
 }
 
-/// A case to run: its name for files, one line on it, the scene.
+/// A case to run: its name for files, one line on it, the scene and the methods of its rows.
 struct Case {
     stem: String,
     title: String,
     scene: Scene,
+    methods: Vec<Method>,
 }
 
 fn resolve_case(name: &str) -> Result<Case> {
@@ -87,6 +104,7 @@ fn resolve_case(name: &str) -> Result<Case> {
             stem: stem.to_string(),
             title: title.to_string(),
             scene,
+            methods: Vec::new(),
         });
     }
     if name.ends_with(".toml") {
@@ -98,6 +116,7 @@ fn resolve_case(name: &str) -> Result<Case> {
             stem,
             title: format!("the scene {name}"),
             scene,
+            methods: Vec::new(),
         });
     }
     bail!("unknown case '{name}': use a, b, c, d, a case's file stem, or a scene file (.toml)")
@@ -120,7 +139,9 @@ struct RowPlan {
     smallest: f64,
 }
 
-pub fn run(args: &SweepArgs) -> Result<()> {
+/// The cases with the flags applied (effects, surfaces, a transparent volume) and their
+/// methods planned: every check of the arguments, before any GPU work.
+fn prepare_cases(args: &SweepArgs) -> Result<Vec<Case>> {
     let names: Vec<String> = if args.cases.is_empty() {
         isovox_core::scene::CASES
             .iter()
@@ -137,9 +158,43 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         if let Err(e) = args.effects.apply(&mut c.scene.render) {
             bail!("{}: {e}", c.stem);
         }
+        args.surfaces
+            .apply(&mut c.scene.render)
+            .with_context(|| format!("case {}", c.stem))?;
+        if args.transparent_volume {
+            if !has_surfaces(&c.scene.render) {
+                bail!(
+                    "--transparent-volume: case {} draws no isosurface or slice, so its frames would be the background alone (add --isosurface or --slice)",
+                    c.stem
+                );
+            }
+            c.scene.transfer_function = transparent();
+        }
     }
-    let out = &args.out;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let methods = plan_methods(args)?;
+    for c in &mut cases {
+        c.methods = methods.clone();
+    }
+    Ok(cases)
+}
+
+/// Whether the frames of these settings draw isosurfaces or slices.
+fn has_surfaces(r: &RenderSettings) -> bool {
+    !r.isosurfaces.is_empty() || !r.slices.is_empty()
+}
+
+/// The benches' transparent transfer function (`*_isosurface_alone`): grey, zero opacity.
+fn transparent() -> TransferFunctionSpec {
+    TransferFunctionSpec::Points {
+        points: vec![[0.0, 0.5, 0.5, 0.5, 0.0], [1.0, 0.5, 0.5, 0.5, 0.0]],
+        domain: TfDomain::Normalized,
+        range: None,
+    }
+}
+
+/// The methods of every case's rows: `--methods` or all but the reference; fails where
+/// `--methods` names the reference.
+fn plan_methods(args: &SweepArgs) -> Result<Vec<Method>> {
     let methods: Vec<Method> = args.methods.clone().unwrap_or_else(|| {
         Method::ALL
             .into_iter()
@@ -149,13 +204,52 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     if methods.contains(&Method::Reference) {
         bail!("--methods: the reference is what every row is compared against, not a row");
     }
+    Ok(methods)
+}
+
+/// The settings' isosurfaces and slices in words (`None` without either), and whether the
+/// volume is transparent around them.
+fn describe_surfaces(r: &RenderSettings, tf: &TransferFunction) -> Option<String> {
+    let triple = |v: [f64; 3]| format!("{} {} {}", v[0], v[1], v[2]);
+    let mut parts: Vec<String> = r
+        .isosurfaces
+        .iter()
+        .map(|i| match i.color {
+            Some([cr, cg, cb]) => format!(
+                "isosurface {} (RGB {cr} {cg} {cb}, opacity {})",
+                i.value, i.opacity
+            ),
+            None if i.opacity == 1.0 => format!("isosurface {} (opaque)", i.value),
+            None => format!("isosurface {} (opacity {})", i.value, i.opacity),
+        })
+        .collect();
+    parts.extend(r.slices.iter().map(|s| {
+        format!(
+            "slice through ({}) normal ({})",
+            triple(s.origin),
+            triple(s.normal)
+        )
+    }));
+    if parts.is_empty() {
+        return None;
+    }
+    if tf.is_transparent() {
+        parts.push("the volume transparent".into());
+    }
+    Some(parts.join("; "))
+}
+
+pub fn run(args: &SweepArgs) -> Result<()> {
+    let cases = prepare_cases(args)?;
+    let out = &args.out;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let ctx = GpuContext::headless()?;
     let adapter = ctx.describe();
     println!("adapter: {adapter}");
     let mut state: Option<ModelState> = None;
     let mut results = Vec::new();
     for case in &cases {
-        let r = sweep_case(args, &ctx, &adapter, case, &methods, &mut state)
+        let r = sweep_case(args, &ctx, &adapter, case, &mut state)
             .with_context(|| format!("case {}", case.stem))?;
         std::fs::write(out.join(format!("{}.md", case.stem)), r.markdown())?;
         std::fs::write(out.join(format!("{}.csv", case.stem)), r.csv())?;
@@ -164,9 +258,13 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         println!("{}", r.markdown());
         results.push(r);
     }
-    use isovox_eval::sweep::{Gate, summary_markdown};
+    use isovox_eval::sweep::{Gate, summary_markdown, surfaces_markdown};
     let summary = format!(
-        "### Strict gates\n\n{}\n### Gates with outlier pixels\n\n{}",
+        "{}### Strict gates\n\n{}\n### Gates with outlier pixels\n\n{}",
+        match surfaces_markdown(&results) {
+            head if head.is_empty() => head,
+            head => format!("{head}\n"),
+        },
         summary_markdown(&results, Gate::Strict),
         summary_markdown(&results, Gate::WithOutliers)
     );
@@ -181,10 +279,10 @@ fn sweep_case(
     ctx: &GpuContext,
     adapter: &str,
     case: &Case,
-    methods: &[Method],
     state: &mut Option<ModelState>,
 ) -> Result<CaseSweep> {
     let scene = &case.scene;
+    let methods = &case.methods;
     let st = model_state(args, ctx, scene, state)?;
     let model = st.model.clone();
     let tf = input::transfer_function(&case.stem, scene, &model)?;
@@ -260,6 +358,7 @@ fn sweep_case(
         size: [w, h],
         frames: plan.frames,
         setup,
+        surfaces: describe_surfaces(&scene.render, &tf),
         rows: rows_out,
     })
 }
@@ -557,4 +656,85 @@ fn same_grid(a: &GridInfo, b: &GridInfo) -> bool {
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     if v.is_empty() { 0.0 } else { v[v.len() / 2] }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        sweep: SweepArgs,
+    }
+
+    fn parse(extra: &[&str]) -> Result<SweepArgs, clap::Error> {
+        let argv = ["isovox-sweep", "-o", "out"]
+            .into_iter()
+            .chain(extra.iter().copied());
+        Cli::try_parse_from(argv).map(|c| c.sweep)
+    }
+
+    /// A bad `--isosurface` or `--slice` is a usage error that names the flag and says what it
+    /// takes, as `render`'s.
+    #[test]
+    fn a_bad_surface_is_a_usage_error_naming_the_flag() {
+        let e = parse(&["a", "--isosurface", "1,2"]).err().unwrap();
+        assert_eq!(e.kind(), clap::error::ErrorKind::ValueValidation);
+        let text = e.to_string();
+        for part in [
+            "'1,2' for '--isosurface <VALUE[,R,G,B,A]>'",
+            "'1,2' is not VALUE or VALUE,R,G,B,A",
+        ] {
+            assert!(text.contains(part), "lacks {part:?}: {text}");
+        }
+        let text = parse(&["--isosurface", "55,1,0,0,2"])
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            text.contains("'55,1,0,0,2': A 2 is outside [0, 1]"),
+            "{text}"
+        );
+        let text = parse(&["--isosurface", "high"]).err().unwrap().to_string();
+        assert!(text.contains("'high' is not a finite number"), "{text}");
+        let text = parse(&["--slice", "0,0,0,0,0,0"])
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(text.contains("the normal is zero"), "{text}");
+        let ok = parse(&["--isosurface", "-0.5", "--slice", "0,0,-1,0,0,1"]).unwrap();
+        assert_eq!(ok.surfaces.isosurfaces.len(), 1);
+        assert_eq!(ok.surfaces.slices[0].origin, [0.0, 0.0, -1.0]);
+    }
+
+    /// Surfaces leave every case's methods as asked (all but the reference by default); a
+    /// transparent volume needs a surface, and makes every case's transfer function the
+    /// benches' transparent one.
+    #[test]
+    fn surfaces_keep_the_methods_and_a_transparent_volume_needs_one() {
+        let cases = prepare_cases(&parse(&["a", "--isosurface", "55"]).unwrap()).unwrap();
+        assert_eq!(cases[0].methods.len(), Method::ALL.len() - 1);
+        let asked = parse(&[
+            "a",
+            "--slice",
+            "0,0,0,0,0,1",
+            "--methods",
+            "direct,voxelized",
+        ]);
+        let cases = prepare_cases(&asked.unwrap()).unwrap();
+        assert_eq!(cases[0].methods, [Method::Direct, Method::Voxelized]);
+        let e = prepare_cases(&parse(&["a", "--transparent-volume"]).unwrap())
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("--transparent-volume: case case_a_switchover"),
+            "{e}"
+        );
+        let alone = parse(&["a", "--transparent-volume", "--isosurface", "55"]).unwrap();
+        let cases = prepare_cases(&alone).unwrap();
+        assert_eq!(cases[0].scene.transfer_function, transparent());
+    }
 }

@@ -39,6 +39,7 @@ pub fn twisted_bar() -> Model {
     Model {
         blocks: vec![block("twisted_bar".into(), geometry, field)],
         field_name: Some("torsion stress".into()),
+        derived: None,
     }
 }
 
@@ -165,6 +166,7 @@ pub fn multi_block_part() -> Model {
     Model {
         blocks,
         field_name: Some("von Mises stress".into()),
+        derived: None,
     }
 }
 
@@ -255,6 +257,7 @@ pub fn collapsed_cylinder() -> Model {
     Model {
         blocks: vec![block("collapsed_cylinder".into(), geometry, field)],
         field_name: Some("temperature".into()),
+        derived: None,
     }
 }
 
@@ -299,6 +302,7 @@ pub fn thin_shell() -> Model {
     Model {
         blocks: vec![block("thin_shell".into(), geometry, field)],
         field_name: Some("bending stress".into()),
+        derived: None,
     }
 }
 
@@ -331,6 +335,7 @@ pub fn c0_block() -> Model {
     Model {
         blocks: vec![block("c0_block".into(), geometry, field)],
         field_name: Some("potential".into()),
+        derived: None,
     }
 }
 
@@ -393,6 +398,7 @@ pub fn rational_annulus() -> Model {
     Model {
         blocks: vec![block("rational_annulus".into(), geometry, field)],
         field_name: Some("hoop stress".into()),
+        derived: None,
     }
 }
 
@@ -435,5 +441,6 @@ pub fn left_handed_block() -> Model {
     Model {
         blocks: vec![block("left_handed_block".into(), geometry, field)],
         field_name: Some("scalar".into()),
+        derived: None,
     }
 }

@@ -183,5 +183,6 @@ pub fn twisted_beam(n: [usize; 3]) -> Model {
     Model {
         blocks: vec![block("twisted_beam".into(), geometry, field)],
         field_name: Some("torsion stress".into()),
+        derived: None,
     }
 }

@@ -5,12 +5,19 @@
 //! `f64` dataset with the field's coefficients on that basis, `n_ctrl * components` values
 //! interleaved point-major (`[ux0, uy0, uz0, ux1, ...]`). Field names may contain commas
 //! (`u_x,y`). A basis is usually stored at level 0 only; a field at a later level uses the basis
-//! of the latest level at or before its own.
+//! of the latest level at or before its own. The levels are a time series: [`field_levels`]
+//! lists those holding a field, and asking for a level the file lacks is an error listing the
+//! levels it has.
 //!
 //! The geometry of a patch is its basis' own volume; the field is a dim-1 volume on the same
 //! knots (and weights, for a NURBS basis).
+//!
+//! A displacement ([`read_ifem_displaced`]) is a vector field with 3 components (`u`), or three
+//! scalar fields, each a volume on its own basis; the geometry of the shown field's basis is
+//! displaced by it exactly ([`crate::deform`]), at the shown field's level.
 
-use crate::error::{LoadError, Location};
+use crate::deform::{self, Displacement, DisplacementFields};
+use crate::error::{LoadError, Location, SplineError};
 use crate::formats::g2::read_g2;
 use crate::model::{Block, Model};
 use crate::volume::SplineVolume;
@@ -293,6 +300,58 @@ impl<'p> Ifem<'p> {
     }
 }
 
+/// One patch's values of a field, read and checked against its basis.
+struct PatchValues {
+    number: usize,
+    /// The patch's volume of the field's basis.
+    basis: SplineVolume,
+    dataset: String,
+    /// `components` values per control point, point-major.
+    values: Vec<f64>,
+}
+
+impl Ifem<'_> {
+    /// Every patch's values of `field`, each count checked (a multiple of the basis size names
+    /// its dataset before anything is said about components).
+    fn patch_values(&mut self, field: &IfemField) -> Result<Vec<PatchValues>, LoadError> {
+        let (level, basis, name, comps) =
+            (field.level, &field.basis, &field.name, field.components);
+        let (bl, patches) = self.basis(level, basis)?;
+        let patches = patches.to_vec();
+        let mut data = Vec::with_capacity(patches.len());
+        for (num, geom) in patches {
+            let ds_path = format!("/{level}/{basis}/fields/{name}/{num}");
+            let basis_path = format!("/{bl}/{basis}/basis/{num}");
+            self.check_size(&ds_path, 8)?;
+            let ds = self.h5(&ds_path, self.file.dataset(&ds_path))?;
+            let values = self.h5(&ds_path, ds.read_f64())?;
+            let n = geom.num_ctrl();
+            if comps == 0 || values.len() != n * comps {
+                let message = if values.len() % n.max(1) != 0 || values.is_empty() {
+                    format!(
+                        "the dataset has {} values, which is not a positive multiple of the {n} control points of the basis {basis_path}",
+                        values.len()
+                    )
+                } else {
+                    format!(
+                        "the dataset has {} values, but the basis {basis_path} has {n} control points x {comps} component(s) = {}",
+                        values.len(),
+                        n * comps
+                    )
+                };
+                return Err(err(self.path, &ds_path, message));
+            }
+            data.push(PatchValues {
+                number: num,
+                basis: geom,
+                dataset: ds_path,
+                values,
+            });
+        }
+        Ok(data)
+    }
+}
+
 /// Deflate's largest compression ratio: a dataset holds at most this many bytes per file byte.
 const MAX_COMPRESSION: u64 = 1032;
 
@@ -337,6 +396,37 @@ pub fn list_fields(path: &Path) -> Result<Vec<IfemField>, LoadError> {
     guarded(path, || Ifem::open(path)?.fields())
 }
 
+/// The time levels that hold field `field`, ascending: the series `isovox animate` and the
+/// app's time slider step through. No level holding it is an error listing the file's fields.
+pub fn field_levels(path: &Path, field: &str) -> Result<Vec<usize>, LoadError> {
+    let fields = list_fields(path)?;
+    let mut levels: Vec<usize> = fields
+        .iter()
+        .filter(|f| f.name == field)
+        .map(|f| f.level)
+        .collect();
+    levels.sort_unstable();
+    levels.dedup();
+    if levels.is_empty() {
+        let message = format!(
+            "field '{field}' not found; available fields: {}",
+            field_list(&fields)
+        );
+        return Err(err(path, field, message));
+    }
+    Ok(levels)
+}
+
+/// "the file has levels 0, 1" (or "level 0", or "no levels"), for errors about a level.
+fn levels_phrase(levels: &[usize]) -> String {
+    let list: Vec<String> = levels.iter().map(usize::to_string).collect();
+    match levels.len() {
+        0 => "the file has no levels".to_string(),
+        1 => format!("the file has level {}", list[0]),
+        _ => format!("the file has levels {}", list.join(", ")),
+    }
+}
+
 /// Reads field `field` of an IFEM HDF5 result as a model: one block per patch, geometry the
 /// basis' own volume, field a dim-1 volume on the same basis. `level` defaults to the first
 /// level holding the field; `component` to 0 for a multi-component field. See
@@ -357,7 +447,25 @@ pub fn read_ifem_with_warnings(
     level: Option<usize>,
     component: Option<usize>,
 ) -> Result<(Model, Vec<String>), LoadError> {
-    guarded(path, || read_ifem_unguarded(path, field, level, component))
+    guarded(path, || {
+        read_ifem_unguarded(path, field, level, component, None)
+    })
+}
+
+/// [`read_ifem_with_warnings`] (component 0 of a multi-component field) with the geometry
+/// displaced: `phi + s u` exactly ([`deform::displace_model`]) for the vector field (or three
+/// scalar fields) `displacement.fields` at the shown field's level, on whatever basis it lives.
+/// Errors name the file, the displacement and the block: a missing field (listing those there
+/// are), a wrong component count, a basis that cannot be brought to the geometry's, a fold.
+pub fn read_ifem_displaced(
+    path: &Path,
+    field: &str,
+    level: Option<usize>,
+    displacement: &Displacement,
+) -> Result<(Model, Vec<String>), LoadError> {
+    guarded(path, || {
+        read_ifem_unguarded(path, field, level, None, Some(displacement))
+    })
 }
 
 fn read_ifem_unguarded(
@@ -365,71 +473,25 @@ fn read_ifem_unguarded(
     field: &str,
     level: Option<usize>,
     component: Option<usize>,
+    displacement: Option<&Displacement>,
 ) -> Result<(Model, Vec<String>), LoadError> {
     let mut h = Ifem::open(path)?;
+    if let Some(l) = level {
+        let levels = h.levels()?;
+        if !levels.contains(&l) {
+            let message = format!(
+                "field '{field}' not found at level {l}: level {l} does not exist; {}",
+                levels_phrase(&levels)
+            );
+            return Err(err(path, &format!("/{l}"), message));
+        }
+    }
     let all = h.fields()?;
     let mut warnings = Vec::new();
-    let mut matches: Vec<&IfemField> = all
-        .iter()
-        .filter(|f| f.name == field && level.is_none_or(|l| f.level == l))
-        .collect();
-    if matches.is_empty() {
-        let names: Vec<String> = all.iter().map(|f| f.to_string()).collect();
-        let at = match level {
-            Some(l) => format!(" at level {l}"),
-            None => String::new(),
-        };
-        let available = if names.is_empty() {
-            "none".to_string()
-        } else {
-            names.join(", ")
-        };
-        return Err(err(
-            path,
-            field,
-            format!("field '{field}' not found{at}; available fields: {available}"),
-        ));
-    }
-    let chosen = matches.remove(0);
-    if !matches.is_empty() {
-        let others: Vec<String> = matches.iter().map(|f| f.to_string()).collect();
-        warnings.push(format!(
-            "{}: field '{field}' exists more than once; using {chosen} (others: {}); pass a level to choose",
-            path.display(),
-            others.join(", ")
-        ));
-    }
+    let chosen = find_field(path, &all, field, level, &mut warnings)?;
     let comps = chosen.components;
     let (level, basis) = (chosen.level, chosen.basis.clone());
-    let (bl, patches) = h.basis(level, &basis)?;
-    let patches = patches.to_vec();
-    // Read and check every patch first: a count that is no multiple of the basis size names
-    // its dataset before anything else is said about components.
-    let mut data = Vec::with_capacity(patches.len());
-    for (num, geom) in &patches {
-        let ds_path = format!("/{level}/{basis}/fields/{field}/{num}");
-        let basis_path = format!("/{bl}/{basis}/basis/{num}");
-        h.check_size(&ds_path, 8)?;
-        let ds = h.h5(&ds_path, h.file.dataset(&ds_path))?;
-        let values = h.h5(&ds_path, ds.read_f64())?;
-        let n = geom.num_ctrl();
-        if comps == 0 || values.len() != n * comps {
-            let message = if values.len() % n.max(1) != 0 || values.is_empty() {
-                format!(
-                    "the dataset has {} values, which is not a positive multiple of the {n} control points of the basis {basis_path}",
-                    values.len()
-                )
-            } else {
-                format!(
-                    "the dataset has {} values, but the basis {basis_path} has {n} control points x {comps} component(s) = {}",
-                    values.len(),
-                    n * comps
-                )
-            };
-            return Err(err(path, &ds_path, message));
-        }
-        data.push((ds_path, values));
-    }
+    let data = h.patch_values(&chosen)?;
     let comp = match component {
         Some(c) if c < comps => c,
         Some(c) => {
@@ -449,45 +511,298 @@ fn read_ifem_unguarded(
             0
         }
     };
-    let mut blocks = Vec::with_capacity(patches.len());
-    for ((num, geom), (ds_path, values)) in patches.into_iter().zip(data) {
-        let coefs: Vec<f64> = values
+    let mut blocks = Vec::with_capacity(data.len());
+    let mut numbers = Vec::with_capacity(data.len());
+    for p in data {
+        let coefs: Vec<f64> = p
+            .values
             .iter()
             .skip(comp)
             .step_by(comps.max(1))
             .copied()
             .collect();
-        let spline_err = |source| LoadError::Spline {
-            path: path.to_path_buf(),
-            location: Box::new(Location {
-                object: Some(num.saturating_sub(1)),
-                line: None,
-                token: Some(ds_path.clone()),
-            }),
-            error: source,
-        };
+        let spline_err = spline_error(path, p.number, &p.dataset);
         let fieldvol = SplineVolume::new(
-            geom.knots().clone(),
+            p.basis.knots().clone(),
             1,
             coefs,
-            geom.weights().map(<[f64]>::to_vec),
+            p.basis.weights().map(<[f64]>::to_vec),
         )
         .map_err(spline_err)?;
-        let block = Block::new(format!("patch {num}"), geom, Some(fieldvol)).map_err(spline_err)?;
+        let block = Block::new(format!("patch {}", p.number), p.basis, Some(fieldvol))
+            .map_err(spline_error(path, p.number, &p.dataset))?;
         blocks.push(block);
+        numbers.push(p.number);
     }
     let field_name = if comps > 1 {
         format!("{field}[{comp}]")
     } else {
         field.to_string()
     };
-    Ok((
-        Model {
-            blocks,
-            field_name: Some(field_name),
-        },
-        warnings,
+    let model = Model {
+        blocks,
+        field_name: Some(field_name),
+        derived: None,
+    };
+    let Some(d) = displacement else {
+        return Ok((model, warnings));
+    };
+    let u = displacement_volumes(&mut h, &all, &d.fields, Some(level), &mut warnings)?;
+    let mut by_block = Vec::with_capacity(numbers.len());
+    for num in &numbers {
+        match u.iter().find(|(n, _)| n == num) {
+            Some((_, v)) => by_block.push(v.clone()),
+            None => {
+                return Err(err(
+                    path,
+                    &d.fields.to_string(),
+                    format!(
+                        "the displacement {} has no values on patch {num} of the field '{field}' (it has patches {:?})",
+                        d.fields,
+                        u.iter().map(|p| p.0).collect::<Vec<_>>()
+                    ),
+                ));
+            }
+        }
+    }
+    let model = deform::displace_model(&model, &by_block, &d.fields.to_string(), d.scale)
+        .map_err(|e| LoadError::parse(path, Location::default(), e.to_string()))?;
+    Ok((model, warnings))
+}
+
+/// A [`LoadError::Spline`] naming patch `num` and its dataset.
+fn spline_error(path: &Path, num: usize, dataset: &str) -> impl Fn(SplineError) -> LoadError {
+    let (path, dataset) = (path.to_path_buf(), dataset.to_string());
+    move |source| LoadError::Spline {
+        path: path.clone(),
+        location: Box::new(Location {
+            object: Some(num.saturating_sub(1)),
+            line: None,
+            token: Some(dataset.clone()),
+        }),
+        error: source,
+    }
+}
+
+/// The field named `field` (at `level` if given): the first such, with a warning where there
+/// are more; an error listing the file's fields where there is none.
+fn find_field(
+    path: &Path,
+    all: &[IfemField],
+    field: &str,
+    level: Option<usize>,
+    warnings: &mut Vec<String>,
+) -> Result<IfemField, LoadError> {
+    let mut matches: Vec<&IfemField> = all
+        .iter()
+        .filter(|f| f.name == field && level.is_none_or(|l| f.level == l))
+        .collect();
+    if matches.is_empty() {
+        let at = match level {
+            Some(l) => format!(" at level {l}"),
+            None => String::new(),
+        };
+        return Err(err(
+            path,
+            field,
+            format!(
+                "field '{field}' not found{at}; available fields: {}",
+                field_list(all)
+            ),
+        ));
+    }
+    let chosen = matches.remove(0);
+    if !matches.is_empty() {
+        let others: Vec<String> = matches.iter().map(|f| f.to_string()).collect();
+        warnings.push(format!(
+            "{}: field '{field}' exists more than once; using {chosen} (others: {}); pass a level to choose",
+            path.display(),
+            others.join(", ")
+        ));
+    }
+    Ok(chosen.clone())
+}
+
+/// The fields as a message lists them (`none` for none).
+fn field_list(all: &[IfemField]) -> String {
+    if all.is_empty() {
+        "none".to_string()
+    } else {
+        all.iter()
+            .map(|f| f.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+/// What [`displacement_volumes`] resolved a displacement's names to.
+enum Resolved {
+    Vector(String),
+    Components([String; 3]),
+}
+
+/// The names of a displacement resolved against the file's fields at `level`: a field of that
+/// name, else three field names joined by commas (names may hold commas themselves).
+fn resolve(
+    path: &Path,
+    all: &[IfemField],
+    fields: &DisplacementFields,
+    level: Option<usize>,
+) -> Result<Resolved, LoadError> {
+    let name = match fields {
+        DisplacementFields::Components(c) => return Ok(Resolved::Components(c.clone())),
+        DisplacementFields::Named(n) => n,
+    };
+    let exists = |n: &str| {
+        all.iter()
+            .any(|f| f.name == n && level.is_none_or(|l| f.level == l))
+    };
+    if exists(name) {
+        return Ok(Resolved::Vector(name.clone()));
+    }
+    let commas: Vec<usize> = name.match_indices(',').map(|(i, _)| i).collect();
+    for (a, &i) in commas.iter().enumerate() {
+        for &j in &commas[a + 1..] {
+            let parts = [&name[..i], &name[i + 1..j], &name[j + 1..]];
+            if parts.iter().all(|p| exists(p)) {
+                return Ok(Resolved::Components(parts.map(str::to_string)));
+            }
+        }
+    }
+    let vectors: Vec<String> = all
+        .iter()
+        .filter(|f| f.components == 3)
+        .map(|f| f.to_string())
+        .collect();
+    Err(err(
+        path,
+        name,
+        format!(
+            "the displacement field '{name}' is not in the file (a displacement is one vector field with 3 components, or three scalar fields X,Y,Z); vector fields: {}; all fields: {}",
+            if vectors.is_empty() {
+                "none".to_string()
+            } else {
+                vectors.join(", ")
+            },
+            field_list(all)
+        ),
     ))
+}
+
+/// Per patch (number, dim-3 volume on its basis) of the displacement `fields` at `level`.
+fn displacement_volumes(
+    h: &mut Ifem<'_>,
+    all: &[IfemField],
+    fields: &DisplacementFields,
+    level: Option<usize>,
+    warnings: &mut Vec<String>,
+) -> Result<PatchVolumes, LoadError> {
+    let path = h.path;
+    let components = match resolve(path, all, fields, level)? {
+        Resolved::Vector(name) => {
+            let f = find_field(path, all, &name, level, warnings)?;
+            if f.components != 3 {
+                return Err(err(
+                    path,
+                    &name,
+                    format!(
+                        "the displacement field {f} has {} component(s), not 3: name a vector field, or three scalar fields as X,Y,Z",
+                        f.components
+                    ),
+                ));
+            }
+            return h
+                .patch_values(&f)?
+                .into_iter()
+                .map(|p| {
+                    let v = SplineVolume::new(
+                        p.basis.knots().clone(),
+                        3,
+                        p.values,
+                        p.basis.weights().map(<[f64]>::to_vec),
+                    )
+                    .map_err(spline_error(path, p.number, &p.dataset))?;
+                    Ok((p.number, v))
+                })
+                .collect();
+        }
+        Resolved::Components(names) => names,
+    };
+    // Three scalars, each on its own basis: per patch, the vector on their common one.
+    let mut per_component = Vec::with_capacity(3);
+    for name in &components {
+        let f = find_field(path, all, name, level, warnings)?;
+        if f.components != 1 {
+            return Err(err(
+                path,
+                name,
+                format!(
+                    "the displacement component {f} has {} components; each of the three must be a scalar field",
+                    f.components
+                ),
+            ));
+        }
+        let mut vols = Vec::new();
+        for p in h.patch_values(&f)? {
+            let v = SplineVolume::new(
+                p.basis.knots().clone(),
+                1,
+                p.values,
+                p.basis.weights().map(<[f64]>::to_vec),
+            )
+            .map_err(spline_error(path, p.number, &p.dataset))?;
+            vols.push((p.number, v));
+        }
+        per_component.push(vols);
+    }
+    let mut out = Vec::new();
+    for (num, x) in &per_component[0] {
+        let find = |c: usize| {
+            per_component[c]
+                .iter()
+                .find(|(n, _)| n == num)
+                .map(|p| &p.1)
+                .ok_or_else(|| {
+                    err(
+                        path,
+                        &components[c],
+                        format!(
+                            "the displacement component '{}' has no values on patch {num}, which '{}' has",
+                            components[c], components[0]
+                        ),
+                    )
+                })
+        };
+        let v = deform::vector_from_components([x, find(1)?, find(2)?]).map_err(|e| {
+            err(
+                path,
+                &components.join(","),
+                format!("patch {num}: the displacement components: {e}"),
+            )
+        })?;
+        out.push((*num, v));
+    }
+    Ok(out)
+}
+
+/// Volumes per patch: (patch number, volume).
+pub type PatchVolumes = Vec<(usize, SplineVolume)>;
+
+/// Per patch of a displacement (number, dim-3 volume on its own basis), as [`read_ifem`] with
+/// a displacement reads it: for a slider's range, or to inspect it. `level` defaults to the
+/// first level holding each field.
+pub fn read_displacement(
+    path: &Path,
+    fields: &DisplacementFields,
+    level: Option<usize>,
+) -> Result<(PatchVolumes, Vec<String>), LoadError> {
+    guarded(path, || {
+        let mut h = Ifem::open(path)?;
+        let all = h.fields()?;
+        let mut warnings = Vec::new();
+        let u = displacement_volumes(&mut h, &all, fields, level, &mut warnings)?;
+        Ok((u, warnings))
+    })
 }
 
 #[cfg(test)]

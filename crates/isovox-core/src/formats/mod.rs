@@ -7,7 +7,8 @@
 //! - `.xml` (G+Smo): dim-3 geometries are the blocks; dim-1 geometries in the same file are paired
 //!   with them in order when there are as many, or the field comes from `field_path`.
 //! - `.hdf5` / `.h5` (IFEM): [`LoadOptions::field_name`] selects the field (required when the
-//!   file has more than one), [`LoadOptions::level`] the time level.
+//!   file has more than one), [`LoadOptions::level`] the time level, and
+//!   [`LoadOptions::displacement`] a vector field that displaces the geometry.
 
 // `LoadError` is large (path, location and a `SplineError` inline); the readers return it on
 // every path, which clippy flags. Boxing belongs in `error.rs`.
@@ -17,6 +18,7 @@ pub mod gismo;
 pub mod ifem;
 pub mod vti;
 
+use crate::deform::Displacement;
 use crate::error::{LoadError, Location};
 use crate::model::{Block, Model};
 use crate::volume::SplineVolume;
@@ -33,6 +35,9 @@ pub struct LoadOptions {
     pub field_name: Option<String>,
     /// The IFEM time level (default: the first level holding the field).
     pub level: Option<usize>,
+    /// Displace the geometry by a vector field of the file (IFEM HDF5 results):
+    /// `phi + s u`, exactly ([`crate::deform`]).
+    pub displacement: Option<Displacement>,
 }
 
 /// A loaded model and what the readers warned about.
@@ -118,13 +123,31 @@ pub fn load_model(path: &Path, opts: &LoadOptions) -> Result<Loaded, LoadError> 
                 }
             }
         };
-        let (model, w) = ifem::read_ifem_with_warnings(path, &name, opts.level, None)?;
+        let (model, w) = match &opts.displacement {
+            Some(d) => ifem::read_ifem_displaced(path, &name, opts.level, d)?,
+            None => ifem::read_ifem_with_warnings(path, &name, opts.level, None)?,
+        };
         warnings.extend(w);
         return Ok(Loaded {
             model,
             warnings,
             stated_topology: None,
         });
+    }
+    if let Some(d) = &opts.displacement {
+        return Err(LoadError::parse(
+            path,
+            Location::default(),
+            format!(
+                "the displacement {} needs a vector field, which only IFEM HDF5 results (.hdf5) carry; this {} file has none",
+                d.fields,
+                if kind == FileKind::G2 {
+                    "GoTools .g2"
+                } else {
+                    "G+Smo .xml"
+                }
+            ),
+        ));
     }
     if opts.level.is_some() {
         warnings.push(format!(
@@ -259,7 +282,11 @@ pub fn load_model(path: &Path, opts: &LoadOptions) -> Result<Loaded, LoadError> 
         field_name = None;
     }
     Ok(Loaded {
-        model: Model { blocks, field_name },
+        model: Model {
+            blocks,
+            field_name,
+            derived: None,
+        },
         warnings,
         stated_topology,
     })

@@ -23,8 +23,12 @@
 use super::clip::clip_span;
 use super::composite::Accum;
 use super::grid_sample::GridLevels;
-use super::march::{CUT_NEWTON_ITERS, RayStats, render_pixel};
-use super::shading::{light_of, world_gradient};
+use super::march::{
+    CUT_NEWTON_ITERS, Compositor, RayStats, composite_isosurfaces, composite_slice, field_sample,
+    probe_at, render_pixel,
+};
+use super::shading::light_of;
+use super::surfaces::{Probe, slice_ahead, volume_point};
 use super::{CpuImage, MarchSettings, View};
 use crate::empty_space::EmptyBricks;
 use crate::intersect::{
@@ -35,8 +39,7 @@ use crate::inversion::{InversionOptions, InversionStatus, invert, refine};
 use crate::model::Model;
 use crate::preintegration::PreIntegrated;
 use crate::scene::{Method, ScalarInterpolation, TransferFunction};
-use crate::voxel::{shown_field, shown_field_gradient};
-use glam::{DMat3, DVec3};
+use glam::DVec3;
 
 /// Newton iterations of a spline sample right after grid samples (thick, thesis 5.2.1): its
 /// seed is the last spline sample's parameter, possibly far behind.
@@ -61,15 +64,6 @@ struct RayAcc {
     stats: RayStats,
 }
 
-/// A sample's value for the compositing.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Sample {
-    x: DVec3,
-    s: f64,
-    light: [f64; 2],
-    slope: f64,
-}
-
 /// The hybrids: the direct method until the criterion holds, then a grid method.
 fn is_hybrid(m: Method) -> bool {
     matches!(
@@ -86,24 +80,24 @@ fn falls_back_to_spline(m: Method) -> bool {
     )
 }
 
-/// A spline sample of the grid march at ideal point `g` of `block`: Newton from `seed` with
-/// `iters` iterations (0: the point of the known parameter, an in or out point), stopping at
-/// Newton's tolerance or the pixel frustum `frustum` (0: off). An in or out point (`boundary`,
-/// not a cut face) is its hit `g`; where Newton stopped at the frustum, elsewhere than at an out
-/// point, the next seed is one Newton step ahead and (not at an in point) the field is read one
-/// unchecked step closer to `g`, whose point the sample then is. Returns the sample and the next
-/// seed.
+/// A spline sample of the grid march at ideal point `g` of `block`, `t` along the segment:
+/// Newton from `seed` with `iters` iterations (0: the point of the known parameter, an in or out
+/// point), stopping at Newton's tolerance or the pixel frustum `frustum` (0: off). An in or out
+/// point (`boundary`, not a cut face) is its hit `g`; where Newton stopped at the frustum,
+/// elsewhere than at an out point, the next seed is one Newton step ahead and (not at an in
+/// point) the field is read one unchecked step closer to `g`, whose point the sample then is.
+/// Returns the sample and the next seed.
 #[allow(clippy::too_many_arguments)]
 fn spline_sample(
     f: &GridFrame,
     block: usize,
-    g: DVec3,
+    (g, t): (DVec3, f64),
     dir: DVec3,
     seed: [f64; 3],
     iters: u32,
     frustum: f64,
     at: (bool, bool, bool),
-) -> (Sample, [f64; 3]) {
+) -> (Probe, [f64; 3]) {
     let (boundary, spline_out, cut_face) = at;
     let vol = &f.model.blocks[block].geometry;
     let opts = InversionOptions {
@@ -124,40 +118,32 @@ fn spline_sample(
         }
         p = next_seed;
     }
-    let (s, light, slope) = field_with_gradient(f, block, field_p, inv.jac, dir);
-    (Sample { x, s, light, slope }, p)
+    let fs = field_sample(f.model, block, field_p, Some(inv.jac), dir, f.set);
+    let sample = Probe {
+        t,
+        x,
+        s: fs.s,
+        grad: fs.grad,
+        slope: fs.slope,
+        light: fs.light,
+        param: field_p,
+        block,
+        level: 0,
+    };
+    (sample, p)
 }
 
-/// The shown field at parameter `p` of `block`, with its lighting and slope along `dir` where
-/// shading or Hermite interpolation needs the gradient (through the Jacobian `jac`).
-fn field_with_gradient(
-    f: &GridFrame,
-    block: usize,
-    p: [f64; 3],
-    jac: DMat3,
-    dir: DVec3,
-) -> (f64, [f64; 2], f64) {
-    let hermite = f.set.interpolation == ScalarInterpolation::CubicHermite;
-    if f.set.shading.is_none() && !hermite {
-        return (shown_field(f.model, block, p), [1.0, 0.0], 0.0);
-    }
-    let (s, gu) = shown_field_gradient(f.model, block, p);
-    let grad = world_gradient(jac, gu);
-    let light = f
-        .set
-        .shading
-        .map_or([1.0, 0.0], |sh| light_of(&sh, grad, dir));
-    (s, light, grad.dot(dir))
-}
-
-/// A grid sample at `g` from level `use_level - 1` (the hierarchy: a finer level where that one
-/// has no data): the sample and the level it came from, `None` without data.
+/// A grid sample at `g`, `t` along the segment, from level `use_level - 1` (the hierarchy: a
+/// finer level where that one has no data), `None` without data. Its gradient where shading,
+/// Hermite interpolation or isosurfaces need it; `block` and `param`: the ray's last spline
+/// sample's.
 fn grid_sample_at(
     f: &GridFrame,
-    g: DVec3,
+    (g, t): (DVec3, f64),
     dir: DVec3,
     mut use_level: u32,
-) -> Option<(Sample, u32)> {
+    (block, param): (usize, [f64; 3]),
+) -> Option<Probe> {
     let mut gs = f.grid.grid_sample(g, use_level - 1);
     if f.method == Method::LodHierarchy {
         while gs.is_none() && use_level > 1 {
@@ -167,23 +153,29 @@ fn grid_sample_at(
     }
     let s = gs?;
     let hermite = f.set.interpolation == ScalarInterpolation::CubicHermite;
-    let (mut light, mut slope) = ([1.0, 0.0], 0.0);
-    if f.set.shading.is_some() || hermite {
-        let grad = f.grid.grid_gradient(g, s, use_level - 1);
+    let (mut light, mut slope, mut grad) = ([1.0, 0.0], 0.0, DVec3::ZERO);
+    if f.set.shading.is_some() || hermite || f.set.surfaces.iso_count > 0 {
+        grad = f.grid.grid_gradient(g, s, use_level - 1);
         if let Some(sh) = f.set.shading {
             light = light_of(&sh, grad, dir);
         }
         slope = grad.dot(dir);
     }
-    Some((
-        Sample {
-            x: g,
-            s,
-            light,
-            slope,
-        },
-        use_level,
-    ))
+    // As a spline sample's: no slope rather than a non-finite one.
+    if !slope.is_finite() {
+        slope = 0.0;
+    }
+    Some(Probe {
+        t,
+        x: g,
+        s,
+        grad,
+        slope,
+        light,
+        param,
+        block,
+        level: use_level,
+    })
 }
 
 /// The level the sample at `g` uses (0: the spline; `l >= 1`: grid mip `l - 1`), updating the
@@ -204,14 +196,156 @@ fn choose_level(f: &GridFrame, g: DVec3, first: bool, level: &mut u32) -> u32 {
     }
 }
 
+/// What the march of one ray keeps from sample to sample besides the compositing.
+struct GridRay {
+    /// The level in use (hybrids and the hierarchy; 0: the spline).
+    level: u32,
+    /// The next spline sample's seed, and the block of the segment being marched.
+    p: [f64; 3],
+    block: usize,
+    /// The segment's out parameter; whether it starts and ends on a clipping plane.
+    uvw_out: [f64; 3],
+    cut_in: bool,
+    cut_out: bool,
+    /// The last sample was a grid one (thick: the next spline sample starts far behind).
+    after_grid: bool,
+}
+
+/// Where a sample lies: `g`, `t` along the segment; the segment's first or last sample; on a
+/// slice.
+#[derive(Clone, Copy)]
+struct SampleAt {
+    g: DVec3,
+    t: f64,
+    first: bool,
+    last: bool,
+    on_slice: bool,
+}
+
+/// The sample at `at` from the source the method picks there (the spline, a grid level, the
+/// spline where a thick method's grid has no data), `None` where the grid has no data and the
+/// method skips it. Updates the ray's level, seed and statistics.
+fn take_sample(
+    f: &GridFrame,
+    ray: &mut GridRay,
+    at: SampleAt,
+    dir: DVec3,
+    stats: &mut RayStats,
+) -> Option<Probe> {
+    let (set, view) = (f.set, f.view);
+    let voxelized = f.method == Method::Voxelized;
+    let use_level = choose_level(f, at.g, at.first, &mut ray.level);
+    // The in and out points are the spline's for every method but the voxelized ones (once on
+    // the grid).
+    let grid_out = f.method == Method::HybridDirectVoxelized && use_level > 0;
+    let spline_out = at.last && !voxelized && !ray.cut_out && !grid_out;
+    let boundary = at.first || spline_out;
+    let mut fallback = false;
+    if voxelized || !(boundary || use_level == 0) {
+        match grid_sample_at(f, (at.g, at.t), dir, use_level, (ray.block, ray.p)) {
+            Some(sample) => {
+                stats.grid_samples += 1;
+                stats.max_level = stats.max_level.max(sample.level);
+                ray.after_grid = true;
+                return Some(sample);
+            }
+            None if falls_back_to_spline(f.method) => fallback = true,
+            // Thin and voxelized: skipped; the distance joins the next valid interval.
+            None => return None,
+        }
+    }
+    let mut iters = set.newton_iters;
+    let mut frustum = if set.frustum_stop {
+        view.pixel_radius(at.g)
+    } else {
+        0.0
+    };
+    if fallback && ray.after_grid {
+        iters = AFTER_GRID_NEWTON_ITERS;
+        frustum = 0.0;
+    }
+    let cut_face = at.first && ray.cut_in;
+    if cut_face || at.on_slice {
+        // A cut face, or a slice: the field exactly there.
+        iters = CUT_NEWTON_ITERS;
+        frustum = 0.0;
+    } else if boundary {
+        iters = 0;
+    }
+    let seed = if spline_out { ray.uvw_out } else { ray.p };
+    let (sample, next) = spline_sample(
+        f,
+        ray.block,
+        (at.g, at.t),
+        dir,
+        seed,
+        iters,
+        frustum,
+        (boundary, spline_out, cut_face),
+    );
+    ray.p = next;
+    stats.spline_samples += 1;
+    ray.after_grid = false;
+    Some(sample)
+}
+
+/// A probe of the interval from `a` to `c` at `t` (`g_in`: the segment's start): from the
+/// source `c` sampled, the spline as the direct method's probes, or the grid level; where the
+/// grid has no data there, the interval's linear interpolation.
+fn grid_probe(
+    f: &GridFrame,
+    (g_in, dir): (DVec3, DVec3),
+    t: f64,
+    (a, c): (&Probe, &Probe),
+    stats: &mut RayStats,
+) -> Probe {
+    stats.samples += 1;
+    if c.level == 0 {
+        stats.spline_samples += 1;
+        return probe_at(f.model, None, g_in, dir, t, c, f.set);
+    }
+    match grid_sample_at(f, (g_in + t * dir, t), dir, c.level, (c.block, c.param)) {
+        Some(sample) => {
+            stats.grid_samples += 1;
+            stats.max_level = stats.max_level.max(sample.level);
+            sample
+        }
+        None => volume_point(a, c, t),
+    }
+}
+
+/// The first slice in the ray's interval from its previous sample (`a_t` along the segment
+/// from `l_in`; `after`: a slice passed without data) to `l1`, as in the direct method.
+fn grid_slice_ahead(
+    f: &GridFrame,
+    dir: DVec3,
+    (l_in, a_t): (f64, f64),
+    after: Option<f64>,
+    l1: f64,
+) -> Option<(f64, usize)> {
+    let (l0, closed) = match after {
+        Some(l) if l >= l_in + a_t => (l, false),
+        _ => (l_in + a_t, a_t == 0.0),
+    };
+    let set = f.set;
+    slice_ahead(
+        &set.surfaces,
+        f.view.eye,
+        dir,
+        (l0, l1),
+        closed,
+        set.newton_tol,
+    )
+}
+
 /// Marches one ray of a grid method through its segments (`segs`, by depth; the voxelized
-/// method ignores them and marches the grid box) and composites it. Twin of `march_pixels`.
+/// method ignores them and marches the grid box) and composites it, with its isosurfaces and
+/// slices found on the samples the method takes. Twin of `march_pixels`.
 fn march_ray(f: &GridFrame, dir: DVec3, segs: &[Segment], out: &mut RayAcc) {
     let (set, view) = (f.set, f.view);
     let eye = view.eye;
     let voxelized = f.method == Method::Voxelized;
-    let hermite = set.interpolation == ScalarInterpolation::CubicHermite;
-    let shading = set.shading.is_some();
+    let surfaces = &set.surfaces;
     let clip = set.clip.interval(eye, dir);
     let grid_box = clip_span_pair(f.grid.ray_grid_box(eye, dir), clip);
     let n_segs = if voxelized {
@@ -224,20 +358,27 @@ fn march_ray(f: &GridFrame, dir: DVec3, segs: &[Segment], out: &mut RayAcc) {
     } else {
         0.0
     };
+    let comp = Compositor::new(f.model, f.tf, set, f.pre, delta);
     let radius = |x: DVec3| view.pixel_radius(x);
     let frustum_at: Option<&dyn Fn(DVec3) -> f64> = set.frustum_stop.then_some(&radius);
     let (acc, stats) = (&mut out.acc, &mut out.stats);
-    let mut level = matches!(
-        f.method,
-        Method::Voxelized | Method::ThinBoundaryAccurate | Method::ThickBoundaryAccurate
-    ) as u32;
+    let mut ray = GridRay {
+        level: matches!(
+            f.method,
+            Method::Voxelized | Method::ThinBoundaryAccurate | Method::ThickBoundaryAccurate
+        ) as u32,
+        p: [0.0; 3],
+        block: 0,
+        uvw_out: [0.0; 3],
+        cut_in: false,
+        cut_out: false,
+        after_grid: false,
+    };
     let (mut seg, mut i) = (0usize, 0u32);
-    let mut p = [0.0; 3];
-    let mut prev: Option<Sample> = None;
+    let mut prev: Option<Probe> = None;
     let mut span = (0.0, 0.0);
-    let (mut block, mut uvw_out) = (0usize, [0.0; 3]);
-    let (mut cut_in, mut cut_out) = (false, false);
-    let mut after_grid = false;
+    // A slice whose sample had no grid data: the next one is searched beyond it.
+    let mut slice_after: Option<f64> = None;
     loop {
         if seg >= n_segs || acc.alpha >= set.early_alpha {
             break;
@@ -248,6 +389,7 @@ fn march_ray(f: &GridFrame, dir: DVec3, segs: &[Segment], out: &mut RayAcc) {
         }
         if i == 0 {
             prev = None;
+            slice_after = None;
             if voxelized {
                 // The grid box has no in point from the spline: start at its first sample.
                 span = grid_box;
@@ -255,12 +397,12 @@ fn march_ray(f: &GridFrame, dir: DVec3, segs: &[Segment], out: &mut RayAcc) {
             } else {
                 let sg = &segs[seg];
                 span = clip_span(sg.lambda_in, sg.lambda_out, clip);
-                cut_in = span.0 > sg.lambda_in;
-                cut_out = span.1 < sg.lambda_out;
-                block = sg.block as usize;
-                p = sg.uvw_in;
-                uvw_out = sg.uvw_out;
-                after_grid = false;
+                ray.cut_in = span.0 > sg.lambda_in;
+                ray.cut_out = span.1 < sg.lambda_out;
+                ray.block = sg.block as usize;
+                ray.p = sg.uvw_in;
+                ray.uvw_out = sg.uvw_out;
+                ray.after_grid = false;
                 if span.0 > span.1 || span.0.is_nan() || span.1.is_nan() {
                     // Clipped away.
                     seg += 1;
@@ -271,80 +413,48 @@ fn march_ray(f: &GridFrame, dir: DVec3, segs: &[Segment], out: &mut RayAcc) {
         let first = i == 0;
         let along = i as f64 * set.step;
         let length = span.1 - span.0;
-        let last = !first && along >= length;
-        let g = eye + (span.0 + along.min(length)) * dir;
-        let mut use_level = choose_level(f, g, first, &mut level);
-        // The in and out points are the spline's for every method but the voxelized ones (once
-        // on the grid).
-        let grid_out = f.method == Method::HybridDirectVoxelized && use_level > 0;
-        let spline_out = last && !voxelized && !cut_out && !grid_out;
-        let boundary = first || spline_out;
-        let mut spline = !voxelized && (boundary || use_level == 0);
-        let mut fallback = false;
-        let mut cur = None;
-        if !spline {
-            match grid_sample_at(f, g, dir, use_level) {
-                Some((sample, from)) => {
-                    use_level = from;
-                    cur = Some(sample);
-                    stats.grid_samples += 1;
-                    stats.max_level = stats.max_level.max(from);
-                    after_grid = true;
-                }
-                None if falls_back_to_spline(f.method) => {
-                    spline = true;
-                    fallback = true;
-                }
-                // Thin and voxelized: skipped; the distance joins the next valid interval.
-                None => {}
-            }
+        let mut last = !first && along >= length;
+        let mut t = along.min(length);
+        // A slice before this sample: the sample moves onto it (the ray ends there).
+        let slice = if surfaces.slice_count > 0 && !first {
+            let a_t = prev.map_or(0.0, |a| a.t);
+            grid_slice_ahead(f, dir, (span.0, a_t), slice_after, span.0 + t)
+        } else {
+            None
+        };
+        if let Some((l, _)) = slice {
+            t = l - span.0;
+            last = false;
         }
-        if spline {
-            let mut iters = set.newton_iters;
-            let mut frustum = if set.frustum_stop {
-                view.pixel_radius(g)
-            } else {
-                0.0
-            };
-            if fallback && after_grid {
-                iters = AFTER_GRID_NEWTON_ITERS;
-                frustum = 0.0;
-            }
-            let cut_face = first && cut_in;
-            if cut_face {
-                iters = CUT_NEWTON_ITERS;
-                frustum = 0.0;
-            } else if boundary {
-                iters = 0;
-            }
-            let seed = if spline_out { uvw_out } else { p };
-            let (sample, next) = spline_sample(
-                f,
-                block,
-                g,
-                dir,
-                seed,
-                iters,
-                frustum,
-                (boundary, spline_out, cut_face),
-            );
-            p = next;
-            cur = Some(sample);
-            stats.spline_samples += 1;
-            after_grid = false;
-        }
-        if let Some(c) = cur.as_mut().filter(|_| hermite)
-            && !c.slope.is_finite()
-        {
-            // A singular Jacobian's overflow: no slope rather than a non-finite scalar.
-            c.slope = 0.0;
-        }
+        let at = SampleAt {
+            g: eye + (span.0 + t) * dir,
+            t,
+            first,
+            last,
+            on_slice: slice.is_some(),
+        };
+        let cur = take_sample(f, &mut ray, at, dir, stats);
         stats.samples += 1;
         if let Some(c) = cur {
-            if let Some(q) = prev {
-                composite_pair(f, acc, &q, &c, hermite, shading, delta);
+            if let Some(a) = prev {
+                if surfaces.iso_count > 0 {
+                    let ends = (eye + span.0 * dir, dir);
+                    let mut probe =
+                        |t: f64, stats: &mut RayStats| grid_probe(f, ends, t, (&a, &c), stats);
+                    composite_isosurfaces(&comp, view, span.0, dir, a, c, acc, &mut probe, stats);
+                } else {
+                    comp.between(acc, &a, &c);
+                }
+            }
+            if let Some((_, k)) = slice {
+                composite_slice(acc, surfaces, f.tf, k, c.s, dir);
+                return;
             }
             prev = Some(c);
+        } else if slice.is_some() {
+            // No data on the slice here: the same sample again, the slice passed.
+            slice_after = Some(span.0 + t);
+            continue;
         }
         if last {
             seg += 1;
@@ -354,15 +464,13 @@ fn march_ray(f: &GridFrame, dir: DVec3, segs: &[Segment], out: &mut RayAcc) {
             if let Some(eb) = f.skip {
                 // How far the sample's point may lie from g: Newton's tolerance, or the voxel
                 // diagonal of a grid sample from level 0 (coarser levels do not jump).
-                let bound = if spline {
-                    set.newton_tol
-                } else if use_level == 1 {
-                    f.grid.voxel_diagonal(0)
-                } else {
-                    f64::MAX
+                let bound = match cur {
+                    Some(c) if c.level == 0 => set.newton_tol,
+                    Some(c) if c.level == 1 => f.grid.voxel_diagonal(0),
+                    _ => f64::MAX,
                 };
                 let target = eb.skip_target(
-                    g,
+                    at.g,
                     eye,
                     dir,
                     span.0,
@@ -383,44 +491,6 @@ fn march_ray(f: &GridFrame, dir: DVec3, segs: &[Segment], out: &mut RayAcc) {
 /// [`clip_span`] of a `(lambda in, lambda out)` pair.
 fn clip_span_pair(span: (f64, f64), clip: (f64, f64)) -> (f64, f64) {
     clip_span(span.0, span.1, clip)
-}
-
-/// Composites the interval from sample `a` to sample `b`: one pre-integrated lookup where the
-/// frame has a table and the ray does not stop in it, else sub-steps.
-fn composite_pair(
-    f: &GridFrame,
-    acc: &mut Accum,
-    a: &Sample,
-    b: &Sample,
-    hermite: bool,
-    shading: bool,
-    delta: f64,
-) {
-    let ds = (b.x - a.x).length();
-    let looked_up = f.pre.is_some_and(|table| {
-        acc.add_segment(
-            table.lookup(a.s, b.s),
-            shading.then(|| {
-                let [l0, l1] = [a.light, b.light];
-                [0.5 * (l0[0] + l1[0]), 0.5 * (l0[1] + l1[1])]
-            }),
-            ds,
-            table.length,
-        )
-    });
-    if !looked_up {
-        acc.add_interval(
-            f.tf,
-            a.s,
-            b.s,
-            hermite.then_some([a.slope, b.slope]),
-            shading.then_some([a.light, b.light]),
-            ds,
-            f.set.supersampling,
-            delta,
-            f.set.standard_length,
-        );
-    }
 }
 
 /// Renders one pixel with a grid method (f64): its colour over `background` and statistics.

@@ -9,8 +9,8 @@ use super::clip::clip_span;
 use super::composite::Accum;
 use super::shading::{light_of, world_gradient};
 use super::surfaces::{
-    MAX_PROBES, Probe, Step, SurfaceHit, decide, element_field_bounds, slice_ahead, surface_color,
-    surface_point, surface_tolerance, volume_point,
+    MAX_PROBES, Probe, Step, SurfaceHit, Surfaces, decide, element_field_bounds, slice_ahead,
+    surface_color, surface_point, surface_tolerance, volume_point,
 };
 use super::{MarchSettings, View};
 use crate::empty_space::EmptyBricks;
@@ -30,17 +30,17 @@ use glam::DVec3;
 /// shading), the field's derivative along the ray (where the gradient was evaluated, else 0) and
 /// its world gradient (isosurfaces: their normal; else zero where not evaluated).
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct FieldSample {
-    s: f64,
-    light: [f64; 2],
-    slope: f64,
-    grad: DVec3,
+pub(super) struct FieldSample {
+    pub(super) s: f64,
+    pub(super) light: [f64; 2],
+    pub(super) slope: f64,
+    pub(super) grad: DVec3,
 }
 
 /// The spline sample at parameter `p` of `block`: the gradient only where shading, Hermite
 /// interpolation or isosurfaces need it, through the map's Jacobian `jac` (Newton's, where a
 /// Newton run gave the sample; `None`: the Jacobian at `p`).
-fn field_sample(
+pub(super) fn field_sample(
     model: &Model,
     block: usize,
     p: [f64; 3],
@@ -357,14 +357,7 @@ pub fn march_segment(
             .max(i + 1),
         None => i + 1,
     };
-    let comp = Compositor {
-        model,
-        tf,
-        set,
-        pre,
-        delta,
-        transparent_volume: !set.surfaces.is_empty() && tf.is_transparent(),
-    };
+    let comp = Compositor::new(model, tf, set, pre, delta);
     // Isosurfaces and slices: the previous sample as the refinement sees it (its distance from
     // the segment's start, its parameter and block).
     let surfaces = &set.surfaces;
@@ -377,6 +370,7 @@ pub fn march_segment(
         light: prev.light,
         param: p_in,
         block: b,
+        level: 0,
     };
     let mut i = next(0, g_in);
     loop {
@@ -388,7 +382,14 @@ pub fn march_segment(
         let mut t = along.min(length);
         // A slice before this sample: the sample moves onto it (the ray ends there).
         let slice = if surfaces.slice_count > 0 {
-            slice_ahead(surfaces, view.eye, dir, l_in + a.t, l_in + t, a.t == 0.0)
+            slice_ahead(
+                surfaces,
+                view.eye,
+                dir,
+                (l_in + a.t, l_in + t),
+                a.t == 0.0,
+                set.newton_tol,
+            )
         } else {
             None
         };
@@ -447,6 +448,7 @@ pub fn march_segment(
                 cur_param
             },
             block: b,
+            level: 0,
         };
         if surfaces.iso_count > 0 {
             let mut probe = |t: f64, stats: &mut RayStats| {
@@ -459,15 +461,7 @@ pub fn march_segment(
             comp.interval(acc, &prev, &cur, (x - x_prev).length());
         }
         if let Some((_, k)) = slice {
-            let n = surfaces.slices[k];
-            let rgb = tf.eval(cur.s);
-            let lit = surface_color(
-                &surfaces.shading,
-                [rgb[0], rgb[1], rgb[2]],
-                DVec3::new(n[0], n[1], n[2]),
-                dir,
-            );
-            acc.add_surface(lit, 1.0);
+            composite_slice(acc, surfaces, tf, k, cur.s, dir);
             return;
         }
         if last {
@@ -484,9 +478,31 @@ pub fn march_segment(
     }
 }
 
+/// Slice `k` where the ray meets it, with the field `s` there: opaque, in the transfer
+/// function's colour, lit with the plane's normal. Twin of the slice's `composite_surface` in
+/// march.wgsl.
+pub(super) fn composite_slice(
+    acc: &mut Accum,
+    surfaces: &Surfaces,
+    tf: &TransferFunction,
+    k: usize,
+    s: f64,
+    dir: DVec3,
+) {
+    let n = surfaces.slices[k];
+    let rgb = tf.eval(s);
+    let lit = surface_color(
+        &surfaces.shading,
+        [rgb[0], rgb[1], rgb[2]],
+        DVec3::new(n[0], n[1], n[2]),
+        dir,
+    );
+    acc.add_surface(lit, 1.0);
+}
+
 /// How the march composites an interval: the transfer function, the settings, the
 /// pre-integrated table where the frame uses one, the adaptive sub-step.
-struct Compositor<'a> {
+pub(super) struct Compositor<'a> {
     model: &'a Model,
     tf: &'a TransferFunction,
     set: &'a MarchSettings,
@@ -496,7 +512,26 @@ struct Compositor<'a> {
     transparent_volume: bool,
 }
 
-impl Compositor<'_> {
+impl<'a> Compositor<'a> {
+    /// The compositor of a frame with `tf` and `set`; `pre`: its pre-integrated table where it
+    /// uses one; `delta`: the adaptive sub-step (0: the fixed count).
+    pub(super) fn new(
+        model: &'a Model,
+        tf: &'a TransferFunction,
+        set: &'a MarchSettings,
+        pre: Option<&'a PreIntegrated>,
+        delta: f64,
+    ) -> Self {
+        Compositor {
+            model,
+            tf,
+            set,
+            pre,
+            delta,
+            transparent_volume: !set.surfaces.is_empty() && tf.is_transparent(),
+        }
+    }
+
     /// The interval from `prev` to `cur`, `ds` long: one pre-integrated lookup (the interval
     /// where the ray stops supersampled), or sub-steps; nothing where the frame draws surfaces
     /// over a transparent volume (whose sub-steps would add exactly nothing).
@@ -534,16 +569,21 @@ impl Compositor<'_> {
     }
 
     /// Whether the field's Bezier bounds on the element of `a` or of `b` hold `v`
-    /// ([`element_field_bounds`]): an interval without them cannot hold a root.
+    /// ([`element_field_bounds`]): an interval without them cannot hold a root. A grid sample has
+    /// no such bounds: an interval with one may hold `v`.
     fn may_hold(&self, v: f64, a: &Probe, b: &Probe) -> bool {
         [a, b].iter().any(|p| {
-            let (lo, hi) = element_field_bounds(self.model, p.block, p.param);
+            let (lo, hi) = if p.level == 0 {
+                element_field_bounds(self.model, p.block, p.param)
+            } else {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            };
             v >= lo && v <= hi
         })
     }
 
     /// [`Compositor::interval`] between two probes.
-    fn between(&self, acc: &mut Accum, a: &Probe, b: &Probe) {
+    pub(super) fn between(&self, acc: &mut Accum, a: &Probe, b: &Probe) {
         let fs = |p: &Probe| FieldSample {
             s: p.s,
             light: p.light,
@@ -558,7 +598,7 @@ impl Compositor<'_> {
 /// tolerance with no frustum stop (the sample's iteration cap: the seed is within a step), from
 /// the parameter of the sample `c` that ends the interval (across interfaces as a sample).
 /// march.wgsl: the same probe, a turn of the march loop.
-fn probe_at(
+pub(super) fn probe_at(
     model: &Model,
     topology: Option<&Topology>,
     g_in: DVec3,
@@ -590,6 +630,7 @@ fn probe_at(
         light: fs.light,
         param: ns.field,
         block,
+        level: 0,
     }
 }
 
@@ -601,7 +642,7 @@ fn probe_at(
 /// without a surface composites as it does without isosurfaces. At most [`MAX_PROBES`] probes an
 /// interval. march.wgsl: the same moves, each probe a turn of the march loop.
 #[allow(clippy::too_many_arguments)]
-fn composite_isosurfaces(
+pub(super) fn composite_isosurfaces(
     comp: &Compositor,
     view: &View,
     l_in: f64,

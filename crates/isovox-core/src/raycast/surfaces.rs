@@ -11,8 +11,9 @@
 //! - **Isosurfaces** `rho = v` are found by the sign of `rho - v` at the two ends of an interval
 //!   ([`crossing`]) and refined on the spline: each probe inside the bracket is a Newton inversion
 //!   at its ray point (no frustum stop) and an evaluation of the field and its gradient; the
-//!   probe is Newton's step in the ray parameter from the bracket's better end, safeguarded by
-//!   bisection ([`decide`]). A bracket is done once it is narrower than [`surface_tolerance`], or
+//!   probe is Newton's step in the ray parameter from the bracket's better end wherever it lands
+//!   inside the bracket (half the tolerance off its ends), else the bracket's midpoint
+//!   ([`decide`]). A bracket is done once it is narrower than [`surface_tolerance`], or
 //!   once Newton from one of its ends predicts the root within that tolerance.
 //! - **Two roots within one step** leave no sign change. An interval can hide such a pair only
 //!   where the field's Bezier control values on the element of one of its ends straddle `v`
@@ -97,7 +98,9 @@ pub struct SurfaceHit {
 
 /// What the refinement knows of one point of the ray: its distance `t` along the segment from
 /// the segment's (clipped) start, its point, the field, its world gradient and derivative along
-/// the ray, the sample's lighting, and the parameter and block Newton found.
+/// the ray, the sample's lighting, the parameter and block Newton found, and the source it
+/// sampled (`level`: 0 the spline, `l >= 1` grid level `l - 1`; a probe samples the source of
+/// the sample that ends its interval).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Probe {
     pub t: f64,
@@ -108,6 +111,7 @@ pub struct Probe {
     pub light: [f64; 2],
     pub param: [f64; 3],
     pub block: usize,
+    pub level: u32,
 }
 
 /// Whether the field crosses `v` from `sa` (excluded: a root at the start was counted by the
@@ -194,9 +198,14 @@ pub fn decide(
             b
         };
         let t = e.t - (e.s - v) / e.slope;
-        let inside = t > a.t + 0.05 * w && t < b.t - 0.05 * w;
+        let inside = t > a.t && t < b.t;
+        // Half the tolerance off the ends (w > tol): each probe shrinks the bracket.
         return Step::Probe {
-            t: if inside { t } else { a.t + 0.5 * w },
+            t: if inside {
+                t.clamp(a.t + 0.5 * tol, b.t - 0.5 * tol)
+            } else {
+                a.t + 0.5 * w
+            },
         };
     }
     if w > tol
@@ -249,15 +258,19 @@ pub fn surface_point(a: &Probe, b: &Probe, t: f64, v: f64) -> Probe {
 }
 
 /// The first slice the ray `eye + lambda dir` meets with `lambda` in `(l0, l1]` (`[l0, l1]`
-/// where `closed`), as `(lambda, k)`. Twin of `slice_ahead` in surfaces.wgsl.
+/// where `closed`), as `(lambda, k)` with `lambda` clamped to the interval. Both ends take the
+/// slack of the hits' accuracy (Newton's tolerance `tol`, at least f32's at `l1`): a slice on a
+/// boundary face (the end of a bar, an interface) then lies in the segment that face ends,
+/// whichever way the hit's rounding went. Twin of `slice_ahead` in surfaces.wgsl.
 pub fn slice_ahead(
     surfaces: &Surfaces,
     eye: DVec3,
     dir: DVec3,
-    l0: f64,
-    l1: f64,
+    (l0, l1): (f64, f64),
     closed: bool,
+    tol: f64,
 ) -> Option<(f64, usize)> {
+    let eps = tol.max(2e-6 * l1.abs());
     let mut best: Option<(f64, usize)> = None;
     for (k, p) in surfaces.slices[..surfaces.slice_count as usize]
         .iter()
@@ -269,12 +282,12 @@ pub fn slice_ahead(
             continue;
         }
         let l = (p[3] - n.dot(eye)) / den;
-        let after = if closed { l >= l0 } else { l > l0 };
-        if after && l <= l1 && best.is_none_or(|(b, _)| l < b) {
+        let after = if closed { l >= l0 - eps } else { l > l0 };
+        if after && l <= l1 + eps && best.is_none_or(|(b, _)| l < b) {
             best = Some((l, k));
         }
     }
-    best
+    best.map(|(l, k)| (l.clamp(l0, l1), k))
 }
 
 /// The lit colour of a surface of colour `rgb` with normal `normal` seen along `dir`. Twin of
@@ -286,9 +299,14 @@ pub fn surface_color(sh: &Shading, rgb: [f32; 3], normal: DVec3, dir: DVec3) -> 
 
 /// The range of the Bezier control values of the shown field on the element of `block` that
 /// holds `uvw` (convex hull: the field takes no value outside it there). A block without a field
-/// shows its normalised parameter w, whose range on the element is its w-interval's. Twin of
+/// shows its normalised parameter w, whose range on the element is its w-interval's; a derived
+/// field is unbounded. Twin of
 /// `element_field_bounds` in surfaces.wgsl.
 pub fn element_field_bounds(model: &Model, block: usize, uvw: [f64; 3]) -> (f64, f64) {
+    if model.derived.is_some() {
+        // No control values bound a derived field.
+        return (f64::NEG_INFINITY, f64::INFINITY);
+    }
     let b = &model.blocks[block];
     let Some(bz) = b.field.as_ref().and_then(|f| f.bezier()) else {
         let (lo, hi) = b.geometry.domain()[2];

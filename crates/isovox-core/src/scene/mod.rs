@@ -7,6 +7,9 @@
 //!
 //! [model]
 //! builtin = "twisted_bar"                # or: path = "bar.g2", field_path = "bar.field.g2"
+//!                                        # or: path = "r.hdf5", field_name = "p", level = 3
+//!                                        #   with displacement = "u" (or three scalar fields'
+//!                                        #   names), displacement_scale = 20.0: phi + 20 u
 //!
 //! [camera]
 //! eye = [0.96, 0.2, 0.0]
@@ -17,6 +20,7 @@
 //!
 //! [transfer_function]
 //! preset = "case_a_sparse"               # or: points = [[value, r, g, b, a], ...]
+//! range = [0.0, 350.0]                   # field values of 0 and 1 (default: the field's range)
 //!
 //! [render]
 //! method = "hybrid_direct_thin"
@@ -25,6 +29,7 @@
 //! adaptive_supersampling = true          # default false (more sub-steps where the TF changes fast)
 //! empty_space_skipping = false           # default true (jump over bricks the TF makes transparent)
 //! pre_integration = true                 # default false (one 2D table lookup per interval)
+//! legend = true                          # default false (a colour legend in the PNG and the app's view)
 //! ```
 //!
 //! Reading is strict and every error names the file and the key path:
@@ -34,6 +39,10 @@
 //!    positive steps, eye != target, up not parallel to the view direction, transfer-function
 //!    points sorted with colours in [0, 1], known presets and built-in names, ...), each naming
 //!    its key (`camera.fov_y_deg`, `transfer_function.points[3][0]`).
+//!
+//! An IFEM result's time levels are a series (`isovox animate`, the app's time slider):
+//! `model.level` picks one (default: the first holding the field), and `transfer_function.range`
+//! fixes the colours across them, where the field's range would refit them to each level.
 //!
 //! Relative model paths are relative to the scene file's directory ([`Scene::base_dir`]); they
 //! are kept as written (so [`Scene::to_toml`] round-trips) and resolved by

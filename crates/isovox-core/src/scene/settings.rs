@@ -180,6 +180,12 @@ pub struct RenderSettings {
     /// scene file only when off.
     #[serde(skip_serializing_if = "is_true")]
     pub boundary_layer: bool,
+    /// A colour legend (default off): the transfer function's colours over its range with nice
+    /// ticks and the field's name, burnt into the PNG by `isovox render` and drawn over the
+    /// app's view. It is no part of the ray-cast image: the EXR and every pixel outside the
+    /// legend stay as they are. Written to a scene file only when on.
+    #[serde(skip_serializing_if = "is_false")]
+    pub legend: bool,
 }
 
 fn is_false(b: &bool) -> bool {
@@ -265,6 +271,7 @@ impl Default for RenderSettings {
             empty_space_skipping: true,
             pre_integration: false,
             boundary_layer: true,
+            legend: false,
         }
     }
 }

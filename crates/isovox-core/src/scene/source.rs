@@ -1,7 +1,8 @@
 //! Where a scene's model comes from: a built-in by name or files (geometry, optional separate
-//! field, an HDF5 field name and time level), and loading it.
+//! field, an HDF5 field name and time level, a displacement), and loading it.
 
 use crate::builtin;
+use crate::deform::{Displacement, DisplacementFields};
 use crate::error::{LoadError, Location};
 use crate::formats::{self, LoadOptions, Loaded};
 use serde::{Deserialize, Serialize};
@@ -23,6 +24,10 @@ pub enum ModelSource {
         field_name: Option<String>,
         /// The time level inside an HDF5 result (default: the first).
         level: Option<usize>,
+        /// `displacement = "u"` (a vector field, or three names `"X,Y,Z"`) or
+        /// `["u_x", "u_y", "u_z"]` (three scalar fields), with `displacement_scale = s`
+        /// (default 1): the geometry shown is `phi + s u`.
+        displacement: Option<Displacement>,
     },
 }
 
@@ -40,6 +45,21 @@ struct RawModelSource {
     field_name: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     level: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    displacement: Option<RawDisplacement>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    displacement_scale: Option<f64>,
+}
+
+/// `displacement` as written: one name or a list of three.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(
+    untagged,
+    expecting = "a field name (\"u\") or a list of three scalar field names ([\"u_x\", \"u_y\", \"u_z\"])"
+)]
+enum RawDisplacement {
+    One(String),
+    Many(Vec<String>),
 }
 
 /// Why a `[model]` table is not a [`ModelSource`] (serde reports it at the `model` key).
@@ -52,6 +72,12 @@ enum ModelSourceError {
     /// A key of file models (`field_path`, `field_name`, `level`) beside `builtin`.
     #[error("`{key}` applies to `path` models only, not to `builtin`")]
     FileKeyOnBuiltin { key: &'static str },
+    #[error("`displacement_scale` needs a `displacement` (the field that displaces the geometry)")]
+    ScaleWithoutDisplacement,
+    #[error(
+        "`displacement` lists {0} names; give one vector field (\"u\") or three scalar fields ([\"u_x\", \"u_y\", \"u_z\"])"
+    )]
+    DisplacementNames(usize),
 }
 
 impl TryFrom<RawModelSource> for ModelSource {
@@ -65,6 +91,8 @@ impl TryFrom<RawModelSource> for ModelSource {
                     ("field_path", r.field_path.is_some()),
                     ("field_name", r.field_name.is_some()),
                     ("level", r.level.is_some()),
+                    ("displacement", r.displacement.is_some()),
+                    ("displacement_scale", r.displacement_scale.is_some()),
                 ];
                 match extra.iter().find(|e| e.1) {
                     Some(&(key, _)) => Err(ModelSourceError::FileKeyOnBuiltin { key }),
@@ -76,9 +104,30 @@ impl TryFrom<RawModelSource> for ModelSource {
                 field_path: r.field_path,
                 field_name: r.field_name,
                 level: r.level,
+                displacement: displacement(r.displacement, r.displacement_scale)?,
             }),
         }
     }
+}
+
+/// The displacement of a `[model]` table: the names (one, or three) and the scale (default 1).
+fn displacement(
+    names: Option<RawDisplacement>,
+    scale: Option<f64>,
+) -> Result<Option<Displacement>, ModelSourceError> {
+    let fields = match names {
+        None if scale.is_some() => return Err(ModelSourceError::ScaleWithoutDisplacement),
+        None => return Ok(None),
+        Some(RawDisplacement::One(n)) => DisplacementFields::Named(n),
+        Some(RawDisplacement::Many(v)) => match <[String; 3]>::try_from(v) {
+            Ok(c) => DisplacementFields::Components(c),
+            Err(v) => return Err(ModelSourceError::DisplacementNames(v.len())),
+        },
+    };
+    Ok(Some(Displacement {
+        fields,
+        scale: scale.unwrap_or(1.0),
+    }))
 }
 
 impl From<ModelSource> for RawModelSource {
@@ -93,12 +142,18 @@ impl From<ModelSource> for RawModelSource {
                 field_path,
                 field_name,
                 level,
+                displacement,
             } => Self {
                 builtin: None,
                 path: Some(path),
                 field_path,
                 field_name,
                 level,
+                displacement_scale: displacement.as_ref().map(|d| d.scale),
+                displacement: displacement.map(|d| match d.fields {
+                    DisplacementFields::Named(n) => RawDisplacement::One(n),
+                    DisplacementFields::Components(c) => RawDisplacement::Many(c.to_vec()),
+                }),
             },
         }
     }
@@ -130,12 +185,14 @@ impl ModelSource {
                 field_path,
                 field_name,
                 level,
+                displacement,
             } => formats::load_model(
                 path,
                 &LoadOptions {
                     field_path: field_path.clone(),
                     field_name: field_name.clone(),
                     level: *level,
+                    displacement: displacement.clone(),
                 },
             ),
         }
@@ -157,11 +214,13 @@ impl ModelSource {
                 field_path,
                 field_name,
                 level,
+                displacement,
             } => Self::File {
                 path: join(path),
                 field_path: field_path.as_deref().map(join),
                 field_name: field_name.clone(),
                 level: *level,
+                displacement: displacement.clone(),
             },
         }
     }

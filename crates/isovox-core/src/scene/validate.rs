@@ -6,6 +6,7 @@ use super::{
     TfDomain, TransferFunctionSpec, VoxelResolution, preset, preset_names,
 };
 use crate::builtin;
+use crate::deform::{Displacement, DisplacementFields};
 
 /// Largest image side accepted.
 pub const MAX_RESOLUTION: u32 = 16384;
@@ -152,6 +153,7 @@ impl Scene {
                 path,
                 field_path,
                 field_name,
+                displacement,
                 ..
             } => {
                 check(!path.as_os_str().is_empty(), "model.path", || {
@@ -167,7 +169,10 @@ impl Scene {
                         "the field name is empty".into()
                     })?;
                 }
-                Ok(())
+                match displacement {
+                    Some(d) => validate_displacement(d),
+                    None => Ok(()),
+                }
             }
         }
     }
@@ -378,6 +383,26 @@ impl Scene {
             },
         )
     }
+}
+
+/// A displacement's names are not empty and its scale is finite (`model.displacement`,
+/// `model.displacement_scale`).
+fn validate_displacement(d: &Displacement) -> Result<(), ValidationError> {
+    match &d.fields {
+        DisplacementFields::Named(n) => check(!n.is_empty(), "model.displacement", || {
+            "the field name is empty".into()
+        })?,
+        DisplacementFields::Components(c) => {
+            for (i, n) in c.iter().enumerate() {
+                check(!n.is_empty(), format!("model.displacement[{i}]"), || {
+                    "the field name is empty".into()
+                })?;
+            }
+        }
+    }
+    check(d.scale.is_finite(), "model.displacement_scale", || {
+        format!("{} is not finite", d.scale)
+    })
 }
 
 /// Planes `(origin, normal)` at `key` (`render.clip_plane`, `render.slice`): at most `max` (the

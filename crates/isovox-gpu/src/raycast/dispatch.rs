@@ -45,7 +45,7 @@ const SAMPLE_FIXED_LOOPS: u32 = 40;
 pub fn chunk_samples(
     ctx: &GpuContext,
     set: &MarchSettings,
-    spline_order: u32,
+    model: &GpuModel,
     method: Option<Method>,
     clip_planes: u32,
     skipping: bool,
@@ -54,7 +54,7 @@ pub fn chunk_samples(
     if ctx.loop_iteration_limit().is_none() {
         return set.max_samples.max(1);
     }
-    let o = spline_order.max(1);
+    let o = model.spline_order().max(1);
     let eval = o * o * o + 3 * o * o + 16;
     // Shading evaluates the field with its derivatives once more (or six grid samples).
     let shading = set.shading.is_some() as u32;
@@ -75,10 +75,24 @@ pub fn chunk_samples(
     let newton = match method {
         Some(Method::Voxelized) => None,
         _ if boundary_points_only => None,
+        // Surfaces: a probe's Newton run, a slice's as a cut face's.
+        Some(Method::ThinBoundaryAccurate) if !set.surfaces.is_empty() => {
+            Some(set.newton_iters.max(isovox_core::raycast::CUT_NEWTON_ITERS))
+        }
         Some(Method::ThinBoundaryAccurate) => Some(cut),
         _ => Some(set.newton_iters),
     };
-    let evals = newton.map_or(0, |iters| iters + 6 + shading);
+    // A derived field evaluates phi once more per value, seven times (central differences)
+    // per gradient.
+    let gradients = set.shading.is_some()
+        || set.interpolation == isovox_core::scene::ScalarInterpolation::CubicHermite
+        || set.surfaces.iso_count > 0;
+    let derived = match model.packed.derived {
+        0 => 0,
+        _ if gradients => 7,
+        _ => 1,
+    };
+    let evals = newton.map_or(0, |iters| iters + 6 + shading) + derived;
     // Empty-space skipping's walk over a run of bricks (where the frame skips).
     let skipping = if skipping {
         isovox_core::empty_space::MAX_RUN_BRICKS

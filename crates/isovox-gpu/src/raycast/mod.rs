@@ -330,7 +330,7 @@ impl Raycaster {
         let chunk = chunk_samples(
             ctx,
             set,
-            model.spline_order(),
+            model,
             plan.grid.map(|g| g.1),
             set.clip.count,
             plan.bricks.is_some(),

@@ -39,14 +39,17 @@ pub(super) struct MarchVariant {
 }
 
 impl MarchVariant {
-    /// `BOUNDARY_POINTS_ONLY`: the thin method without cut faces, shading or Hermite slopes
-    /// samples the spline only at the in and out points, where pass 1 found the parameter, and
-    /// needs only the field there, which `segment_fields` evaluates after pass 1.
+    /// `BOUNDARY_POINTS_ONLY`: the thin method without cut faces, shading, Hermite slopes or
+    /// surfaces (whose probes and slices run Newton) samples the spline only at the in and out
+    /// points, where pass 1 found the parameter, and needs only the field there, which
+    /// `segment_fields` evaluates after pass 1.
     pub fn boundary_points_only(&self) -> bool {
         self.method == kernel_id(Method::ThinBoundaryAccurate)
             && self.clip_planes == 0
             && !self.shading
             && !self.hermite
+            && self.isosurfaces == 0
+            && self.slices == 0
     }
 }
 

@@ -1,0 +1,169 @@
+//! The derived fields against closed forms: an affine block (det J = det A, the scaled Jacobian
+//! det A / (|a1| |a2| |a3|), a linear field's gradient magnitude |c|), the built-in collapsed
+//! cylinder (orthogonal columns: scaled Jacobian 1 inside, det J and the scaled Jacobian 0 on the
+//! axis face w = 0) and the left-handed block (negative throughout); their central-difference
+//! gradients against the exact ones; and the shown field and its range following the choice.
+#![allow(clippy::unwrap_used)]
+
+use glam::{DMat3, DVec3};
+use isovox_core::derived::{DerivedField, derived_gradient, derived_range, derived_value};
+use isovox_core::knots::KnotVector;
+use isovox_core::model::Block;
+use isovox_core::voxel::{shown_field, shown_field_gradient};
+use isovox_core::{SplineVolume, builtin};
+
+/// The affine map's matrix (columns a1, a2, a3) and offset, and the linear field's gradient.
+const A: [[f64; 3]; 3] = [[0.8, 0.1, -0.2], [0.3, 1.2, 0.1], [-0.1, 0.2, 0.5]];
+const B: [f64; 3] = [0.2, -0.4, 1.0];
+const C: [f64; 3] = [3.0, -1.5, 2.0];
+
+/// Deterministic points in the unit cube.
+fn points(n: usize) -> impl Iterator<Item = [f64; 3]> {
+    (0..n).map(|i| [0.37, 0.61, 0.13].map(|c: f64| (i as f64 * c + 0.05).fract()))
+}
+
+/// The block x = A u + b on the unit cube (trilinear control net), with the field rho = c . x
+/// given on the same trilinear basis (exact: both are affine in u).
+fn affine_block() -> Block {
+    let kv = || KnotVector::open_uniform(2, 2, 0.0, 1.0).unwrap();
+    let a = DMat3::from_cols_array_2d(&A);
+    let (b, c) = (DVec3::from_array(B), DVec3::from_array(C));
+    let (mut coefs, mut field) = (Vec::new(), Vec::new());
+    for k in 0..2 {
+        for j in 0..2 {
+            for i in 0..2 {
+                let x = a * DVec3::new(i as f64, j as f64, k as f64) + b;
+                coefs.extend(x.to_array());
+                field.push(c.dot(x));
+            }
+        }
+    }
+    let g = SplineVolume::new([kv(), kv(), kv()], 3, coefs, None).unwrap();
+    let f = SplineVolume::new([kv(), kv(), kv()], 1, field, None).unwrap();
+    Block::new("affine", g, Some(f)).unwrap()
+}
+
+#[test]
+fn the_affine_block_matches_its_closed_forms() {
+    let block = affine_block();
+    let a = DMat3::from_cols_array_2d(&A);
+    let det = a.determinant();
+    let scaled = det / (a.x_axis.length() * a.y_axis.length() * a.z_axis.length());
+    let grad = DVec3::from_array(C).length();
+    for p in points(200) {
+        let dj = derived_value(&block, DerivedField::DetJacobian, p);
+        let sj = derived_value(&block, DerivedField::ScaledJacobian, p);
+        let gm = derived_value(&block, DerivedField::GradientMagnitude, p);
+        assert!((dj - det).abs() < 1e-12, "det J {dj} at {p:?}, want {det}");
+        assert!(
+            (sj - scaled).abs() < 1e-12,
+            "scaled {sj} at {p:?}, want {scaled}"
+        );
+        assert!(
+            (gm - grad).abs() < 1e-12,
+            "|grad| {gm} at {p:?}, want {grad}"
+        );
+        // Constant fields: the central differences give zero to rounding.
+        for d in DerivedField::ALL {
+            let (_, g) = derived_gradient(&block, d, p);
+            assert!(g.length() < 1e-9, "{d:?} gradient {g} at {p:?}");
+        }
+    }
+}
+
+#[test]
+fn the_collapsed_cylinder_is_orthogonal_inside_and_degenerate_on_its_axis() {
+    let model = builtin::collapsed_cylinder();
+    let block = &model.blocks[0];
+    let dom = block.geometry.domain();
+    let at = |p: [f64; 3]| [0, 1, 2].map(|k| dom[k].0 + p[k] * (dom[k].1 - dom[k].0));
+    for p in points(200) {
+        let mut q = at(p);
+        // Inside: w > 0. The columns (tangent, axial, radial) are orthogonal.
+        q[2] = dom[2].0 + (0.05 + 0.95 * p[2]) * (dom[2].1 - dom[2].0);
+        let sj = derived_value(block, DerivedField::ScaledJacobian, q);
+        assert!((sj - 1.0).abs() < 1e-9, "scaled Jacobian {sj} at {q:?}");
+        assert!(derived_value(block, DerivedField::DetJacobian, q) > 0.0);
+        // The axis face w = 0.
+        q[2] = dom[2].0;
+        for d in [DerivedField::DetJacobian, DerivedField::ScaledJacobian] {
+            let v = derived_value(block, d, q);
+            assert!(v.abs() < 1e-9, "{d:?} {v} on the axis at {q:?}");
+        }
+    }
+    let (lo, hi) = derived_range(&model, DerivedField::ScaledJacobian);
+    assert!(
+        lo.abs() < 1e-9 && (hi - 1.0).abs() < 1e-9,
+        "range ({lo}, {hi})"
+    );
+}
+
+#[test]
+fn the_left_handed_block_is_negative_throughout() {
+    let model = builtin::left_handed_block();
+    let (lo, hi) = derived_range(&model, DerivedField::ScaledJacobian);
+    assert!(-1.0 <= lo && hi < 0.0, "scaled Jacobian range ({lo}, {hi})");
+    let (lo, hi) = derived_range(&model, DerivedField::DetJacobian);
+    assert!(lo < hi && hi < 0.0, "det J range ({lo}, {hi})");
+}
+
+#[test]
+fn central_differences_match_the_exact_gradient() {
+    // The twisted bar's det J varies along and across the bar: its central differences against
+    // the derivative of the closed-form det J's own differences at a hundredth of the step.
+    let model = builtin::twisted_bar();
+    let block = &model.blocks[0];
+    for p in points(50) {
+        let q = p.map(|c| 0.1 + 0.8 * c);
+        let (v, g) = derived_gradient(block, DerivedField::DetJacobian, q);
+        assert_eq!(v, derived_value(block, DerivedField::DetJacobian, q));
+        for k in 0..3 {
+            let h = 1e-6;
+            let (mut a, mut b) = (q, q);
+            a[k] -= h;
+            b[k] += h;
+            let fine = (derived_value(block, DerivedField::DetJacobian, b)
+                - derived_value(block, DerivedField::DetJacobian, a))
+                / (2.0 * h);
+            let scale = g.length().max(v.abs()).max(1e-12);
+            assert!(
+                (g[k] - fine).abs() < 1e-5 * scale,
+                "d/du{k} {} against {fine} at {q:?}",
+                g[k]
+            );
+        }
+    }
+}
+
+#[test]
+fn the_shown_field_follows_the_derived_choice() {
+    let model = builtin::twisted_bar();
+    let field_range = model.field_range().unwrap();
+    let d = model
+        .clone()
+        .with_derived(Some(DerivedField::ScaledJacobian))
+        .unwrap();
+    let p = [0.3, 0.6, 0.4];
+    assert_eq!(
+        shown_field(&d, 0, p),
+        derived_value(&d.blocks[0], DerivedField::ScaledJacobian, p)
+    );
+    assert_eq!(
+        shown_field_gradient(&d, 0, p),
+        derived_gradient(&d.blocks[0], DerivedField::ScaledJacobian, p)
+    );
+    let (lo, hi) = d.field_range().unwrap();
+    assert!(0.0 < lo && lo < hi && hi <= 1.0, "({lo}, {hi})");
+    assert_eq!(d.shown_name().as_deref(), Some("scaled Jacobian"));
+    // And back.
+    let back = d.with_derived(None).unwrap();
+    assert_eq!(back.field_range(), Some(field_range));
+    assert_eq!(shown_field(&back, 0, p), shown_field(&model, 0, p));
+    // A field's gradient needs the field: the collapsed cylinder has one, the cube below none.
+    let mut bare = builtin::collapsed_cylinder();
+    bare.blocks[0].field = None;
+    let e = bare
+        .with_derived(Some(DerivedField::GradientMagnitude))
+        .unwrap_err();
+    assert!(e.to_string().contains("needs a field"), "{e}");
+}
