@@ -109,7 +109,13 @@ fn render(
     let t = Instant::now();
     let model = Arc::new(isovox::core::builtin::resolve(name).expect("the beam builds"));
     let build_s = t.elapsed().as_secs_f64();
-    let scene = Scene::for_model(ModelSource::Builtin { name: name.into() }, &model);
+    let scene = Scene::for_model(
+        ModelSource::Builtin {
+            name: name.into(),
+            derived: None,
+        },
+        &model,
+    );
     let params = RenderParams::from_scene(&scene, &model, size)
         .expect("frame parameters")
         .with_method(Method::Direct);

@@ -5,7 +5,7 @@
 
 //#import spline
 
-// derived.rs `DerivedField::kernel_id`.
+// derived.rs `DerivedField::kernel_id` (tests/layouts.rs holds them to it).
 const DERIVED_DET_JACOBIAN: u32 = 1u;
 const DERIVED_SCALED_JACOBIAN: u32 = 2u;
 const DERIVED_GRADIENT_MAGNITUDE: u32 = 3u;

@@ -26,7 +26,13 @@ const SMALL: [u32; 2] = [96, 72];
 
 /// The default scene's settings with a camera fitted to `model` at [`SMALL`].
 fn scene_for(model: &Model) -> Scene {
-    let mut s = Scene::for_model(ModelSource::Builtin { name: "x".into() }, model);
+    let mut s = Scene::for_model(
+        ModelSource::Builtin {
+            name: "x".into(),
+            derived: None,
+        },
+        model,
+    );
     s.camera.resolution = SMALL;
     s
 }

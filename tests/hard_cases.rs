@@ -104,6 +104,7 @@ impl Case {
             background: [1.0, 1.0, 1.0, 1.0],
             model: ModelSource::Builtin {
                 name: self.name.clone(),
+                derived: None,
             },
             camera: self.camera.clone(),
             transfer_function: Default::default(),
@@ -814,6 +815,7 @@ fn unpaired_hits_are_rendered_again_by_the_cpu_twin() {
     let scene = Scene::for_model(
         ModelSource::Builtin {
             name: "vols".into(),
+            derived: None,
         },
         &model,
     );

@@ -36,7 +36,7 @@ const PANEL_ALPHA: u8 = 217;
 /// The legend of the frame `request` rendered.
 pub fn legend_of(request: &RenderRequest) -> Legend {
     let model = &request.model.model;
-    let title = field_title(model.field_name.as_deref(), model.has_field());
+    let title = field_title(model.shown_name().as_deref(), model.shows_field());
     let tf = &request.tf;
     Legend::new(title, tf.domain(), |v| tf.eval(v))
 }

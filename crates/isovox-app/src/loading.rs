@@ -50,7 +50,10 @@ pub fn default_scene() -> Result<Opened, OpenError> {
 /// (any name [`isovox_core::builtin::resolve`] takes) with the CLI's fitted camera.
 pub fn open(path: &Path, field: Option<&str>) -> Result<Opened, OpenError> {
     if let Some(name) = path.to_str().and_then(|s| s.strip_prefix("builtin:")) {
-        let source = ModelSource::Builtin { name: name.into() };
+        let source = ModelSource::Builtin {
+            name: name.into(),
+            derived: None,
+        };
         let model = source.load()?.model;
         return Ok(Opened {
             scene: Scene::for_model(source, &model),
@@ -91,10 +94,16 @@ pub fn open(path: &Path, field: Option<&str>) -> Result<Opened, OpenError> {
             ..Default::default()
         },
     )?;
-    let model = loaded.model;
-    if model.blocks.is_empty() {
+    if loaded.model.blocks.is_empty() {
         return Err(OpenError::Empty { path: path.into() });
     }
+    let model = isovox_core::derived::shown(loaded.model, None).map_err(|e| {
+        OpenError::Load(isovox_core::LoadError::parse(
+            path.display().to_string(),
+            Default::default(),
+            e.to_string(),
+        ))
+    })?;
     let mut warnings = loaded.warnings;
     let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
     let source = ModelSource::File {
@@ -103,11 +112,17 @@ pub fn open(path: &Path, field: Option<&str>) -> Result<Opened, OpenError> {
         field_name: field.map(str::to_string),
         level: None,
         displacement: None,
+        derived: None,
     };
     // The CLI's fitted camera and step for a model file.
     let scene = Scene::for_model(source, &model);
-    if !model.has_field() {
-        warnings.push("the model has no field: showing the parameter w of each block".into());
+    if let Some(d) = model.derived.filter(|_| !model.has_field()) {
+        warnings.push(format!(
+            "the model has no field: showing its {} (range [{:.4}, {:.4}])",
+            d.field.label(None),
+            d.range.0,
+            d.range.1
+        ));
     }
     warn_constant_field(path, &model, &mut warnings);
     Ok(Opened {
@@ -141,12 +156,14 @@ pub fn portable_scene(scene: &Scene) -> Scene {
             field_name,
             level,
             displacement,
+            derived,
         } => ModelSource::File {
             path: std::path::absolute(&path).unwrap_or(path),
             field_path: field_path.map(|p| std::path::absolute(&p).unwrap_or(p)),
             field_name,
             level,
             displacement,
+            derived,
         },
         builtin => builtin,
     };

@@ -525,13 +525,9 @@ impl TfEditor {
     }
 }
 
-/// The field's range on `model`, or [0, 1] for the parameter w a model without field shows.
+/// The shown field's range on `model` ([`Model::shown_range`]).
 pub fn model_range(model: &Model) -> (f64, f64) {
-    if model.has_field() {
-        model.field_range().unwrap_or((0.0, 1.0))
-    } else {
-        (0.0, 1.0)
-    }
+    model.shown_range()
 }
 
 /// A histogram of the field over `range`: rho evaluated at 20^3 parameter points (cell

@@ -2,6 +2,7 @@
 //! own struct, and the parsers of their values: one help text and one parser per flag, however
 //! many subcommands take it.
 
+use isovox_core::derived::DerivedField;
 use isovox_core::scene::{
     ClipPlane, Isosurface, MAX_ISOSURFACES, MAX_SLICES, Method, RenderSettings,
     ScalarInterpolation, Slice,
@@ -30,6 +31,23 @@ pub struct FieldArgs {
     /// `model.displacement_scale`).
     #[arg(long, value_name = "S", allow_hyphen_values = true)]
     pub displacement_scale: Option<f64>,
+    /// Show a field derived from the splines instead of the model's: `det_jacobian`,
+    /// `scaled_jacobian` (mesh quality: 1 orthogonal, 0 degenerate, < 0 folded; the default of
+    /// a model without a field) or `gradient_magnitude` (|J^-T grad rho|). A scene's
+    /// `model.derived`.
+    #[arg(long, value_name = "NAME", value_parser = parse_derived)]
+    pub derived: Option<DerivedField>,
+}
+
+/// A `--derived` name.
+pub fn parse_derived(s: &str) -> Result<DerivedField, String> {
+    DerivedField::parse(s).ok_or_else(|| {
+        let names: Vec<_> = DerivedField::ALL.iter().map(|d| d.name()).collect();
+        format!(
+            "'{s}' is not a derived field; use one of {}",
+            names.join(", ")
+        )
+    })
 }
 
 /// The image size and the voxel grid of a render.

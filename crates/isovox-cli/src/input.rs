@@ -20,6 +20,15 @@ pub fn load(input: &str, field: &FieldArgs) -> Result<(Model, Vec<String>)> {
 
 /// [`load`], keeping what the file states besides the model (its stated topology).
 pub fn load_full(input: &str, field: &FieldArgs) -> Result<Loaded> {
+    let mut loaded = load_source(input, field)?;
+    let model = std::mem::take(&mut loaded.model);
+    loaded.model = isovox_core::derived::shown(model, field.derived)
+        .map_err(|e| anyhow::anyhow!("{input}: --derived: {e}"))?;
+    Ok(loaded)
+}
+
+/// The model of [`load_full`] as its source gives it (a scene's showing what the scene asks).
+fn load_source(input: &str, field: &FieldArgs) -> Result<Loaded> {
     if let Some(name) = input.strip_prefix("builtin:") {
         if field.displacement.is_some() || field.displacement_scale.is_some() {
             bail!(
@@ -36,6 +45,7 @@ pub fn load_full(input: &str, field: &FieldArgs) -> Result<Loaded> {
     if path.extension().is_some_and(|e| e == "toml") {
         let mut scene = Scene::load(&path)?;
         displace_scene(input, &mut scene, field)?;
+        derive_scene(&mut scene, field);
         return Ok(scene.load_model()?);
     }
     if path.extension().is_some_and(|e| e == "hdf5" || e == "h5") && field.field.is_none() {
@@ -111,36 +121,50 @@ fn displace_scene(input: &str, scene: &mut Scene, field: &FieldArgs) -> Result<(
 /// fitted camera and the default transfer function over its field range
 /// ([`Scene::for_model`]).
 pub fn scene_for(input: &str, field: &FieldArgs) -> Result<(Scene, Model, Vec<String>)> {
-    if input == DEFAULT_SCENE {
-        let mut scene = Scene::default_scene();
+    if input == DEFAULT_SCENE || input.ends_with(".toml") {
+        let mut scene = match input {
+            DEFAULT_SCENE => Scene::default_scene(),
+            _ => Scene::load(input)?,
+        };
         displace_scene(input, &mut scene, field)?;
-        let loaded = scene.load_model()?;
-        return Ok((scene, loaded.model, loaded.warnings));
-    }
-    if input.ends_with(".toml") {
-        let mut scene = Scene::load(input)?;
-        displace_scene(input, &mut scene, field)?;
+        derive_scene(&mut scene, field);
         let loaded = scene.load_model()?;
         return Ok((scene, loaded.model, loaded.warnings));
     }
     let (model, mut warnings) = load(input, field)?;
     let scene = Scene::for_model(model_source(input, field), &model);
-    if !model.has_field() {
-        warnings.push("the model has no field: showing the parameter w of each block".into());
+    if let Some(d) = model.derived.filter(|_| !model.has_field()) {
+        warnings.push(format!(
+            "the model has no field: showing its {} (range [{:.4}, {:.4}])",
+            d.field.label(None),
+            d.range.0,
+            d.range.1
+        ));
     }
     Ok((scene, model, warnings))
+}
+
+/// A scene's derived field replaced by `--derived`, where given.
+fn derive_scene(scene: &mut Scene, field: &FieldArgs) {
+    if field.derived.is_some() {
+        *scene.model.derived_mut() = field.derived;
+    }
 }
 
 /// Where a model named on the command line (not a scene) comes from.
 fn model_source(input: &str, field: &FieldArgs) -> ModelSource {
     match input.strip_prefix("builtin:") {
-        Some(name) => ModelSource::Builtin { name: name.into() },
+        Some(name) => ModelSource::Builtin {
+            name: name.into(),
+            derived: field.derived,
+        },
         None => ModelSource::File {
             path: input.into(),
             field_path: field.field_file.clone(),
             field_name: field.field.clone(),
             level: field.level,
             displacement: displacement(field).ok().flatten(),
+            derived: field.derived,
         },
     }
 }
@@ -155,11 +179,7 @@ pub fn warn(warnings: &[String]) {
 /// The scene's transfer function over the model's field range (over [0, 1] for the parameter w
 /// a model without field shows).
 pub fn transfer_function(input: &str, scene: &Scene, model: &Model) -> Result<TransferFunction> {
-    let range = if model.has_field() {
-        model.field_range().unwrap_or((0.0, 1.0))
-    } else {
-        (0.0, 1.0)
-    };
+    let range = model.shown_range();
     scene
         .transfer_function(Some(range))
         .map_err(|e| anyhow::anyhow!("{input}: transfer_function: {e}"))

@@ -66,7 +66,7 @@ pub fn write_png_with_legend(
     background: [f32; 4],
     path: &Path,
 ) -> anyhow::Result<()> {
-    let title = field_title(model.field_name.as_deref(), model.has_field());
+    let title = field_title(model.shown_name().as_deref(), model.shows_field());
     let legend = Legend::new(title, tf.domain(), |v| tf.eval(v));
     let mut png = RgbaImage::from_data(image.width, image.height, image.data.clone())?.to_srgb8();
     let [r, g, b, _] = background;

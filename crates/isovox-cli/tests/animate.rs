@@ -116,7 +116,10 @@ fn levels_make_a_frame_each_that_differ_exactly_where_the_levels_differ() {
     // values in the same order: bit for bit the same colour. One whose ray enters at
     // x > 0.5 + margin sees the changed field first, 2 higher on most of it, which the
     // transfer function over the union of the ranges shows in other colours.
-    let source = ModelSource::Builtin { name: "x".into() };
+    let source = ModelSource::Builtin {
+        name: "x".into(),
+        derived: None,
+    };
     let scene = Scene::for_model(source, &level_0);
     let view = View::with_size(&scene.camera, 64, 48);
     let margin = 0.08;

@@ -35,15 +35,16 @@ fn shared_data() -> Option<PathBuf> {
 fn info_on_every_shared_file() {
     let Some(dir) = shared_data() else { return };
     // (file, blocks, total control points), from ../shared/data/SOURCES.md; (interfaces,
-    // boundary faces, components), counted by the core's topology test (an interface the shown
-    // parameter w jumps across splits a component).
+    // boundary faces, components), counted by the core's topology test, here with the field
+    // these files show, their scaled Jacobian: an interface it jumps across splits a component
+    // (the cubes' is 1 everywhere; 3d_uneven's two parametrisations meet at an angle).
     let expect = [
         ("gotools-data__two_vols.g2", 2, 16, (1, 10, 1)),
-        ("gotools-data__vols.g2", 6, 48, (5, 26, 2)),
+        ("gotools-data__vols.g2", 6, 48, (5, 26, 1)),
         ("ifem-elasticity__annulus3D.g2", 1, 20, (0, 6, 1)),
         ("ifem-elasticity__cylinder.g2", 1, 630, (1, 4, 1)),
         ("ifem__3d_uneven.g2", 2, 126, (1, 10, 2)),
-        ("ifem__backstep-4.g2", 4, 32, (3, 18, 2)),
+        ("ifem__backstep-4.g2", 4, 32, (3, 18, 1)),
     ];
     for (file, blocks, ctrl, (interfaces, boundary, components)) in expect {
         let path = dir.join(file);
@@ -487,4 +488,66 @@ fn info_checks_a_stated_topology_against_the_geometry() {
         )),
         "{out}"
     );
+}
+
+#[test]
+fn derived_fields_on_the_command_line() {
+    let out_dir = std::env::temp_dir().join("isovox-cli-derived");
+    std::fs::create_dir_all(&out_dir).unwrap();
+    let png = out_dir.join("sj.png");
+    let (ok, out, err) = isovox(&[
+        "render",
+        "builtin:twisted_bar",
+        "--derived",
+        "scaled_jacobian",
+        "--legend",
+        "--size",
+        "64x48",
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("0 non-finite pixels"), "{out}");
+    let (ok, out, err) = isovox(&[
+        "info",
+        "builtin:left_handed_block",
+        "--derived",
+        "det_jacobian",
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("shown: det J (det_jacobian), range [-"),
+        "{out}"
+    );
+    let (ok, _, err) = isovox(&["info", "builtin:twisted_bar", "--derived", "quality"]);
+    assert!(
+        !ok && err.contains("'quality' is not a derived field") && err.contains("scaled_jacobian"),
+        "{err}"
+    );
+    // Every shared file renders with its default shown field and a legend, without a
+    // non-finite pixel; one without a field shows its scaled Jacobian, and says so.
+    let Some(dir) = shared_data() else { return };
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "g2" || e == "hdf5"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 7, "{files:?}");
+    for f in files {
+        let mut args = vec!["render", f.to_str().unwrap(), "--legend", "--size", "48x36"];
+        let hdf5 = f.extension().is_some_and(|e| e == "hdf5");
+        if hdf5 {
+            args.extend(["--field", "p-rec"]);
+        }
+        args.extend(["-o", png.to_str().unwrap()]);
+        let (ok, out, err) = isovox(&args);
+        assert!(ok, "{f:?}: {err}");
+        assert!(out.contains("0 non-finite pixels"), "{f:?}: {out}");
+        assert_eq!(
+            err.contains("showing its scaled Jacobian"),
+            !hdf5,
+            "{f:?}: {err}"
+        );
+    }
 }

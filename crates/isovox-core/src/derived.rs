@@ -16,6 +16,7 @@
 //! the GPU: the second derivatives of phi they would need exactly are not evaluated anywhere.
 //! Their range is sampled ([`derived_range`]): a derived field has no control values to bound it.
 
+use crate::error::SplineError;
 use crate::model::{Block, Model};
 use crate::raycast::world_gradient;
 use glam::{DMat3, DVec3};
@@ -85,6 +86,16 @@ pub const DERIVED_STEP: f64 = 1e-3;
 
 /// Samples per element and direction of [`derived_range`].
 const RANGE_SAMPLES: usize = 5;
+
+/// `model` showing `asked`, or (none asked for) the scaled Jacobian where it has no field: the
+/// quality of the parametrisation says more than its parameter w would.
+pub fn shown(model: Model, asked: Option<DerivedField>) -> Result<Model, SplineError> {
+    let d = asked.or_else(|| (!model.has_field()).then_some(DerivedField::ScaledJacobian));
+    match d {
+        Some(_) => model.with_derived(d),
+        None => Ok(model),
+    }
+}
 
 /// `d` of `block` at `uvw` (clamped to the domain). Twin of `derived_value` in derived.wgsl.
 pub fn derived_value(block: &Block, d: DerivedField, uvw: [f64; 3]) -> f64 {

@@ -155,6 +155,17 @@ impl Model {
         Ok(self)
     }
 
+    /// The shown field's range, or [0, 1] for the parameter w a model without a field (and no
+    /// derived one) shows.
+    pub fn shown_range(&self) -> (f64, f64) {
+        self.field_range().unwrap_or((0.0, 1.0))
+    }
+
+    /// Whether the model shows a field of its own or a derived one (else its parameter w).
+    pub fn shows_field(&self) -> bool {
+        self.has_field() || self.derived.is_some()
+    }
+
     /// What the model shows: the derived field's label, else the field's name.
     pub fn shown_name(&self) -> Option<String> {
         match &self.derived {

@@ -9,6 +9,7 @@ use glam::{DMat3, DVec3};
 use isovox_core::derived::{DerivedField, derived_gradient, derived_range, derived_value};
 use isovox_core::knots::KnotVector;
 use isovox_core::model::Block;
+use isovox_core::scene::Scene;
 use isovox_core::voxel::{shown_field, shown_field_gradient};
 use isovox_core::{SplineVolume, builtin};
 
@@ -166,4 +167,40 @@ fn the_shown_field_follows_the_derived_choice() {
         .with_derived(Some(DerivedField::GradientMagnitude))
         .unwrap_err();
     assert!(e.to_string().contains("needs a field"), "{e}");
+}
+
+#[test]
+fn a_scene_names_its_derived_field_and_round_trips_it() {
+    let text = |derived: &str| {
+        format!(
+            "[model]\nbuiltin = \"twisted_bar\"\n{derived}\n[camera]\neye = [2.0, 0.0, 0.0]\n\
+             target = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov_y_deg = 40.0\n"
+        )
+    };
+    let scene = Scene::from_str(&text("derived = \"det_jacobian\""), "s.toml").unwrap();
+    assert_eq!(scene.model.derived(), Some(DerivedField::DetJacobian));
+    let model = scene.load_model().unwrap().model;
+    assert_eq!(
+        model.derived.map(|d| d.field),
+        Some(DerivedField::DetJacobian)
+    );
+    let again = Scene::from_str(&scene.to_toml(), "s.toml").unwrap();
+    assert_eq!(again.model, scene.model);
+    // An unknown name: the key and the names there are.
+    let e = Scene::from_str(&text("derived = \"quality\""), "s.toml").unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("model") && msg.contains("quality") && msg.contains("scaled_jacobian"),
+        "{msg}"
+    );
+    // Without a field a model shows its scaled Jacobian; a gradient of no field is an error
+    // naming the key.
+    let mut bare = builtin::collapsed_cylinder();
+    bare.blocks[0].field = None;
+    let shown = isovox_core::derived::shown(bare.clone(), None).unwrap();
+    assert_eq!(
+        shown.derived.map(|d| d.field),
+        Some(DerivedField::ScaledJacobian)
+    );
+    assert!(isovox_core::derived::shown(bare, Some(DerivedField::GradientMagnitude)).is_err());
 }

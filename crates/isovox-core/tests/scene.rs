@@ -20,7 +20,8 @@ fn base_scene_is_valid() {
     assert_eq!(
         s.model,
         ModelSource::Builtin {
-            name: "twisted_bar".into()
+            name: "twisted_bar".into(),
+            derived: None,
         }
     );
     assert_eq!(s.base_dir, Path::new("scenes"));
@@ -61,7 +62,7 @@ fn every_scene_file_parses_and_validates() {
             f.display()
         );
         assert_eq!(s.base_dir, f.parent().expect("parent"));
-        if let ModelSource::Builtin { name } = &s.model {
+        if let ModelSource::Builtin { name, .. } = &s.model {
             let m = isovox_core::builtin::by_name(name).expect("built-in exists");
             s.transfer_function(m.field_range())
                 .expect("transfer function resolves");
@@ -77,7 +78,7 @@ fn thesis_cases_use_their_models_and_transfer_functions() {
         other => panic!("{other:?}"),
     };
     let builtin = |s: &Scene| match &s.model {
-        ModelSource::Builtin { name } => name.clone(),
+        ModelSource::Builtin { name, .. } => name.clone(),
         other => panic!("{other:?}"),
     };
     let (a, b, c, d) = (
@@ -215,7 +216,8 @@ fn default_scene_is_the_committed_file_with_a_fitted_camera() {
     assert_eq!(
         d.model,
         ModelSource::Builtin {
-            name: "twisted_bar".into()
+            name: "twisted_bar".into(),
+            derived: None,
         }
     );
     // Every corner of the bar's bounding box is in front of the camera and inside the image.
@@ -266,6 +268,7 @@ fn for_model_fits_the_camera_and_scales_the_step_to_the_model() {
         field_name: None,
         level: Some(2),
         displacement: None,
+        derived: None,
     };
     let s = Scene::for_model(source.clone(), &part);
     s.validate().expect("valid");
@@ -310,6 +313,7 @@ fn for_model_fits_the_camera_and_scales_the_step_to_the_model() {
     let b = Scene::for_model(
         ModelSource::Builtin {
             name: "twisted_bar".into(),
+            derived: None,
         },
         &bar,
     );
@@ -378,12 +382,14 @@ fn scenes_load_built_in_and_file_models() {
     }
     let beam = ModelSource::Builtin {
         name: "twisted_beam_2x2x3_blocks".into(),
+        derived: None,
     }
     .load()
     .expect("a parametrised built-in loads");
     assert_eq!(beam.model.blocks.len(), 12);
     let unknown = ModelSource::Builtin {
         name: "nope".into(),
+        derived: None,
     }
     .load()
     .expect_err("unknown built-in");

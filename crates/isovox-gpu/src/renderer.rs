@@ -95,11 +95,7 @@ impl RenderParams {
     /// march settings ([`Self::march_settings`]), transfer function over the model's field range
     /// (`[0, 1]` where the model has no field), background and grid.
     pub fn from_scene(scene: &Scene, model: &Model, size: [u32; 2]) -> Result<Self, ParamsError> {
-        let range = if model.has_field() {
-            model.field_range().unwrap_or((0.0, 1.0))
-        } else {
-            (0.0, 1.0)
-        };
+        let range = model.shown_range();
         let transfer_function = scene
             .transfer_function(Some(range))
             .map_err(|e| ParamsError::TransferFunction(e.to_string()))?;

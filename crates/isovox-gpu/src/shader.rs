@@ -130,6 +130,7 @@ pub enum SharedValue {
 pub fn shared_constants() -> Vec<(&'static str, SharedValue)> {
     use crate::raycast::{BlockCriterion, kernel_id};
     use SharedValue::{F32, U32};
+    use isovox_core::derived::DerivedField;
     use isovox_core::scene::Method;
     use isovox_core::{empty_space, gpu_types, intersect, inversion, raycast};
     let method = |m: Method| U32(kernel_id(m));
@@ -146,6 +147,22 @@ pub fn shared_constants() -> Vec<(&'static str, SharedValue)> {
         ),
         ("MAX_SLICES", U32(isovox_core::scene::MAX_SLICES as u32)),
         ("MAX_PROBES", U32(raycast::surfaces::MAX_PROBES)),
+        (
+            "DERIVED_DET_JACOBIAN",
+            U32(DerivedField::DetJacobian.kernel_id()),
+        ),
+        (
+            "DERIVED_SCALED_JACOBIAN",
+            U32(DerivedField::ScaledJacobian.kernel_id()),
+        ),
+        (
+            "DERIVED_GRADIENT_MAGNITUDE",
+            U32(DerivedField::GradientMagnitude.kernel_id()),
+        ),
+        (
+            "DERIVED_STEP",
+            F32(isovox_core::derived::DERIVED_STEP as f32),
+        ),
         ("TILE", U32(raycast::TILE)),
         ("STATS_TRUNCATED", U32(crate::raycast::params::TRUNCATED)),
         ("CUT_NEWTON_ITERS", U32(raycast::CUT_NEWTON_ITERS)),

@@ -22,6 +22,7 @@ const WGSL_ONLY: &[&str] = &[
     "MS_CAPPED",
     "MS_DONE",
     "MS_AFTER_GRID",
+    "MS_LEVEL_SHIFT",
     // surfaces.wgsl's kinds of `Step` (an enum in surfaces.rs).
     "STEP_VOLUME",
     "STEP_SURFACE",

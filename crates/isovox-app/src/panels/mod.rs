@@ -8,6 +8,7 @@
 use crate::app::IsovoxApp;
 
 pub mod camera;
+pub mod derived;
 pub mod displacement;
 pub mod effects;
 pub mod grid;
@@ -62,6 +63,8 @@ impl IsovoxApp {
     pub(crate) fn bottom_panel(&mut self, ui: &mut egui::Ui) {
         ui.horizontal_top(|ui| {
             let tf_width = (ui.available_width() * 0.55).max(200.0);
+            let model = self.doc.model.clone();
+            let mut picked = None;
             ui.vertical(|ui| {
                 ui.set_width(tf_width);
                 transfer::ui(
@@ -70,8 +73,12 @@ impl IsovoxApp {
                     &mut self.doc.settings.isosurfaces,
                     &mut self.files,
                     &mut self.messages,
+                    &mut |ui| picked = derived::colour_by(ui, &model.model),
                 );
             });
+            if let Some(d) = picked {
+                self.show_derived(d);
+            }
             ui.separator();
             ui.vertical(|ui| {
                 egui::ScrollArea::vertical()

@@ -16,7 +16,7 @@ impl IsovoxApp {
             "{} block(s), {} control points, field {}",
             m.blocks.len(),
             m.num_control_points(),
-            m.field_name.as_deref().unwrap_or(if m.has_field() {
+            m.shown_name().as_deref().unwrap_or(if m.has_field() {
                 "field"
             } else {
                 "none (parameter w)"

@@ -1,4 +1,5 @@
-//! The transfer-function row: preset, file (load, save) and the editor itself
+//! The transfer-function row: what the colours show (`colour_by`: the field or a derived one),
+//! preset, file (load, save) and the editor itself
 //! ([`crate::transfer::TfEditor::ui`]), which marks the isosurfaces on its histogram and adds
 //! them from it.
 
@@ -13,9 +14,11 @@ pub fn ui(
     isosurfaces: &mut Vec<Isosurface>,
     files: &mut Files,
     messages: &mut Messages,
+    colour_by: &mut dyn FnMut(&mut egui::Ui),
 ) {
     ui.horizontal(|ui| {
         ui.strong("Transfer function");
+        colour_by(ui);
         egui::ComboBox::from_id_salt("tf-preset")
             .selected_text(tf.preset.as_deref().unwrap_or("(edited)"))
             .show_ui(ui, |ui| {

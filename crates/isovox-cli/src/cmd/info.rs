@@ -224,8 +224,24 @@ fn describe(input: &str, model: &Model) -> String {
         bb.max.z,
         bb.diagonal()
     );
-    match (model.field_name.as_deref(), model.field_range()) {
-        (name, Some((lo, hi))) => {
+    if let Some(d) = &model.derived {
+        let (lo, hi) = d.range;
+        let _ = writeln!(
+            s,
+            "  shown: {} ({}), range [{lo:.6e}, {hi:.6e}] (sampled at 5 points per element and direction)",
+            d.field.label(model.field_name.as_deref()),
+            d.field.name()
+        );
+    }
+    match (model.field_name.as_deref(), model.has_field()) {
+        (name, true) => {
+            let (lo, hi) = model
+                .blocks
+                .iter()
+                .filter_map(|b| b.field_range)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |a, b| {
+                    (a.0.min(b.0), a.1.max(b.1))
+                });
             let _ = writeln!(
                 s,
                 "  field '{}': range [{lo:.6e}, {hi:.6e}]",
@@ -233,7 +249,7 @@ fn describe(input: &str, model: &Model) -> String {
             );
         }
         _ => {
-            let _ = writeln!(s, "  field: none (renders show the parameter w)");
+            let _ = writeln!(s, "  field: none");
         }
     }
     for (i, b) in model.blocks.iter().enumerate() {

@@ -1,8 +1,10 @@
 //! Where a scene's model comes from: a built-in by name or files (geometry, optional separate
-//! field, an HDF5 field name and time level, a displacement), and loading it.
+//! field, an HDF5 field name and time level, a displacement), the derived field it shows, and
+//! loading it.
 
 use crate::builtin;
 use crate::deform::{Displacement, DisplacementFields};
+use crate::derived::DerivedField;
 use crate::error::{LoadError, Location};
 use crate::formats::{self, LoadOptions, Loaded};
 use serde::{Deserialize, Serialize};
@@ -14,7 +16,11 @@ use std::path::{Path, PathBuf};
 pub enum ModelSource {
     /// `builtin = "twisted_bar"`: one of [`builtin::names`] or a parametrised name
     /// ([`builtin::resolve`]).
-    Builtin { name: String },
+    Builtin {
+        name: String,
+        /// `derived = "scaled_jacobian"`: the derived field shown instead of the model's own.
+        derived: Option<DerivedField>,
+    },
     /// `path = "part.g2"` (`.g2`, G+Smo `.xml` or IFEM `.hdf5`), relative to the scene file.
     File {
         path: PathBuf,
@@ -28,6 +34,9 @@ pub enum ModelSource {
         /// `["u_x", "u_y", "u_z"]` (three scalar fields), with `displacement_scale = s`
         /// (default 1): the geometry shown is `phi + s u`.
         displacement: Option<Displacement>,
+        /// `derived = "det_jacobian"`: the derived field shown instead of the field (a file
+        /// without a field shows `scaled_jacobian`).
+        derived: Option<DerivedField>,
     },
 }
 
@@ -49,6 +58,8 @@ struct RawModelSource {
     displacement: Option<RawDisplacement>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     displacement_scale: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    derived: Option<String>,
 }
 
 /// `displacement` as written: one name or a list of three.
@@ -78,6 +89,19 @@ enum ModelSourceError {
         "`displacement` lists {0} names; give one vector field (\"u\") or three scalar fields ([\"u_x\", \"u_y\", \"u_z\"])"
     )]
     DisplacementNames(usize),
+    #[error("`derived = \"{0}\"` is not a derived field; use one of {1}")]
+    UnknownDerived(String, String),
+}
+
+/// The derived field named `derived` in a `[model]` table.
+fn derived(name: Option<String>) -> Result<Option<DerivedField>, ModelSourceError> {
+    name.map(|n| {
+        DerivedField::parse(&n).ok_or_else(|| {
+            let names: Vec<_> = DerivedField::ALL.iter().map(|d| d.name()).collect();
+            ModelSourceError::UnknownDerived(n, names.join(", "))
+        })
+    })
+    .transpose()
 }
 
 impl TryFrom<RawModelSource> for ModelSource {
@@ -96,7 +120,10 @@ impl TryFrom<RawModelSource> for ModelSource {
                 ];
                 match extra.iter().find(|e| e.1) {
                     Some(&(key, _)) => Err(ModelSourceError::FileKeyOnBuiltin { key }),
-                    None => Ok(Self::Builtin { name }),
+                    None => Ok(Self::Builtin {
+                        name,
+                        derived: derived(r.derived)?,
+                    }),
                 }
             }
             (None, Some(path)) => Ok(Self::File {
@@ -105,6 +132,7 @@ impl TryFrom<RawModelSource> for ModelSource {
                 field_name: r.field_name,
                 level: r.level,
                 displacement: displacement(r.displacement, r.displacement_scale)?,
+                derived: derived(r.derived)?,
             }),
         }
     }
@@ -133,8 +161,9 @@ fn displacement(
 impl From<ModelSource> for RawModelSource {
     fn from(m: ModelSource) -> Self {
         match m {
-            ModelSource::Builtin { name } => Self {
+            ModelSource::Builtin { name, derived } => Self {
                 builtin: Some(name),
+                derived: derived.map(|d| d.name().to_string()),
                 ..Self::default()
             },
             ModelSource::File {
@@ -143,12 +172,14 @@ impl From<ModelSource> for RawModelSource {
                 field_name,
                 level,
                 displacement,
+                derived,
             } => Self {
                 builtin: None,
                 path: Some(path),
                 field_path,
                 field_name,
                 level,
+                derived: derived.map(|d| d.name().to_string()),
                 displacement_scale: displacement.as_ref().map(|d| d.scale),
                 displacement: displacement.map(|d| match d.fields {
                     DisplacementFields::Named(n) => RawDisplacement::One(n),
@@ -164,21 +195,14 @@ impl ModelSource {
     /// paths as they are (call [`ModelSource::resolved`] or [`Scene::load_model`](super::Scene::load_model) first for paths
     /// relative to a scene file).
     pub fn load(&self) -> Result<Loaded, LoadError> {
-        match self {
-            Self::Builtin { name } => match builtin::resolve(name) {
-                Ok(model) => Ok(Loaded {
+        let loaded = match self {
+            Self::Builtin { name, .. } => match builtin::resolve(name) {
+                Ok(model) => Loaded {
                     model,
                     warnings: Vec::new(),
                     stated_topology: None,
-                }),
-                Err(e) => Err(LoadError::parse(
-                    format!("builtin:{name}"),
-                    Location {
-                        token: Some("model.builtin".into()),
-                        ..Location::default()
-                    },
-                    e.to_string(),
-                )),
+                },
+                Err(e) => return Err(Self::error(format!("builtin:{name}"), "model.builtin", e)),
             },
             Self::File {
                 path,
@@ -186,6 +210,7 @@ impl ModelSource {
                 field_name,
                 level,
                 displacement,
+                ..
             } => formats::load_model(
                 path,
                 &LoadOptions {
@@ -194,7 +219,52 @@ impl ModelSource {
                     level: *level,
                     displacement: displacement.clone(),
                 },
-            ),
+            )?,
+        };
+        self.with_derived(loaded)
+    }
+
+    /// The derived field asked for (`None`: the model's field, or the default of
+    /// [`crate::derived::shown`]).
+    pub fn derived(&self) -> Option<DerivedField> {
+        match self {
+            Self::Builtin { derived, .. } | Self::File { derived, .. } => *derived,
+        }
+    }
+
+    /// The derived field to show, settable (`--derived`, the app's choice).
+    pub fn derived_mut(&mut self) -> &mut Option<DerivedField> {
+        match self {
+            Self::Builtin { derived, .. } | Self::File { derived, .. } => derived,
+        }
+    }
+
+    /// `loaded` showing [`ModelSource::derived`] (or the default for a model without a field,
+    /// [`crate::derived::shown`]).
+    fn with_derived(&self, mut loaded: Loaded) -> Result<Loaded, LoadError> {
+        let model = std::mem::take(&mut loaded.model);
+        loaded.model = crate::derived::shown(model, self.derived())
+            .map_err(|e| Self::error(self.describe(), "model.derived", e))?;
+        Ok(loaded)
+    }
+
+    /// A load error at `key` of the `[model]` table.
+    fn error(file: String, key: &str, e: impl std::fmt::Display) -> LoadError {
+        LoadError::parse(
+            file,
+            Location {
+                token: Some(key.into()),
+                ..Location::default()
+            },
+            e.to_string(),
+        )
+    }
+
+    /// The model's file, or `builtin:NAME`.
+    fn describe(&self) -> String {
+        match self {
+            Self::Builtin { name, .. } => format!("builtin:{name}"),
+            Self::File { path, .. } => path.display().to_string(),
         }
     }
 
@@ -215,12 +285,14 @@ impl ModelSource {
                 field_name,
                 level,
                 displacement,
+                derived,
             } => Self::File {
                 path: join(path),
                 field_path: field_path.as_deref().map(join),
                 field_name: field_name.clone(),
                 level: *level,
                 displacement: displacement.clone(),
+                derived: *derived,
             },
         }
     }

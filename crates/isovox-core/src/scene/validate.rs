@@ -145,7 +145,7 @@ impl Scene {
 
     fn validate_model(&self) -> Result<(), ValidationError> {
         match &self.model {
-            ModelSource::Builtin { name } => match builtin::check(name) {
+            ModelSource::Builtin { name, .. } => match builtin::check(name) {
                 Ok(()) => Ok(()),
                 Err(e) => fail("model.builtin", e.to_string()),
             },

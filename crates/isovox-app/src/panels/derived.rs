@@ -1,0 +1,76 @@
+//! The transfer function's choice of what the model shows: its field, or a field derived from the
+//! splines (ParaView's Mesh Quality and Gradient filters, exact on the spline:
+//! [`isovox_core::derived`]). A new choice reloads the model through the scene's loading path
+//! (its `model.derived`, so a saved scene shows the same) and fits the transfer function's
+//! range to the new field, whose units differ; a load that fails keeps the shown model.
+
+use crate::app::IsovoxApp;
+use crate::transfer::{HISTOGRAM_BINS, histogram, model_range};
+use crate::worker::SharedModel;
+use isovox_core::Model;
+use isovox_core::derived::DerivedField;
+use isovox_core::scene::widen_range;
+use std::sync::Arc;
+
+/// The choice of what the colours show for `model` (the transfer function's header, as
+/// ParaView's "Coloring"): the new choice where it changed.
+pub fn colour_by(ui: &mut egui::Ui, model: &Model) -> Option<Option<DerivedField>> {
+    let shown = model.derived.map(|d| d.field);
+    let own = model.field_name.clone().unwrap_or_else(|| "field".into());
+    let label = |d: Option<DerivedField>| match d {
+        Some(d) => d.label(model.field_name.as_deref()),
+        None => own.clone(),
+    };
+    // A model without a field shows a derived one (its parameter w is not offered: the
+    // loading path shows the scaled Jacobian there).
+    let options: Vec<Option<DerivedField>> = if model.has_field() {
+        std::iter::once(None)
+            .chain(DerivedField::ALL.into_iter().map(Some))
+            .collect()
+    } else {
+        (DerivedField::ALL.into_iter())
+            .filter(|d| !d.needs_field())
+            .map(Some)
+            .collect()
+    };
+    let mut choice = shown;
+    egui::ComboBox::from_id_salt("isovox-derived")
+        .selected_text(label(shown))
+        .show_ui(ui, |ui| {
+            for o in &options {
+                ui.selectable_value(&mut choice, *o, label(*o));
+            }
+        })
+        .response
+        .on_hover_text("What the colours show: the field, or one derived from the splines");
+    (choice != shown).then_some(choice)
+}
+
+impl IsovoxApp {
+    /// Shows `d` (`None`: the model's own field, or a model without one its default): the model
+    /// reloaded through the scene's loading path, the transfer function refitted to its range.
+    pub fn show_derived(&mut self, d: Option<DerivedField>) {
+        let mut source = self.doc.scene.model.clone();
+        *source.derived_mut() = d;
+        let loaded = source.resolved(&self.doc.scene.base_dir).load();
+        match loaded {
+            Ok(loaded) => {
+                let doc = &mut self.doc;
+                doc.scene.model = source;
+                let (lo, hi) = model_range(&loaded.model);
+                doc.tf.range = widen_range(lo, hi).unwrap_or((0.0, 1.0));
+                doc.tf.histogram = histogram(&loaded.model, doc.tf.range, HISTOGRAM_BINS);
+                doc.model = Arc::new(SharedModel {
+                    generation: doc.next_generation,
+                    model: loaded.model,
+                });
+                doc.next_generation += 1;
+                self.messages.error = None;
+                self.messages.warnings = loaded.warnings;
+                self.delta_e.clear();
+                self.render.grid_info = None;
+            }
+            Err(e) => self.messages.error = Some(format!("cannot show that field: {e}")),
+        }
+    }
+}
