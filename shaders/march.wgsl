@@ -217,6 +217,8 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
     var probes = 0u;
     // pc lies on slice `on_slice` (MAX_SLICES: none), pc is the segment's last sample.
     var on_slice = MAX_SLICES;
+    // The slice's distance from the eye, and where its sample lies on the segment.
+    var slice_l = 0.0;
     var slice_t = 0.0;
     // A slice whose sample had no grid data: the next one is searched beyond it (a distance).
     var slice_after = -3.4e38;
@@ -324,7 +326,8 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
                 }
                 let sl = slice_ahead(view.eye, d, l0, span.x + t, closed, mp.newton_tol);
                 on_slice = u32(sl.y);
-                slice_t = sl.x - span.x;
+                slice_l = sl.x;
+                slice_t = clamp(sl.x - span.x, a_t, t);
             }
             if on_slice < MAX_SLICES {
                 t = slice_t;
@@ -512,7 +515,7 @@ fn march_pixels(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_
         if surfaces && !valid && !refining && on_slice < MAX_SLICES {
             // No grid data on the slice here: the same sample again, the slice passed
             // (grid_march.rs `march_ray`).
-            slice_after = span.x + t;
+            slice_after = slice_l;
             on_slice = MAX_SLICES;
             continue;
         }

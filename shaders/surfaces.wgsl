@@ -167,8 +167,8 @@ fn decide(a: Probe, b: Probe, tol: f32) -> Step {
 }
 
 // surfaces.rs `slice_ahead`: the first slice the ray meets with lambda in (l0, l1] ([l0, l1]
-// where `closed`), both ends with the hits' slack `tol`, as (lambda clamped to the interval, k);
-// k = MAX_SLICES for none.
+// where `closed`), both ends with the hits' slack `tol`, as (lambda, k); k = MAX_SLICES for
+// none.
 fn slice_ahead(o: vec3<f32>, d: vec3<f32>, l0: f32, l1: f32, closed: bool, tol: f32) -> vec2<f32> {
     let eps = max(tol, 2e-6 * abs(l1));
     var best = vec2<f32>(0.0, f32(MAX_SLICES));
@@ -181,7 +181,6 @@ fn slice_ahead(o: vec3<f32>, d: vec3<f32>, l0: f32, l1: f32, closed: bool, tol: 
             best = vec2<f32>(l, f32(k));
         }
     }
-    best.x = clamp(best.x, l0, l1);
     return best;
 }
 

@@ -294,6 +294,11 @@ fn grid_methods_draw_isosurfaces_and_slices_as_the_cpu_twin() {
         for m in ALL_GRID {
             let p = twin.render(&s, &tf, &view, m);
             check(&format!("{name} with surfaces"), m, &p, &gates);
+            // Every ray ends of its own accord (a slice sample without grid data is passed,
+            // never taken again and again up to the cap).
+            let capped = p.gpu.stats.iter().filter(|s| s[3] & 1 != 0).count()
+                + p.cpu.stats.iter().filter(|s| s.capped).count();
+            assert_eq!(capped, 0, "{name} {m:?}: capped rays");
             let plain = twin.render(&scene, &tf, &view, m);
             // The surfaces show in a good part of the model's pixels.
             let covered = plain

@@ -416,14 +416,14 @@ fn march_ray(f: &GridFrame, dir: DVec3, segs: &[Segment], out: &mut RayAcc) {
         let mut last = !first && along >= length;
         let mut t = along.min(length);
         // A slice before this sample: the sample moves onto it (the ray ends there).
+        let a_t = prev.map_or(0.0, |a| a.t);
         let slice = if surfaces.slice_count > 0 && !first {
-            let a_t = prev.map_or(0.0, |a| a.t);
             grid_slice_ahead(f, dir, (span.0, a_t), slice_after, span.0 + t)
         } else {
             None
         };
         if let Some((l, _)) = slice {
-            t = l - span.0;
+            t = (l - span.0).clamp(a_t, t);
             last = false;
         }
         let at = SampleAt {
@@ -453,7 +453,7 @@ fn march_ray(f: &GridFrame, dir: DVec3, segs: &[Segment], out: &mut RayAcc) {
             prev = Some(c);
         } else if slice.is_some() {
             // No data on the slice here: the same sample again, the slice passed.
-            slice_after = Some(span.0 + t);
+            slice_after = slice.map(|(l, _)| l);
             continue;
         }
         if last {

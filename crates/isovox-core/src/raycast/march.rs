@@ -394,7 +394,7 @@ pub fn march_segment(
             None
         };
         if let Some((l, _)) = slice {
-            t = l - l_in;
+            t = (l - l_in).clamp(a.t, t);
             last = false;
         }
         let g = g_in + t * dir;

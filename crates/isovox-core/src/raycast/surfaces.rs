@@ -258,10 +258,11 @@ pub fn surface_point(a: &Probe, b: &Probe, t: f64, v: f64) -> Probe {
 }
 
 /// The first slice the ray `eye + lambda dir` meets with `lambda` in `(l0, l1]` (`[l0, l1]`
-/// where `closed`), as `(lambda, k)` with `lambda` clamped to the interval. Both ends take the
-/// slack of the hits' accuracy (Newton's tolerance `tol`, at least f32's at `l1`): a slice on a
-/// boundary face (the end of a bar, an interface) then lies in the segment that face ends,
-/// whichever way the hit's rounding went. Twin of `slice_ahead` in surfaces.wgsl.
+/// where `closed`), as `(lambda, k)`; the sample moves onto it clamped to the interval. Both
+/// ends take the slack of the hits' accuracy (Newton's tolerance `tol`, at least f32's at
+/// `l1`): a slice on a boundary face (the end of a bar, an interface) then lies in the segment
+/// that face ends, whichever way the hit's rounding went. Twin of `slice_ahead` in
+/// surfaces.wgsl.
 pub fn slice_ahead(
     surfaces: &Surfaces,
     eye: DVec3,
@@ -287,7 +288,7 @@ pub fn slice_ahead(
             best = Some((l, k));
         }
     }
-    best.map(|(l, k)| (l.clamp(l0, l1), k))
+    best
 }
 
 /// The lit colour of a surface of colour `rgb` with normal `normal` seen along `dir`. Twin of
