@@ -19,12 +19,15 @@
 //!   every level.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::with_surfaces;
 use isovox::core::Model;
 use isovox::core::intersect::{IntersectOptions, PatchSet};
 use isovox::core::raycast::{
     CpuImage, GRID_VALID, GridLevels, MarchSettings, View, render_cpu_grid,
 };
-use isovox::core::scene::{Isosurface, Method, Scene, Slice, TransferFunction};
+use isovox::core::scene::{Method, Scene, TransferFunction};
 use isovox::core::voxel::{CpuGrid, GridSpec, VoxelNewton, voxelize_cpu};
 use isovox::gpu::raycast::{Frame, Raycaster, f32_settings};
 use isovox::gpu::voxelize::{VoxelGrid, VoxelizeOptions, Voxelizer};
@@ -250,31 +253,6 @@ fn grid_methods_agree_with_the_cpu_twin() {
     }
 }
 
-/// Two isosurfaces at 35% and 70% of the field's range (the first translucent in its own
-/// colour, the second opaque in the transfer function's) and a tilted slice through the model's
-/// centre across its length.
-fn with_surfaces(scene: &Scene, model: &Model) -> Scene {
-    let (lo, hi) = model.field_range().unwrap_or((0.0, 1.0));
-    let mut s = scene.clone();
-    s.render.isosurfaces = vec![
-        Isosurface {
-            value: lo + 0.35 * (hi - lo),
-            color: Some([1.0, 0.55, 0.1]),
-            opacity: 0.5,
-        },
-        Isosurface::at(lo + 0.7 * (hi - lo)),
-    ];
-    let c = model.bbox().center();
-    s.render.slices = vec![Slice {
-        origin: [c.x, c.y, c.z + 0.2],
-        normal: [0.3, 0.3, 1.3],
-    }];
-    // Skipping is off with surfaces.
-    s.render.empty_space_skipping = false;
-    s.validate().unwrap();
-    s
-}
-
 #[test]
 fn grid_methods_draw_isosurfaces_and_slices_as_the_cpu_twin() {
     let Some(ctx) = context() else { return };
@@ -288,7 +266,9 @@ fn grid_methods_draw_isosurfaces_and_slices_as_the_cpu_twin() {
     };
     for name in ["case_a_switchover.toml", "case_b_far.toml"] {
         let (scene, model, tf) = load(name);
-        let s = with_surfaces(&scene, &model);
+        let mut s = with_surfaces(&scene, &model, true);
+        // Skipping is off with surfaces.
+        s.render.empty_space_skipping = false;
         let view = View::with_size(&s.camera, 64, 48);
         let mut twin = Twin::new(&ctx, model);
         for m in ALL_GRID {

@@ -31,40 +31,6 @@ use std::sync::Arc;
 
 const SMALL: [u32; 2] = [96, 72];
 
-/// Two isosurfaces at 35% and 70% of the shown field's range (the first translucent orange, the
-/// second opaque in the transfer function's colour) and, where `slice`, a slice through the
-/// model's centre across its longest axis, tilted.
-fn with_surfaces(scene: &Scene, model: &Model, slice: bool) -> Scene {
-    let (lo, hi) = model.field_range().unwrap_or((0.0, 1.0));
-    let mut s = scene.clone();
-    s.render.isosurfaces = vec![
-        Isosurface {
-            value: lo + 0.35 * (hi - lo),
-            color: Some([1.0, 0.55, 0.1]),
-            opacity: 0.5,
-        },
-        Isosurface::at(lo + 0.7 * (hi - lo)),
-    ];
-    if slice {
-        let b = model.bbox();
-        let size = b.size();
-        let axis = if size.x >= size.y && size.x >= size.z {
-            DVec3::X
-        } else if size.y >= size.z {
-            DVec3::Y
-        } else {
-            DVec3::Z
-        };
-        let n = axis + 0.3 * DVec3::ONE;
-        s.render.slices = vec![Slice {
-            origin: b.center().to_array(),
-            normal: n.to_array(),
-        }];
-    }
-    s.validate().unwrap();
-    s
-}
-
 /// The GPU's direct method of `s` against the CPU f64 twin with the same settings: the dE
 /// image, after the frame's sanity checks.
 fn against_twin(

@@ -2,10 +2,11 @@
 //! (the GPU through the render facade, the CPU reference).
 #![allow(dead_code, clippy::unwrap_used)]
 
+use glam::DVec3;
 use isovox::core::Model;
 use isovox::core::intersect::IntersectOptions;
 use isovox::core::raycast::{MarchSettings, View, render_cpu};
-use isovox::core::scene::{Method, Scene, TransferFunction};
+use isovox::core::scene::{Isosurface, Method, Scene, Slice, TransferFunction};
 use isovox::gpu::GpuContext;
 use isovox::gpu::raycast::{Frame, f32_settings};
 use isovox::gpu::voxelize::VoxelSource;
@@ -179,4 +180,38 @@ impl Setup {
     pub fn builds(&self) -> u32 {
         self.renderer.grid_builds()
     }
+}
+
+/// Two isosurfaces at 35% and 70% of the shown field's range (the first translucent orange, the
+/// second opaque in the transfer function's colour) and, where `slice`, a slice through the
+/// model's centre across its longest axis, tilted.
+pub fn with_surfaces(scene: &Scene, model: &Model, slice: bool) -> Scene {
+    let (lo, hi) = model.field_range().unwrap_or((0.0, 1.0));
+    let mut s = scene.clone();
+    s.render.isosurfaces = vec![
+        Isosurface {
+            value: lo + 0.35 * (hi - lo),
+            color: Some([1.0, 0.55, 0.1]),
+            opacity: 0.5,
+        },
+        Isosurface::at(lo + 0.7 * (hi - lo)),
+    ];
+    if slice {
+        let b = model.bbox();
+        let size = b.size();
+        let axis = if size.x >= size.y && size.x >= size.z {
+            DVec3::X
+        } else if size.y >= size.z {
+            DVec3::Y
+        } else {
+            DVec3::Z
+        };
+        let n = axis + 0.3 * DVec3::ONE;
+        s.render.slices = vec![Slice {
+            origin: b.center().to_array(),
+            normal: n.to_array(),
+        }];
+    }
+    s.validate().unwrap();
+    s
 }

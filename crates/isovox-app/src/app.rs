@@ -200,13 +200,20 @@ impl IsovoxApp {
         self.series = TimeSeries::of(&opened.scene);
         self.displacement = DisplacementControls::of(&opened.scene, &opened.model);
         doc.scene = opened.scene;
-        self.messages.warnings = opened.warnings;
+        doc.source = source;
+        self.replace_model(opened.model, opened.warnings);
+    }
+
+    /// Shows `model` (the readers' `warnings` with it) as a new generation in place of the
+    /// shown one: what was computed for that one (the dE view, the grid's summary) goes.
+    pub(crate) fn replace_model(&mut self, model: isovox_core::Model, warnings: Vec<String>) {
+        let doc = &mut self.doc;
         doc.model = Arc::new(SharedModel {
             generation: doc.next_generation,
-            model: opened.model,
+            model,
         });
         doc.next_generation += 1;
-        doc.source = source;
+        self.messages.warnings = warnings;
         self.delta_e.clear();
         self.render.grid_info = None;
     }

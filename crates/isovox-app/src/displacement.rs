@@ -9,13 +9,11 @@
 //! function stay: the field is the same, only the shape moves.
 
 use crate::app::IsovoxApp;
-use crate::worker::SharedModel;
 use isovox_core::Model;
 use isovox_core::deform::{Displacement, DisplacementFields, max_magnitude};
 use isovox_core::formats::ifem;
 use isovox_core::scene::{ModelSource, Scene};
 use std::path::Path;
-use std::sync::Arc;
 
 /// The slider reaches the scale at which the largest displacement is this fraction of the
 /// model's size (rounded up to 1, 2 or 5 times a power of ten).
@@ -155,17 +153,9 @@ impl IsovoxApp {
         *displacement = wanted.clone();
         match source.resolved(&self.doc.scene.base_dir).load() {
             Ok(loaded) => {
-                let doc = &mut self.doc;
-                doc.scene.model = source;
-                doc.model = Arc::new(SharedModel {
-                    generation: doc.next_generation,
-                    model: loaded.model,
-                });
-                doc.next_generation += 1;
+                self.doc.scene.model = source;
                 self.messages.error = None;
-                self.messages.warnings = loaded.warnings;
-                self.delta_e.clear();
-                self.render.grid_info = None;
+                self.replace_model(loaded.model, loaded.warnings);
                 self.displacement.applied = wanted;
             }
             Err(e) => {

@@ -116,14 +116,7 @@ pub fn open(path: &Path, field: Option<&str>) -> Result<Opened, OpenError> {
     };
     // The CLI's fitted camera and step for a model file.
     let scene = Scene::for_model(source, &model);
-    if let Some(d) = model.derived.filter(|_| !model.has_field()) {
-        warnings.push(format!(
-            "the model has no field: showing its {} (range [{:.4}, {:.4}])",
-            d.field.label(None),
-            d.range.0,
-            d.range.1
-        ));
-    }
+    warnings.extend(isovox_core::derived::no_field_note(&model));
     warn_constant_field(path, &model, &mut warnings);
     Ok(Opened {
         scene,

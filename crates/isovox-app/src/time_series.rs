@@ -11,12 +11,10 @@
 
 use crate::app::IsovoxApp;
 use crate::transfer::{HISTOGRAM_BINS, histogram, model_range};
-use crate::worker::SharedModel;
 use isovox_core::Loaded;
 use isovox_core::formats::ifem;
 use isovox_core::scene::{ModelSource, Scene, widen_range};
 use std::path::Path;
-use std::sync::Arc;
 use std::sync::mpsc::{Receiver, TryRecvError};
 
 /// Milliseconds per level while playing, by default.
@@ -229,14 +227,7 @@ impl IsovoxApp {
             doc.tf.range = fitted_range(&loaded.model);
         }
         doc.tf.histogram = histogram(&loaded.model, doc.tf.range, HISTOGRAM_BINS);
-        doc.model = Arc::new(SharedModel {
-            generation: doc.next_generation,
-            model: loaded.model,
-        });
-        doc.next_generation += 1;
-        self.messages.warnings = loaded.warnings;
-        self.delta_e.clear();
-        self.render.grid_info = None;
+        self.replace_model(loaded.model, loaded.warnings);
     }
 
     /// Fits the transfer function's range to the shown model's field (the checkbox turned off).

@@ -3,24 +3,11 @@
 //! geometry keeps the shown model with the error.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::*;
 use isovox_core::deform::DisplacementFields;
 use isovox_core::scene::{ModelSource, Scene};
-use std::path::{Path, PathBuf};
-
-/// `../shared/data` (from the repository root), or `None` outside CI with a message.
-fn shared_data() -> Option<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI is set and ../shared/data is missing"
-        );
-        eprintln!("skipped: ../shared not found");
-        None
-    }
-}
 
 #[test]
 fn a_displacement_applies_round_trips_and_a_fold_keeps_the_model() {

@@ -2,23 +2,11 @@
 //! a field chosen from the list the loader reports, and errors that name the file.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::*;
 use isovox_app::loading::{OpenError, open};
 use std::path::{Path, PathBuf};
-
-/// `../shared/data` (from the repository root), or `None` outside CI with a message.
-fn shared_data() -> Option<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI is set and ../shared/data is missing"
-        );
-        eprintln!("skipped: ../shared not found");
-        None
-    }
-}
 
 #[test]
 fn an_ifem_result_offers_its_fields_then_opens_the_chosen_one() {

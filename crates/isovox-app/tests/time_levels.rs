@@ -7,49 +7,16 @@
 #[path = "../../isovox-core/tests/support/two_level_ifem.rs"]
 mod two_level_ifem;
 
-use egui_kittest::Harness;
+mod common;
+
+use common::*;
 use egui_kittest::kittest::Queryable;
-use isovox_app::{AppOptions, IsovoxApp};
+use isovox_app::IsovoxApp;
 use isovox_core::scene::ModelSource;
 use two_level_ifem::{FIELD, LEVEL_0_RANGE, LEVEL_1_RANGE};
 
-fn have_gpu() -> bool {
-    isovox_gpu::device::test_context().is_some()
-}
-
-fn harness() -> Harness<'static, IsovoxApp> {
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(800.0, 600.0))
-        .with_accessibility_check(false)
-        .wgpu()
-        .build_eframe(|cc| {
-            IsovoxApp::new(
-                &cc.egui_ctx,
-                &AppOptions {
-                    render_scale: Some(0.25),
-                    ..Default::default()
-                },
-                None,
-            )
-            .unwrap()
-        });
-    settle(&mut h);
-    h
-}
-
-/// UI passes and waits for the worker and the level loads until a pass sends nothing new.
-fn settle(h: &mut Harness<'static, IsovoxApp>) {
-    for _ in 0..20 {
-        h.run_steps(2);
-        if h.state().is_idle() {
-            h.run_steps(1);
-            if h.state().is_idle() {
-                return;
-            }
-        }
-        h.state_mut().wait_idle();
-    }
-    panic!("the app did not settle");
+fn harness() -> egui_kittest::Harness<'static, IsovoxApp> {
+    harness_at(0.25)
 }
 
 fn close(a: (f64, f64), b: (f64, f64)) -> bool {

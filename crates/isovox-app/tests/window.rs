@@ -6,50 +6,17 @@
 //! read-out varies run to run and is masked.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::*;
 use egui_kittest::kittest::Queryable;
 use egui_kittest::{Harness, SnapshotOptions};
+use isovox_app::IsovoxApp;
 use isovox_app::app::ViewMode;
-use isovox_app::{AppOptions, IsovoxApp};
 use isovox_core::scene::{Method, VoxelResolution};
 
-/// The GPU is there, or (outside CI) the test is skipped.
-fn have_gpu() -> bool {
-    isovox_gpu::device::test_context().is_some()
-}
-
 fn harness() -> Harness<'static, IsovoxApp> {
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(800.0, 600.0))
-        .with_accessibility_check(false)
-        .wgpu()
-        .build_eframe(|cc| {
-            IsovoxApp::new(
-                &cc.egui_ctx,
-                &AppOptions {
-                    render_scale: Some(0.5),
-                    ..Default::default()
-                },
-                None,
-            )
-            .unwrap()
-        });
-    settle(&mut h);
-    h
-}
-
-/// UI passes and worker waits until a pass sends nothing new.
-fn settle(h: &mut Harness<'static, IsovoxApp>) {
-    for _ in 0..20 {
-        h.run_steps(2);
-        if h.state().is_idle() {
-            h.run_steps(1);
-            if h.state().is_idle() {
-                return;
-            }
-        }
-        h.state_mut().wait_idle();
-    }
-    panic!("the app did not settle");
+    harness_at(0.5)
 }
 
 fn snapshot_options() -> SnapshotOptions {

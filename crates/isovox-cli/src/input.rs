@@ -133,14 +133,7 @@ pub fn scene_for(input: &str, field: &FieldArgs) -> Result<(Scene, Model, Vec<St
     }
     let (model, mut warnings) = load(input, field)?;
     let scene = Scene::for_model(model_source(input, field), &model);
-    if let Some(d) = model.derived.filter(|_| !model.has_field()) {
-        warnings.push(format!(
-            "the model has no field: showing its {} (range [{:.4}, {:.4}])",
-            d.field.label(None),
-            d.range.0,
-            d.range.1
-        ));
-    }
+    warnings.extend(isovox_core::derived::no_field_note(&model));
     Ok((scene, model, warnings))
 }
 

@@ -6,25 +6,15 @@
 #[path = "../../isovox-core/tests/support/two_level_ifem.rs"]
 mod two_level_ifem;
 
+mod common;
+
+use common::*;
 use glam::DVec3;
 use isovox_core::formats::ifem::read_ifem;
 use isovox_core::raycast::View;
 use isovox_core::scene::{ModelSource, Scene};
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use two_level_ifem::{CHANGED_FROM_X, FIELD};
-
-fn isovox(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_isovox"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 fn files_in(dir: &Path) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(dir)

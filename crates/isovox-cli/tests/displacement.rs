@@ -4,34 +4,13 @@
 //! fields) exits non-zero naming the problem.
 #![allow(clippy::unwrap_used)]
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
-fn isovox(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_isovox"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use common::*;
 
 /// `../shared/data/ifem__Field3D-1P.hdf5`, or `None` (with a message) without `../shared`.
 fn field3d() -> Option<String> {
-    let p = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"));
-    if p.is_dir() {
-        return Some(p.join("ifem__Field3D-1P.hdf5").display().to_string());
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "CI is set but {} is missing",
-        p.display()
-    );
-    eprintln!("skipped: ../shared not found");
-    None
+    shared_data().map(|p| p.join("ifem__Field3D-1P.hdf5").display().to_string())
 }
 
 #[test]

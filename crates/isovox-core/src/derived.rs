@@ -97,6 +97,18 @@ pub fn shown(model: Model, asked: Option<DerivedField>) -> Result<Model, SplineE
     }
 }
 
+/// What a reader tells of a model without a field that shows a derived one by default (its
+/// name and range), or `None`.
+pub fn no_field_note(model: &Model) -> Option<String> {
+    let d = model.derived.filter(|_| !model.has_field())?;
+    Some(format!(
+        "the model has no field: showing its {} (range [{:.4}, {:.4}])",
+        d.field.label(None),
+        d.range.0,
+        d.range.1
+    ))
+}
+
 /// `d` of `block` at `uvw` (clamped to the domain). Twin of `derived_value` in derived.wgsl.
 pub fn derived_value(block: &Block, d: DerivedField, uvw: [f64; 3]) -> f64 {
     let uvw = clamp_to_domain(block, uvw);

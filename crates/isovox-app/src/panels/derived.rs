@@ -6,11 +6,9 @@
 
 use crate::app::IsovoxApp;
 use crate::transfer::{HISTOGRAM_BINS, histogram, model_range};
-use crate::worker::SharedModel;
 use isovox_core::Model;
 use isovox_core::derived::DerivedField;
 use isovox_core::scene::widen_range;
-use std::sync::Arc;
 
 /// The choice of what the colours show for `model` (the transfer function's header, as
 /// ParaView's "Coloring"): the new choice where it changed.
@@ -60,15 +58,8 @@ impl IsovoxApp {
                 let (lo, hi) = model_range(&loaded.model);
                 doc.tf.range = widen_range(lo, hi).unwrap_or((0.0, 1.0));
                 doc.tf.histogram = histogram(&loaded.model, doc.tf.range, HISTOGRAM_BINS);
-                doc.model = Arc::new(SharedModel {
-                    generation: doc.next_generation,
-                    model: loaded.model,
-                });
-                doc.next_generation += 1;
                 self.messages.error = None;
-                self.messages.warnings = loaded.warnings;
-                self.delta_e.clear();
-                self.render.grid_info = None;
+                self.replace_model(loaded.model, loaded.warnings);
             }
             Err(e) => self.messages.error = Some(format!("cannot show that field: {e}")),
         }
