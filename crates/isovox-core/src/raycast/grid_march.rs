@@ -23,10 +23,8 @@
 use super::clip::clip_span;
 use super::composite::Accum;
 use super::grid_sample::GridLevels;
-use super::march::{
-    CUT_NEWTON_ITERS, Compositor, RayStats, composite_isosurfaces, composite_slice, field_sample,
-    probe_at, render_pixel,
-};
+use super::interval::{Compositor, composite_isosurfaces, composite_slice, probe_at};
+use super::march::{CUT_NEWTON_ITERS, RayStats, field_sample, render_pixel};
 use super::shading::light_of;
 use super::surfaces::{Probe, slice_ahead, volume_point};
 use super::{CpuImage, MarchSettings, View};

@@ -40,6 +40,7 @@ pub mod composite;
 pub mod grid_march;
 pub mod grid_sample;
 pub mod interpolation;
+pub mod interval;
 pub mod march;
 pub mod shading;
 pub mod surfaces;
