@@ -10,10 +10,10 @@
 //! the same value at every level. Off, each level refits it to its own field range.
 
 use crate::app::IsovoxApp;
-use crate::transfer::{HISTOGRAM_BINS, histogram, model_range};
+use crate::transfer::{HISTOGRAM_BINS, fitted_range, histogram};
 use isovox_core::Loaded;
 use isovox_core::formats::ifem;
-use isovox_core::scene::{ModelSource, Scene, widen_range};
+use isovox_core::scene::{ModelSource, Scene};
 use std::path::Path;
 use std::sync::mpsc::{Receiver, TryRecvError};
 
@@ -236,12 +236,6 @@ impl IsovoxApp {
         doc.tf.range = fitted_range(&doc.model.model);
         doc.tf.histogram = histogram(&doc.model.model, doc.tf.range, HISTOGRAM_BINS);
     }
-}
-
-/// The field's range on `model`, widened as the renderer widens a constant field's.
-fn fitted_range(model: &isovox_core::Model) -> (f64, f64) {
-    let (lo, hi) = model_range(model);
-    widen_range(lo, hi).unwrap_or((0.0, 1.0))
 }
 
 #[cfg(test)]

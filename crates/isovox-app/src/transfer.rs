@@ -64,7 +64,7 @@ impl TfEditor {
     /// The editor for a scene's transfer function on `model` (its range: the spec's, else the
     /// field range, else [0, 1] for the parameter w).
     pub fn new(spec: &TransferFunctionSpec, model: &Model) -> Self {
-        let field_range = model_range(model);
+        let field_range = model.shown_range();
         let (points, domain, range) = spec
             .parts()
             .map(|(p, d, r)| (p.to_vec(), d, r))
@@ -525,9 +525,11 @@ impl TfEditor {
     }
 }
 
-/// The shown field's range on `model` ([`Model::shown_range`]).
-pub fn model_range(model: &Model) -> (f64, f64) {
-    model.shown_range()
+/// The shown field's range on `model` ([`Model::shown_range`]), widened as the renderer widens
+/// a constant field's: the transfer function's range for it.
+pub fn fitted_range(model: &Model) -> (f64, f64) {
+    let (lo, hi) = model.shown_range();
+    isovox_core::scene::widen_range(lo, hi).unwrap_or((0.0, 1.0))
 }
 
 /// A histogram of the field over `range`: rho evaluated at 20^3 parameter points (cell
@@ -618,7 +620,7 @@ mod tests {
         let scene = isovox_core::scene::Scene::default_scene();
         let model = scene.load_model().unwrap().model;
         let e = TfEditor::new(&scene.transfer_function, &model);
-        let from_scene = scene.transfer_function(Some(model_range(&model))).unwrap();
+        let from_scene = scene.transfer_function(Some(model.shown_range())).unwrap();
         assert_eq!(e.resolve().unwrap(), from_scene);
         assert_eq!(e.histogram.iter().map(|&c| c as usize).sum::<usize>(), 8000);
     }

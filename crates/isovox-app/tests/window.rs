@@ -194,7 +194,7 @@ fn the_saved_scene_round_trips_and_the_cli_form_matches() {
     assert_eq!(loaded, expected);
     // The transfer function resolves to what the app renders with.
     let model = loaded.load_model().unwrap().model;
-    let range = isovox_app::transfer::model_range(&model);
+    let range = model.shown_range();
     let tf = loaded.transfer_function(Some(range)).unwrap();
     assert_eq!(tf, h.state().view.shown.as_ref().unwrap().request.tf);
     assert_eq!(

@@ -5,10 +5,9 @@
 //! range to the new field, whose units differ; a load that fails keeps the shown model.
 
 use crate::app::IsovoxApp;
-use crate::transfer::{HISTOGRAM_BINS, histogram, model_range};
+use crate::transfer::{HISTOGRAM_BINS, fitted_range, histogram};
 use isovox_core::Model;
 use isovox_core::derived::DerivedField;
-use isovox_core::scene::widen_range;
 
 /// The choice of what the colours show for `model` (the transfer function's header, as
 /// ParaView's "Coloring"): the new choice where it changed.
@@ -55,8 +54,7 @@ impl IsovoxApp {
             Ok(loaded) => {
                 let doc = &mut self.doc;
                 doc.scene.model = source;
-                let (lo, hi) = model_range(&loaded.model);
-                doc.tf.range = widen_range(lo, hi).unwrap_or((0.0, 1.0));
+                doc.tf.range = fitted_range(&loaded.model);
                 doc.tf.histogram = histogram(&loaded.model, doc.tf.range, HISTOGRAM_BINS);
                 self.messages.error = None;
                 self.replace_model(loaded.model, loaded.warnings);
