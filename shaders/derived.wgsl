@@ -1,7 +1,8 @@
 // Derived fields and the field a block shows: derived.rs and voxel.rs `shown_field` line for
 // line. A derived field (`DERIVED`, an override constant in spline.wgsl; 0 compiles it out) is
 // computed from the splines at the point: det J and the scaled Jacobian from phi's first
-// derivatives, the gradient magnitude from those and the field's.
+// derivatives, the gradient magnitude from those and the field's, the magnitude from the vector
+// field the block's field slot then holds (model.rs `Block::field_spline`).
 
 //#import spline
 
@@ -9,6 +10,7 @@
 const DERIVED_DET_JACOBIAN: u32 = 1u;
 const DERIVED_SCALED_JACOBIAN: u32 = 2u;
 const DERIVED_GRADIENT_MAGNITUDE: u32 = 3u;
+const DERIVED_MAGNITUDE: u32 = 4u;
 
 // derived.rs `DERIVED_STEP`: the central differences' step, of each direction's domain.
 const DERIVED_STEP: f32 = 1e-3;
@@ -16,6 +18,13 @@ const DERIVED_STEP: f32 = 1e-3;
 // derived.rs `derived_value`: the derived field of block `b` at `uvw` (clamped to the domain).
 fn derived_value(b: Block, uvw_in: vec3<f32>) -> f32 {
     let uvw = clamp_param(b.geometry, uvw_in);
+    if DERIVED == DERIVED_MAGNITUDE {
+        // Of the vector field alone: the geometry is not evaluated.
+        if b.field.n.w == 0u {
+            return 0.0;
+        }
+        return length(spline_eval(b.field, uvw, field_orders()).value);
+    }
     let g = spline_eval(b.geometry, uvw, geometry_orders());
     let j = mat3x3<f32>(g.du, g.dv, g.dw);
     let det = determinant(j);

@@ -14,13 +14,13 @@ mod common;
 
 use common::*;
 use glam::{DMat3, DVec3};
-use isovox::core::deform::{Displacement, DisplacementFields, displace_model};
+use isovox::core::deform::{Displacement, VectorFields, displace_model};
 use isovox::core::formats::{LoadOptions, load_model};
 use isovox::core::knots::KnotVector;
 use isovox::core::raycast::{MarchSettings, View};
 use isovox::core::scene::{ModelSource, Scene};
 use isovox::core::{Block, Model, SplineVolume, builtin};
-use isovox_eval::{DeltaE, delta_e_image};
+use isovox_eval::delta_e_image;
 
 const SMALL: [u32; 2] = [96, 72];
 
@@ -35,15 +35,6 @@ fn scene_for(model: &Model) -> Scene {
     );
     s.camera.resolution = SMALL;
     s
-}
-
-fn gates(de: &DeltaE, name: &str) {
-    assert!(
-        de.mean < 1.0 && de.max < 5.0,
-        "{name}: mean dE {:.4}, max {:.3}",
-        de.mean,
-        de.max
-    );
 }
 
 /// The GPU's direct image of `displaced` against the CPU f64 reference of `direct` and against
@@ -121,40 +112,49 @@ fn a_linear_displacement_renders_like_the_mapped_left_handed_block() {
     displaced_against_direct(&gpu, &displaced, &direct, "left-handed block + A x");
 }
 
+/// The Field3D result showing `field`, displaced by its `u` at `scale`.
+fn field3d(data: &std::path::Path, field: &str, scale: f64) -> Model {
+    let opts = LoadOptions {
+        field_name: Some(field.into()),
+        displacement: Some(Displacement {
+            fields: VectorFields::Named("u".into()),
+            scale,
+        }),
+        ..Default::default()
+    };
+    let model = load_model(&data.join("ifem__Field3D-1P.hdf5"), &opts)
+        .unwrap()
+        .model;
+    isovox::core::derived::shown(model, None).unwrap()
+}
+
+/// The GPU's direct frame of `model` in `scene` against the CPU twin, under the gates.
+fn against_twin(
+    gpu: &Gpu,
+    model: &Model,
+    scene: &Scene,
+    name: &str,
+) -> isovox::gpu::raycast::Frame {
+    let view = View::new(&scene.camera);
+    let tf = scene.transfer_function(model.field_range()).unwrap();
+    let (frame, de) = direct_against_twin(gpu, model, &view, &tf, scene, name);
+    gates(&de, name);
+    frame
+}
+
 #[test]
 fn the_field3d_result_displaced_by_its_u_renders_finite() {
     let Some(gpu) = Gpu::new() else {
         panic!("no GPU adapter");
     };
     let Some(data) = shared_data() else { return };
-    let path = data.join("ifem__Field3D-1P.hdf5");
-    let load = |scale: f64| {
-        let opts = LoadOptions {
-            field_name: Some("p-rec".into()),
-            displacement: Some(Displacement {
-                fields: DisplacementFields::Named("u".into()),
-                scale,
-            }),
-            ..Default::default()
-        };
-        load_model(&path, &opts).unwrap().model
-    };
-    let (undeformed, model) = (load(0.0), load(0.5));
+    let (undeformed, model) = (field3d(&data, "p-rec", 0.0), field3d(&data, "p-rec", 0.5));
     assert!(model.bbox().max.x > undeformed.bbox().max.x + 0.1);
     let scene = scene_for(&undeformed);
+    let frame = against_twin(&gpu, &model, &scene, "Field3D + 0.5 u");
     let view = View::new(&scene.camera);
     let tf = scene.transfer_function(model.field_range()).unwrap();
     let set = MarchSettings::direct(&scene.render, model.size());
-    let frame = gpu.render(&model, &view, &set, &tf, scene.background);
-    assert_eq!(frame.non_finite(), 0, "non-finite pixels");
-    assert_eq!(frame.truncated_pixels, 0, "truncated rays");
-    let cpu = cpu_render(&model, &view, &set, &tf, scene.background);
-    let de = delta_e_image(&frame_image(&frame).to_srgb8(), &cpu.to_srgb8()).unwrap();
-    eprintln!(
-        "Field3D + 0.5 u: GPU direct vs CPU twin: mean dE {:.4}, max {:.3}",
-        de.mean, de.max
-    );
-    gates(&de, "Field3D + 0.5 u");
     // The shape moved: the images of the undeformed and the deformed result differ.
     let before = gpu.render(&undeformed, &view, &set, &tf, scene.background);
     let moved = delta_e_image(
@@ -163,4 +163,26 @@ fn the_field3d_result_displaced_by_its_u_renders_finite() {
     )
     .unwrap();
     assert!(moved.max > 10.0, "the deformation does not show: {moved:?}");
+}
+
+#[test]
+fn the_field3d_velocity_shows_its_magnitude_undeformed_and_deformed() {
+    // `u` has 3 components: the model holds it as a vector field and shows |u| (ParaView's
+    // default for a vector array), on the undeformed and on the phi + 0.5 u shape.
+    let Some(gpu) = Gpu::new() else {
+        panic!("no GPU adapter");
+    };
+    let Some(data) = shared_data() else { return };
+    for scale in [0.0, 0.5] {
+        let model = field3d(&data, "u", scale);
+        let name = format!("Field3D + {scale} u, |u|");
+        assert_eq!(model.shown_name().as_deref(), Some("|u|"), "{name}");
+        let (lo, hi) = model.field_range().unwrap();
+        // |u| at the corner (1, 1, 1) is |(1, 1, -2)| / 3 = sqrt(6) / 3, its largest value.
+        assert!(
+            lo.abs() < 1e-12 && (hi - 6f64.sqrt() / 3.0).abs() < 1e-9,
+            "{name}: ({lo}, {hi})"
+        );
+        against_twin(&gpu, &model, &scene_for(&model), &name);
+    }
 }

@@ -1,39 +1,28 @@
 //! Derived fields on the adapter `GpuContext` finds (lavapipe in CI), through the render facade:
 //! the GPU's direct method against its CPU f64 twin (the same settings) under the thesis gates
 //! (mean dE < 1, max dE < 5) for each derived field, with and without shading (whose normal is
-//! the central-difference gradient), an isosurface of the scaled Jacobian, and no non-finite
-//! pixel; and the image differs from the model's own field.
+//! the central-difference gradient), an isosurface of each, and no non-finite pixel; and the
+//! image differs from the model's own field. The magnitude is that of u = phi - c, the vector
+//! field packed in the field's place.
 #![allow(clippy::unwrap_used)]
 
 mod common;
+#[path = "../crates/isovox-core/tests/support/offset_vector.rs"]
+mod offset_vector;
 
 use common::*;
 use isovox::core::derived::DerivedField;
 use isovox::core::raycast::{MarchSettings, View};
 use isovox::core::scene::{Isosurface, Scene, Shading};
-use isovox_eval::delta_e_image;
 
-/// GPU against the CPU twin for the scene `s` on `model`; returns the mean dE.
-fn against_twin(gpu: &Gpu, model: &isovox::core::Model, s: &Scene, name: &str) -> f64 {
+/// GPU against the CPU twin for the scene `s` on `model` at 96x72, under the gates.
+fn against_twin(gpu: &Gpu, model: &isovox::core::Model, s: &Scene, name: &str) {
     let tf = s.transfer_function(model.field_range()).unwrap();
     let view = View::with_size(&s.camera, 96, 72);
-    let set = MarchSettings::direct(&s.render, model.size());
-    let frame = gpu.render(model, &view, &set, &tf, s.background);
-    assert_eq!(frame.non_finite(), 0, "{name}: non-finite pixels");
-    assert_eq!(frame.truncated_pixels, 0, "{name}: truncated rays");
-    let cpu = cpu_render(model, &view, &set, &tf, s.background);
-    let de = delta_e_image(&frame_image(&frame).to_srgb8(), &cpu.to_srgb8()).unwrap();
-    eprintln!(
-        "{name}: GPU direct vs CPU twin: mean dE {:.4}, max {:.3}",
-        de.mean, de.max
+    gates(
+        &direct_against_twin(gpu, model, &view, &tf, s, name).1,
+        name,
     );
-    assert!(
-        de.mean < 1.0 && de.max < 5.0,
-        "{name}: mean dE {:.4}, max {:.3}",
-        de.mean,
-        de.max
-    );
-    de.mean
 }
 
 #[test]
@@ -45,8 +34,14 @@ fn derived_fields_render_as_their_cpu_twin() {
         ("twisted_bar.toml", DerivedField::ScaledJacobian),
         ("twisted_bar.toml", DerivedField::GradientMagnitude),
         ("case_d_multiblock.toml", DerivedField::DetJacobian),
+        ("twisted_bar.toml", DerivedField::Magnitude),
     ] {
         let (scene, model, _) = scene(file);
+        // The magnitude of u = phi - c: the distance to a point beside the bar's middle.
+        let model = match d {
+            DerivedField::Magnitude => offset_vector::with_offset_vector(&model, [0.4, 0.0, 0.0]),
+            _ => model,
+        };
         let derived = model.clone().with_derived(Some(d)).unwrap();
         let mut s = scene.clone();
         s.render.empty_space_skipping = false;

@@ -313,6 +313,7 @@ fn slab_stack(n: usize, thickness: f64) -> Model {
             })
             .collect(),
         field_name: None,
+        vector_name: None,
         derived: None,
     }
 }
@@ -368,6 +369,7 @@ fn unit_box() -> Model {
     Model {
         blocks: vec![box_block("box", DVec3::ZERO, DVec3::ONE, FLAT, 0.0)],
         field_name: None,
+        vector_name: None,
         derived: None,
     }
 }
@@ -393,6 +395,7 @@ fn degenerate_thin_c0_rational_and_left_handed_blocks() {
             0.0,
         )],
         field_name: None,
+        vector_name: None,
         derived: None,
     };
     let cases = [

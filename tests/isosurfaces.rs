@@ -31,46 +31,6 @@ use std::sync::Arc;
 
 const SMALL: [u32; 2] = [96, 72];
 
-/// The GPU's direct method of `s` against the CPU f64 twin with the same settings: the dE
-/// image, after the frame's sanity checks.
-fn against_twin(
-    gpu: &Gpu,
-    model: &Model,
-    view: &View,
-    tf: &TransferFunction,
-    s: &Scene,
-    name: &str,
-) -> DeltaE {
-    let set = MarchSettings::direct(&s.render, model.size());
-    let frame = gpu.render(model, view, &set, tf, s.background);
-    assert_eq!(frame.non_finite(), 0, "{name}: non-finite pixels");
-    assert_eq!(frame.truncated_pixels, 0, "{name}: truncated rays");
-    let cpu = cpu_render(model, view, &set, tf, s.background);
-    let de = delta_e_image(&frame_image(&frame).to_srgb8(), &cpu.to_srgb8()).unwrap();
-    let worst = de
-        .values
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1))
-        .map(|(i, _)| (i as u32 % view.width, i as u32 / view.width));
-    eprintln!(
-        "{name}: GPU direct vs CPU twin: mean dE {:.4}, max {:.3} at {worst:?}, {} above 2",
-        de.mean,
-        de.max,
-        de.values.iter().filter(|&&v| v > 2.0).count()
-    );
-    de
-}
-
-fn gates(de: &DeltaE, name: &str) {
-    assert!(
-        de.mean < 1.0 && de.max < 5.0,
-        "{name}: mean dE {:.4}, max {:.3}",
-        de.mean,
-        de.max
-    );
-}
-
 #[test]
 fn the_thesis_cases_with_isosurfaces_and_slices_meet_the_gates() {
     let Some(gpu) = Gpu::new() else {
@@ -84,14 +44,15 @@ fn the_thesis_cases_with_isosurfaces_and_slices_meet_the_gates() {
     ] {
         let (scene, model, tf) = scene(file);
         let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
-        let plain = against_twin(&gpu, &model, &view, &tf, &scene, &format!("{file}, plain"));
+        let plain =
+            direct_against_twin(&gpu, &model, &view, &tf, &scene, &format!("{file}, plain")).1;
         for slice in [false, true] {
             let s = with_surfaces(&scene, &model, slice);
             let name = format!(
                 "{file}, isosurfaces{}",
                 if slice { " and a slice" } else { "" }
             );
-            let de = against_twin(&gpu, &model, &view, &tf, &s, &name);
+            let de = direct_against_twin(&gpu, &model, &view, &tf, &s, &name).1;
             assert!(de.mean < 1.0, "{name}: mean dE {:.4}", de.mean);
             // Case C's narrow colour peaks magnify f32 rounding in a few pixels of the volume
             // alone: the surfaces must add no pixel above the gate of their own.
@@ -148,7 +109,7 @@ fn a_slice_on_a_boundary_face_is_drawn_alike_on_both_sides() {
             origin: [0.0, 0.0, z],
             normal: [0.0, 0.0, 1.0],
         }];
-        let de = against_twin(&gpu, &model, &view, &tf, &s, &format!("slice at z = {z}"));
+        let de = direct_against_twin(&gpu, &model, &view, &tf, &s, &format!("slice at z = {z}")).1;
         assert!(de.max < 1.0, "slice at z = {z}: max dE {:.3}", de.max);
     }
 }
@@ -183,7 +144,10 @@ fn every_shared_file_with_isosurfaces_and_a_slice_meets_the_gates() {
         let tf = scene.transfer_function(model.field_range()).unwrap();
         let view = View::new(&scene.camera);
         let s = with_surfaces(&scene, &model, true);
-        gates(&against_twin(&gpu, &model, &view, &tf, &s, &name), &name);
+        gates(
+            &direct_against_twin(&gpu, &model, &view, &tf, &s, &name).1,
+            &name,
+        );
     }
 }
 

@@ -141,6 +141,7 @@ fn every_method_agrees_with_direct_on_the_control_case() {
     let model = Model {
         blocks: vec![Block::new("cube", geo, Some(f)).unwrap()],
         field_name: Some("x+y+z".into()),
+        vector_name: None,
         derived: None,
     };
     let mut scene = Scene::default_scene();

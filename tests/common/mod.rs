@@ -11,7 +11,7 @@ use isovox::gpu::GpuContext;
 use isovox::gpu::raycast::{Frame, f32_settings};
 use isovox::gpu::voxelize::VoxelSource;
 use isovox::{RenderParams, Renderer, RendererOptions};
-use isovox_eval::RgbaImage;
+use isovox_eval::{DeltaE, RgbaImage, delta_e_image};
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -214,4 +214,46 @@ pub fn with_surfaces(scene: &Scene, model: &Model, slice: bool) -> Scene {
     }
     s.validate().unwrap();
     s
+}
+
+/// The GPU's direct frame of `model` against the CPU f64 twin with the same settings (`s`'s
+/// render settings, `view`, `tf`): the frame and the dE image, after the frame's sanity checks
+/// (no non-finite pixel, no truncated ray), printed with the worst pixel.
+pub fn direct_against_twin(
+    gpu: &Gpu,
+    model: &Model,
+    view: &View,
+    tf: &TransferFunction,
+    s: &Scene,
+    name: &str,
+) -> (Frame, DeltaE) {
+    let set = MarchSettings::direct(&s.render, model.size());
+    let frame = gpu.render(model, view, &set, tf, s.background);
+    assert_eq!(frame.non_finite(), 0, "{name}: non-finite pixels");
+    assert_eq!(frame.truncated_pixels, 0, "{name}: truncated rays");
+    let cpu = cpu_render(model, view, &set, tf, s.background);
+    let de = delta_e_image(&frame_image(&frame).to_srgb8(), &cpu.to_srgb8()).unwrap();
+    let worst = de
+        .values
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map(|(i, _)| (i as u32 % view.width, i as u32 / view.width));
+    eprintln!(
+        "{name}: GPU direct vs CPU twin: mean dE {:.4}, max {:.3} at {worst:?}, {} above 2",
+        de.mean,
+        de.max,
+        de.values.iter().filter(|&&v| v > 2.0).count()
+    );
+    (frame, de)
+}
+
+/// The thesis gates: mean dE < 1, max dE < 5.
+pub fn gates(de: &DeltaE, name: &str) {
+    assert!(
+        de.mean < 1.0 && de.max < 5.0,
+        "{name}: mean dE {:.4}, max {:.3}",
+        de.mean,
+        de.max
+    );
 }

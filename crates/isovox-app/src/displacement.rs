@@ -10,7 +10,7 @@
 
 use crate::app::IsovoxApp;
 use isovox_core::Model;
-use isovox_core::deform::{Displacement, DisplacementFields, max_magnitude};
+use isovox_core::deform::{Displacement, VectorFields, max_magnitude};
 use isovox_core::formats::ifem;
 use isovox_core::scene::{ModelSource, Scene};
 use std::path::Path;
@@ -26,7 +26,7 @@ pub struct DisplacementControls {
     /// scene itself names a displacement).
     pub fields: Vec<String>,
     /// The displacement chosen in the panel (`None`: the undeformed shape).
-    pub chosen: Option<DisplacementFields>,
+    pub chosen: Option<VectorFields>,
     /// The scale `s` chosen in the panel.
     pub scale: f64,
     /// The slider's upper end ([`slider_max`]).
@@ -100,12 +100,7 @@ fn vector_fields(path: &Path) -> Vec<String> {
 /// scale at which the largest control vector of the displacement is [`SLIDER_SIZE_FRACTION`]
 /// of the model's bounding-box diagonal, rounded up to 1, 2 or 5 times a power of ten (1 where
 /// the displacement cannot be read or is zero).
-pub fn slider_max(
-    path: &Path,
-    fields: &DisplacementFields,
-    level: Option<usize>,
-    model: &Model,
-) -> f64 {
+pub fn slider_max(path: &Path, fields: &VectorFields, level: Option<usize>, model: &Model) -> f64 {
     let Ok((u, _)) = ifem::read_displacement(path, fields, level) else {
         return 1.0;
     };
@@ -125,7 +120,7 @@ pub fn slider_max(
 
 impl IsovoxApp {
     /// Chooses the displacement (`None`: undeformed) and sizes the slider for it.
-    pub fn choose_displacement(&mut self, fields: Option<DisplacementFields>) {
+    pub fn choose_displacement(&mut self, fields: Option<VectorFields>) {
         let c = &mut self.displacement;
         c.chosen = fields;
         if let (Some(f), ModelSource::File { path, level, .. }) =
@@ -182,14 +177,14 @@ mod tests {
         assert!(!c.is_shown());
         assert_eq!(c.wanted(), None);
         let c = DisplacementControls {
-            chosen: Some(DisplacementFields::Named("u".into())),
+            chosen: Some(VectorFields::Named("u".into())),
             scale: 0.5,
             ..c
         };
         assert_eq!(
             c.wanted(),
             Some(Displacement {
-                fields: DisplacementFields::Named("u".into()),
+                fields: VectorFields::Named("u".into()),
                 scale: 0.5
             })
         );

@@ -6,23 +6,18 @@
 mod common;
 
 use common::*;
-use isovox_core::deform::DisplacementFields;
+use isovox_core::deform::VectorFields;
 use isovox_core::scene::{ModelSource, Scene};
 
 #[test]
 fn a_displacement_applies_round_trips_and_a_fold_keeps_the_model() {
     let Some(data) = shared_data() else { return };
-    let mut app = isovox_app::IsovoxApp::new(
-        &egui::Context::default(),
-        &isovox_app::AppOptions::default(),
-        None,
-    )
-    .unwrap();
+    let mut app = headless_app();
     app.open_path(data.join("ifem__Field3D-1P.hdf5"), Some("p-rec".into()));
     assert_eq!(app.messages.error, None);
     assert_eq!(app.displacement.fields, ["u"]);
     let undeformed = app.doc.model.model.bbox();
-    app.choose_displacement(Some(DisplacementFields::Named("u".into())));
+    app.choose_displacement(Some(VectorFields::Named("u".into())));
     // |u| <= 0.8165 on the unit cube (diagonal 1.732): 0.5 * 1.732 / 0.8165 = 1.06, up to 2.
     assert_eq!(app.displacement.max_scale, 2.0);
     app.displacement.scale = 0.5;

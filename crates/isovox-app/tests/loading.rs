@@ -91,12 +91,7 @@ fn scratch(tag: &str, files: &[(&str, &str)]) -> PathBuf {
 
 /// The app on the default scene, without a window (nothing is rendered until it is shown).
 fn app() -> isovox_app::IsovoxApp {
-    isovox_app::IsovoxApp::new(
-        &egui::Context::default(),
-        &isovox_app::AppOptions::default(),
-        None,
-    )
-    .unwrap()
+    headless_app()
 }
 
 /// Opens `path` in `app`: the error must contain every one of `parts`, and the model (the

@@ -16,7 +16,8 @@ pub struct FieldArgs {
     #[arg(long)]
     pub field_file: Option<PathBuf>,
     /// Field name in an IFEM HDF5 file (e.g. "von Mises stress"); without it, the fields are
-    /// listed.
+    /// listed. A field with 3 components ("u"), or three scalar fields (X,Y,Z), is a vector
+    /// field shown by its magnitude; "u[1]" is one component.
     #[arg(long)]
     pub field: Option<String>,
     /// Time level in an IFEM HDF5 file (default: the first).
@@ -33,8 +34,8 @@ pub struct FieldArgs {
     pub displacement_scale: Option<f64>,
     /// Show a field derived from the splines instead of the model's: `det_jacobian`,
     /// `scaled_jacobian` (mesh quality: 1 orthogonal, 0 degenerate, < 0 folded; the default of
-    /// a model without a field) or `gradient_magnitude` (|J^-T grad rho|). A scene's
-    /// `model.derived`.
+    /// a model without a field), `gradient_magnitude` (|J^-T grad rho|) or `magnitude` (|u| of
+    /// the vector field: the default of one). A scene's `model.derived`.
     #[arg(long, value_name = "NAME", value_parser = parse_derived)]
     pub derived: Option<DerivedField>,
 }

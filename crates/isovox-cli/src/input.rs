@@ -3,7 +3,7 @@
 
 use crate::args::{FieldArgs, Resolution};
 use anyhow::{Result, bail};
-use isovox_core::deform::{Displacement, DisplacementFields};
+use isovox_core::deform::{Displacement, VectorFields};
 use isovox_core::formats::{self, LoadOptions};
 use isovox_core::scene::{ModelSource, Scene, TransferFunction};
 use isovox_core::voxel::GridSpec;
@@ -80,7 +80,7 @@ pub fn displacement(field: &FieldArgs) -> Result<Option<Displacement>> {
     match &field.displacement {
         Some(name) if name.is_empty() => bail!("--displacement: the field name is empty"),
         Some(name) => Ok(Some(Displacement {
-            fields: DisplacementFields::Named(name.clone()),
+            fields: VectorFields::Named(name.clone()),
             scale,
         })),
         None if field.displacement_scale.is_some() => {

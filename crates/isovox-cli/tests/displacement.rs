@@ -19,7 +19,7 @@ fn info_lists_vector_fields_and_the_deformed_box() {
     let (ok, out, err) = isovox(&["info", &f, "--field", "p-rec"]);
     assert!(ok, "{err}");
     assert!(
-        out.contains("vector fields (--displacement NAME, or three scalar fields X,Y,Z): 'u' (level 0, basis Stokes-1, 1 patch, 3 components)"),
+        out.contains("vector fields (--field or --displacement NAME, or three scalar fields X,Y,Z): 'u' (level 0, basis Stokes-1, 1 patch, 3 components)"),
         "{out}"
     );
     let (ok, out, err) = isovox(&[

@@ -10,6 +10,8 @@
 //!   degenerates (a collapsed face, an axis), negative where it folds. A model without a field
 //!   shows it by default.
 //! - `gradient_magnitude`: |J^-T grad_u rho|, the field's world gradient's length.
+//! - `magnitude`: |u| of the vector field u (a displacement's length), what a vector field shows
+//!   by default. Not a spline (a square root), so evaluated at the point like the others.
 //!
 //! Their gradients (shading, Hermite slopes, isosurface normals) are central differences in the
 //! parameters with the step [`DERIVED_STEP`] of each direction's domain, the same on the CPU and
@@ -19,7 +21,7 @@
 use crate::error::SplineError;
 use crate::model::{Block, Model};
 use crate::raycast::world_gradient;
-use glam::{DMat3, DVec3};
+use glam::DVec3;
 
 /// A field derived from a model's splines.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -27,13 +29,15 @@ pub enum DerivedField {
     DetJacobian,
     ScaledJacobian,
     GradientMagnitude,
+    Magnitude,
 }
 
 impl DerivedField {
-    pub const ALL: [DerivedField; 3] = [
+    pub const ALL: [DerivedField; 4] = [
         DerivedField::DetJacobian,
         DerivedField::ScaledJacobian,
         DerivedField::GradientMagnitude,
+        DerivedField::Magnitude,
     ];
 
     /// The name in scene files and on the command line.
@@ -42,6 +46,7 @@ impl DerivedField {
             DerivedField::DetJacobian => "det_jacobian",
             DerivedField::ScaledJacobian => "scaled_jacobian",
             DerivedField::GradientMagnitude => "gradient_magnitude",
+            DerivedField::Magnitude => "magnitude",
         }
     }
 
@@ -50,18 +55,36 @@ impl DerivedField {
         Self::ALL.into_iter().find(|d| d.name() == name)
     }
 
-    /// What a legend or a summary calls it, given the model's field name.
-    pub fn label(self, field: Option<&str>) -> String {
+    /// What a legend or a summary calls it on `model` (whose field names it takes).
+    pub fn label(self, model: &Model) -> String {
+        let name = |n: &Option<String>| n.clone().unwrap_or_else(|| "field".to_string());
         match self {
             DerivedField::DetJacobian => "det J".to_string(),
             DerivedField::ScaledJacobian => "scaled Jacobian".to_string(),
-            DerivedField::GradientMagnitude => format!("|grad {}|", field.unwrap_or("field")),
+            DerivedField::GradientMagnitude => format!("|grad {}|", name(&model.field_name)),
+            DerivedField::Magnitude => format!("|{}|", name(&model.vector_name)),
         }
     }
 
-    /// Whether it needs the block's field (else the geometry alone defines it).
+    /// Whether it needs the block's scalar field.
     pub fn needs_field(self) -> bool {
         self == DerivedField::GradientMagnitude
+    }
+
+    /// Whether it needs the block's vector field.
+    pub fn needs_vector(self) -> bool {
+        self == DerivedField::Magnitude
+    }
+
+    /// The derived fields `model` has what they need for: those of the geometry, of the scalar
+    /// field where every block has one, of the vector field where every block has one.
+    pub fn available(model: &Model) -> Vec<DerivedField> {
+        let every = |has: fn(&Block) -> bool| model.blocks.iter().all(has);
+        Self::ALL
+            .into_iter()
+            .filter(|d| !d.needs_field() || every(|b| b.field.is_some()))
+            .filter(|d| !d.needs_vector() || every(|b| b.vector.is_some()))
+            .collect()
     }
 
     /// The kernels' `DERIVED` override constant (`shaders/derived.wgsl`; 0: the field itself).
@@ -70,6 +93,7 @@ impl DerivedField {
             DerivedField::DetJacobian => 1,
             DerivedField::ScaledJacobian => 2,
             DerivedField::GradientMagnitude => 3,
+            DerivedField::Magnitude => 4,
         }
     }
 }
@@ -87,23 +111,40 @@ pub const DERIVED_STEP: f64 = 1e-3;
 /// Samples per element and direction of [`derived_range`].
 const RANGE_SAMPLES: usize = 5;
 
-/// `model` showing `asked`, or (none asked for) the scaled Jacobian where it has no field: the
-/// quality of the parametrisation says more than its parameter w would.
+/// `model` showing `asked`, or (none asked for) where it has no scalar field: its vector
+/// field's magnitude, else the scaled Jacobian (the quality of the parametrisation says more
+/// than its parameter w would).
 pub fn shown(model: Model, asked: Option<DerivedField>) -> Result<Model, SplineError> {
-    let d = asked.or_else(|| (!model.has_field()).then_some(DerivedField::ScaledJacobian));
+    let d = asked.or_else(|| default_for(&model));
     match d {
         Some(_) => model.with_derived(d),
         None => Ok(model),
     }
 }
 
-/// What a reader tells of a model without a field that shows a derived one by default (its
-/// name and range), or `None`.
+/// What a model without a scalar field shows unless asked: its vector field's magnitude, else
+/// its scaled Jacobian; `None` for a model with a scalar field.
+pub fn default_for(model: &Model) -> Option<DerivedField> {
+    if model.has_field() {
+        None
+    } else if model.has_vector() {
+        Some(DerivedField::Magnitude)
+    } else {
+        Some(DerivedField::ScaledJacobian)
+    }
+}
+
+/// What a reader tells of a model without a scalar field that shows a derived one by default
+/// (its name and range), or `None`.
 pub fn no_field_note(model: &Model) -> Option<String> {
     let d = model.derived.filter(|_| !model.has_field())?;
+    let what = match (&model.vector_name, d.field.needs_vector()) {
+        (Some(v), true) => format!("the field '{v}' is a vector"),
+        _ => "the model has no field".to_string(),
+    };
     Some(format!(
-        "the model has no field: showing its {} (range [{:.4}, {:.4}])",
-        d.field.label(None),
+        "{what}: showing its {} (range [{:.4}, {:.4}])",
+        d.field.label(model),
         d.range.0,
         d.range.1
     ))
@@ -112,12 +153,11 @@ pub fn no_field_note(model: &Model) -> Option<String> {
 /// `d` of `block` at `uvw` (clamped to the domain). Twin of `derived_value` in derived.wgsl.
 pub fn derived_value(block: &Block, d: DerivedField, uvw: [f64; 3]) -> f64 {
     let uvw = clamp_to_domain(block, uvw);
+    if d == DerivedField::Magnitude {
+        // Of the vector field alone: the geometry is not evaluated.
+        return block.vector.as_ref().map_or(0.0, |v| v.point(uvw).length());
+    }
     let (_, j) = block.geometry.point_jacobian(uvw);
-    jacobian_value(block, d, j, uvw)
-}
-
-/// `d` from the Jacobian `j` of `block` at `uvw`.
-fn jacobian_value(block: &Block, d: DerivedField, j: DMat3, uvw: [f64; 3]) -> f64 {
     let det = j.determinant();
     match d {
         DerivedField::DetJacobian => det,
@@ -130,7 +170,7 @@ fn jacobian_value(block: &Block, d: DerivedField, j: DMat3, uvw: [f64; 3]) -> f6
                 0.0
             }
         }
-        DerivedField::GradientMagnitude => match &block.field {
+        DerivedField::GradientMagnitude | DerivedField::Magnitude => match &block.field {
             Some(f) => {
                 let e = f.eval_d1(uvw);
                 let g = DVec3::new(e.d1[0][0], e.d1[1][0], e.d1[2][0]);

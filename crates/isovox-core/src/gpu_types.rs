@@ -89,6 +89,8 @@ crate::gpu_struct! {
     /// One block. WGSL `Block`.
     pub struct GpuBlock as "Block" {
         pub geometry: GpuSpline,
+        /// [`crate::model::Block::field_spline`]: the scalar field, or the vector field whose
+        /// magnitude the model shows (`n[3]` its dim; 0 for none).
         pub field: GpuSpline,
         pub bbox_min: [f32; 4],
         pub bbox_max: [f32; 4],
@@ -182,6 +184,7 @@ impl PackedModel {
             bbox.center()
         };
         let (geometry_order, field_order) = Self::role_orders(model);
+        let shown = model.derived.map(|d| d.field);
         let mut p = PackedModel {
             origin,
             geometry_order,
@@ -192,8 +195,7 @@ impl PackedModel {
         for b in &model.blocks {
             let geometry = p.push_spline(&b.geometry, origin, p.geometry_order);
             let field = b
-                .field
-                .as_ref()
+                .field_spline(shown)
                 .map(|f| p.push_spline(f, DVec3::ZERO, p.field_order))
                 .unwrap_or_default();
             let bb = b.geometry.bbox();
@@ -242,7 +244,11 @@ impl PackedModel {
             }
             o
         };
-        (role(&|b| Some(&b.geometry)), role(&|b| b.field.as_ref()))
+        let shown = model.derived.map(|d| d.field);
+        (
+            role(&|b| Some(&b.geometry)),
+            role(&|b| b.field_spline(shown)),
+        )
     }
 
     /// The number of Bezier control values [`PackedModel::new`] would pack for `model` (every
@@ -250,6 +256,7 @@ impl PackedModel {
     /// the device's buffer limit comes before the allocation.
     pub fn bezier_values(model: &Model) -> u64 {
         let (g, f) = Self::role_orders(model);
+        let shown = model.derived.map(|d| d.field);
         let per = |o: [u32; 3]| o.iter().map(|&x| x as u64).product::<u64>();
         let elements = |v: &SplineVolume| v.element_count() as u64;
         model
@@ -257,7 +264,7 @@ impl PackedModel {
             .iter()
             .map(|b| {
                 elements(&b.geometry) * per(g)
-                    + b.field.as_ref().map_or(0, |v| elements(v) * per(f))
+                    + b.field_spline(shown).map_or(0, |v| elements(v) * per(f))
             })
             .sum()
     }

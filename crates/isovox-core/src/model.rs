@@ -1,6 +1,8 @@
-//! Multi-block isogeometric models: per block a geometry map phi (dim 3) and a scalar field rho
-//! (dim 1) on the same parameter domain, possibly on a different basis (IFEM stores results on
-//! refined or different-order bases).
+//! Multi-block isogeometric models: per block a geometry map phi (dim 3), a scalar field rho
+//! (dim 1) and a vector field u (dim 3) on the same parameter domain, each possibly on a
+//! different basis (IFEM stores results on refined or different-order bases). A vector field is
+//! shown by a scalar derived from it ([`crate::derived`]: its magnitude), as ParaView colours by
+//! a vector's magnitude.
 //!
 //! Real files have left-handed blocks and degenerate corners, so nothing here relies on the sign
 //! of det J or on face orientation.
@@ -24,6 +26,8 @@ pub struct Block {
     /// Sampled (min, max) of the field over the block (exact at the samples; the control-value
     /// hull is looser), or `None` without a field.
     pub field_range: Option<(f64, f64)>,
+    /// A vector field (dim 3) on the same parameter domain ([`Block::with_vector`]).
+    pub vector: Option<SplineVolume>,
 }
 
 impl Block {
@@ -47,18 +51,7 @@ impl Block {
                     f.dim()
                 )));
             }
-            let (gd, fd) = (geometry.domain(), f.domain());
-            let same = (0..3).all(|d| {
-                let scale = (gd[d].1 - gd[d].0).abs().max(1.0);
-                (gd[d].0 - fd[d].0).abs() <= 1e-9 * scale
-                    && (gd[d].1 - fd[d].1).abs() <= 1e-9 * scale
-            });
-            if !same {
-                return Err(SplineError::DomainMismatch {
-                    field: format!("{fd:?}"),
-                    geometry: format!("{gd:?}"),
-                });
-            }
+            same_domain(&geometry, f, "field")?;
         }
         let field_range = field.as_ref().map(sampled_range);
         Ok(Self {
@@ -66,12 +59,54 @@ impl Block {
             geometry,
             field,
             field_range,
+            vector: None,
         })
+    }
+
+    /// The block with the vector field `vector` (`None`: without one), which must have dim 3 and
+    /// the geometry's parameter domain (to 1e-9 relative).
+    pub fn with_vector(mut self, vector: Option<SplineVolume>) -> Result<Self, SplineError> {
+        if let Some(v) = &vector {
+            if v.dim() != 3 {
+                return Err(SplineError::Other(format!(
+                    "vector field has dim {}, expected 3",
+                    v.dim()
+                )));
+            }
+            same_domain(&self.geometry, v, "vector field")?;
+        }
+        self.vector = vector;
+        Ok(self)
+    }
+
+    /// The spline the GPU packs in the block's field slot when the model shows `derived`: the
+    /// vector field for its magnitude, else the scalar field.
+    pub fn field_spline(&self, derived: Option<DerivedField>) -> Option<&SplineVolume> {
+        match derived {
+            Some(d) if d.needs_vector() => self.vector.as_ref(),
+            _ => self.field.as_ref(),
+        }
     }
 
     pub fn bbox(&self) -> Aabb {
         self.geometry.bbox()
     }
+}
+
+/// Whether `f` (a field of `role`) has `geometry`'s parameter domain, to 1e-9 relative.
+fn same_domain(geometry: &SplineVolume, f: &SplineVolume, role: &str) -> Result<(), SplineError> {
+    let (gd, fd) = (geometry.domain(), f.domain());
+    let same = (0..3).all(|d| {
+        let scale = (gd[d].1 - gd[d].0).abs().max(1.0);
+        (gd[d].0 - fd[d].0).abs() <= 1e-9 * scale && (gd[d].1 - fd[d].1).abs() <= 1e-9 * scale
+    });
+    if same {
+        return Ok(());
+    }
+    Err(SplineError::DomainMismatch {
+        field: format!("{role} {fd:?}"),
+        geometry: format!("{gd:?}"),
+    })
 }
 
 /// (min, max) of a scalar volume over a parameter grid with a few samples per element.
@@ -105,6 +140,8 @@ pub struct Model {
     pub blocks: Vec<Block>,
     /// Name of the field (e.g. "von Mises stress"), if the model has one.
     pub field_name: Option<String>,
+    /// Name of the vector field (e.g. "u"), if the blocks have one ([`Block::vector`]).
+    pub vector_name: Option<String>,
     /// The field derived from the splines that the model shows instead of its own
     /// ([`Model::with_derived`]), with its sampled range.
     pub derived: Option<Derived>,
@@ -134,17 +171,37 @@ impl Model {
     pub fn has_field(&self) -> bool {
         self.blocks.iter().any(|b| b.field.is_some())
     }
+    pub fn has_vector(&self) -> bool {
+        self.blocks.iter().any(|b| b.vector.is_some())
+    }
 
     /// The model showing the derived field `d` (`None`: its own field again), with the range
-    /// sampled. A derived field of the field needs one on every block.
+    /// sampled. A derived field of the field (of the vector field) needs one on every block.
     pub fn with_derived(mut self, d: Option<DerivedField>) -> Result<Model, SplineError> {
         if let Some(f) = d.filter(|f| f.needs_field())
             && let Some(b) = self.blocks.iter().find(|b| b.field.is_none())
         {
             return Err(SplineError::Other(format!(
-                "the derived field {} needs a field, and block '{}' has none",
+                "the derived field {} needs a scalar field, and block '{}' has none{}",
                 f.name(),
-                b.name
+                b.name,
+                match &self.vector_name {
+                    Some(v) => format!(" (its field '{v}' is a vector: show its magnitude)"),
+                    None => String::new(),
+                }
+            )));
+        }
+        if let Some(f) = d.filter(|f| f.needs_vector())
+            && let Some(b) = self.blocks.iter().find(|b| b.vector.is_none())
+        {
+            return Err(SplineError::Other(format!(
+                "the derived field {} needs a vector field (a field with 3 components, e.g. IFEM's 'u', or three scalar fields X,Y,Z), and block '{}' has none{}",
+                f.name(),
+                b.name,
+                match &self.field_name {
+                    Some(n) => format!(" (its field '{n}' is a scalar)"),
+                    None => String::new(),
+                }
             )));
         }
         self.derived = None;
@@ -169,7 +226,7 @@ impl Model {
     /// What the model shows: the derived field's label, else the field's name.
     pub fn shown_name(&self) -> Option<String> {
         match &self.derived {
-            Some(d) => Some(d.field.label(self.field_name.as_deref())),
+            Some(d) => Some(d.field.label(self)),
             None => self.field_name.clone(),
         }
     }
@@ -203,12 +260,13 @@ impl Model {
                     coefs,
                     g.weights().map(<[f64]>::to_vec),
                 )?;
-                Block::new(b.name.clone(), geometry, b.field.clone())
+                Block::new(b.name.clone(), geometry, b.field.clone())?.with_vector(b.vector.clone())
             })
             .collect::<Result<Vec<_>, _>>()?;
         Model {
             blocks,
             field_name: self.field_name.clone(),
+            vector_name: self.vector_name.clone(),
             derived: None,
         }
         .with_derived(self.derived.map(|d| d.field))

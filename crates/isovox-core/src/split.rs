@@ -201,14 +201,22 @@ pub fn split_block(block: &Block, k: usize) -> Result<Vec<Block>, SplineError> {
         }
         None => vec![None; geometry.len()],
     };
+    let vectors = match &block.vector {
+        Some(v) => {
+            let vc = snapped(v, &cuts);
+            split_volume(v, refs(&vc))?.into_iter().map(Some).collect()
+        }
+        None => vec![None; geometry.len()],
+    };
     let [nu, nv, _] = cuts.each_ref().map(|c| c.len() + 1);
     geometry
         .into_iter()
         .zip(fields)
+        .zip(vectors)
         .enumerate()
-        .map(|(p, (g, f))| {
+        .map(|(p, ((g, f), v))| {
             let (i, j, kk) = (p % nu, (p / nu) % nv, p / (nu * nv));
-            Block::new(format!("{}_{i}_{j}_{kk}", block.name), g, f)
+            Block::new(format!("{}_{i}_{j}_{kk}", block.name), g, f)?.with_vector(v)
         })
         .collect()
 }
@@ -222,6 +230,7 @@ pub fn split_model(model: &Model, k: usize) -> Result<Model, SplineError> {
     Model {
         blocks,
         field_name: model.field_name.clone(),
+        vector_name: model.vector_name.clone(),
         derived: None,
     }
     .with_derived(model.derived.map(|d| d.field))

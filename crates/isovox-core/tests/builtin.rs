@@ -271,6 +271,7 @@ fn multi_block_part_faces_are_shared_conformingly() {
         let rest = Model {
             blocks: others.iter().map(|&i| m.blocks[i].clone()).collect(),
             field_name: None,
+            vector_name: None,
             derived: None,
         };
         let locator = Locator::new(&rest);

@@ -2,11 +2,17 @@
 //! det A / (|a1| |a2| |a3|), a linear field's gradient magnitude |c|), the built-in collapsed
 //! cylinder (orthogonal columns: scaled Jacobian 1 inside, det J and the scaled Jacobian 0 on the
 //! axis face w = 0) and the left-handed block (negative throughout); their central-difference
-//! gradients against the exact ones; and the shown field and its range following the choice.
+//! gradients against the exact ones; a vector field's magnitude against the distance it is
+//! (u = phi - c); and the shown field and its range following the choice.
 #![allow(clippy::unwrap_used)]
 
+#[path = "support/offset_vector.rs"]
+mod offset_vector;
+
 use glam::{DMat3, DVec3};
-use isovox_core::derived::{DerivedField, derived_gradient, derived_range, derived_value};
+use isovox_core::derived::{
+    DERIVED_STEP, DerivedField, derived_gradient, derived_range, derived_value,
+};
 use isovox_core::knots::KnotVector;
 use isovox_core::model::Block;
 use isovox_core::scene::Scene;
@@ -166,7 +172,11 @@ fn the_shown_field_follows_the_derived_choice() {
     let e = bare
         .with_derived(Some(DerivedField::GradientMagnitude))
         .unwrap_err();
-    assert!(e.to_string().contains("needs a field"), "{e}");
+    assert!(e.to_string().contains("needs a scalar field"), "{e}");
+    let e = builtin::collapsed_cylinder()
+        .with_derived(Some(DerivedField::Magnitude))
+        .unwrap_err();
+    assert!(e.to_string().contains("needs a vector field"), "{e}");
 }
 
 #[test]
@@ -203,4 +213,63 @@ fn a_scene_names_its_derived_field_and_round_trips_it() {
         Some(DerivedField::ScaledJacobian)
     );
     assert!(isovox_core::derived::shown(bare, Some(DerivedField::GradientMagnitude)).is_err());
+}
+
+#[test]
+fn a_vector_fields_magnitude_is_its_length() {
+    // u = phi - c on every block: |u| is the distance from phi(uvw) to c, on a polynomial and a
+    // rational model, where the vector lives on the geometry's basis.
+    let c = [0.3, -0.2, 0.1];
+    for name in ["twisted_bar", "rational_annulus", "multi_block_part"] {
+        let model = offset_vector::with_offset_vector(&builtin::by_name(name).unwrap(), c);
+        assert_eq!(
+            isovox_core::derived::default_for(&model),
+            None,
+            "{name} keeps its own scalar field unless asked"
+        );
+        let shown = model.with_derived(Some(DerivedField::Magnitude)).unwrap();
+        assert_eq!(shown.shown_name().as_deref(), Some("|phi - c|"));
+        for (bi, b) in shown.blocks.iter().enumerate() {
+            let dom = b.geometry.domain();
+            for p in points(50) {
+                let uvw = [0, 1, 2].map(|k| dom[k].0 + p[k] * (dom[k].1 - dom[k].0));
+                let x = b.geometry.point(uvw);
+                let want = (x - DVec3::from_array(c)).length();
+                let got = shown_field(&shown, bi, uvw);
+                assert!(
+                    (got - want).abs() < 1e-12,
+                    "{name} block {bi}: |u| {got} at {uvw:?}, want {want}"
+                );
+                // The central-difference gradient against the exact one, J^T (x - c) / |x - c|.
+                let (_, j) = b.geometry.point_jacobian(uvw);
+                let exact = j.transpose() * (x - DVec3::from_array(c)) / want;
+                let (_, g) = shown_field_gradient(&shown, bi, uvw);
+                // Second order inside, first order (error O(h)) where the step leaves the domain.
+                let h = DERIVED_STEP;
+                let one_sided = p.iter().any(|&t| t < h || t > 1.0 - h);
+                let tol = if one_sided { 2.0 * h } else { 0.1 * h };
+                let scale = exact.length().max(1.0);
+                assert!(
+                    (g - exact).length() < tol * scale,
+                    "{name} block {bi}: grad |u| {g} at {uvw:?}, want {exact}"
+                );
+            }
+        }
+        let (lo, hi) = shown.field_range().unwrap();
+        assert!(0.0 <= lo && lo < hi, "{name}: range ({lo}, {hi})");
+    }
+    // Without its scalar field, a model shows its vector's magnitude by default.
+    let mut bare = offset_vector::with_offset_vector(&builtin::twisted_bar(), c);
+    for b in &mut bare.blocks {
+        b.field = None;
+    }
+    assert_eq!(
+        isovox_core::derived::default_for(&bare),
+        Some(DerivedField::Magnitude)
+    );
+    let e = bare
+        .with_derived(Some(DerivedField::GradientMagnitude))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("is a vector: show its magnitude"), "{e}");
 }

@@ -5,7 +5,7 @@
 //! `model.displacement` / `model.displacement_scale`, validated and round-tripped.
 #![allow(clippy::unwrap_used)]
 
-use isovox_core::deform::{Displacement, DisplacementFields};
+use isovox_core::deform::{Displacement, VectorFields};
 use isovox_core::formats::ifem::read_displacement;
 use isovox_core::formats::{LoadOptions, load_model};
 use isovox_core::scene::{ModelSource, Scene};
@@ -25,7 +25,7 @@ fn shared_data() -> Option<PathBuf> {
     None
 }
 
-fn displaced(field: &str, names: DisplacementFields, scale: f64) -> LoadOptions {
+fn displaced(field: &str, names: VectorFields, scale: f64) -> LoadOptions {
     LoadOptions {
         field_name: Some(field.into()),
         displacement: Some(Displacement {
@@ -38,7 +38,7 @@ fn displaced(field: &str, names: DisplacementFields, scale: f64) -> LoadOptions 
 
 /// The largest distance between the displaced model's block 0 and `phi + s u` at a grid of
 /// parameters, `phi` the undeformed block 0 and `u` the displacement as the file holds it.
-fn error_against_pointwise(path: &Path, field: &str, names: DisplacementFields, s: f64) -> f64 {
+fn error_against_pointwise(path: &Path, field: &str, names: VectorFields, s: f64) -> f64 {
     let plain = LoadOptions {
         field_name: Some(field.into()),
         ..Default::default()
@@ -74,7 +74,7 @@ fn error_against_pointwise(path: &Path, field: &str, names: DisplacementFields, 
 fn ifem_u_displaces_the_geometry_exactly_on_either_basis() {
     let Some(data) = shared_data() else { return };
     let path = data.join("ifem__Field3D-1P.hdf5");
-    let u = || DisplacementFields::Named("u".into());
+    let u = || VectorFields::Named("u".into());
     // p-rec lives on u's basis (Stokes-1): control points added.
     let e = error_against_pointwise(&path, "p-rec", u(), 0.5);
     assert!(e < 1e-12, "{e:e}");
@@ -89,9 +89,9 @@ fn ifem_u_displaces_the_geometry_exactly_on_either_basis() {
     assert_eq!(m.model.field_name.as_deref(), Some("p-rec"));
     // Three scalar fields, by a list or by commas.
     let names = ["f_x", "f_y", "f_z"].map(String::from);
-    let e = error_against_pointwise(&path, "p", DisplacementFields::Components(names), 0.01);
+    let e = error_against_pointwise(&path, "p", VectorFields::Components(names), 0.01);
     assert!(e < 1e-10, "{e:e}");
-    let joined = DisplacementFields::Named("f_x,f_y,f_z".into());
+    let joined = VectorFields::Named("f_x,f_y,f_z".into());
     assert!(error_against_pointwise(&path, "p", joined, 0.01) < 1e-10);
 }
 
@@ -99,12 +99,12 @@ fn ifem_u_displaces_the_geometry_exactly_on_either_basis() {
 fn displacement_errors_name_the_file_the_field_and_the_problem() {
     let Some(data) = shared_data() else { return };
     let path = data.join("ifem__Field3D-1P.hdf5");
-    let err = |field: &str, names: DisplacementFields, s: f64| {
+    let err = |field: &str, names: VectorFields, s: f64| {
         load_model(&path, &displaced(field, names, s))
             .unwrap_err()
             .to_string()
     };
-    let named = |n: &str| DisplacementFields::Named(n.into());
+    let named = |n: &str| VectorFields::Named(n.into());
     let e = err("p", named("v"), 1.0);
     assert!(
         e.contains("ifem__Field3D-1P.hdf5")
@@ -116,7 +116,7 @@ fn displacement_errors_name_the_file_the_field_and_the_problem() {
     assert!(e.contains("has 1 component(s), not 3"), "{e}");
     let e = err(
         "p",
-        DisplacementFields::Components(["f_x", "u", "f_z"].map(String::from)),
+        VectorFields::Components(["f_x", "u", "f_z"].map(String::from)),
         1.0,
     );
     assert!(e.contains("'u'") && e.contains("has 3 components"), "{e}");
@@ -163,7 +163,7 @@ fn the_scene_keys_round_trip_and_bad_values_name_their_key() {
     assert_eq!(
         displacement,
         &Some(Displacement {
-            fields: DisplacementFields::Named("u".into()),
+            fields: VectorFields::Named("u".into()),
             scale: 20.0
         })
     );

@@ -453,20 +453,29 @@ fn ifem_pressure_is_x2y2z2() {
 
 #[test]
 fn ifem_velocity_components() {
+    // A field of 3 components is a vector field (ParaView's array), shown by its magnitude; one
+    // component is NAME[k] or the reader's component index.
     let Some(dir) = data_dir() else { return };
     let (m, warnings) =
         read_ifem_with_warnings(&hdf5(&dir), "u", None, None).unwrap_or_else(|e| panic!("{e}"));
-    assert!(
-        warnings
-            .iter()
-            .any(|w| w.contains("3 components") && w.contains("component 0")),
-        "{warnings:?}"
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert_eq!(
+        (m.field_name.as_deref(), m.vector_name.as_deref()),
+        (None, Some("u"))
     );
-    assert_eq!(m.field_name.as_deref(), Some("u[0]"));
     assert_eq!(m.blocks[0].geometry.n_ctrl(), [9, 9, 9]);
+    let shown = isovox_core::derived::shown(m.clone(), None).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        shown.derived.map(|d| d.field),
+        Some(isovox_core::derived::DerivedField::Magnitude)
+    );
+    assert_eq!(shown.shown_name().as_deref(), Some("|u|"));
+    let m0 = read_ifem(&hdf5(&dir), "u[0]", None, None).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(m0.field_name.as_deref(), Some("u[0]"));
     let m1 = read_ifem(&hdf5(&dir), "u", Some(0), Some(1)).unwrap_or_else(|e| panic!("{e}"));
     let m2 = read_ifem(&hdf5(&dir), "u", None, Some(2)).unwrap_or_else(|e| panic!("{e}"));
     let mut rng = Rng(7);
+    let vector = m.blocks[0].vector.as_ref().expect("vector field");
     for _ in 0..100 {
         let uvw = rng.param(&m.blocks[0].geometry);
         let [x, y, z] = uvw;
@@ -475,18 +484,27 @@ fn ifem_velocity_components() {
             x * x * y.powi(3) * z * z / 3.0,
             -2.0 * x * x * y * y * z.powi(3) / 3.0,
         ];
-        for (c, model) in [&m, &m1, &m2].into_iter().enumerate() {
-            let got = model.blocks[0]
+        let got = vector.point(uvw).to_array();
+        for (c, model) in [&m0, &m1, &m2].into_iter().enumerate() {
+            let one = model.blocks[0]
                 .field
                 .as_ref()
                 .expect("field")
                 .eval_scalar(uvw);
-            assert!(
-                (got - want[c]).abs() < 1e-12,
-                "u[{c}]({uvw:?}) = {got}, want {}",
-                want[c]
-            );
+            for (what, got) in [("u", got[c]), ("the component", one)] {
+                assert!(
+                    (got - want[c]).abs() < 1e-12,
+                    "{what} [{c}]({uvw:?}) = {got}, want {}",
+                    want[c]
+                );
+            }
         }
+        let magnitude = want.iter().map(|w| w * w).sum::<f64>().sqrt();
+        let got = isovox_core::voxel::shown_field(&shown, 0, uvw);
+        assert!(
+            (got - magnitude).abs() < 1e-12,
+            "|u|({uvw:?}) = {got}, want {magnitude}"
+        );
     }
     let e = read_ifem(&hdf5(&dir), "u", None, Some(3))
         .expect_err("no component 3")

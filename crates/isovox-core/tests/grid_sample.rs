@@ -201,6 +201,7 @@ fn control_model() -> Model {
     Model {
         blocks: vec![Block::new("cube", geo, Some(f)).unwrap()],
         field_name: Some("x+y+z".into()),
+        vector_name: None,
         derived: None,
     }
 }

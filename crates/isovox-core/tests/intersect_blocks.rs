@@ -35,6 +35,7 @@ fn cube_model() -> Model {
     Model {
         blocks: vec![box_block("cube", DVec3::ZERO, DVec3::ONE)],
         field_name: None,
+        vector_name: None,
         derived: None,
     }
 }
@@ -176,6 +177,7 @@ fn two_boxes_sharing_a_face_meet_exactly() {
             box_block("b", DVec3::new(1.0, 0.0, 0.0), DVec3::new(2.0, 1.0, 1.0)),
         ],
         field_name: None,
+        vector_name: None,
         derived: None,
     };
     let s = setup_model(model);
@@ -212,6 +214,7 @@ fn two_boxes_sharing_a_face_are_one_segment_through_the_union() {
             box_block("b", DVec3::new(1.0, 0.0, 0.0), DVec3::new(2.0, 1.0, 1.0)),
         ],
         field_name: None,
+        vector_name: None,
         derived: None,
     };
     let set = PatchSet::new(&model, &PatchOptions::default());
@@ -359,6 +362,7 @@ fn left_handed_block_matches_its_mirror() {
     let rh = setup_model(Model {
         blocks: vec![Block::new("mirror", m, None).unwrap()],
         field_name: None,
+        vector_name: None,
         derived: None,
     });
     let mut rng = Rng(13);

@@ -66,6 +66,7 @@ fn twisted_grid(n: [usize; 3], twist: f64) -> Model {
     Model {
         blocks,
         field_name: None,
+        vector_name: None,
         derived: None,
     }
 }

@@ -43,6 +43,7 @@ fn model(volumes: Vec<SplineVolume>) -> Model {
     Model {
         blocks,
         field_name: Some("x".into()),
+        vector_name: None,
         derived: None,
     }
 }

@@ -39,6 +39,7 @@ fn sheared_block() -> (Model, impl Fn(DVec3) -> f64) {
     let model = Model {
         blocks: vec![Block::new("sheared", geometry, Some(values)).unwrap()],
         field_name: Some("affine".into()),
+        vector_name: None,
         derived: None,
     };
     (model, field)

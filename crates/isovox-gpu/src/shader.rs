@@ -160,6 +160,10 @@ pub fn shared_constants() -> Vec<(&'static str, SharedValue)> {
             U32(DerivedField::GradientMagnitude.kernel_id()),
         ),
         (
+            "DERIVED_MAGNITUDE",
+            U32(DerivedField::Magnitude.kernel_id()),
+        ),
+        (
             "DERIVED_STEP",
             F32(isovox_core::derived::DERIVED_STEP as f32),
         ),

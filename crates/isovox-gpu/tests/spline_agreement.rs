@@ -202,6 +202,7 @@ fn a_bezier_form_past_the_texture_limit_is_refused_before_packing() {
     let model = Model {
         blocks: vec![Block::new("big", geometry, None).unwrap()],
         field_name: None,
+        vector_name: None,
         derived: None,
     };
     let elements = per_axis.pow(3);

@@ -9,6 +9,8 @@
 #![allow(clippy::unwrap_used)]
 
 mod common;
+#[path = "../../isovox-core/tests/support/offset_vector.rs"]
+mod offset_vector;
 
 use isovox_core::derived::DerivedField;
 use isovox_core::voxel::{GridSpec, VoxelNewton, downsample, voxelize_cpu};
@@ -79,8 +81,13 @@ fn gpu_grid_matches_cpu_voxelization() {
         ("twisted_bar", DerivedField::ScaledJacobian),
         ("collapsed_cylinder", DerivedField::DetJacobian),
         ("multi_block_part", DerivedField::GradientMagnitude),
+        ("rational_annulus", DerivedField::Magnitude),
     ] {
         let model = isovox_core::builtin::by_name(name).unwrap();
+        let model = match d {
+            DerivedField::Magnitude => offset_vector::with_offset_vector(&model, [0.2, 0.1, 0.3]),
+            _ => model,
+        };
         let model = model.with_derived(Some(d)).unwrap();
         models.push((format!("{name}, {}", d.name()), model));
     }

@@ -1,5 +1,6 @@
 //! The transfer function's choice of what the model shows: its field, or a field derived from the
-//! splines (ParaView's Mesh Quality and Gradient filters, exact on the spline:
+//! splines (ParaView's Mesh Quality and Gradient filters and a vector's magnitude, exact on the
+//! spline:
 //! [`isovox_core::derived`]). A new choice reloads the model through the scene's loading path
 //! (its `model.derived`, so a saved scene shows the same) and fits the transfer function's
 //! range to the new field, whose units differ; a load that fails keeps the shown model.
@@ -15,21 +16,16 @@ pub fn colour_by(ui: &mut egui::Ui, model: &Model) -> Option<Option<DerivedField
     let shown = model.derived.map(|d| d.field);
     let own = model.field_name.clone().unwrap_or_else(|| "field".into());
     let label = |d: Option<DerivedField>| match d {
-        Some(d) => d.label(model.field_name.as_deref()),
+        Some(d) => d.label(model),
         None => own.clone(),
     };
-    // A model without a field shows a derived one (its parameter w is not offered: the
-    // loading path shows the scaled Jacobian there).
-    let options: Vec<Option<DerivedField>> = if model.has_field() {
-        std::iter::once(None)
-            .chain(DerivedField::ALL.into_iter().map(Some))
-            .collect()
-    } else {
-        (DerivedField::ALL.into_iter())
-            .filter(|d| !d.needs_field())
-            .map(Some)
-            .collect()
-    };
+    // A model without a scalar field shows a derived one (its parameter w is not offered: the
+    // loading path shows its vector's magnitude or its scaled Jacobian there).
+    let own_field = model.has_field().then_some(None);
+    let options: Vec<Option<DerivedField>> = own_field
+        .into_iter()
+        .chain(DerivedField::available(model).into_iter().map(Some))
+        .collect();
     let mut choice = shown;
     egui::ComboBox::from_id_salt("isovox-derived")
         .selected_text(label(shown))

@@ -4,7 +4,7 @@
 
 use super::labelled;
 use crate::app::IsovoxApp;
-use isovox_core::deform::DisplacementFields;
+use isovox_core::deform::VectorFields;
 
 impl IsovoxApp {
     pub(crate) fn displacement_ui(&mut self, ui: &mut egui::Ui) {
@@ -12,17 +12,17 @@ impl IsovoxApp {
             return;
         }
         let c = &self.displacement;
-        let label = |f: &Option<DisplacementFields>| match f {
-            Some(DisplacementFields::Named(n)) => n.clone(),
-            Some(f @ DisplacementFields::Components(_)) => f.to_string(),
+        let label = |f: &Option<VectorFields>| match f {
+            Some(VectorFields::Named(n)) => n.clone(),
+            Some(f @ VectorFields::Components(_)) => f.to_string(),
             None => "none".to_string(),
         };
         let mut choice = c.chosen.clone();
-        let mut options: Vec<Option<DisplacementFields>> = vec![None];
+        let mut options: Vec<Option<VectorFields>> = vec![None];
         options.extend(
             c.fields
                 .iter()
-                .map(|f| Some(DisplacementFields::Named(f.clone()))),
+                .map(|f| Some(VectorFields::Named(f.clone()))),
         );
         if let Some(applied) = &c.applied
             && !options.contains(&Some(applied.fields.clone()))

@@ -11,6 +11,11 @@ pub fn have_gpu() -> bool {
     isovox_gpu::device::test_context().is_some()
 }
 
+/// The app without a window (its state and methods alone), on the default scene.
+pub fn headless_app() -> IsovoxApp {
+    IsovoxApp::new(&egui::Context::default(), &AppOptions::default(), None).unwrap()
+}
+
 /// The app in an 800x600 window at `render_scale`, settled.
 pub fn harness_at(render_scale: f32) -> Harness<'static, IsovoxApp> {
     let mut h = Harness::builder()

@@ -53,7 +53,7 @@ fn describe_displacement(
             .collect();
         let _ = writeln!(
             s,
-            "  vector fields (--displacement NAME, or three scalar fields X,Y,Z): {}",
+            "  vector fields (--field or --displacement NAME, or three scalar fields X,Y,Z): {}",
             if vectors.is_empty() {
                 "none".to_string()
             } else {
@@ -229,7 +229,7 @@ fn describe(input: &str, model: &Model) -> String {
         let _ = writeln!(
             s,
             "  shown: {} ({}), range [{lo:.6e}, {hi:.6e}] (sampled at 5 points per element and direction)",
-            d.field.label(model.field_name.as_deref()),
+            d.field.label(model),
             d.field.name()
         );
     }
@@ -251,6 +251,9 @@ fn describe(input: &str, model: &Model) -> String {
         _ => {
             let _ = writeln!(s, "  field: none");
         }
+    }
+    if let Some(v) = &model.vector_name {
+        let _ = writeln!(s, "  vector field '{v}' (3 components)");
     }
     for (i, b) in model.blocks.iter().enumerate() {
         describe_block(&mut s, i, b);
@@ -305,6 +308,14 @@ fn describe_block(s: &mut String, i: usize, b: &isovox_core::Block) {
             s,
             "    field: degrees {}x{}x{}, control points {}x{}x{}, range [{lo:.6e}, {hi:.6e}]",
             fd[0], fd[1], fd[2], fnc[0], fnc[1], fnc[2]
+        );
+    }
+    if let Some(v) = &b.vector {
+        let (vd, vn) = (v.orders().map(|o| o - 1), v.n_ctrl());
+        let _ = writeln!(
+            s,
+            "    vector field: degrees {}x{}x{}, control points {}x{}x{}",
+            vd[0], vd[1], vd[2], vn[0], vn[1], vn[2]
         );
     }
 }

@@ -105,6 +105,7 @@ pub fn sphere_level_set(centre: [f64; 3]) -> Model {
     Model {
         blocks: vec![block],
         field_name: Some("squared distance".into()),
+        vector_name: None,
         derived: None,
     }
 }

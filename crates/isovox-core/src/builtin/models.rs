@@ -39,6 +39,7 @@ pub fn twisted_bar() -> Model {
     Model {
         blocks: vec![block("twisted_bar".into(), geometry, field)],
         field_name: Some("torsion stress".into()),
+        vector_name: None,
         derived: None,
     }
 }
@@ -166,6 +167,7 @@ pub fn multi_block_part() -> Model {
     Model {
         blocks,
         field_name: Some("von Mises stress".into()),
+        vector_name: None,
         derived: None,
     }
 }
@@ -257,6 +259,7 @@ pub fn collapsed_cylinder() -> Model {
     Model {
         blocks: vec![block("collapsed_cylinder".into(), geometry, field)],
         field_name: Some("temperature".into()),
+        vector_name: None,
         derived: None,
     }
 }
@@ -302,6 +305,7 @@ pub fn thin_shell() -> Model {
     Model {
         blocks: vec![block("thin_shell".into(), geometry, field)],
         field_name: Some("bending stress".into()),
+        vector_name: None,
         derived: None,
     }
 }
@@ -335,6 +339,7 @@ pub fn c0_block() -> Model {
     Model {
         blocks: vec![block("c0_block".into(), geometry, field)],
         field_name: Some("potential".into()),
+        vector_name: None,
         derived: None,
     }
 }
@@ -398,6 +403,7 @@ pub fn rational_annulus() -> Model {
     Model {
         blocks: vec![block("rational_annulus".into(), geometry, field)],
         field_name: Some("hoop stress".into()),
+        vector_name: None,
         derived: None,
     }
 }
@@ -441,6 +447,7 @@ pub fn left_handed_block() -> Model {
     Model {
         blocks: vec![block("left_handed_block".into(), geometry, field)],
         field_name: Some("scalar".into()),
+        vector_name: None,
         derived: None,
     }
 }

@@ -183,6 +183,7 @@ pub fn twisted_beam(n: [usize; 3]) -> Model {
     Model {
         blocks: vec![block("twisted_beam".into(), geometry, field)],
         field_name: Some("torsion stress".into()),
+        vector_name: None,
         derived: None,
     }
 }

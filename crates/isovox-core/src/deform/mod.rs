@@ -37,9 +37,10 @@ const DOMAIN_RELATIVE: f64 = 1e-9;
 /// Weights equal to this (relative) are the same weights.
 const WEIGHT_RELATIVE: f64 = 1e-12;
 
-/// Which fields of a result file displace the geometry.
+/// Which fields of a result file make a vector field (a displacement, or a vector shown by its
+/// magnitude).
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum DisplacementFields {
+pub enum VectorFields {
     /// A vector field with three components (IFEM's `u`), or three scalar field names joined by
     /// commas, resolved against the file's fields (whose names may contain commas: `u_x,y`).
     Named(String),
@@ -47,7 +48,7 @@ pub enum DisplacementFields {
     Components([String; 3]),
 }
 
-impl std::fmt::Display for DisplacementFields {
+impl std::fmt::Display for VectorFields {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Self::Named(n) => write!(f, "'{n}'"),
@@ -59,7 +60,7 @@ impl std::fmt::Display for DisplacementFields {
 /// A displacement: which fields, and the scale `s` of `phi + s u`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Displacement {
-    pub fields: DisplacementFields,
+    pub fields: VectorFields,
     pub scale: f64,
 }
 
@@ -248,13 +249,15 @@ pub fn check_folding(geometry: &SplineVolume, deformed: &SplineVolume) -> Result
 }
 
 /// `block` displaced by `u` at `scale`: [`deformed_geometry`], refused where it folds
-/// ([`check_folding`]); the field as it is.
+/// ([`check_folding`]); the fields as they are.
 pub fn displace_block(block: &Block, u: &SplineVolume, scale: f64) -> Result<Block, DeformError> {
     let geometry = deformed_geometry(&block.geometry, u, scale)?;
     if scale != 0.0 {
         check_folding(&block.geometry, &geometry)?;
     }
-    Block::new(block.name.clone(), geometry, block.field.clone()).map_err(DeformError::Basis)
+    Block::new(block.name.clone(), geometry, block.field.clone())
+        .and_then(|b| b.with_vector(block.vector.clone()))
+        .map_err(DeformError::Basis)
 }
 
 /// `model` with block `i` displaced by `u[i]` at `scale` ([`displace_block`]); `name` names the
@@ -290,6 +293,7 @@ pub fn displace_model(
     let out = Model {
         blocks,
         field_name: model.field_name.clone(),
+        vector_name: model.vector_name.clone(),
         ..Model::default()
     };
     // A field derived from the splines (a gradient's magnitude, say) depends on the shape: its

@@ -191,6 +191,7 @@ fn a_folding_displacement_is_refused_naming_the_block() {
     let model = Model {
         blocks: vec![block.clone(), block],
         field_name: None,
+        vector_name: None,
         derived: None,
     };
     // u = (-2x, 0, 0): phi + u = (-x, y, z), mirrored everywhere.

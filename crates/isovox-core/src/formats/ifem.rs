@@ -16,7 +16,7 @@
 //! scalar fields, each a volume on its own basis; the geometry of the shown field's basis is
 //! displaced by it exactly ([`crate::deform`]), at the shown field's level.
 
-use crate::deform::{self, Displacement, DisplacementFields};
+use crate::deform::{self, Displacement, VectorFields};
 use crate::error::{LoadError, Location, SplineError};
 use crate::formats::g2::read_g2;
 use crate::model::{Block, Model};
@@ -24,10 +24,10 @@ use crate::volume::SplineVolume;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-mod displacement;
+mod vector;
 
-use displacement::displacement_volumes;
-pub use displacement::read_displacement;
+pub use vector::read_displacement;
+use vector::vector_volumes;
 
 /// One field of an IFEM result file.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -493,7 +493,86 @@ fn read_ifem_unguarded(
     }
     let all = h.fields()?;
     let mut warnings = Vec::new();
-    let chosen = find_field(path, &all, field, level, &mut warnings)?;
+    let (field, component) = match component {
+        Some(c) => (field, Some(c)),
+        None => component_of(&all, field),
+    };
+    let vector = component
+        .is_none()
+        .then(|| vector::as_vector(&all, field, level))
+        .flatten();
+    let shown = match vector {
+        Some(v) => vector_blocks(&mut h, &all, field, &v, level, &mut warnings)?,
+        None => scalar_blocks(&mut h, &all, field, level, component, &mut warnings)?,
+    };
+    let Some(d) = displacement else {
+        return Ok((shown.model, warnings));
+    };
+    let u = vector_volumes(
+        &mut h,
+        &all,
+        &d.fields,
+        Some(shown.level),
+        "displacement field",
+        &mut warnings,
+    )?;
+    let mut by_block = Vec::with_capacity(shown.numbers.len());
+    for num in &shown.numbers {
+        match u.iter().find(|(n, _)| n == num) {
+            Some((_, v)) => by_block.push(v.clone()),
+            None => {
+                return Err(err(
+                    path,
+                    &d.fields.to_string(),
+                    format!(
+                        "the displacement {} has no values on patch {num} of the field '{field}' (it has patches {:?})",
+                        d.fields,
+                        u.iter().map(|p| p.0).collect::<Vec<_>>()
+                    ),
+                ));
+            }
+        }
+    }
+    let model = deform::displace_model(&shown.model, &by_block, &d.fields.to_string(), d.scale)
+        .map_err(|e| LoadError::parse(path, Location::default(), e.to_string()))?;
+    Ok((model, warnings))
+}
+
+/// `name` as `BASE[k]`, component k of the field BASE, where the file has no field named
+/// `name` itself but one named BASE (the name [`scalar_blocks`] gives a component); else `name`.
+fn component_of<'n>(all: &[IfemField], name: &'n str) -> (&'n str, Option<usize>) {
+    let whole = (name, None);
+    if all.iter().any(|f| f.name == name) {
+        return whole;
+    }
+    let Some((base, k)) = name.strip_suffix(']').and_then(|n| n.rsplit_once('[')) else {
+        return whole;
+    };
+    match k.parse::<usize>() {
+        Ok(k) if all.iter().any(|f| f.name == base) => (base, Some(k)),
+        _ => whole,
+    }
+}
+
+/// The model of a shown field: its blocks, their patch numbers, and the field's level.
+struct ShownField {
+    model: Model,
+    numbers: Vec<usize>,
+    level: usize,
+}
+
+/// The model of the scalar field `field` (component `component` of a multi-component field;
+/// default 0, with a warning).
+fn scalar_blocks(
+    h: &mut Ifem<'_>,
+    all: &[IfemField],
+    field: &str,
+    level: Option<usize>,
+    component: Option<usize>,
+    warnings: &mut Vec<String>,
+) -> Result<ShownField, LoadError> {
+    let path = h.path;
+    let chosen = find_field(path, all, field, level, warnings)?;
     let comps = chosen.components;
     let (level, basis) = (chosen.level, chosen.basis.clone());
     let data = h.patch_values(&chosen)?;
@@ -509,7 +588,7 @@ fn read_ifem_unguarded(
         None => {
             if comps > 1 {
                 warnings.push(format!(
-                    "{}: field '{field}' has {comps} components; showing component 0 (choose another with a component index)",
+                    "{}: field '{field}' has {comps} components; showing component 0 (choose one as {field}[k])",
                     path.display()
                 ));
             }
@@ -547,32 +626,65 @@ fn read_ifem_unguarded(
     let model = Model {
         blocks,
         field_name: Some(field_name),
+        vector_name: None,
         derived: None,
     };
-    let Some(d) = displacement else {
-        return Ok((model, warnings));
+    Ok(ShownField {
+        model,
+        numbers,
+        level,
+    })
+}
+
+/// The model of the vector field `vector` (named `field`): the geometry of its (first
+/// component's) basis, the vector on whatever basis it lives, no scalar field.
+fn vector_blocks(
+    h: &mut Ifem<'_>,
+    all: &[IfemField],
+    field: &str,
+    vector: &VectorFields,
+    level: Option<usize>,
+    warnings: &mut Vec<String>,
+) -> Result<ShownField, LoadError> {
+    let path = h.path;
+    let first = match vector::resolve(path, all, vector, level, "vector field")? {
+        vector::Resolved::Vector(name) => name,
+        vector::Resolved::Components([x, _, _]) => x,
     };
-    let u = displacement_volumes(&mut h, &all, &d.fields, Some(level), &mut warnings)?;
-    let mut by_block = Vec::with_capacity(numbers.len());
-    for num in &numbers {
-        match u.iter().find(|(n, _)| n == num) {
-            Some((_, v)) => by_block.push(v.clone()),
-            None => {
-                return Err(err(
-                    path,
-                    &d.fields.to_string(),
-                    format!(
-                        "the displacement {} has no values on patch {num} of the field '{field}' (it has patches {:?})",
-                        d.fields,
-                        u.iter().map(|p| p.0).collect::<Vec<_>>()
-                    ),
-                ));
-            }
-        }
+    let chosen = find_field(path, all, &first, level, warnings)?;
+    let level = chosen.level;
+    let data = h.patch_values(&chosen)?;
+    let u = vector_volumes(h, all, vector, Some(level), "vector field", warnings)?;
+    let mut blocks = Vec::with_capacity(data.len());
+    let mut numbers = Vec::with_capacity(data.len());
+    for p in data {
+        let Some((_, v)) = u.iter().find(|(n, _)| *n == p.number) else {
+            return Err(err(
+                path,
+                field,
+                format!(
+                    "the vector field {vector} has no values on patch {} of the basis of '{first}'",
+                    p.number
+                ),
+            ));
+        };
+        let block = Block::new(format!("patch {}", p.number), p.basis, None)
+            .and_then(|b| b.with_vector(Some(v.clone())))
+            .map_err(spline_error(path, p.number, &p.dataset))?;
+        blocks.push(block);
+        numbers.push(p.number);
     }
-    let model = deform::displace_model(&model, &by_block, &d.fields.to_string(), d.scale)
-        .map_err(|e| LoadError::parse(path, Location::default(), e.to_string()))?;
-    Ok((model, warnings))
+    let model = Model {
+        blocks,
+        field_name: None,
+        vector_name: Some(field.to_string()),
+        derived: None,
+    };
+    Ok(ShownField {
+        model,
+        numbers,
+        level,
+    })
 }
 
 /// A [`LoadError::Spline`] naming patch `num` and its dataset.

@@ -285,6 +285,7 @@ pub fn load_model(path: &Path, opts: &LoadOptions) -> Result<Loaded, LoadError> 
         model: Model {
             blocks,
             field_name,
+            vector_name: None,
             derived: None,
         },
         warnings,

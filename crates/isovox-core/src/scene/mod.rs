@@ -10,6 +10,8 @@
 //!                                        # or: path = "r.hdf5", field_name = "p", level = 3
 //!                                        #   with displacement = "u" (or three scalar fields'
 //!                                        #   names), displacement_scale = 20.0: phi + 20 u
+//!                                        # field_name = "u" (3 components) shows |u|
+//! derived = "scaled_jacobian"            # or det_jacobian, gradient_magnitude, magnitude
 //!
 //! [camera]
 //! eye = [0.96, 0.2, 0.0]

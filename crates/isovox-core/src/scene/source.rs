@@ -3,7 +3,7 @@
 //! loading it.
 
 use crate::builtin;
-use crate::deform::{Displacement, DisplacementFields};
+use crate::deform::{Displacement, VectorFields};
 use crate::derived::DerivedField;
 use crate::error::{LoadError, Location};
 use crate::formats::{self, LoadOptions, Loaded};
@@ -34,8 +34,8 @@ pub enum ModelSource {
         /// `["u_x", "u_y", "u_z"]` (three scalar fields), with `displacement_scale = s`
         /// (default 1): the geometry shown is `phi + s u`.
         displacement: Option<Displacement>,
-        /// `derived = "det_jacobian"`: the derived field shown instead of the field (a file
-        /// without a field shows `scaled_jacobian`).
+        /// `derived = "det_jacobian"`: the derived field shown instead of the field (a vector
+        /// field shows its `magnitude`, a file without a field its `scaled_jacobian`).
         derived: Option<DerivedField>,
     },
 }
@@ -146,9 +146,9 @@ fn displacement(
     let fields = match names {
         None if scale.is_some() => return Err(ModelSourceError::ScaleWithoutDisplacement),
         None => return Ok(None),
-        Some(RawDisplacement::One(n)) => DisplacementFields::Named(n),
+        Some(RawDisplacement::One(n)) => VectorFields::Named(n),
         Some(RawDisplacement::Many(v)) => match <[String; 3]>::try_from(v) {
-            Ok(c) => DisplacementFields::Components(c),
+            Ok(c) => VectorFields::Components(c),
             Err(v) => return Err(ModelSourceError::DisplacementNames(v.len())),
         },
     };
@@ -182,8 +182,8 @@ impl From<ModelSource> for RawModelSource {
                 derived: derived.map(|d| d.name().to_string()),
                 displacement_scale: displacement.as_ref().map(|d| d.scale),
                 displacement: displacement.map(|d| match d.fields {
-                    DisplacementFields::Named(n) => RawDisplacement::One(n),
-                    DisplacementFields::Components(c) => RawDisplacement::Many(c.to_vec()),
+                    VectorFields::Named(n) => RawDisplacement::One(n),
+                    VectorFields::Components(c) => RawDisplacement::Many(c.to_vec()),
                 }),
             },
         }

@@ -6,7 +6,7 @@ use super::{
     TfDomain, TransferFunctionSpec, VoxelResolution, preset, preset_names,
 };
 use crate::builtin;
-use crate::deform::{Displacement, DisplacementFields};
+use crate::deform::{Displacement, VectorFields};
 
 /// Largest image side accepted.
 pub const MAX_RESOLUTION: u32 = 16384;
@@ -389,10 +389,10 @@ impl Scene {
 /// `model.displacement_scale`).
 fn validate_displacement(d: &Displacement) -> Result<(), ValidationError> {
     match &d.fields {
-        DisplacementFields::Named(n) => check(!n.is_empty(), "model.displacement", || {
+        VectorFields::Named(n) => check(!n.is_empty(), "model.displacement", || {
             "the field name is empty".into()
         })?,
-        DisplacementFields::Components(c) => {
+        VectorFields::Components(c) => {
             for (i, n) in c.iter().enumerate() {
                 check(!n.is_empty(), format!("model.displacement[{i}]"), || {
                     "the field name is empty".into()

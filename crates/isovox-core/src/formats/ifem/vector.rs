@@ -1,25 +1,28 @@
-//! A displacement in an IFEM result: its names resolved against the file's fields (one vector
-//! field, or three scalar ones whose names may hold commas) and read per patch.
+//! A vector field in an IFEM result (a displacement, or a field shown by its magnitude): its
+//! names resolved against the file's fields (one vector field, or three scalar ones whose names
+//! may hold commas) and read per patch.
 
 use super::*;
 
-/// What [`displacement_volumes`] resolved a displacement's names to.
-enum Resolved {
+/// What [`vector_volumes`] resolved a vector field's names to.
+pub(super) enum Resolved {
     Vector(String),
     Components([String; 3]),
 }
 
-/// The names of a displacement resolved against the file's fields at `level`: a field of that
-/// name, else three field names joined by commas (names may hold commas themselves).
-fn resolve(
+/// The names of a vector field (`role`: "displacement field", "vector field") resolved against the
+/// file's fields at `level`: a field of that name, else three field names joined by commas
+/// (names may hold commas themselves).
+pub(super) fn resolve(
     path: &Path,
     all: &[IfemField],
-    fields: &DisplacementFields,
+    fields: &VectorFields,
     level: Option<usize>,
+    role: &str,
 ) -> Result<Resolved, LoadError> {
     let name = match fields {
-        DisplacementFields::Components(c) => return Ok(Resolved::Components(c.clone())),
-        DisplacementFields::Named(n) => n,
+        VectorFields::Components(c) => return Ok(Resolved::Components(c.clone())),
+        VectorFields::Named(n) => n,
     };
     let exists = |n: &str| {
         all.iter()
@@ -46,7 +49,7 @@ fn resolve(
         path,
         name,
         format!(
-            "the displacement field '{name}' is not in the file (a displacement is one vector field with 3 components, or three scalar fields X,Y,Z); vector fields: {}; all fields: {}",
+            "the {role} '{name}' is not in the file (one field with 3 components, or three scalar fields X,Y,Z); vector fields: {}; all fields: {}",
             if vectors.is_empty() {
                 "none".to_string()
             } else {
@@ -57,16 +60,36 @@ fn resolve(
     ))
 }
 
-/// Per patch (number, dim-3 volume on its basis) of the displacement `fields` at `level`.
-pub(super) fn displacement_volumes(
+/// `name` as a vector field where it is one at `level`: a field with 3 components, or (no
+/// field of that name) three scalar fields joined by commas; `None` otherwise (a scalar, a
+/// field of another component count, or no such field: the scalar path says which).
+pub(super) fn as_vector(
+    all: &[IfemField],
+    name: &str,
+    level: Option<usize>,
+) -> Option<VectorFields> {
+    let at = |f: &&IfemField| f.name == name && level.is_none_or(|l| f.level == l);
+    match all.iter().find(at) {
+        Some(f) => (f.components == 3).then(|| VectorFields::Named(name.to_string())),
+        None => name
+            .contains(',')
+            .then(|| VectorFields::Named(name.to_string()))
+            .filter(|v| resolve(Path::new(""), all, v, level, "").is_ok()),
+    }
+}
+
+/// Per patch (number, dim-3 volume on its basis) of the vector field `fields` at `level`;
+/// `role` names it in errors ("displacement field", "vector field").
+pub(super) fn vector_volumes(
     h: &mut Ifem<'_>,
     all: &[IfemField],
-    fields: &DisplacementFields,
+    fields: &VectorFields,
     level: Option<usize>,
+    role: &str,
     warnings: &mut Vec<String>,
 ) -> Result<PatchVolumes, LoadError> {
     let path = h.path;
-    let components = match resolve(path, all, fields, level)? {
+    let components = match resolve(path, all, fields, level, role)? {
         Resolved::Vector(name) => {
             let f = find_field(path, all, &name, level, warnings)?;
             if f.components != 3 {
@@ -74,7 +97,7 @@ pub(super) fn displacement_volumes(
                     path,
                     &name,
                     format!(
-                        "the displacement field {f} has {} component(s), not 3: name a vector field, or three scalar fields as X,Y,Z",
+                        "the {role} {f} has {} component(s), not 3: name a vector field, or three scalar fields as X,Y,Z",
                         f.components
                     ),
                 ));
@@ -105,7 +128,7 @@ pub(super) fn displacement_volumes(
                 path,
                 name,
                 format!(
-                    "the displacement component {f} has {} components; each of the three must be a scalar field",
+                    "the {role} component {f} has {} components; each of the three must be a scalar field",
                     f.components
                 ),
             ));
@@ -135,7 +158,7 @@ pub(super) fn displacement_volumes(
                         path,
                         &components[c],
                         format!(
-                            "the displacement component '{}' has no values on patch {num}, which '{}' has",
+                            "the {role} component '{}' has no values on patch {num}, which '{}' has",
                             components[c], components[0]
                         ),
                     )
@@ -145,7 +168,7 @@ pub(super) fn displacement_volumes(
             err(
                 path,
                 &components.join(","),
-                format!("patch {num}: the displacement components: {e}"),
+                format!("patch {num}: the {role} components: {e}"),
             )
         })?;
         out.push((*num, v));
@@ -161,14 +184,21 @@ pub type PatchVolumes = Vec<(usize, SplineVolume)>;
 /// first level holding each field.
 pub fn read_displacement(
     path: &Path,
-    fields: &DisplacementFields,
+    fields: &VectorFields,
     level: Option<usize>,
 ) -> Result<(PatchVolumes, Vec<String>), LoadError> {
     guarded(path, || {
         let mut h = Ifem::open(path)?;
         let all = h.fields()?;
         let mut warnings = Vec::new();
-        let u = displacement_volumes(&mut h, &all, fields, level, &mut warnings)?;
+        let u = vector_volumes(
+            &mut h,
+            &all,
+            fields,
+            level,
+            "displacement field",
+            &mut warnings,
+        )?;
         Ok((u, warnings))
     })
 }
