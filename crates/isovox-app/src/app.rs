@@ -221,7 +221,10 @@ impl IsovoxApp {
     /// Whether the worker has delivered every request sent, no reference is computing and no
     /// time level is loading.
     pub fn is_idle(&self) -> bool {
-        self.render.is_idle() && self.delta_e.job.is_none() && !self.series.is_loading()
+        self.render.is_idle()
+            && self.delta_e.job.is_none()
+            && !self.series.is_loading()
+            && !self.series.is_fitting_range()
     }
 
     /// Blocks until the worker has answered every request sent so far (and a reference in
@@ -229,6 +232,9 @@ impl IsovoxApp {
     pub fn wait_idle(&mut self) {
         if let Some(level) = self.series.wait() {
             self.apply_level(level);
+        }
+        if let Some(range) = self.series.poll_range(true) {
+            self.apply_levels_range(range);
         }
         while !self.render.is_idle() {
             match self

@@ -7,7 +7,9 @@
 //! camera and the render settings stay. The transfer function's range stays too while "fix
 //! colour range across levels" is on (the default): the range as it stands when a level
 //! loads, which is the first level shown (or the range the user set), so that a colour means
-//! the same value at every level. Off, each level refits it to its own field range.
+//! the same value at every level; "fit to all levels" (ParaView's "rescale over all
+//! timesteps") reads every level in the background and fixes it to the union of their ranges.
+//! Off, each level refits it to its own field range.
 
 use crate::app::IsovoxApp;
 use crate::transfer::{HISTOGRAM_BINS, fitted_range, histogram};
@@ -22,6 +24,9 @@ pub const DEFAULT_INTERVAL_MS: u32 = 500;
 
 /// A level read in the background: its index in [`TimeSeries::levels`] and the outcome.
 pub type LevelResult = (usize, Result<Loaded, String>);
+
+/// The union of every level's field range, read in the background (`None`: no field).
+pub type RangeResult = Result<Option<(f64, f64)>, String>;
 
 /// The time levels of the open file's field and the playback state.
 #[derive(Debug)]
@@ -40,6 +45,8 @@ pub struct TimeSeries {
     last_step: f64,
     /// The level being read.
     load: Option<(usize, Receiver<Result<Loaded, String>>)>,
+    /// Every level being read for the union of their ranges.
+    range_load: Option<Receiver<RangeResult>>,
 }
 
 impl Default for TimeSeries {
@@ -53,6 +60,7 @@ impl Default for TimeSeries {
             fix_range: true,
             last_step: f64::NEG_INFINITY,
             load: None,
+            range_load: None,
         }
     }
 }
@@ -131,6 +139,45 @@ impl TimeSeries {
         self.load = Some((self.wanted, rx));
     }
 
+    /// Starts reading every level of `scene`'s model in the background for the union of their
+    /// field ranges, unless it is being read; `wake` is called when it is done.
+    pub fn start_range_fit(&mut self, scene: &Scene, wake: impl Fn() + Send + 'static) {
+        if self.range_load.is_some() || !self.is_series() {
+            return;
+        }
+        let source = scene.resolved_model();
+        let levels = self.levels.clone();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let range = source.levels_range(&levels, None, &mut |_, _| {});
+            let _ = tx.send(range.map_err(|e| e.to_string()));
+            wake();
+        });
+        self.range_load = Some(rx);
+    }
+
+    pub fn is_fitting_range(&self) -> bool {
+        self.range_load.is_some()
+    }
+
+    /// The union of the levels' ranges, once read ([`Self::start_range_fit`]); blocking where
+    /// `wait` (tests and scripts).
+    pub fn poll_range(&mut self, wait: bool) -> Option<RangeResult> {
+        let rx = self.range_load.as_ref()?;
+        let result = if wait {
+            rx.recv()
+                .unwrap_or_else(|_| Err("the loading thread stopped".into()))
+        } else {
+            match rx.try_recv() {
+                Ok(r) => r,
+                Err(TryRecvError::Empty) => return None,
+                Err(TryRecvError::Disconnected) => Err("the loading thread stopped".into()),
+            }
+        };
+        self.range_load = None;
+        Some(result)
+    }
+
     /// The level read, once read: `None` while reading, and for a level no longer wanted (the
     /// slider moved on; the wanted one is read next).
     pub fn poll(&mut self) -> Option<LevelResult> {
@@ -184,6 +231,9 @@ impl IsovoxApp {
         if let Some(result) = self.series.poll() {
             self.apply_level(result);
         }
+        if let Some(result) = self.series.poll_range(false) {
+            self.apply_levels_range(result);
+        }
         let frame_shown = self.render.is_idle()
             && self
                 .view
@@ -228,6 +278,23 @@ impl IsovoxApp {
         }
         doc.tf.histogram = histogram(&loaded.model, doc.tf.range, HISTOGRAM_BINS);
         self.replace_model(loaded.model, loaded.warnings);
+    }
+
+    /// Fixes the transfer function's range to the union of the levels' ranges read, or reports
+    /// why it was not read.
+    pub fn apply_levels_range(&mut self, result: RangeResult) {
+        match result {
+            Ok(Some(range)) => {
+                let doc = &mut self.doc;
+                doc.tf.range = range;
+                doc.tf.histogram = histogram(&doc.model.model, range, HISTOGRAM_BINS);
+                self.series.fix_range = true;
+            }
+            Ok(None) => {}
+            Err(e) => {
+                self.messages.error = Some(format!("cannot read the levels' ranges: {e}"));
+            }
+        }
     }
 
     /// Fits the transfer function's range to the shown model's field (the checkbox turned off).

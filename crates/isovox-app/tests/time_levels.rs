@@ -1,7 +1,8 @@
 //! The Model panel's time slider, headless (egui_kittest on wgpu, as `window.rs`): absent for
 //! a one-level model, present for a two-level IFEM result written here
 //! (`isovox-core/tests/support/two_level_ifem.rs`); moving it loads the other level in the
-//! background with the colour range kept, and a level that fails to load keeps the model.
+//! background with the colour range kept, "fit to all levels" fixes it to the union of the
+//! levels' ranges, and a level that fails to load keeps the model.
 #![allow(clippy::unwrap_used)]
 
 #[path = "../../isovox-core/tests/support/two_level_ifem.rs"]
@@ -77,6 +78,24 @@ fn the_time_slider_shows_for_a_multi_level_result_and_loads_the_other_level() {
         .click_accesskit();
     settle(&mut h);
     assert!(close(h.state().doc.tf.range, LEVEL_1_RANGE));
+
+    // Fitted to all levels: the union of both ranges, fixed, whichever level shows.
+    h.get_by_label("time level").set_value_accesskit(0.0);
+    settle(&mut h);
+    assert!(close(h.state().doc.tf.range, LEVEL_0_RANGE));
+    h.get_by_label("fit to all levels").click_accesskit();
+    settle(&mut h);
+    let union = (
+        LEVEL_0_RANGE.0.min(LEVEL_1_RANGE.0),
+        LEVEL_0_RANGE.1.max(LEVEL_1_RANGE.1),
+    );
+    let app = h.state();
+    assert_eq!(app.messages.error, None);
+    assert!(close(app.doc.tf.range, union), "{:?}", app.doc.tf.range);
+    assert!(app.series.fix_range && shown_level(app) == Some(0));
+    h.get_by_label("time level").set_value_accesskit(1.0);
+    settle(&mut h);
+    assert!(close(h.state().doc.tf.range, union), "kept at level 1");
 
     // The file is gone: level 0 fails to load, level 1 stays.
     two_level_ifem::remove(&file);

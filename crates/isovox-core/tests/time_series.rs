@@ -175,3 +175,36 @@ fn level_errors_name_their_key() {
         "must be finite with lo < hi",
     );
 }
+
+#[test]
+fn the_levels_range_is_the_union_of_the_levels_ranges() {
+    let path = two_level_ifem::write("levels-range");
+    let source = ModelSource::File {
+        path: path.clone(),
+        field_path: None,
+        field_name: Some(FIELD.into()),
+        level: None,
+        displacement: None,
+        derived: None,
+    };
+    let mut calls = Vec::new();
+    let union = source.levels_range(&[0, 1], None, &mut |done, of| calls.push((done, of)));
+    // A level already loaded is taken as it is: a stand-in with another range shows it was.
+    let mut stand_in = read_ifem(&path, FIELD, Some(1), None).unwrap();
+    stand_in.blocks[0].field_range = Some((-2.0, 0.5));
+    let with_loaded = source.levels_range(&[0, 1], Some((1, &stand_in)), &mut |_, _| {});
+    let missing = source.levels_range(&[0, 7], None, &mut |_, _| {});
+    two_level_ifem::remove(&path);
+    let (lo, hi) = union.unwrap().unwrap();
+    assert_eq!(
+        (lo, hi),
+        (
+            LEVEL_0_RANGE.0.min(LEVEL_1_RANGE.0),
+            LEVEL_1_RANGE.1.max(LEVEL_0_RANGE.1)
+        )
+    );
+    assert_eq!(calls, [(1, 2), (2, 2)]);
+    assert_eq!(with_loaded.unwrap(), Some((-2.0, LEVEL_0_RANGE.1)));
+    let e = missing.unwrap_err().to_string();
+    assert!(e.contains("level 7 does not exist"), "{e}");
+}

@@ -1,6 +1,7 @@
 //! The Model panel's time controls, shown where the open result has more than one time level:
 //! the level slider (by index, showing the level number), play/pause with its interval, and
-//! the "fix colour range across levels" checkbox ([`crate::time_series`]).
+//! the "fix colour range across levels" checkbox and "fit to all levels"
+//! ([`crate::time_series`]).
 
 use super::labelled;
 use crate::app::IsovoxApp;
@@ -53,7 +54,23 @@ impl IsovoxApp {
                  the level first shown, or the one set), so a colour means the same value at \
                  every level; off, each level refits it to its own field range",
             );
-        if fix.changed() && !s.fix_range {
+        let refit = fix.changed() && !s.fix_range;
+        let fitting = s.is_fitting_range();
+        let label = if fitting {
+            "reading every level ..."
+        } else {
+            "fit to all levels"
+        };
+        let fit = ui
+            .add_enabled(!fitting, egui::Button::new(label))
+            .on_hover_text(
+                "Read every level and fix the colour range to the union of their field ranges",
+            );
+        if fit.clicked() {
+            let ctx = ui.ctx().clone();
+            s.start_range_fit(&self.doc.scene, move || ctx.request_repaint());
+        }
+        if refit {
             self.refit_range();
         }
     }

@@ -409,20 +409,13 @@ fn fixed_range(scene: &Scene) -> Option<String> {
 /// (reading each level but the one already loaded); returns the note saying so.
 fn union_range(scene: &mut Scene, levels: &[usize], loaded: (usize, &Model)) -> Result<String> {
     let bar = output::progress_bar("colour range over the levels");
-    let mut union: Option<(f64, f64)> = None;
-    for (i, &level) in levels.iter().enumerate() {
-        let range = if level == loaded.0 {
-            loaded.1.field_range()
-        } else {
-            load_level(scene, level)?.field_range()
-        };
-        if let Some((lo, hi)) = range {
-            union = Some(union.map_or((lo, hi), |(a, b)| (a.min(lo), b.max(hi))));
-        }
-        bar.set_position((1000 * (i + 1) / levels.len()) as u64);
-    }
+    let union = scene
+        .resolved_model()
+        .levels_range(levels, Some(loaded), &mut |done, of| {
+            bar.set_position((1000 * done / of) as u64)
+        });
     bar.finish_and_clear();
-    let Some((lo, hi)) = union else {
+    let Some((lo, hi)) = union.context("reading the levels' colour range")? else {
         return Ok("the model's (no level has a field)".to_string());
     };
     match &mut scene.transfer_function {

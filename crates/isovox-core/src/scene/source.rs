@@ -7,6 +7,7 @@ use crate::deform::{Displacement, VectorFields};
 use crate::derived::DerivedField;
 use crate::error::{LoadError, Location};
 use crate::formats::{self, LoadOptions, Loaded};
+use crate::model::Model;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -222,6 +223,36 @@ impl ModelSource {
             )?,
         };
         self.with_derived(loaded)
+    }
+
+    /// The union of the shown field's ranges over the time `levels` of an IFEM result (this
+    /// source at each level; `loaded`, a level already loaded, is not read again), what a
+    /// colour range fixed across a series takes: `None` where no level has a field.
+    /// `progress(done, of)` after each level.
+    pub fn levels_range(
+        &self,
+        levels: &[usize],
+        loaded: Option<(usize, &Model)>,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<Option<(f64, f64)>, LoadError> {
+        let mut union: Option<(f64, f64)> = None;
+        for (i, &l) in levels.iter().enumerate() {
+            let range = match loaded {
+                Some((at, model)) if at == l => model.field_range(),
+                _ => {
+                    let mut source = self.clone();
+                    if let Self::File { level, .. } = &mut source {
+                        *level = Some(l);
+                    }
+                    source.load()?.model.field_range()
+                }
+            };
+            if let Some((lo, hi)) = range {
+                union = Some(union.map_or((lo, hi), |(a, b)| (a.min(lo), b.max(hi))));
+            }
+            progress(i + 1, levels.len());
+        }
+        Ok(union)
     }
 
     /// The derived field asked for (`None`: the model's field, or the default of
