@@ -1,5 +1,5 @@
 //! `--displacement NAME[,NAME,NAME] --displacement-scale S` on the command line: `info` lists
-//! the vector fields and prints the deformed bounding box, `render` draws the deformed shape,
+//! the vector fields, prints the deformed bounding box and a vector field shown by its magnitude, `render` draws the deformed shape,
 //! and bad input (a missing field, a fold, a scale without a field, a model without vector
 //! fields) exits non-zero naming the problem.
 #![allow(clippy::unwrap_used)]
@@ -37,6 +37,16 @@ fn info_lists_vector_fields_and_the_deformed_box() {
         out.contains("displaced by 'u' at scale 0.5: bounding box [0.000000, 1.166667] x [0.000000, 1.166667] x [0.000000, 1.000000] (undeformed [0.000000, 1.000000] x [0.000000, 1.000000] x [0.000000, 1.000000]), largest |u| 8.164966e-1"),
         "{out}"
     );
+    // The vector field itself, shown by its magnitude: |(1, 1, -2)| / 3 at the corner.
+    let (ok, out, err) = isovox(&["info", &f, "--field", "u"]);
+    assert!(ok, "{err}");
+    for line in [
+        "shown: |u| (magnitude), range [0.000000e0, 8.164966e-1]",
+        "field: the vector field 'u' (3 components)",
+        "vector field: degrees 4x4x4, control points 9x9x9",
+    ] {
+        assert!(out.contains(line), "{line} not in {out}");
+    }
 }
 
 #[test]

@@ -248,12 +248,14 @@ fn describe(input: &str, model: &Model) -> String {
                 name.unwrap_or("field")
             );
         }
-        _ => {
-            let _ = writeln!(s, "  field: none");
-        }
-    }
-    if let Some(v) = &model.vector_name {
-        let _ = writeln!(s, "  vector field '{v}' (3 components)");
+        _ => match &model.vector_name {
+            Some(v) => {
+                let _ = writeln!(s, "  field: the vector field '{v}' (3 components)");
+            }
+            None => {
+                let _ = writeln!(s, "  field: none");
+            }
+        },
     }
     for (i, b) in model.blocks.iter().enumerate() {
         describe_block(&mut s, i, b);
