@@ -67,6 +67,8 @@ pub struct IsovoxApp {
     pub series: TimeSeries,
     /// The displacement of the shape (the Model panel's vector field and scale).
     pub displacement: DisplacementControls,
+    /// The model being read again for a displacement or a derived field.
+    pub(crate) reload: Option<crate::reload::ModelReload>,
     script: Option<Script>,
     pub exit: ExitReport,
 }
@@ -163,6 +165,7 @@ impl IsovoxApp {
             delta_e: DeltaEView::default(),
             series,
             displacement,
+            reload: None,
             script: None,
             exit: ExitReport::default(),
         }
@@ -199,6 +202,8 @@ impl IsovoxApp {
         doc.settings = interactive_settings(&opened.scene.render, &mut opened.warnings);
         self.series = TimeSeries::of(&opened.scene);
         self.displacement = DisplacementControls::of(&opened.scene, &opened.model);
+        // A reload of the previous model must not replace the one opened.
+        self.reload = None;
         doc.scene = opened.scene;
         doc.source = source;
         self.replace_model(opened.model, opened.warnings);
@@ -225,6 +230,7 @@ impl IsovoxApp {
             && self.delta_e.job.is_none()
             && !self.series.is_loading()
             && !self.series.is_fitting_range()
+            && !self.is_reloading()
     }
 
     /// Blocks until the worker has answered every request sent so far (and a reference in
@@ -236,6 +242,7 @@ impl IsovoxApp {
         if let Some(range) = self.series.poll_range(true) {
             self.apply_levels_range(range);
         }
+        self.poll_reload(true);
         while !self.render.is_idle() {
             match self
                 .worker
@@ -491,6 +498,7 @@ impl IsovoxApp {
     pub fn show(&mut self, ui: &mut egui::Ui) {
         self.poll_worker();
         self.update_series(ui.input(|i| i.time));
+        self.poll_reload(false);
         self.handle_dropped_files(ui.ctx());
         egui::Panel::top("isovox-top").show(ui, |ui| self.top_bar(ui));
         egui::Panel::left("isovox-left")

@@ -3,12 +3,14 @@
 //! the spline ([`isovox_core::deform`]).
 //!
 //! Applying a choice reloads the model through the scene's own loading path (its
-//! `model.displacement`), so the saved scene and `isovox render` show the same shape; a load
+//! `model.displacement`, in the background: [`crate::reload`]), so the saved scene and `isovox
+//! render` show the same shape; a load
 //! that fails (a displacement that folds the geometry at that scale, say) keeps the shown model
 //! and puts the controls back to what it shows. The camera, the settings and the transfer
 //! function stay: the field is the same, only the shape moves.
 
 use crate::app::IsovoxApp;
+use crate::reload::Reload;
 use isovox_core::Model;
 use isovox_core::deform::{Displacement, VectorFields, max_magnitude};
 use isovox_core::formats::ifem;
@@ -132,36 +134,21 @@ impl IsovoxApp {
     }
 
     /// Shows the model displaced as the controls ask ([`DisplacementControls::wanted`]):
-    /// reloaded through the scene's loading path; where that fails, the error shows, the model
-    /// stays and the controls go back to what it shows.
+    /// reloaded through the scene's loading path in the background ([`crate::reload`]); where
+    /// that fails, the error shows, the model stays and the controls go back to what it shows.
     pub fn apply_displacement(&mut self) {
         let wanted = self.displacement.wanted();
         if wanted == self.displacement.applied {
             return;
         }
-        let mut source = self.doc.scene.model.clone();
+        let mut source = self.source_to_reload();
         let ModelSource::File { displacement, .. } = &mut source else {
             self.messages.error =
                 Some("a built-in model has no vector field to displace it by".into());
             return;
         };
         *displacement = wanted.clone();
-        match source.resolved(&self.doc.scene.base_dir).load() {
-            Ok(loaded) => {
-                self.doc.scene.model = source;
-                self.messages.error = None;
-                self.replace_model(loaded.model, loaded.warnings);
-                self.displacement.applied = wanted;
-            }
-            Err(e) => {
-                self.messages.error = Some(format!("cannot apply the displacement: {e}"));
-                let c = &mut self.displacement;
-                c.chosen = c.applied.as_ref().map(|d| d.fields.clone());
-                if let Some(d) = &c.applied {
-                    c.scale = d.scale;
-                }
-            }
-        }
+        self.start_reload(Reload::Displacement(wanted), source);
     }
 }
 

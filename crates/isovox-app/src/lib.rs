@@ -28,6 +28,7 @@ pub mod legend;
 pub mod loading;
 pub mod panels;
 pub mod reference;
+pub mod reload;
 pub mod state;
 pub mod time_series;
 pub mod transfer;

@@ -241,9 +241,12 @@ impl IsovoxApp {
                 .as_ref()
                 .is_some_and(|s| s.request.model.generation == self.doc.model.generation);
         self.series.tick(now, frame_shown);
-        let ctx = self.egui_ctx.clone();
-        self.series
-            .start_load(&self.doc.scene, move || ctx.request_repaint());
+        // One model read at a time: a level waits for a reload (the next pass starts it).
+        if !self.is_reloading() {
+            let ctx = self.egui_ctx.clone();
+            self.series
+                .start_load(&self.doc.scene, move || ctx.request_repaint());
+        }
         if self.series.playing {
             let ms = u64::from(self.series.interval_ms);
             self.egui_ctx

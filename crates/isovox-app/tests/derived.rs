@@ -1,5 +1,6 @@
 //! The Model panel's derived fields as the app shows them: the default scene's twisted bar
-//! switched to its scaled Jacobian reloads the model showing it, fits the transfer function's
+//! switched to its scaled Jacobian reloads the model showing it (in the background, the shown
+//! model kept until then), fits the transfer function's
 //! range to it, and the saved scene carries `derived`; switching back restores the field. A
 //! vector field opens showing its magnitude, and the choice offers what the model can show.
 #![allow(clippy::unwrap_used)]
@@ -16,6 +17,11 @@ fn a_derived_field_shows_refits_the_range_and_round_trips() {
     let field_range = app.doc.tf.range;
     let generation = app.doc.model.generation;
     app.show_derived(Some(DerivedField::ScaledJacobian));
+    // Read in the background: the shown model stays until the new one is read.
+    assert!(app.is_reloading());
+    assert_eq!(app.doc.model.generation, generation);
+    app.wait_idle();
+    assert!(!app.is_reloading());
     assert_eq!(app.messages.error, None);
     assert!(app.doc.model.generation > generation);
     let d = app.doc.model.model.derived.expect("a derived field");
@@ -34,6 +40,7 @@ fn a_derived_field_shows_refits_the_range_and_round_trips() {
     let scene = Scene::from_str(&text, "/elsewhere/s.toml").unwrap();
     assert_eq!(scene.load_model().unwrap().model.derived, Some(d));
     app.show_derived(None);
+    app.wait_idle();
     assert_eq!(app.doc.model.model.derived, None);
     assert_eq!(app.doc.tf.range, field_range);
 }
@@ -66,12 +73,14 @@ fn a_vector_field_opens_as_its_magnitude_and_offers_what_it_can_show() {
         ]
     );
     app.show_derived(Some(DerivedField::ScaledJacobian));
+    app.wait_idle();
     assert_eq!(app.messages.error, None);
     assert_eq!(
         app.doc.model.model.derived.map(|d| d.field),
         Some(DerivedField::ScaledJacobian)
     );
     app.show_derived(Some(DerivedField::Magnitude));
+    app.wait_idle();
     assert_eq!(app.doc.tf.range, (lo, hi));
     let text = app.current_scene().to_toml();
     assert!(

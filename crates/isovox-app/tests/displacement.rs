@@ -23,6 +23,7 @@ fn a_displacement_applies_round_trips_and_a_fold_keeps_the_model() {
     app.displacement.scale = 0.5;
     let generation = app.doc.model.generation;
     app.apply_displacement();
+    app.wait_idle();
     assert_eq!(app.messages.error, None);
     assert!(app.doc.model.generation > generation);
     let deformed = app.doc.model.model.bbox();
@@ -39,6 +40,7 @@ fn a_displacement_applies_round_trips_and_a_fold_keeps_the_model() {
     let generation = app.doc.model.generation;
     app.displacement.scale = 1.5;
     app.apply_displacement();
+    app.wait_idle();
     let err = app.messages.error.clone().expect("an error");
     assert!(
         err.contains("the displacement 'u' at scale 1.5 folds the geometry"),
@@ -49,6 +51,7 @@ fn a_displacement_applies_round_trips_and_a_fold_keeps_the_model() {
     // None: the undeformed shape again.
     app.choose_displacement(None);
     app.apply_displacement();
+    app.wait_idle();
     assert_eq!(app.doc.model.model.bbox(), undeformed);
     assert!(matches!(
         &app.doc.scene.model,

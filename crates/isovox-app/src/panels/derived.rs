@@ -6,7 +6,7 @@
 //! range to the new field, whose units differ; a load that fails keeps the shown model.
 
 use crate::app::IsovoxApp;
-use crate::transfer::{HISTOGRAM_BINS, fitted_range, histogram};
+use crate::reload::Reload;
 use isovox_core::Model;
 use isovox_core::derived::DerivedField;
 
@@ -41,21 +41,11 @@ pub fn colour_by(ui: &mut egui::Ui, model: &Model) -> Option<Option<DerivedField
 
 impl IsovoxApp {
     /// Shows `d` (`None`: the model's own field, or a model without one its default): the model
-    /// reloaded through the scene's loading path, the transfer function refitted to its range.
+    /// reloaded through the scene's loading path in the background ([`crate::reload`]), the
+    /// transfer function refitted to its range.
     pub fn show_derived(&mut self, d: Option<DerivedField>) {
-        let mut source = self.doc.scene.model.clone();
+        let mut source = self.source_to_reload();
         *source.derived_mut() = d;
-        let loaded = source.resolved(&self.doc.scene.base_dir).load();
-        match loaded {
-            Ok(loaded) => {
-                let doc = &mut self.doc;
-                doc.scene.model = source;
-                doc.tf.range = fitted_range(&loaded.model);
-                doc.tf.histogram = histogram(&loaded.model, doc.tf.range, HISTOGRAM_BINS);
-                self.messages.error = None;
-                self.replace_model(loaded.model, loaded.warnings);
-            }
-            Err(e) => self.messages.error = Some(format!("cannot show that field: {e}")),
-        }
+        self.start_reload(Reload::Derived(d), source);
     }
 }

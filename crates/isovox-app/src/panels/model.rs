@@ -22,6 +22,9 @@ impl IsovoxApp {
                 "none (parameter w)"
             })
         ));
+        if self.is_reloading() {
+            ui.weak("reading the model again ...");
+        }
         self.levels_ui(ui);
         self.displacement_ui(ui);
         ui.horizontal(|ui| {
