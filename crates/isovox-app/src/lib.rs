@@ -20,6 +20,7 @@
 //! message points to the CLI.
 
 pub mod app;
+pub mod background;
 pub mod camera;
 pub mod displacement;
 mod display;

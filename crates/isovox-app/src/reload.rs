@@ -6,12 +6,12 @@
 //! it, with the error. A newer reload replaces one in flight (whose result is dropped).
 
 use crate::app::IsovoxApp;
+use crate::background::{Job, Outcome};
 use crate::transfer::{HISTOGRAM_BINS, fitted_range, histogram};
 use isovox_core::Loaded;
 use isovox_core::deform::Displacement;
 use isovox_core::derived::DerivedField;
 use isovox_core::scene::ModelSource;
-use std::sync::mpsc::{Receiver, TryRecvError};
 
 /// What a reload applies once read.
 #[derive(Clone, Debug, PartialEq)]
@@ -27,7 +27,7 @@ pub enum Reload {
 pub struct ModelReload {
     what: Reload,
     source: ModelSource,
-    rx: Receiver<Result<Loaded, String>>,
+    job: Job<Loaded>,
 }
 
 impl IsovoxApp {
@@ -45,13 +45,12 @@ impl IsovoxApp {
     /// `what` ([`Self::poll_reload`]).
     pub(crate) fn start_reload(&mut self, what: Reload, source: ModelSource) {
         let resolved = source.resolved(&self.doc.scene.base_dir);
-        let (tx, rx) = std::sync::mpsc::channel();
         let ctx = self.egui_ctx.clone();
-        std::thread::spawn(move || {
-            let _ = tx.send(resolved.load().map_err(|e| e.to_string()));
-            ctx.request_repaint();
-        });
-        self.reload = Some(ModelReload { what, source, rx });
+        let job = Job::spawn(
+            move || resolved.load().map_err(|e| e.to_string()),
+            move || ctx.request_repaint(),
+        );
+        self.reload = Some(ModelReload { what, source, job });
     }
 
     /// Whether a reload is in flight.
@@ -61,19 +60,8 @@ impl IsovoxApp {
 
     /// Applies the reload once read (blocking until then where `wait`: tests and scripts).
     pub(crate) fn poll_reload(&mut self, wait: bool) {
-        let Some(job) = &self.reload else {
+        let Some(result) = self.reload.as_ref().and_then(|r| r.job.poll(wait)) else {
             return;
-        };
-        let result = if wait {
-            job.rx
-                .recv()
-                .unwrap_or_else(|_| Err("the loading thread stopped".into()))
-        } else {
-            match job.rx.try_recv() {
-                Ok(r) => r,
-                Err(TryRecvError::Empty) => return,
-                Err(TryRecvError::Disconnected) => Err("the loading thread stopped".into()),
-            }
         };
         if let Some(job) = self.reload.take() {
             self.finish_reload(job.what, job.source, result);
@@ -82,7 +70,7 @@ impl IsovoxApp {
 
     /// Shows the model read for `what` (the scene taking `source`), or reports why it was not
     /// and keeps the shown one (with the displacement controls back to what it shows).
-    fn finish_reload(&mut self, what: Reload, source: ModelSource, result: Result<Loaded, String>) {
+    fn finish_reload(&mut self, what: Reload, source: ModelSource, result: Outcome<Loaded>) {
         let loaded = match result {
             Ok(l) => l,
             Err(e) => {

@@ -12,21 +12,21 @@
 //! Off, each level refits it to its own field range.
 
 use crate::app::IsovoxApp;
+use crate::background::{Job, Outcome};
 use crate::transfer::{HISTOGRAM_BINS, fitted_range, histogram};
 use isovox_core::Loaded;
 use isovox_core::formats::ifem;
 use isovox_core::scene::{ModelSource, Scene};
 use std::path::Path;
-use std::sync::mpsc::{Receiver, TryRecvError};
 
 /// Milliseconds per level while playing, by default.
 pub const DEFAULT_INTERVAL_MS: u32 = 500;
 
 /// A level read in the background: its index in [`TimeSeries::levels`] and the outcome.
-pub type LevelResult = (usize, Result<Loaded, String>);
+pub type LevelResult = (usize, Outcome<Loaded>);
 
 /// The union of every level's field range, read in the background (`None`: no field).
-pub type RangeResult = Result<Option<(f64, f64)>, String>;
+pub type RangeResult = Outcome<Option<(f64, f64)>>;
 
 /// The time levels of the open file's field and the playback state.
 #[derive(Debug)]
@@ -44,9 +44,9 @@ pub struct TimeSeries {
     /// When playback last stepped (egui time, seconds).
     last_step: f64,
     /// The level being read.
-    load: Option<(usize, Receiver<Result<Loaded, String>>)>,
+    load: Option<(usize, Job<Loaded>)>,
     /// Every level being read for the union of their ranges.
-    range_load: Option<Receiver<RangeResult>>,
+    range_load: Option<Job<Option<(f64, f64)>>>,
 }
 
 impl Default for TimeSeries {
@@ -123,7 +123,7 @@ impl TimeSeries {
 
     /// Starts reading the wanted level of `scene`'s model in the background where it is not
     /// the shown one and nothing is loading; `wake` is called when it is read.
-    pub fn start_load(&mut self, scene: &Scene, wake: impl Fn() + Send + 'static) {
+    pub fn start_load(&mut self, scene: &Scene, wake: impl FnOnce() + Send + 'static) {
         if self.load.is_some() || self.wanted == self.shown || self.wanted >= self.levels.len() {
             return;
         }
@@ -131,29 +131,21 @@ impl TimeSeries {
         if let ModelSource::File { level, .. } = &mut source {
             *level = Some(self.level(self.wanted));
         }
-        let (tx, rx) = std::sync::mpsc::channel();
-        std::thread::spawn(move || {
-            let _ = tx.send(source.load().map_err(|e| e.to_string()));
-            wake();
-        });
-        self.load = Some((self.wanted, rx));
+        let job = Job::spawn(move || source.load().map_err(|e| e.to_string()), wake);
+        self.load = Some((self.wanted, job));
     }
 
     /// Starts reading every level of `scene`'s model in the background for the union of their
     /// field ranges, unless it is being read; `wake` is called when it is done.
-    pub fn start_range_fit(&mut self, scene: &Scene, wake: impl Fn() + Send + 'static) {
+    pub fn start_range_fit(&mut self, scene: &Scene, wake: impl FnOnce() + Send + 'static) {
         if self.range_load.is_some() || !self.is_series() {
             return;
         }
         let source = scene.resolved_model();
         let levels = self.levels.clone();
-        let (tx, rx) = std::sync::mpsc::channel();
-        std::thread::spawn(move || {
-            let range = source.levels_range(&levels, None, &mut |_, _| {});
-            let _ = tx.send(range.map_err(|e| e.to_string()));
-            wake();
-        });
-        self.range_load = Some(rx);
+        let work =
+            move || (source.levels_range(&levels, None, &mut |_, _| {})).map_err(|e| e.to_string());
+        self.range_load = Some(Job::spawn(work, wake));
     }
 
     pub fn is_fitting_range(&self) -> bool {
@@ -163,17 +155,7 @@ impl TimeSeries {
     /// The union of the levels' ranges, once read ([`Self::start_range_fit`]); blocking where
     /// `wait` (tests and scripts).
     pub fn poll_range(&mut self, wait: bool) -> Option<RangeResult> {
-        let rx = self.range_load.as_ref()?;
-        let result = if wait {
-            rx.recv()
-                .unwrap_or_else(|_| Err("the loading thread stopped".into()))
-        } else {
-            match rx.try_recv() {
-                Ok(r) => r,
-                Err(TryRecvError::Empty) => return None,
-                Err(TryRecvError::Disconnected) => Err("the loading thread stopped".into()),
-            }
-        };
+        let result = self.range_load.as_ref()?.poll(wait)?;
         self.range_load = None;
         Some(result)
     }
@@ -181,25 +163,17 @@ impl TimeSeries {
     /// The level read, once read: `None` while reading, and for a level no longer wanted (the
     /// slider moved on; the wanted one is read next).
     pub fn poll(&mut self) -> Option<LevelResult> {
-        let (index, rx) = self.load.as_ref()?;
-        let result = match rx.try_recv() {
-            Ok(r) => r,
-            Err(TryRecvError::Empty) => return None,
-            Err(TryRecvError::Disconnected) => Err("the loading thread stopped".into()),
-        };
-        self.finish(*index, result)
+        self.finish(false)
     }
 
     /// [`Self::poll`], blocking until the level is read (tests and scripts).
     pub fn wait(&mut self) -> Option<LevelResult> {
-        let (index, rx) = self.load.as_ref()?;
-        let result = rx
-            .recv()
-            .unwrap_or_else(|_| Err("the loading thread stopped".into()));
-        self.finish(*index, result)
+        self.finish(true)
     }
 
-    fn finish(&mut self, index: usize, result: Result<Loaded, String>) -> Option<LevelResult> {
+    fn finish(&mut self, wait: bool) -> Option<LevelResult> {
+        let (index, job) = self.load.as_ref()?;
+        let (index, result) = (*index, job.poll(wait)?);
         self.load = None;
         (index == self.wanted).then_some((index, result))
     }
@@ -362,13 +336,13 @@ mod tests {
     fn a_stale_read_is_dropped() {
         let mut s = series(&[0, 1, 2]);
         let (tx, rx) = std::sync::mpsc::channel();
-        s.load = Some((1, rx));
+        s.load = Some((1, Job::new(rx)));
         s.wanted = 2;
         tx.send(Err("x".into())).ok();
         assert!(s.poll().is_none());
         assert!(!s.is_loading());
         let (tx, rx) = std::sync::mpsc::channel();
-        s.load = Some((2, rx));
+        s.load = Some((2, Job::new(rx)));
         assert!(s.poll().is_none(), "still reading");
         tx.send(Err("y".into())).ok();
         assert!(matches!(s.poll(), Some((2, Err(e))) if e == "y"));
