@@ -45,8 +45,13 @@ fn pre_coordinate(s: f32) -> f32 {
 // preintegration.rs `PreIntegrated::lookup`: bilinear between the four nearest entries of the
 // interval from s0 (front) to s1 (back), entry [front][back] at texel (back, front).
 fn preintegrated(s0: f32, s1: f32) -> vec4<f32> {
+    return preintegrated_at(vec2<f32>(pre_coordinate(s0), pre_coordinate(s1)));
+}
+
+// `preintegrated` from the table coordinates x = (front, back) of the interval's ends
+// (`pre_coordinate`), which a march can carry from one interval to the next.
+fn preintegrated_at(x: vec2<f32>) -> vec4<f32> {
     let n = u32(mp.pre_entries);
-    let x = vec2<f32>(pre_coordinate(s0), pre_coordinate(s1));
     let ij = min(vec2<u32>(floor(x)), vec2<u32>(n - 2u));
     let f = x - vec2<f32>(ij);
     let near = mix(pre_texel(ij.y, ij.x), pre_texel(ij.y + 1u, ij.x), f.y);

@@ -123,21 +123,7 @@ impl Twin {
         );
         let (cpu_grid, gpu_grid) = self.grid(&spec, m.levels_needed(spec.full_mip_count()));
         let bg = scene.background;
-        let gpu = self
-            .rc
-            .render_grid(
-                &self.ctx,
-                &self.gm,
-                &gpu_grid,
-                m,
-                view,
-                &set,
-                &io32,
-                tf,
-                bg,
-                &mut |_| {},
-            )
-            .unwrap();
+        let gpu = self.gpu_frame(&gpu_grid, m, view, (&set, &io32), tf, bg);
         let cpu = render_cpu_grid(&self.model, &cpu_grid, m, tf, view, &set, &io, bg, 2);
         let image = |w, h, data: &[[f32; 4]]| {
             RgbaImage {
@@ -153,6 +139,34 @@ impl Twin {
         )
         .unwrap();
         Pair { gpu, cpu, de }
+    }
+}
+
+impl Twin {
+    /// The GPU's frame of `m` on `grid`.
+    fn gpu_frame(
+        &self,
+        grid: &VoxelGrid,
+        m: Method,
+        view: &View,
+        (set, io): (&MarchSettings, &IntersectOptions),
+        tf: &TransferFunction,
+        background: [f32; 4],
+    ) -> Frame {
+        (self.rc)
+            .render_grid(
+                &self.ctx,
+                &self.gm,
+                grid,
+                m,
+                view,
+                set,
+                io,
+                tf,
+                background,
+                &mut |_| {},
+            )
+            .unwrap()
     }
 }
 
@@ -294,6 +308,48 @@ fn grid_methods_draw_isosurfaces_and_slices_as_the_cpu_twin() {
                 changed * 4 > covered,
                 "{name} {m:?}: {changed} of the model's {covered} pixels show the surfaces"
             );
+        }
+    }
+}
+
+#[test]
+fn the_one_pass_march_draws_what_the_general_march_draws() {
+    // `march_grid_pixels` (grid_march.wgsl) against `march_pixels` on the same grid: the same
+    // samples from the same sources, colours within f32 rounding (the two kernels order the
+    // same operations alike but are compiled apart). Measured on lavapipe: equal at 64x48.
+    let Some(ctx) = context() else { return };
+    for name in ["twisted_bar.toml", "case_d_multiblock.toml"] {
+        let (scene, model, tf) = load(name);
+        let view = View::with_size(&scene.camera, 64, 48);
+        let mut twin = Twin::new(&ctx, model);
+        let size = twin.model.size();
+        for pre_integration in [false, true] {
+            let mut render = scene.render.clone();
+            render.pre_integration = pre_integration;
+            let io = IntersectOptions::reference(size);
+            let (set, io32) = f32_settings(&MarchSettings::direct(&render, size), &io, size);
+            for m in [Method::Voxelized, Method::ThinBoundaryAccurate] {
+                let spec = m.grid_spec(
+                    &GridSpec::for_model(&twin.model, RES),
+                    render.boundary_layer,
+                );
+                let (_, grid) = twin.grid(&spec, 1);
+                let bg = scene.background;
+                twin.rc.plain_grid_march = true;
+                let one = twin.gpu_frame(&grid, m, &view, (&set, &io32), &tf, bg);
+                twin.rc.plain_grid_march = false;
+                let general = twin.gpu_frame(&grid, m, &view, (&set, &io32), &tf, bg);
+                let what = format!("{name} {m:?}, pre-integrated {pre_integration}");
+                assert!(one.one_pass && !general.one_pass, "{what}: the kernels");
+                assert_eq!(one.stats, general.stats, "{what}: the samples");
+                let diff = (one.rgba.iter().zip(&general.rgba))
+                    .flat_map(|(a, b)| (0..4).map(move |k| (a[k] - b[k]).abs()))
+                    .fold(0.0f32, f32::max);
+                eprintln!("{what}: max channel difference {diff:.2e}");
+                assert!(diff <= 1e-5, "{what}: max channel difference {diff}");
+                assert!(one.stats.iter().any(|s| s[2] > 0), "{what}: no grid sample");
+                assert_eq!(one.truncated_pixels + one.non_finite() as u32, 0, "{what}");
+            }
         }
     }
 }

@@ -17,6 +17,7 @@
 //! - Pre-integration (one table lookup per interval): in case C at step 0.004 closer to the
 //!   reference than 20 fixed sub-steps, the GPU agrees with its CPU twin (also shaded), and a
 //!   frame that does not ask for it builds no table.
+//! - `auto`: the thin method pre-integrated, within the gates.
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -263,4 +264,35 @@ fn pre_integration_beats_fixed_sub_steps_in_case_c_and_agrees_with_its_cpu_twin(
     let cpu = cpu_render(&model, &view, &set, &tf, s.background);
     let de = gpu_direct_de(&gpu, &model, &view, &tf, &s, &cpu);
     assert_within(&de, 0.01, 2.0, "pre-integrated and shaded, GPU vs CPU twin");
+}
+
+#[test]
+fn auto_is_thin_pre_integrated_and_meets_the_gates() {
+    // `auto` on the default scene and case A (the switchover, where the criterion holds for
+    // part of the samples): the same frame as the thin method pre-integrated, one pass, within
+    // the gates of the CPU reference on the app's grid (128 per axis).
+    let Some(gpu) = Gpu::new() else { return };
+    for name in ["twisted_bar.toml", "case_a_switchover.toml"] {
+        let (scene, model, tf) = scene(name);
+        let view = View::with_size(&scene.camera, SMALL[0], SMALL[1]);
+        let reference = reference(&model, &view, &tf, &scene);
+        let mut s = Setup::new(&gpu.ctx, model);
+        let auto = s.grid(&scene, &view, &tf, Method::Auto, [128; 3]);
+        let mut pre = scene.clone();
+        pre.render.pre_integration = true;
+        let thin = s.grid(&pre, &view, &tf, Method::ThinBoundaryAccurate, [128; 3]);
+        assert_eq!(
+            auto.rgba, thin.rgba,
+            "{name}: auto is not thin pre-integrated"
+        );
+        assert!(auto.pre_integrated.is_some() && auto.one_pass, "{name}");
+        assert_eq!(s.builds(), 1, "{name}: one grid for both");
+        let de = delta_e_image(&frame_image(&auto).to_srgb8(), &reference.to_srgb8()).unwrap();
+        assert_within(
+            &de,
+            1.0,
+            5.0,
+            &format!("{name}: auto against the reference"),
+        );
+    }
 }

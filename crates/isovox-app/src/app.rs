@@ -36,6 +36,9 @@ pub struct AppOptions {
     pub field: Option<String>,
     /// Script: render this many full frames, then take the screenshot and/or quit.
     pub frames: Option<u32>,
+    /// Script: orbit the camera this many steps before the frames ([`ORBIT_STEP`] each), a step
+    /// once the last frame is in, and report the interactive frames.
+    pub orbit: Option<u32>,
     /// Script: write a screenshot of the window (PNG) after the frames.
     pub screenshot: Option<PathBuf>,
     /// Script: close the window after the frames (and the screenshot).
@@ -49,6 +52,8 @@ pub struct AppOptions {
 pub const DEFAULT_RENDER_SCALE: f32 = 0.5;
 /// Resolution divisor per axis while the camera moves.
 pub const INTERACTIVE_DIVISOR: u32 = 3;
+/// The script's orbit step (radians of yaw): a degree, as a slow drag.
+pub const ORBIT_STEP: f64 = std::f64::consts::PI / 180.0;
 /// Frame times kept for the plot.
 pub(crate) const FRAME_HISTORY: usize = 120;
 
@@ -69,7 +74,7 @@ pub struct IsovoxApp {
     pub displacement: DisplacementControls,
     /// The model being read again for a displacement or a derived field.
     pub(crate) reload: Option<crate::reload::ModelReload>,
-    script: Option<Script>,
+    pub(crate) script: Option<Script>,
     pub exit: ExitReport,
 }
 
@@ -102,14 +107,13 @@ impl IsovoxApp {
             .render_scale
             .unwrap_or(DEFAULT_RENDER_SCALE)
             .clamp(0.05, 2.0);
-        if let Some(frames) = options
-            .frames
-            .or(if options.screenshot.is_some() || options.quit {
+        if let Some(frames) = options.frames.or(
+            if options.screenshot.is_some() || options.quit || options.orbit.is_some() {
                 Some(1)
             } else {
                 None
-            })
-        {
+            },
+        ) {
             app.script = Some(Script {
                 frames: frames.max(1),
                 frames_done: 0,
@@ -117,6 +121,7 @@ impl IsovoxApp {
                 quit: options.quit,
                 screenshot_requested: false,
                 screenshot_done: Arc::new(Mutex::new(None)),
+                orbit: crate::state::Orbit::new(options.orbit.unwrap_or(0)),
             });
         }
         if let Some(input) = &options.input {
@@ -295,21 +300,26 @@ impl IsovoxApp {
             } => {
                 r.done_id = r.done_id.max(id);
                 r.progress = None;
-                if grid.is_some() {
-                    r.grid_info = grid;
-                }
+                // The shown frame's grid (none: it sampled the spline alone).
+                r.grid_info = grid;
                 // GPU time by timestamps where the adapter has them, else wall clock.
                 let seconds = frame.gpu_seconds.unwrap_or(frame.seconds);
                 r.frame_times.push_back((seconds, request.interactive));
                 while r.frame_times.len() > FRAME_HISTORY {
                     r.frame_times.pop_front();
                 }
+                if request.interactive
+                    && let Some(s) = &mut self.script
+                {
+                    s.orbit.frame_in(&frame, std::time::Instant::now());
+                }
                 if !request.interactive
                     && let Some(s) = &mut self.script
+                    && s.orbit.done()
                 {
                     s.frames_done += 1;
                     eprintln!(
-                        "isovox-app: frame {} of {}: {}x{}, {} , {:.3} s on {}",
+                        "isovox-app: frame {} of {}: {}x{}, {}, {:.3} s on {}",
                         s.frames_done,
                         s.frames,
                         frame.width,
@@ -534,7 +544,7 @@ impl IsovoxApp {
 
     fn run_script(&mut self, ctx: &egui::Context) {
         let Some(s) = &mut self.script else { return };
-        if s.frames_done < s.frames {
+        if s.frames_done < s.frames || !s.orbit.done() {
             return;
         }
         // The frames are in; one more pass shows the last one, then the screenshot.

@@ -68,6 +68,10 @@ pub struct Cli {
     /// Script: render this many full frames (then --screenshot / --quit).
     #[arg(long)]
     pub frames: Option<u32>,
+    /// Script: orbit the camera this many steps first (one degree each, as a drag does), each
+    /// step once the last frame is in, and print the interactive frames' times and rate.
+    #[arg(long)]
+    pub orbit: Option<u32>,
     /// Script: after the frames, write a screenshot of the whole window (PNG).
     #[arg(long)]
     pub screenshot: Option<std::path::PathBuf>,
@@ -115,6 +119,7 @@ pub fn run(cli: Cli) -> Result<(), RunError> {
         input: cli.input,
         field: cli.field,
         frames: cli.frames,
+        orbit: cli.orbit,
         screenshot: cli.screenshot,
         quit: cli.quit,
         render_scale: cli.render_scale,

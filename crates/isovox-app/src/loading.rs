@@ -2,12 +2,15 @@
 //! `.hdf5`) with a fitted camera and the default transfer function, as the CLI's `render`
 //! does, so that the app and the CLI show the same picture of the same file.
 //!
+//! The embedded default scene and model files open with the `auto` method ([`app_scene`]); a
+//! scene file keeps the method it names.
+//!
 //! An IFEM result holds several fields; without a chosen one the loader reports the list
 //! (as the CLI's `info` does) and the UI lets the user pick.
 
 use isovox_core::Model;
 use isovox_core::formats::{self, LoadOptions, ifem::IfemField};
-use isovox_core::scene::{ModelSource, Scene};
+use isovox_core::scene::{Method, ModelSource, Scene};
 use std::path::{Path, PathBuf};
 
 /// Why a file did not open. The messages name the file, the place and the problem (the
@@ -37,7 +40,7 @@ pub struct Opened {
 
 /// The embedded default scene (the twisted bar) with its model.
 pub fn default_scene() -> Result<Opened, OpenError> {
-    let scene = Scene::default_scene();
+    let scene = app_scene(Scene::default_scene());
     let loaded = scene.load_model()?;
     Ok(Opened {
         scene,
@@ -56,7 +59,7 @@ pub fn open(path: &Path, field: Option<&str>) -> Result<Opened, OpenError> {
         };
         let model = source.load()?.model;
         return Ok(Opened {
-            scene: Scene::for_model(source, &model),
+            scene: app_scene(Scene::for_model(source, &model)),
             model,
             warnings: Vec::new(),
         });
@@ -115,7 +118,7 @@ pub fn open(path: &Path, field: Option<&str>) -> Result<Opened, OpenError> {
         derived: None,
     };
     // The CLI's fitted camera and step for a model file.
-    let scene = Scene::for_model(source, &model);
+    let scene = app_scene(Scene::for_model(source, &model));
     warnings.extend(isovox_core::derived::no_field_note(&model));
     warn_constant_field(path, &model, &mut warnings);
     Ok(Opened {
@@ -123,6 +126,14 @@ pub fn open(path: &Path, field: Option<&str>) -> Result<Opened, OpenError> {
         model,
         warnings,
     })
+}
+
+/// A scene the app made (the embedded default, a model file's) with the app's method: `auto`,
+/// the cheapest method within the accuracy gates ([`Method::Auto`]), where the CLI renders the
+/// direct method.
+fn app_scene(mut scene: Scene) -> Scene {
+    scene.render.method = Method::Auto;
+    scene
 }
 
 /// A constant field renders (as the CLI's `render` does) with the transfer function's colour at

@@ -163,6 +163,7 @@ pub struct RenderState {
     /// Bumped to render the same request again.
     pub(crate) rerender_nonce: u64,
     pub progress: Option<(Stage, f32)>,
+    /// The grid the shown frame sampled (`None`: the spline alone).
     pub grid_info: Option<GridInfo>,
     /// Recent frame times in seconds, and whether each frame was interactive.
     pub frame_times: VecDeque<(f64, bool)>,
@@ -225,6 +226,79 @@ pub(crate) struct Script {
     pub(crate) screenshot_requested: bool,
     /// Set by the screenshot callback once the file is written (or not).
     pub(crate) screenshot_done: Arc<Mutex<Option<ScreenshotOutcome>>>,
+    pub(crate) orbit: Orbit,
+}
+
+/// The script's orbit (`--orbit`): steps left, and per interactive frame its render seconds
+/// (wall clock, set-up and readback included) and the seconds since the frame before it (the
+/// rate the window shows).
+#[derive(Debug, Default)]
+pub(crate) struct Orbit {
+    pub(crate) steps: u32,
+    pub(crate) steps_left: u32,
+    pub(crate) render_seconds: Vec<f64>,
+    pub(crate) intervals: Vec<f64>,
+    last_arrival: Option<std::time::Instant>,
+}
+
+impl Orbit {
+    pub(crate) fn new(steps: u32) -> Self {
+        Self {
+            steps,
+            steps_left: steps,
+            ..Default::default()
+        }
+    }
+
+    /// Every step's frame is in (the script's frames at rest come after).
+    pub(crate) fn done(&self) -> bool {
+        self.render_seconds.len() as u32 >= self.steps
+    }
+
+    /// Whether to take the next step now, counting it: once the worker is `idle` (every frame
+    /// asked for is in, so no step's frame is skipped for a newer one).
+    pub(crate) fn step(&mut self, idle: bool) -> bool {
+        if self.steps_left == 0 || !idle {
+            return false;
+        }
+        self.steps_left -= 1;
+        true
+    }
+
+    /// An interactive frame arrived at `now`; after the last step, prints the report.
+    pub(crate) fn frame_in(&mut self, frame: &Frame, now: std::time::Instant) {
+        if self.steps == 0 {
+            return;
+        }
+        self.render_seconds.push(frame.seconds);
+        if let Some(t) = self.last_arrival {
+            self.intervals.push((now - t).as_secs_f64());
+        }
+        self.last_arrival = Some(now);
+        if self.steps_left == 0 {
+            eprintln!("{}", self.report(frame));
+        }
+    }
+
+    /// The interactive frames' line: their size, count, median render time and rate.
+    fn report(&self, frame: &Frame) -> String {
+        let median = |v: &[f64]| {
+            let mut v = v.to_vec();
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied().unwrap_or(0.0)
+        };
+        let interval = median(&self.intervals);
+        format!(
+            "isovox-app: orbit: {} interactive frames at {}x{}, median render {:.4} s, median \
+             interval {:.4} s ({:.1} frames per second)",
+            self.render_seconds.len(),
+            frame.width,
+            frame.height,
+            median(&self.render_seconds),
+            interval,
+            if interval > 0.0 { 1.0 / interval } else { 0.0 }
+        )
+    }
 }
 
 /// Whether the screenshot was written (shared with the callback, hence the `Arc`).

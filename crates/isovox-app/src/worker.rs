@@ -172,7 +172,7 @@ fn worker_main(requests: &Receiver<RenderRequest>, events: &Sender<WorkerEvent>,
 /// the grid has where it asks for none (the LOD panel's "all").
 pub fn render_params(request: &RenderRequest) -> RenderParams {
     let model = &request.model.model;
-    let settings = &request.settings;
+    let settings = &request.settings.resolved();
     let size_m = model.size();
     let [w, h] = request.size;
     let resolution = settings.voxel_resolution.dims();

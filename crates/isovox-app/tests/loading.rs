@@ -5,7 +5,8 @@
 mod common;
 
 use common::*;
-use isovox_app::loading::{OpenError, open};
+use isovox_app::loading::{OpenError, default_scene, open};
+use isovox_core::scene::Method;
 use std::path::{Path, PathBuf};
 
 #[test]
@@ -43,6 +44,11 @@ fn scenes_open_and_errors_name_the_file() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let opened = open(&root.join("assets/scenes/twisted_bar.toml"), None).unwrap();
     assert_eq!(opened.model.blocks.len(), 1);
+    // A scene file keeps the method it names; what the app makes opens with `auto`.
+    assert_eq!(opened.scene.render.method, Method::Direct);
+    assert_eq!(default_scene().unwrap().scene.render.method, Method::Auto);
+    let builtin = open(Path::new("builtin:twisted_bar"), None).unwrap();
+    assert_eq!(builtin.scene.render.method, Method::Auto);
     let err = open(Path::new("tests/data/broken.g2"), None)
         .unwrap_err()
         .to_string();

@@ -279,6 +279,9 @@ fn clipping_plane_and_shading_through_the_widgets() {
         return;
     }
     let mut h = harness();
+    // The direct method: `auto` pre-integrates by itself (its checkbox is off).
+    h.state_mut().doc.settings.method = Method::Direct;
+    settle(&mut h);
     let before = h.state().view.shown.as_ref().unwrap().frame.clone();
     h.get_by_label("Add clipping plane").click();
     settle(&mut h);
@@ -483,7 +486,10 @@ fn a_hybrid_whose_criterion_never_holds_builds_no_grid() {
         return;
     }
     let mut h = harness();
+    h.state_mut().doc.settings.method = Method::Direct;
+    settle(&mut h);
     let direct = h.state().view.shown.as_ref().unwrap().frame.clone();
+    assert!(h.state().render.grid_info.is_none());
     // V_d of a 24x24x64 grid (about 0.03) is above every pixel radius of the default view.
     h.state_mut().doc.settings.voxel_resolution = VoxelResolution::PerAxis([24, 24, 64]);
     h.state_mut().doc.settings.method = Method::HybridDirectThin;

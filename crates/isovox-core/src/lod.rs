@@ -44,13 +44,13 @@ impl Method {
     /// Whether the method samples a voxel grid at all: every method but the spline-only ones
     /// (direct, reference).
     pub fn samples_grid(self) -> bool {
-        !matches!(self, Self::Direct | Self::Reference)
+        !matches!(self.resolved(), Self::Direct | Self::Reference)
     }
 
     /// Whether the method needs the first pass (the rays' intersections with the boundary): all
     /// but the voxelized method, whose boundary is the grid's validity.
     pub fn needs_intersections(self) -> bool {
-        self != Self::Voxelized
+        self.resolved() != Self::Voxelized
     }
 
     /// Whether the method takes a grid with the boundary layer
@@ -62,7 +62,10 @@ impl Method {
     /// voxelized method and hybrid direct/voxelized: their boundary is the grid's validity (a
     /// layer would grow the model by a voxel). Not the spline-only methods (no grid).
     pub fn takes_boundary_layer(self) -> bool {
-        matches!(self, Self::ThinBoundaryAccurate | Self::HybridDirectThin)
+        matches!(
+            self.resolved(),
+            Self::ThinBoundaryAccurate | Self::HybridDirectThin
+        )
     }
 
     /// The grid this method samples: `spec` with the boundary layer where `wanted` (the scene's
@@ -82,7 +85,7 @@ impl Method {
         let decided = criterion_decided(radius, vd0);
         let never = decided == BlockCriterion::Spline;
         let always = decided == BlockCriterion::Grid;
-        match self {
+        match self.resolved() {
             Self::HybridDirectThin
             | Self::HybridDirectThick
             | Self::HybridDirectVoxelized
@@ -103,7 +106,7 @@ impl Method {
     /// (which it ignores).
     pub fn block_criteria(self, bounds: &[(f64, f64)], vd0: f64) -> Vec<BlockCriterion> {
         let hybrid = matches!(
-            self,
+            self.resolved(),
             Self::HybridDirectThin | Self::HybridDirectThick | Self::HybridDirectVoxelized
         );
         bounds
@@ -138,7 +141,7 @@ impl Method {
     /// Mip levels the method can sample of a grid with `full` levels: the hierarchy all, the
     /// other grid methods level 0 only, the spline-only methods none.
     pub fn levels_needed(self, full: u32) -> u32 {
-        match self {
+        match self.resolved() {
             Self::LodHierarchy => full,
             m if m.samples_grid() => 1,
             _ => 0,

@@ -250,10 +250,7 @@ fn every_grid_method_renders_the_control_case_as_direct() {
         GridLevels::new(&g, 6)
     });
     for method in Method::ALL {
-        let layer = matches!(
-            method,
-            Method::ThinBoundaryAccurate | Method::HybridDirectThin
-        );
+        let layer = method.takes_boundary_layer();
         let grid = &grids[layer as usize];
         let img = render_cpu_grid(&model, grid, method, &tf, &view, &set, &io, bg, 2);
         let grid_samples: u32 = img.stats.iter().map(|s| s.grid_samples).sum();
@@ -268,7 +265,7 @@ fn every_grid_method_renders_the_control_case_as_direct() {
         // first and last valid samples lie up to half a voxel and a step inside (1/64 + 0.02
         // at each end, against the standard length 0.1), which a grazing ray sees as a fifth of
         // its opacity.
-        let bound = match method {
+        let bound = match method.resolved() {
             Method::Voxelized => 0.25,
             Method::ThinBoundaryAccurate | Method::HybridDirectThin => 2e-3,
             _ => 1e-5,

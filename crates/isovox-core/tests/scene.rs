@@ -339,6 +339,52 @@ fn methods_parse_by_their_names() {
 }
 
 #[test]
+fn auto_runs_the_thin_method_pre_integrated() {
+    let auto = RenderSettings {
+        method: Method::Auto,
+        ..Default::default()
+    };
+    let run = auto.resolved();
+    assert_eq!(run.method, Method::ThinBoundaryAccurate);
+    assert!(run.pre_integration);
+    // Nothing else changes, and every other method runs as given.
+    let thin = RenderSettings {
+        method: Method::ThinBoundaryAccurate,
+        pre_integration: true,
+        ..auto.clone()
+    };
+    assert_eq!(run, thin);
+    for m in Method::ALL.into_iter().filter(|&m| m != Method::Auto) {
+        let s = RenderSettings {
+            method: m,
+            ..Default::default()
+        };
+        assert_eq!(s.resolved(), s, "{m}");
+        assert_eq!(m.resolved(), m);
+    }
+    // The policies treat `auto` as the method it runs.
+    let a = Method::Auto;
+    let t = Method::AUTO;
+    assert_eq!(
+        (
+            a.samples_grid(),
+            a.needs_intersections(),
+            a.takes_boundary_layer()
+        ),
+        (
+            t.samples_grid(),
+            t.needs_intersections(),
+            t.takes_boundary_layer()
+        )
+    );
+    assert_eq!(
+        (a.is_hybrid(), a.levels_needed(6)),
+        (t.is_hybrid(), t.levels_needed(6))
+    );
+    assert_eq!(a.specialised((1e-3, 2e-3), 1.5e-3), t);
+}
+
+#[test]
 fn scenes_load_built_in_and_file_models() {
     let s = Scene::load(scenes_dir().join("case_d_multiblock.toml")).expect("loads");
     let loaded = s.load_model().expect("built-in loads");

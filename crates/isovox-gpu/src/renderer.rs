@@ -100,14 +100,15 @@ impl RenderParams {
             .transfer_function(Some(range))
             .map_err(|e| ParamsError::TransferFunction(e.to_string()))?;
         let model_size = model.size();
+        let settings = scene.render.resolved();
         Ok(Self {
             view: View::with_size(&scene.camera, size[0], size[1]),
-            method: scene.render.method,
-            march: Self::march_settings(&scene.render, model_size),
+            method: settings.method,
+            march: Self::march_settings(&settings, model_size),
             intersect: IntersectOptions::reference(model_size),
             transfer_function,
             background: scene.background,
-            grid: GridRequest::from_settings(&scene.render),
+            grid: GridRequest::from_settings(&settings),
         })
     }
 
@@ -136,6 +137,22 @@ impl RenderParams {
         Self { method, ..self }
     }
 
+    /// The frame as it runs: [`Method::Auto`]'s as [`RenderSettings::resolved`] makes it (its
+    /// method, pre-integrated), every other as it is.
+    pub fn resolved(&self) -> std::borrow::Cow<'_, Self> {
+        match self.method {
+            Method::Auto => std::borrow::Cow::Owned(Self {
+                method: Method::AUTO,
+                march: MarchSettings {
+                    pre_integration: true,
+                    ..self.march
+                },
+                ..self.clone()
+            }),
+            _ => std::borrow::Cow::Borrowed(self),
+        }
+    }
+
     /// The same frame asking for a grid of `resolution` voxels per axis.
     pub fn with_grid_resolution(mut self, resolution: [u32; 3]) -> Self {
         self.grid.resolution = resolution;
@@ -146,6 +163,7 @@ impl RenderParams {
     /// (thesis 5.3, at half the scene's step) for the reference method, the direct method's
     /// at the scene's step for every other.
     pub fn march_settings(settings: &RenderSettings, model_size: f64) -> MarchSettings {
+        let settings = &settings.resolved();
         match settings.method {
             Method::Reference => {
                 MarchSettings::reference(settings, model_size, 0.5 * settings.step)
@@ -215,6 +233,10 @@ pub struct RendererOptions {
     pub specialise: bool,
     /// Interpolate the grid by hand even where the sampler could (the fallback path).
     pub manual_filtering: bool,
+    /// March the voxelized and thin frames without effects in one pass
+    /// (`shaders/grid_march.wgsl`) where their rays fit the adapter's loop limit; off: with the
+    /// general march (the two agree within f32 rounding; tests compare them).
+    pub plain_grid_march: bool,
     /// Render the pixels with an unpaired hit or a full hit list again with the CPU f64 twin of
     /// the direct method ([`Frame::repaired_pixels`]; off: the ray-caster's image as it is).
     pub cpu_fallback: bool,
@@ -227,6 +249,7 @@ impl Default for RendererOptions {
             voxel_source: None,
             specialise: true,
             manual_filtering: false,
+            plain_grid_march: true,
             cpu_fallback: true,
         }
     }
@@ -296,6 +319,7 @@ impl Renderer {
         let mut raycaster = Raycaster::with_patch_cache(ctx, gpu_model, patch_cache)?;
         raycaster.specialise = options.specialise;
         raycaster.manual_filtering = options.manual_filtering;
+        raycaster.plain_grid_march = options.plain_grid_march;
         Ok(raycaster)
     }
 
@@ -342,6 +366,7 @@ impl Renderer {
         params: &RenderParams,
         progress: &mut dyn FnMut(Stage, f32),
     ) -> Result<Rendered, GpuError> {
+        let params = &*params.resolved();
         let mut rendered = self.render_on_device(params, progress)?;
         if self.options.cpu_fallback {
             self.render_suspects_on_cpu(params, &mut rendered.frame);
@@ -564,6 +589,15 @@ impl Renderer {
         self.raycaster.specialise = on;
         if let Some((_, r)) = &mut self.every_face {
             r.specialise = on;
+        }
+    }
+
+    /// [`RendererOptions::plain_grid_march`] from the next frame on.
+    pub fn set_plain_grid_march(&mut self, on: bool) {
+        self.options.plain_grid_march = on;
+        self.raycaster.plain_grid_march = on;
+        if let Some((_, r)) = &mut self.every_face {
+            r.plain_grid_march = on;
         }
     }
 

@@ -46,15 +46,20 @@ pub const MODULES: &[(&str, &str)] = &[
         include_str!("../../../shaders/boundary_fields.wgsl"),
     ),
     ("march", include_str!("../../../shaders/march.wgsl")),
+    (
+        "grid_march",
+        include_str!("../../../shaders/grid_march.wgsl"),
+    ),
     (RAYCASTER, RAYCASTER_ROOT),
 ];
 
-/// The ray-caster's shader module: its three kernels, each in its stage's file
-/// (`intersect_pixels`, `segment_fields`, `march_pixels`), composed into one module so that
+/// The ray-caster's shader module: its kernels, each in its stage's file (`intersect_pixels`,
+/// `segment_fields`, `march_pixels` and the plain grid frames' `march_grid_pixels`), composed into one module so that
 /// every pipeline shares one set of overrides and bindings.
 pub const RAYCASTER: &str = "raycaster";
 
-const RAYCASTER_ROOT: &str = "//#import intersect\n//#import boundary_fields\n//#import march\n";
+const RAYCASTER_ROOT: &str =
+    "//#import intersect\n//#import boundary_fields\n//#import march\n//#import grid_march\n";
 
 /// A shader composition error (a missing module or an import cycle).
 #[derive(Debug, thiserror::Error)]

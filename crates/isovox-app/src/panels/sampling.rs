@@ -13,7 +13,13 @@ pub fn ui(ui: &mut egui::Ui, doc: &mut Document) {
             for m in Method::ALL {
                 ui.selectable_value(&mut settings.method, m, m.name());
             }
-        });
+        })
+        .response
+        .on_hover_text(format!(
+            "auto: the cheapest method within the accuracy gates, {} pre-integrated where the \
+             scalar is linear",
+            Method::AUTO
+        ));
     let size = doc.model.model.size().max(1e-12);
     ui.horizontal(|ui| {
         labelled(
@@ -63,17 +69,22 @@ pub fn ui(ui: &mut egui::Ui, doc: &mut Document) {
             // A cubic scalar is not a function of the two end values.
             settings.pre_integration &= !hermite;
         }
+        // `auto` pre-integrates by itself.
+        let auto = settings.method == Method::Auto;
+        let mut shown = settings.pre_integration || (auto && !hermite);
         if ui
-            .checkbox(&mut settings.pre_integration, "pre-integrated")
+            .add_enabled(!auto, egui::Checkbox::new(&mut shown, "pre-integrated"))
             .on_hover_text(
                 "One lookup per interval in a table of the transfer function integrated \
                  over one step between every pair of values, in place of the sub-steps \
                  (rebuilt when the function or the step changes; linear scalar only)",
             )
             .changed()
-            && settings.pre_integration
         {
-            settings.interpolation = ScalarInterpolation::Linear;
+            settings.pre_integration = shown;
+            if shown {
+                settings.interpolation = ScalarInterpolation::Linear;
+            }
         }
     });
 

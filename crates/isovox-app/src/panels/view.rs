@@ -12,6 +12,17 @@ impl IsovoxApp {
         let response = ui.allocate_rect(rect, Sense::click_and_drag());
         let ppp = ui.ctx().pixels_per_point();
         let mut moved = self.mouse_moves_camera(ui, &response, rect);
+        // The script's orbit, from the first frame on (the grid is built by then), moving
+        // until its last step's frame is in.
+        let orbiting =
+            self.view.shown.is_some() && (self.script.as_ref()).is_some_and(|s| !s.orbit.done());
+        if let Some(s) = &mut self.script
+            && self.view.shown.is_some()
+            && s.orbit.step(self.render.is_idle())
+        {
+            crate::camera::orbit(&mut self.doc.camera, crate::app::ORBIT_STEP, 0.0);
+            moved = true;
+        }
         if response.hovered() && !ui.ctx().egui_wants_keyboard_input() {
             moved |= self.keys_move_camera(ui, rect);
         }
@@ -20,7 +31,7 @@ impl IsovoxApp {
             crate::camera::fit_clip_planes(&mut self.doc.camera, &bbox);
         }
         let now = ui.input(|i| i.time);
-        if moved || response.dragged() {
+        if moved || response.dragged() || orbiting {
             self.view.last_interaction = now;
         }
         let interactive = now - self.view.last_interaction < 0.25;

@@ -437,7 +437,18 @@ fn frame_notes(frame: &Frame, pre_integrated: Option<(u32, f64)>) -> String {
             seconds * 1e3
         ));
     }
+    if frame.one_pass {
+        notes.push_str("; marched in one pass");
+    }
     notes
+}
+
+/// The method's name in the report; `auto` with what it runs.
+fn method_label(method: Method) -> String {
+    match method {
+        Method::Auto => format!("auto ({}, pre-integrated)", Method::AUTO),
+        m => m.name().to_string(),
+    }
 }
 
 /// Writes the image (PNG, optionally EXR), the ratio and samples images, and prints the
@@ -479,7 +490,7 @@ fn write_and_report(args: &RenderArgs, job: &Job, r: &RenderOutput, seconds: f64
     println!(
         "{}: {w}x{h}, {} (step {:.5}), {seconds:.2} s on {}; samples per ray max {max_s}, mean {mean_s:.1}; spline {spline}, grid {gridn} samples ({:.1}% grid); {non_finite} non-finite pixels; {} overflowed pixels; {} unpaired hits{}; {capped} capped rays{}",
         args.output.display(),
-        job.params.method.name(),
+        method_label(job.params.method),
         job.params.march.step,
         r.device,
         grid_percent(stats),

@@ -556,7 +556,9 @@ pub fn render_cpu_grid(
     let frame = GridFrame {
         model,
         grid,
-        method,
+        // `auto` as the method it runs (its settings are the caller's:
+        // `RenderSettings::resolved` makes them).
+        method: method.resolved(),
         tf,
         view,
         set,

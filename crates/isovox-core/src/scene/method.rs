@@ -26,10 +26,23 @@ pub enum Method {
     /// The reference: direct with a tight Newton tolerance (thesis: step 0.0005, 40 supersampling
     /// steps; the scene's own step and supersampling are used as given).
     Reference,
+    /// The cheapest method that meets the accuracy gates (mean dE < 1, max dE < 5 against the
+    /// reference) in the scenes measured ([`Method::AUTO`], the thin boundary-accurate method),
+    /// pre-integrated where the scene's interpolation allows it
+    /// ([`super::RenderSettings::resolved`]).
+    Auto,
 }
 
 impl Method {
-    pub const ALL: [Method; 9] = [
+    /// What [`Method::Auto`] runs: the thin boundary-accurate method. In each thesis case the
+    /// sweep found it the fastest method within the strict gates (`docs/performance.md`): its
+    /// boundary is the spline's, so the silhouette is exact at any voxel size, and only the
+    /// interior field comes from the grid. The hybrids are slower there: they take the direct
+    /// method wherever a voxel is larger than a pixel, which thin's images do not need.
+    pub const AUTO: Method = Method::ThinBoundaryAccurate;
+
+    pub const ALL: [Method; 10] = [
+        Method::Auto,
         Method::Direct,
         Method::Voxelized,
         Method::ThinBoundaryAccurate,
@@ -53,6 +66,16 @@ impl Method {
             Method::HybridDirectVoxelized => "hybrid_direct_voxelized",
             Method::LodHierarchy => "lod_hierarchy",
             Method::Reference => "reference",
+            Method::Auto => "auto",
+        }
+    }
+
+    /// The method a frame runs: [`Method::AUTO`] for [`Method::Auto`], every other method
+    /// itself.
+    pub const fn resolved(self) -> Method {
+        match self {
+            Method::Auto => Method::AUTO,
+            m => m,
         }
     }
 
@@ -63,13 +86,13 @@ impl Method {
 
     /// Whether the method needs a voxel grid.
     pub fn uses_voxel_grid(self) -> bool {
-        !matches!(self, Method::Direct | Method::Reference)
+        !matches!(self.resolved(), Method::Direct | Method::Reference)
     }
 
     /// Whether the method switches per sample by the geometric criterion.
     pub fn is_hybrid(self) -> bool {
         matches!(
-            self,
+            self.resolved(),
             Method::HybridDirectThin
                 | Method::HybridDirectThick
                 | Method::HybridDirectVoxelized

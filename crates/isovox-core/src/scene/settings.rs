@@ -251,6 +251,22 @@ impl Default for Shading {
     }
 }
 
+impl RenderSettings {
+    /// The settings a frame runs: [`Method::Auto`] as [`Method::AUTO`], pre-integrated (where
+    /// the interpolation is linear, `MarchSettings::pre_integrated`); every other method's as
+    /// given.
+    pub fn resolved(&self) -> RenderSettings {
+        match self.method {
+            Method::Auto => RenderSettings {
+                method: Method::AUTO,
+                pre_integration: true,
+                ..self.clone()
+            },
+            _ => self.clone(),
+        }
+    }
+}
+
 impl Default for RenderSettings {
     fn default() -> Self {
         Self {

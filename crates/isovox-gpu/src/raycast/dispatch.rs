@@ -58,15 +58,7 @@ pub fn chunk_samples(
     let eval = o * o * o + 3 * o * o + 16;
     // Shading evaluates the field with its derivatives once more (or six grid samples).
     let shading = set.shading.is_some() as u32;
-    let sub_steps = if set.pre_integrated() {
-        // One table lookup per interval: two binary searches over the axis pieces (a transfer
-        // function of up to 2^16 points).
-        1 + 2 * 16
-    } else if set.adaptive_supersampling {
-        isovox_core::raycast::ADAPTIVE_MAX_STEPS
-    } else {
-        set.supersampling + 1
-    };
+    let sub_steps = interval_loops(set);
     let cut = if clip_planes > 0 {
         isovox_core::raycast::CUT_NEWTON_ITERS
     } else {
@@ -107,21 +99,54 @@ pub fn chunk_samples(
         0
     };
     let per_sample = SAMPLE_FIXED_LOOPS + sub_steps + skipping + evals * eval + refinement;
-    // Pre-integrated: the interval where the ray stops is supersampled, once per ray. A slice's
-    // sample (where the ray ends) runs Newton as at a cut face. (An isosurface's probes are
+    // Once per ray: the pre-integrated stop interval, and a slice's sample (where the ray ends)
+    // runs Newton as at a cut face. (An isosurface's probes are
     // samples of the budget, with the samples' iteration cap.)
-    let once = if set.pre_integrated() {
-        isovox_core::raycast::ADAPTIVE_MAX_STEPS
-    } else {
-        0
-    } + if set.surfaces.slice_count > 0 {
-        isovox_core::raycast::CUT_NEWTON_ITERS * eval
-    } else {
-        0
-    };
+    let once = stop_interval_loops(set)
+        + if set.surfaces.slice_count > 0 {
+            isovox_core::raycast::CUT_NEWTON_ITERS * eval
+        } else {
+            0
+        };
     // A chunk pauses between intervals, never inside a refinement: one interval's probes run
     // past the budget, into the half of the limit it leaves.
     ((CHUNK_LOOP_BUDGET - once) / per_sample.max(1)).clamp(1, set.max_samples.max(1))
+}
+
+/// Loop iterations of one interval's compositing: its supersampling sub-steps, or one table
+/// lookup with two binary searches over the axis pieces (pre-integrated; a transfer function of
+/// up to 2^16 points).
+fn interval_loops(set: &MarchSettings) -> u32 {
+    if set.pre_integrated() {
+        1 + 2 * 16
+    } else if set.adaptive_supersampling {
+        isovox_core::raycast::ADAPTIVE_MAX_STEPS
+    } else {
+        set.supersampling + 1
+    }
+}
+
+/// Pre-integrated: the interval where the ray stops is supersampled, once per ray.
+fn stop_interval_loops(set: &MarchSettings) -> u32 {
+    if set.pre_integrated() {
+        isovox_core::raycast::ADAPTIVE_MAX_STEPS
+    } else {
+        0
+    }
+}
+
+/// Whether every ray of a plain grid frame (`march_grid_pixels`, which keeps no state between
+/// chunks) ends within the adapter's loop budget in one pass: a ray's samples are at most the
+/// grid box's diagonal `grid_diagonal` over the step, plus each segment's in point and its last
+/// sample, each with one interval's compositing.
+pub fn fits_one_pass(ctx: &GpuContext, set: &MarchSettings, grid_diagonal: f64) -> bool {
+    if ctx.loop_iteration_limit().is_none() {
+        return true;
+    }
+    let segments = 2.0 * (super::MAX_SEGMENTS as f64 + 1.0);
+    let samples = (grid_diagonal / set.step).ceil() + segments;
+    let loops = samples * (1 + interval_loops(set)) as f64 + stop_interval_loops(set) as f64;
+    set.step > 0.0 && loops <= CHUNK_LOOP_BUDGET as f64
 }
 
 /// What a frame dispatches, band by band.

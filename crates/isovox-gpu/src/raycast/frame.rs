@@ -46,6 +46,9 @@ pub struct Frame {
     /// Pre-integration: the table's entries per axis and the seconds this frame spent building
     /// it (0 where the last frame's was reused; `None`: the frame supersampled).
     pub pre_integrated: Option<(u32, f64)>,
+    /// The march ran as `march_grid_pixels`, every ray in one pass (a voxelized or thin frame
+    /// without effects, `shaders/grid_march.wgsl`), not as `march_pixels`.
+    pub one_pass: bool,
 }
 
 /// Where a frame's device time went, summed over the bands (GPU timestamps at the ends of the
@@ -58,7 +61,8 @@ pub struct PassSeconds {
     /// `segment_fields`: the shown field at the segments' in and out points (0 unless the march
     /// variant takes only those from the spline, `MarchVariant::boundary_points_only`).
     pub boundary_fields: f64,
-    /// `march_pixels`, every chunk, with the buffer clears between chunks.
+    /// `march_pixels` (every chunk, with the buffer clears between chunks) or
+    /// `march_grid_pixels`.
     pub march: f64,
 }
 

@@ -9,7 +9,7 @@ use isovox_core::scene::Method;
 /// `shaders/lod.wgsl`): 0 for the spline-only methods (direct and reference, which differ only
 /// in their settings), 1 to 7 for the grid methods.
 pub const fn kernel_id(method: Method) -> u32 {
-    match method {
+    match method.resolved() {
         Method::Direct | Method::Reference => 0,
         Method::Voxelized => 1,
         Method::ThinBoundaryAccurate => 2,
@@ -18,6 +18,7 @@ pub const fn kernel_id(method: Method) -> u32 {
         Method::HybridDirectThick => 5,
         Method::HybridDirectVoxelized => 6,
         Method::LodHierarchy => 7,
+        Method::Auto => kernel_id(Method::AUTO),
     }
 }
 
@@ -28,7 +29,7 @@ mod tests {
     #[test]
     fn only_the_grid_methods_have_a_kernel_of_their_own() {
         let mut seen = Vec::new();
-        for m in Method::ALL {
+        for m in Method::ALL.into_iter().filter(|&m| m != Method::Auto) {
             let id = kernel_id(m);
             assert_eq!(id != 0, m.samples_grid(), "{m}");
             if id != 0 {

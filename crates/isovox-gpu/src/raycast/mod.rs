@@ -89,6 +89,9 @@ pub struct Raycaster {
     constants: Vec<(&'static str, f64)>,
     /// Interpolate the grid by hand even where the sampler could (tests the fallback path).
     pub manual_filtering: bool,
+    /// March plain grid frames with `march_grid_pixels` where their rays fit one pass; off:
+    /// with `march_pixels` (tests compare the two).
+    pub plain_grid_march: bool,
     /// Decide the criterion per frame where its bounds decide it ([`Method::specialised`]);
     /// off: test it per sample always (tests compare the two).
     pub specialise: bool,
@@ -120,6 +123,8 @@ struct FramePlan<'a> {
     /// `segment_fields`, where the march variant reads the field at the boundary points.
     fields: Option<wgpu::ComputePipeline>,
     boundary_points_only: bool,
+    /// `march` is `march_grid_pixels`: every ray ends in one pass.
+    one_pass: bool,
     /// The grid's binding (`None`: the placeholder).
     grid_bind_group: Option<wgpu::BindGroup>,
     pre: Option<PreTable>,
@@ -205,6 +210,7 @@ impl Raycaster {
                 constants: constants.clone(),
                 march_pipelines: Default::default(),
                 manual_filtering: false,
+                plain_grid_march: true,
                 specialise: true,
                 frame_layout,
                 placeholder_grid,
@@ -375,7 +381,7 @@ impl Raycaster {
                 .as_ref()
                 .unwrap_or(&self.placeholder_grid),
             params: mp,
-            single_chunk: mp.chunk_samples >= set.max_samples,
+            single_chunk: plan.one_pass || mp.chunk_samples >= set.max_samples,
             active_tiles: &active_tiles,
             active_at: lists.active_tiles,
             tiles_x: tiles.tiles_x,
@@ -431,12 +437,15 @@ impl Raycaster {
         // Empty-space skipping where the scene asks for it and the transfer function makes any
         // brick transparent (the bounds are built once, the flags per frame).
         let bricks = self.empty_bricks(&faces.model, set, tf);
+        let fits_one_pass = grid
+            .is_some_and(|(g, _)| dispatch::fits_one_pass(ctx, set, g.spec.bbox.size().length()));
         let (march, variant) = self.march_pipeline(
             ctx,
             grid.map(|g| g.1),
             set,
             bricks.is_some(),
             tf.is_transparent(),
+            fits_one_pass,
         )?;
         let boundary_points_only = variant.boundary_points_only();
         let fields = boundary_points_only
@@ -457,6 +466,7 @@ impl Raycaster {
             march,
             fields,
             boundary_points_only,
+            one_pass: variant.one_pass,
             grid_bind_group,
             pre,
             pre_seconds,
@@ -536,5 +546,6 @@ fn frame_of(
             .pre
             .as_ref()
             .map(|p| (p.table.n as u32, plan.pre_seconds)),
+        one_pass: plan.one_pass,
     }
 }

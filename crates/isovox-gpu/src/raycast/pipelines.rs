@@ -36,6 +36,8 @@ pub(super) struct MarchVariant {
     slices: u32,
     /// `TRANSPARENT_VOLUME`: surfaces over a transparent volume, which composites nothing.
     transparent_volume: bool,
+    /// The entry point `march_grid_pixels` (`shaders/grid_march.wgsl`), not `march_pixels`.
+    pub one_pass: bool,
 }
 
 impl MarchVariant {
@@ -50,6 +52,18 @@ impl MarchVariant {
             && !self.hermite
             && self.isosurfaces == 0
             && self.slices == 0
+    }
+
+    /// The frames `march_grid_pixels` marches: the voxelized method and thin where it takes only
+    /// the in and out points from the spline, without empty-space skipping or any effect.
+    fn plain_grid(&self) -> bool {
+        let voxelized = self.method == kernel_id(Method::Voxelized)
+            && self.clip_planes == 0
+            && !self.shading
+            && !self.hermite
+            && self.isosurfaces == 0
+            && self.slices == 0;
+        (voxelized || self.boundary_points_only()) && !self.skip_empty
     }
 }
 
@@ -94,9 +108,11 @@ pub(super) fn grid_layout(ctx: &GpuContext) -> wgpu::BindGroupLayout {
 }
 
 impl Raycaster {
-    /// The `march_pixels` pipeline for `method` (`None`: the direct method) and the settings'
-    /// effects (`transparent_volume`: the transfer function is transparent everywhere), and its
-    /// variant.
+    /// The march pipeline for `method` (`None`: the direct method) and the settings' effects
+    /// (`transparent_volume`: the transfer function is transparent everywhere), and its
+    /// variant: `march_grid_pixels` for a plain grid frame whose rays fit one pass (`one_pass`,
+    /// [`super::dispatch::fits_one_pass`]) unless [`Raycaster::plain_grid_march`] is off, else
+    /// `march_pixels`.
     pub(super) fn march_pipeline(
         &self,
         ctx: &GpuContext,
@@ -104,6 +120,7 @@ impl Raycaster {
         set: &MarchSettings,
         skip_empty: bool,
         transparent_volume: bool,
+        one_pass: bool,
     ) -> Result<(wgpu::ComputePipeline, MarchVariant), GpuError> {
         let method = method.map_or(0, kernel_id);
         let mut map = self
@@ -113,7 +130,7 @@ impl Raycaster {
                 what: "ray-casting".into(),
                 message: e.to_string(),
             })?;
-        let key = MarchVariant {
+        let mut key = MarchVariant {
             method,
             manual_filtering: self.manual_filtering,
             clip_planes: set.clip.count,
@@ -125,7 +142,9 @@ impl Raycaster {
             isosurfaces: set.surfaces.iso_count,
             slices: set.surfaces.slice_count,
             transparent_volume: transparent_volume && !set.surfaces.is_empty(),
+            one_pass: false,
         };
+        key.one_pass = one_pass && self.plain_grid_march && key.plain_grid();
         if let Some(p) = map.get(&key) {
             return Ok((p.clone(), key));
         }
@@ -144,7 +163,12 @@ impl Raycaster {
         constants.push(("TRANSPARENT_VOLUME", key.transparent_volume as u32 as f64));
         let boundary_points_only = key.boundary_points_only();
         constants.push(("BOUNDARY_POINTS_ONLY", boundary_points_only as u32 as f64));
-        let p = self.pipeline(ctx, "march_pixels", &self.grid_pipeline_layout, &constants)?;
+        let entry = if key.one_pass {
+            "march_grid_pixels"
+        } else {
+            "march_pixels"
+        };
+        let p = self.pipeline(ctx, entry, &self.grid_pipeline_layout, &constants)?;
         map.insert(key, p.clone());
         Ok((p, key))
     }
