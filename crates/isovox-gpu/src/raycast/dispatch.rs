@@ -164,6 +164,8 @@ pub(super) struct Dispatch<'a> {
     pub params: MarchParams,
     /// Every ray ends in one chunk: no paused count to read back.
     pub single_chunk: bool,
+    /// The march keeps no state between chunks (`march_grid_pixels`): nothing to clear.
+    pub stateless: bool,
     /// The ascending active tiles (entries after the tile lists in `tile_patches`).
     pub active_tiles: &'a [u32],
     /// Where the active tiles start in `tile_patches`.
@@ -261,7 +263,7 @@ impl Dispatch<'_> {
         ctx.queue
             .write_buffer(&self.buffers.march, 0, bytemuck::bytes_of(band));
         let mut enc = ctx.device.create_command_encoder(&Default::default());
-        if first_submit {
+        if first_submit && !self.stateless {
             // The band's fresh rays: a zero state is a ray at its first sample. (The per-image
             // buffers are new, so zero: wgpu clears new buffers.)
             enc.clear_buffer(&self.buffers.march_state, 0, None);

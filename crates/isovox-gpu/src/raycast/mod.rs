@@ -382,6 +382,7 @@ impl Raycaster {
                 .unwrap_or(&self.placeholder_grid),
             params: mp,
             single_chunk: plan.one_pass || mp.chunk_samples >= set.max_samples,
+            stateless: plan.one_pass,
             active_tiles: &active_tiles,
             active_at: lists.active_tiles,
             tiles_x: tiles.tiles_x,
