@@ -209,10 +209,12 @@ mod tests {
     #[test]
     fn which_methods_sample_a_grid_intersect_and_take_the_boundary_layer() {
         for m in Method::ALL {
-            let grid = !matches!(m, Method::Direct | Method::Reference);
+            // `auto` as the method it runs.
+            let r = m.resolved();
+            let grid = !matches!(r, Method::Direct | Method::Reference);
             assert_eq!(m.samples_grid(), grid, "{m}");
-            assert_eq!(m.needs_intersections(), m != Method::Voxelized, "{m}");
-            let layer = matches!(m, Method::ThinBoundaryAccurate | Method::HybridDirectThin);
+            assert_eq!(m.needs_intersections(), r != Method::Voxelized, "{m}");
+            let layer = matches!(r, Method::ThinBoundaryAccurate | Method::HybridDirectThin);
             assert_eq!(m.takes_boundary_layer(), layer, "{m}");
             assert_eq!(m.grid_spec(&spec(), true).boundary_layer, layer, "{m}");
             assert!(!m.grid_spec(&spec(), false).boundary_layer, "{m}");
@@ -231,7 +233,8 @@ mod tests {
         let always = (0.2, 0.5);
         let mixed = (0.05, 0.2);
         for m in Method::ALL {
-            let expect_never = match m {
+            let r = m.resolved();
+            let expect_never = match r {
                 Method::HybridDirectThin
                 | Method::HybridDirectThick
                 | Method::HybridDirectVoxelized
@@ -239,13 +242,13 @@ mod tests {
                 m => m,
             };
             assert_eq!(m.specialised(never, vd), expect_never, "{m} never");
-            let expect_always = match m {
+            let expect_always = match r {
                 Method::HybridDirectThin => Method::ThinBoundaryAccurate,
                 Method::HybridDirectThick => Method::ThickBoundaryAccurate,
                 m => m,
             };
             assert_eq!(m.specialised(always, vd), expect_always, "{m} always");
-            assert_eq!(m.specialised(mixed, vd), m, "{m} mixed");
+            assert_eq!(m.specialised(mixed, vd), r, "{m} mixed");
         }
     }
 
